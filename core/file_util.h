@@ -1,0 +1,29 @@
+// Small file helpers with the guarantees floc relies on: whole-file reads
+// with a size limit, atomic writes (a reader sees the old file or the new
+// one, never a torn one, even if the process dies mid-write), and SHA-256.
+// Thread-safety: free functions, reentrant.
+#ifndef FLOC_CORE_FILE_UTIL_H_
+#define FLOC_CORE_FILE_UTIL_H_
+
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "absl/status/statusor.h"
+
+namespace floc::core {
+
+// NotFound when missing, InvalidArgument when larger than 'max_bytes'.
+absl::StatusOr<std::string> ReadFile(const std::string& path,
+                                     int64_t max_bytes = int64_t{1} << 32);
+
+// Writes to a temporary file beside 'path', fsyncs it and renames it over
+// 'path'. The temporary is removed on failure.
+absl::Status WriteFileAtomic(const std::string& path, std::string_view contents);
+
+// Lower-case hex SHA-256 of 'data'.
+std::string Sha256Hex(std::string_view data);
+
+}  // namespace floc::core
+
+#endif  // FLOC_CORE_FILE_UTIL_H_

@@ -1,0 +1,362 @@
+// Full-map matching. The table is heading-major, so for one heading bin and
+// one ray the predicted ranges of a run of cells are a contiguous uint16 row:
+// the kernel below streams tiles of cells (all headings of a tile stay in L2)
+// and vectorises across cells. Costs are evaluated in millimetres.
+#include "core/likelihood.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <mutex>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "core/parallel.h"
+#include "core/simd.h"
+
+namespace floc::core {
+namespace {
+
+constexpr int kTile = 2048;            // cells per tile
+constexpr float kLutStepMm = 10.0f;    // beam-model lookup resolution
+constexpr float kNegInf = -std::numeric_limits<float>::infinity();
+
+// One ray prepared for the kernel.
+struct PreparedRay {
+  double offset;    // bearing / heading step
+  int bin_offset;   // floor(bearing / heading step)
+  float frac;       // weight of bin_offset + 1
+  float range_mm;   // observed range, clipped to the table's max range
+  float weight;     // normalised so that the weights sum to 1 (kGeneral)
+  std::vector<float> lut;  // kBeamMixture: cost by predicted range / kLutStepMm
+};
+
+// rho for the arithmetic costs, on e = observed - predicted (mm).
+struct CostParams {
+  RobustCost cost;
+  float trunc_mm;
+  float short_factor;
+};
+
+inline float Rho(const CostParams& p, float e) {
+  switch (p.cost) {
+    case RobustCost::kL1:
+      return std::abs(e);
+    case RobustCost::kTruncatedL1:
+      return std::min(std::abs(e), p.trunc_mm);
+    case RobustCost::kAsymmetric:
+    default:
+      return std::min(std::max(e, -p.short_factor * e), p.trunc_mm);
+  }
+}
+
+double BeamRhoMetres(const LikelihoodOptions& o, double observed, double predicted,
+                     double max_range) {
+  auto p = [&](double r, double d) {
+    const double s = o.sigma_hit_m;
+    double v = o.z_hit * std::exp(-0.5 * (r - d) * (r - d) / (s * s)) / (s * 2.5066282746310002);
+    if (r < d && d > 0) {
+      v += o.z_short * o.lambda_short * std::exp(-o.lambda_short * r) /
+           (1.0 - std::exp(-o.lambda_short * d));
+    }
+    return v + o.z_rand / max_range;
+  };
+  return -std::log(p(observed, predicted)) + std::log(p(observed, observed));
+}
+
+absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Rays& rays,
+                                                 const LikelihoodOptions& options) {
+  if (auto s = options.Validate(); !s.ok()) return s;
+  if (auto s = rays.Validate(); !s.ok()) return s;
+  const double step = table.heading_step();
+  const double max_mm = table.options().max_range_m * 1000.0;
+  std::vector<PreparedRay> out;
+  double weight_sum = 0;
+  for (size_t k = 0; k < rays.size(); ++k) {
+    if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+    const double offset = rays.bearings[k] / step;
+    PreparedRay r;
+    r.offset = offset;
+    r.bin_offset = static_cast<int>(std::floor(offset));
+    r.frac = static_cast<float>(offset - r.bin_offset);
+    if (options.mode == MatchMode::kF3Loc) {
+      const double nearest = std::round(offset);
+      if (std::abs(offset - nearest) > 1e-6) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "kF3Loc matching needs bearings at whole heading bins; ray ", k, " is ",
+            offset, " bins from the axis"));
+      }
+      r.bin_offset = static_cast<int>(nearest);
+      r.frac = 0.0f;
+    }
+    r.range_mm = static_cast<float>(std::min(rays.ranges[k] * 1000.0, max_mm));
+    r.weight = options.mode == MatchMode::kF3Loc ? 1.0f : rays.weight(k);
+    weight_sum += r.weight;
+    if (options.mode == MatchMode::kGeneral && options.cost == RobustCost::kBeamMixture) {
+      const int n = static_cast<int>(max_mm / kLutStepMm) + 2;
+      r.lut.resize(n);
+      for (int j = 0; j < n; ++j) {
+        r.lut[j] = static_cast<float>(
+            1000.0 * BeamRhoMetres(options, r.range_mm / 1000.0, j * kLutStepMm / 1000.0,
+                                   table.options().max_range_m));
+      }
+    }
+    out.push_back(std::move(r));
+  }
+  if (options.mode == MatchMode::kGeneral) {
+    for (auto& r : out) r.weight = static_cast<float>(r.weight / weight_sum);
+  }
+  return out;
+}
+
+// acc[c] += w * rho(r - ((1 - f) a[c] + f b[c])) for c in [0, n).
+FLOC_HOT_CLONES void AccumulateRay(const uint16_t* __restrict a, const uint16_t* __restrict b,
+                                   int n, float frac, float range_mm, float weight,
+                                   CostParams params, float* __restrict acc) {
+  const float wa = 1.0f - frac;
+  switch (params.cost) {
+    case RobustCost::kL1:
+      for (int c = 0; c < n; ++c) {
+        acc[c] += weight * std::abs(range_mm - (wa * a[c] + frac * b[c]));
+      }
+      break;
+    case RobustCost::kTruncatedL1:
+      for (int c = 0; c < n; ++c) {
+        const float e = range_mm - (wa * a[c] + frac * b[c]);
+        acc[c] += weight * std::min(std::abs(e), params.trunc_mm);
+      }
+      break;
+    default:
+      for (int c = 0; c < n; ++c) {
+        const float e = range_mm - (wa * a[c] + frac * b[c]);
+        acc[c] += weight * std::min(std::max(e, -params.short_factor * e), params.trunc_mm);
+      }
+      break;
+  }
+}
+
+FLOC_HOT_CLONES void AccumulateRayLut(const uint16_t* __restrict a, const uint16_t* __restrict b,
+                                      int n, float frac, float weight, const float* __restrict lut,
+                                      float* __restrict acc) {
+  const float wa = 1.0f - frac;
+  constexpr float kInvStep = 1.0f / kLutStepMm;
+  for (int c = 0; c < n; ++c) {
+    const int j = static_cast<int>((wa * a[c] + frac * b[c]) * kInvStep + 0.5f);
+    acc[c] += weight * lut[j];
+  }
+}
+
+// best[c] = min(best[c], acc[c]).
+FLOC_HOT_CLONES void MinInto(const float* __restrict acc, int n, float* __restrict best) {
+  for (int c = 0; c < n; ++c) best[c] = acc[c] < best[c] ? acc[c] : best[c];
+}
+
+// out[c] = free[c] ? -scale * acc[c] : -inf; returns the max over free cells.
+FLOC_HOT_CLONES float Finish(const float* __restrict acc, const uint8_t* __restrict free, int n,
+                             float scale, float* __restrict out) {
+  float best = kNegInf;
+  for (int c = 0; c < n; ++c) {
+    const float v = free[c] ? -scale * acc[c] : kNegInf;
+    out[c] = v;
+    best = v > best ? v : best;
+  }
+  return best;
+}
+
+}  // namespace
+
+absl::Status LikelihoodOptions::Validate() const {
+  auto positive = [](double v, const char* name) -> absl::Status {
+    if (!(v > 0) || !std::isfinite(v)) {
+      return absl::InvalidArgumentError(absl::StrCat("LikelihoodOptions.", name, " must be > 0"));
+    }
+    return absl::OkStatus();
+  };
+  for (auto s : {positive(scale, "scale"), positive(f3loc_temperature, "f3loc_temperature"),
+                 positive(truncation_m, "truncation_m"), positive(sigma_hit_m, "sigma_hit_m"),
+                 positive(lambda_short, "lambda_short")}) {
+    if (!s.ok()) return s;
+  }
+  if (!(short_ray_factor >= 0 && short_ray_factor <= 1)) {
+    return absl::InvalidArgumentError("LikelihoodOptions.short_ray_factor must be in [0, 1]");
+  }
+  if (heading_samples < 1 || heading_samples > 8) {
+    return absl::InvalidArgumentError("LikelihoodOptions.heading_samples must be in [1, 8]");
+  }
+  if (!(z_hit >= 0 && z_short >= 0 && z_rand > 0)) {
+    return absl::InvalidArgumentError(
+        "LikelihoodOptions.z_hit, z_short must be >= 0 and z_rand > 0");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
+                               const LikelihoodOptions& options, LikelihoodVolume* out,
+                               ThreadPool* pool) {
+  auto prepared = Prepare(table, rays, options);
+  if (!prepared.ok()) return prepared.status();
+  const int num_o = table.num_headings();
+  const int64_t n = table.num_cells();
+  out->width = table.width();
+  out->height = table.height();
+  out->num_headings = num_o;
+  out->log_likelihood.resize(static_cast<size_t>(n) * num_o);
+
+  const bool f3loc = options.mode == MatchMode::kF3Loc;
+  // F3Loc: -sum |e| (m) / T; general: -scale * sum w rho (m), weights sum to 1.
+  const float scale = static_cast<float>(
+      (f3loc ? 1.0 / options.f3loc_temperature : options.scale) * RayTable::kMetresPerUnit);
+  const CostParams params{f3loc ? RobustCost::kL1 : options.cost,
+                          static_cast<float>(options.truncation_m * 1000.0),
+                          static_cast<float>(options.short_ray_factor)};
+  const bool use_lut = !f3loc && options.cost == RobustCost::kBeamMixture;
+  const uint8_t* free = table.free_mask().data();
+
+  const int64_t num_tiles = (n + kTile - 1) / kTile;
+  std::mutex best_mu;
+  float best = kNegInf;
+  int64_t best_index = -1;
+  const int samples = f3loc ? 1 : options.heading_samples;
+  ParallelFor(pool, num_tiles, 1, [&](int64_t t_begin, int64_t t_end) {
+    std::vector<float> acc(kTile), best_acc(kTile);
+    float local_best = kNegInf;
+    int64_t local_index = -1;
+    for (int64_t t = t_begin; t < t_end; ++t) {
+      const int64_t c0 = t * kTile;
+      const int len = static_cast<int>(std::min<int64_t>(kTile, n - c0));
+      const bool any_free = std::any_of(free + c0, free + c0 + len, [](uint8_t f) { return f; });
+      for (int o = 0; o < num_o; ++o) {
+        float* dst = out->log_likelihood.data() + static_cast<size_t>(o) * n + c0;
+        if (!any_free) {
+          std::fill(dst, dst + len, kNegInf);
+          continue;
+        }
+        for (int sub = 0; sub < samples; ++sub) {
+          const double sub_offset = samples == 1 ? 0.0 : (sub + 0.5) / samples - 0.5;
+          float* target = sub == 0 ? best_acc.data() : acc.data();
+          std::fill(target, target + len, 0.0f);
+          for (const PreparedRay& r : *prepared) {
+            int bin = r.bin_offset;
+            float frac = r.frac;
+            if (samples > 1) {
+              const double off = r.offset + sub_offset;
+              bin = static_cast<int>(std::floor(off));
+              frac = static_cast<float>(off - bin);
+            }
+            const int oa = ((o + bin) % num_o + num_o) % num_o;
+            const int ob = (oa + 1) % num_o;
+            const uint16_t* a = table.raw(oa) + c0;
+            const uint16_t* b = table.raw(ob) + c0;
+            if (use_lut) {
+              AccumulateRayLut(a, b, len, frac, r.weight, r.lut.data(), target);
+            } else {
+              AccumulateRay(a, b, len, frac, r.range_mm, r.weight, params, target);
+            }
+          }
+          if (sub > 0) MinInto(acc.data(), len, best_acc.data());
+        }
+        const float m = Finish(best_acc.data(), free + c0, len, scale, dst);
+        if (m > local_best) {
+          local_best = m;
+          local_index = static_cast<int64_t>(o) * n + c0 +
+                        (std::max_element(dst, dst + len) - dst);
+        }
+      }
+    }
+    std::lock_guard<std::mutex> lock(best_mu);
+    // Ties go to the smallest flat index, whichever thread found them.
+    if (local_best > best || (local_best == best && local_index >= 0 &&
+                              (best_index < 0 || local_index < best_index))) {
+      best = local_best;
+      best_index = local_index;
+    }
+  });
+  out->max_log_likelihood = best;
+  out->argmax = best_index;
+  return absl::OkStatus();
+}
+
+namespace {
+
+// Shared body of both PoseLogLikelihood overloads: 'predict(bearing)'
+// returns the predicted range of a ray.
+template <typename Predict>
+double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options,
+                             double max_range, Predict predict) {
+  const bool f3loc = options.mode == MatchMode::kF3Loc;
+  const CostParams params{f3loc ? RobustCost::kL1 : options.cost,
+                          static_cast<float>(options.truncation_m),
+                          static_cast<float>(options.short_ray_factor)};
+  double acc = 0, weight_sum = 0;
+  for (size_t k = 0; k < rays.size(); ++k) {
+    if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+    const double w = f3loc ? 1.0 : rays.weight(k);
+    const double observed = std::min(rays.ranges[k], max_range);
+    const double predicted = predict(rays.bearings[k]);
+    const double rho = (!f3loc && options.cost == RobustCost::kBeamMixture)
+                           ? BeamRhoMetres(options, observed, predicted, max_range)
+                           : Rho(params, static_cast<float>(observed - predicted));
+    acc += w * rho;
+    weight_sum += w;
+  }
+  if (weight_sum == 0) return 0.0;
+  return f3loc ? -acc / options.f3loc_temperature : -options.scale * acc / weight_sum;
+}
+
+}  // namespace
+
+double PoseLogLikelihood(const RayTable& table, const Rays& rays, const LikelihoodOptions& options,
+                         const Pose2& map_pose) {
+  return PoseLogLikelihoodImpl(rays, options, table.options().max_range_m, [&](double bearing) {
+    return table.Interpolate(map_pose.translation(), map_pose.yaw + bearing);
+  });
+}
+
+double PoseLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
+                         const LikelihoodOptions& options, const Pose2& map_pose) {
+  return PoseLogLikelihoodImpl(rays, options, max_range_m, [&](double bearing) {
+    return caster.Cast(map_pose.translation(), map_pose.yaw + bearing, max_range_m);
+  });
+}
+
+Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,
+                 const LikelihoodOptions& options, const Pose2& initial,
+                 const RefineOptions& refine) {
+  auto score = [&](const Pose2& p) {
+    double s = PoseLogLikelihood(caster, max_range_m, rays, options, p);
+    if (refine.prior_sigma_m > 0) {
+      const double dx = p.x - initial.x, dy = p.y - initial.y;
+      s -= 0.5 * (dx * dx + dy * dy) / (refine.prior_sigma_m * refine.prior_sigma_m);
+    }
+    if (refine.prior_sigma_rad > 0) {
+      const double dyaw = WrapAngle(p.yaw - initial.yaw);
+      s -= 0.5 * dyaw * dyaw / (refine.prior_sigma_rad * refine.prior_sigma_rad);
+    }
+    return s;
+  };
+  Pose2 best = initial;
+  double best_score = score(best);
+  double rm = refine.radius_m, ra = refine.radius_rad;
+  const int steps = std::max(1, refine.steps);
+  for (int level = 0; level < std::max(1, refine.levels); ++level) {
+    const double dm = rm / steps, da = ra / steps;
+    const Pose2 centre = best;
+    for (int i = -steps; i <= steps; ++i) {
+      for (int j = -steps; j <= steps; ++j) {
+        for (int k = -steps; k <= steps; ++k) {
+          const Pose2 p{centre.x + i * dm, centre.y + j * dm, WrapAngle(centre.yaw + k * da)};
+          const double s = score(p);
+          if (s > best_score) {
+            best_score = s;
+            best = p;
+          }
+        }
+      }
+    }
+    rm *= 0.5;
+    ra *= 0.5;
+  }
+  return best;
+}
+
+}  // namespace floc::core

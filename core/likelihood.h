@@ -1,0 +1,108 @@
+// Full-map matching: the log-likelihood of a ray observation at every
+// (cell, heading) of a RayTable.
+//
+// For a candidate pose (cell centre, heading theta_o) the predicted range of a
+// ray with bearing b is the table's distance along theta_o + b, linearly
+// interpolated between the two nearest heading bins, so any bearings and any
+// number of headings O work. Modes:
+//  * kF3Loc reproduces F3Loc's localize(): 11 rays 2 pi / O apart, plain L1,
+//    log L = -sum_k |d - r_k| / 40 (rays flipped into CCW order are what floc's
+//    bearings already are). Requires bearings at exact bin offsets.
+//  * kGeneral: log L = -scale * sum_k w_k rho(e_k) / sum_k w_k with
+//    e_k = observed - predicted (metres) and a robust rho (see RobustCost).
+//    Dividing by the weight sum keeps the sharpness independent of how many
+//    (correlated) rays a source produces: 40 or 160.
+// Frames: map frame of the table (metres, radians CCW from +x).
+// Thread-safety: functions are reentrant; concurrent calls are safe.
+#ifndef FLOC_CORE_LIKELIHOOD_H_
+#define FLOC_CORE_LIKELIHOOD_H_
+
+#include <cstdint>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/observation.h"
+#include "core/ray_caster.h"
+#include "core/raymap.h"
+
+namespace floc::core {
+
+enum class MatchMode { kF3Loc, kGeneral };
+
+enum class RobustCost {
+  kL1,            // rho(e) = |e|
+  kTruncatedL1,   // rho(e) = min(|e|, truncation_m)
+  // Rays that come back SHORT (e < 0: furniture in front of the wall) cost
+  // short_ray_factor * |e|; long rays cost |e|; both capped at truncation_m.
+  kAsymmetric,
+  // AMCL's beam model: p(e) = z_hit N(e; 0, sigma_hit) + z_short lambda
+  // exp(-lambda r) [r < predicted] + z_rand / max_range; rho = -log p,
+  // shifted so that rho(0) = 0.
+  kBeamMixture,
+};
+
+struct LikelihoodOptions {
+  MatchMode mode = MatchMode::kGeneral;
+  RobustCost cost = RobustCost::kAsymmetric;
+  double scale = 12.0;            // 1/m; kGeneral sharpness (log L per metre of mean cost)
+  double f3loc_temperature = 40;  // kF3Loc: log L = -cost / temperature
+  double truncation_m = 1.5;
+  double short_ray_factor = 0.3;
+  double sigma_hit_m = 0.15;
+  double z_hit = 0.7, z_short = 0.2, z_rand = 0.1, lambda_short = 0.5;
+  // kGeneral: each heading bin scores the best of this many headings spread
+  // evenly within it (offsets (j + 0.5) / n - 0.5 bins), so a camera whose
+  // yaw falls between bin centres is not out-scored by a wrong position that
+  // happens to compensate (1 = bin centres only; costs n times the work).
+  int heading_samples = 3;
+  absl::Status Validate() const;
+};
+
+// Log-likelihoods laid out like the table: values[o * num_cells + cy * W + cx].
+// Cells outside free space hold -infinity.
+struct LikelihoodVolume {
+  int width = 0, height = 0, num_headings = 0;
+  std::vector<float> log_likelihood;
+  float max_log_likelihood = 0;  // over free cells
+  int64_t argmax = -1;           // flat index of the maximum
+  int64_t num_cells() const { return static_cast<int64_t>(width) * height; }
+};
+
+// Computes the volume into 'out' (reusing its storage). Returns
+// InvalidArgument for bad rays or options, or for kF3Loc with bearings that
+// are not whole bins apart. Ranges beyond the table's max range are clipped.
+absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
+                               const LikelihoodOptions& options, LikelihoodVolume* out,
+                               ThreadPool* pool = nullptr);
+
+// The log-likelihood of one continuous pose (map frame), using trilinear
+// interpolation of the table. Equals the volume's value at cell centres and
+// bin headings; between bins the interpolation blurs wall corners, so
+// refinement uses the exact version below.
+double PoseLogLikelihood(const RayTable& table, const Rays& rays,
+                         const LikelihoodOptions& options, const Pose2& map_pose);
+
+// The same with exact ray casts from the continuous pose (ranges clipped at
+// 'max_range_m' like the table's).
+double PoseLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
+                         const LikelihoodOptions& options, const Pose2& map_pose);
+
+// Continuous refinement of a pose (map frame) by a coarse-to-fine search of
+// the exact PoseLogLikelihood around 'initial' within +-'radius_m' and
+// +-'radius_rad', plus an optional Gaussian prior around 'initial' (sigma_m,
+// sigma_rad; zero disables). Returns the best pose found.
+struct RefineOptions {
+  double radius_m = 0.1;
+  double radius_rad = 0.0873;
+  int levels = 5;
+  int steps = 2;  // samples per axis and side at each level
+  double prior_sigma_m = 0.0;
+  double prior_sigma_rad = 0.0;
+};
+Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,
+                 const LikelihoodOptions& options, const Pose2& initial,
+                 const RefineOptions& refine = {});
+
+}  // namespace floc::core
+
+#endif  // FLOC_CORE_LIKELIHOOD_H_

@@ -1,0 +1,204 @@
+#include "core/likelihood.h"
+
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "core/parallel.h"
+#include "core/testing/matchers.h"
+#include "core/testing/test_maps.h"
+
+namespace floc::core {
+namespace {
+
+using ::floc::core::testing::IsOk;
+using ::floc::core::testing::PoseNear;
+using ::floc::core::testing::StatusIs;
+
+class LikelihoodTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    map_ = std::make_unique<Floorplan>(testing::MakeMultiRoom(0.05));
+    table_ = std::make_unique<RayTable>(*RayTable::Build(*map_, {}, &pool_));
+  }
+  // Exact rays from a continuous map-frame pose.
+  Rays OracleRays(const Pose2& pose, const std::vector<double>& bearings) const {
+    Rays r;
+    r.bearings = bearings;
+    for (double b : bearings) r.ranges.push_back(CastRay(*map_, pose.translation(), pose.yaw + b, 10.0));
+    return r;
+  }
+  ThreadPool pool_{2};
+  std::unique_ptr<Floorplan> map_;
+  std::unique_ptr<RayTable> table_;
+};
+
+TEST_F(LikelihoodTest, F3LocModeMatchesIndependentBruteForce) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> range(0.2, 8.0);
+  Rays rays;
+  rays.bearings = EquiangularBearings(11, table_->heading_step());
+  for (int k = 0; k < 11; ++k) rays.ranges.push_back(range(rng));
+  LikelihoodOptions opt;
+  opt.mode = MatchMode::kF3Loc;
+  LikelihoodVolume vol;
+  ASSERT_THAT(ComputeLikelihood(*table_, rays, opt, &vol, &pool_), IsOk());
+  const int O = table_->num_headings();
+  const int64_t n = table_->num_cells();
+  double worst = 0;
+  for (int cy = 0; cy < table_->height(); cy += 3) {
+    for (int cx = 0; cx < table_->width(); cx += 3) {
+      if (!table_->IsFreeCell(cx, cy)) continue;
+      for (int i = 0; i < O; ++i) {
+        // F3Loc: cost = sum_k |desdf[(i - 5 + k) mod O] - ray_k| on CCW rays.
+        double cost = 0;
+        for (int k = 0; k < 11; ++k) {
+          cost += std::abs(table_->distance(cx, cy, ((i - 5 + k) % O + O) % O) - rays.ranges[k]);
+        }
+        const double expected = -cost / 40.0;
+        const double got = vol.log_likelihood[static_cast<size_t>(i) * n + cy * table_->width() + cx];
+        worst = std::max(worst, std::abs(got - expected));
+      }
+    }
+  }
+  EXPECT_LT(worst, 1e-4);
+  // Non-free cells are impossible.
+  EXPECT_EQ(vol.log_likelihood[0], -std::numeric_limits<float>::infinity());
+}
+
+TEST_F(LikelihoodTest, F3LocModeRejectsOffBinBearings) {
+  Rays rays;
+  rays.bearings = {0.01, 0.2};
+  rays.ranges = {1, 1};
+  LikelihoodOptions opt;
+  opt.mode = MatchMode::kF3Loc;
+  LikelihoodVolume vol;
+  EXPECT_THAT(ComputeLikelihood(*table_, rays, opt, &vol), StatusIs(absl::StatusCode::kInvalidArgument));
+}
+
+TEST_F(LikelihoodTest, GeneralModeAgreesWithPoseLikelihoodAtCellCentres) {
+  const Pose2 truth{3.3, 2.6, 0.7};
+  const Rays rays = OracleRays(truth, EquiangularBearings(17, 0.1));  // off-bin bearings
+  for (RobustCost cost : {RobustCost::kL1, RobustCost::kTruncatedL1, RobustCost::kAsymmetric,
+                          RobustCost::kBeamMixture}) {
+    LikelihoodOptions opt;
+    opt.cost = cost;
+    opt.heading_samples = 1;  // bin centres only, as PoseLogLikelihood evaluates
+    LikelihoodVolume vol;
+    ASSERT_THAT(ComputeLikelihood(*table_, rays, opt, &vol, &pool_), IsOk());
+    const int64_t n = table_->num_cells();
+    for (int cy = 5; cy < table_->height(); cy += 17) {
+      for (int cx = 5; cx < table_->width(); cx += 13) {
+        if (!table_->IsFreeCell(cx, cy)) continue;
+        for (int o = 0; o < table_->num_headings(); o += 5) {
+          const Eigen::Vector2d c = table_->CellCentre(cx, cy);
+          const double expected =
+              PoseLogLikelihood(*table_, rays, opt, {c.x(), c.y(), o * table_->heading_step()});
+          const double got = vol.log_likelihood[o * n + cy * table_->width() + cx];
+          // The beam model's lookup table is 1 cm wide.
+          EXPECT_NEAR(got, expected, cost == RobustCost::kBeamMixture ? 0.02 * opt.scale : 1e-3)
+              << static_cast<int>(cost);
+        }
+      }
+    }
+  }
+}
+
+TEST_F(LikelihoodTest, ExactRaysPeakAtTheTruePose) {
+  const Pose2 truth{2.05, 6.55, 10 * table_->heading_step()};  // a cell centre and a bin
+  for (MatchMode mode : {MatchMode::kF3Loc, MatchMode::kGeneral}) {
+    LikelihoodOptions opt;
+    opt.mode = mode;
+    const Rays rays = OracleRays(truth, EquiangularBearings(11, table_->heading_step()));
+    LikelihoodVolume vol;
+    ASSERT_THAT(ComputeLikelihood(*table_, rays, opt, &vol, &pool_), IsOk());
+    const int64_t n = table_->num_cells();
+    const int o = static_cast<int>(vol.argmax / n);
+    const int c = static_cast<int>(vol.argmax % n);
+    const Eigen::Vector2d p = table_->CellCentre(c % table_->width(), c / table_->width());
+    EXPECT_THAT((Pose2{p.x(), p.y(), o * table_->heading_step()}), PoseNear(truth, 0.01, 0.01));
+  }
+}
+
+TEST_F(LikelihoodTest, HeadingSamplesScoreTheBestHeadingWithinEachBin) {
+  const Rays rays = OracleRays({3.3, 2.6, 0.7}, EquiangularBearings(9, 0.12));
+  LikelihoodOptions one;
+  one.heading_samples = 1;
+  LikelihoodOptions three;
+  three.heading_samples = 3;
+  LikelihoodVolume a, b;
+  ASSERT_THAT(ComputeLikelihood(*table_, rays, one, &a, &pool_), IsOk());
+  ASSERT_THAT(ComputeLikelihood(*table_, rays, three, &b, &pool_), IsOk());
+  const int64_t n = table_->num_cells();
+  const double step = table_->heading_step();
+  int checked = 0;
+  for (int64_t i = 0; i < static_cast<int64_t>(a.log_likelihood.size()); i += 997) {
+    if (!std::isfinite(a.log_likelihood[i])) continue;
+    // Odd sample counts include the bin centre, so the best can only be higher.
+    EXPECT_GE(b.log_likelihood[i], a.log_likelihood[i] - 1e-4);
+    const int o = static_cast<int>(i / n);
+    const int c = static_cast<int>(i % n);
+    const Eigen::Vector2d p = table_->CellCentre(c % table_->width(), c / table_->width());
+    double best = -1e30;
+    for (double off : {-1.0 / 3, 0.0, 1.0 / 3}) {
+      best = std::max(best, PoseLogLikelihood(*table_, rays, one, {p.x(), p.y(), (o + off) * step}));
+    }
+    EXPECT_NEAR(b.log_likelihood[i], best, 1e-3);
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+}
+
+TEST_F(LikelihoodTest, AsymmetricCostForgivesShortRays) {
+  const Pose2 truth{2.05, 6.55, 0.0};
+  Rays rays = OracleRays(truth, EquiangularBearings(11, 0.15));
+  Rays occluded = rays;
+  occluded.ranges[3] *= 0.3;  // furniture in front of the wall
+  occluded.ranges[4] *= 0.4;
+  LikelihoodOptions l1;
+  l1.cost = RobustCost::kL1;
+  LikelihoodOptions asym;
+  asym.cost = RobustCost::kAsymmetric;
+  const double drop_l1 = PoseLogLikelihood(*table_, rays, l1, truth) -
+                         PoseLogLikelihood(*table_, occluded, l1, truth);
+  const double drop_asym = PoseLogLikelihood(*table_, rays, asym, truth) -
+                           PoseLogLikelihood(*table_, occluded, asym, truth);
+  EXPECT_GT(drop_l1, 0);
+  EXPECT_LT(drop_asym, 0.5 * drop_l1);
+}
+
+TEST_F(LikelihoodTest, RefinementRecoversSubCellPose) {
+  const Pose2 truth{3.337, 2.618, 0.4321};
+  const Rays rays = OracleRays(truth, EquiangularBearings(21, 0.08));
+  const Pose2 start{3.35, 2.65, 0.3491};  // the nearest cell centre and bin
+  const RayCaster caster = *RayCaster::Create(*map_);
+  const Pose2 refined = RefinePose(caster, 10.0, rays, {}, start, {0.1, 0.0873, 5, 2});
+  EXPECT_THAT(refined, PoseNear(truth, 0.03, 0.02));
+}
+
+TEST_F(LikelihoodTest, RejectsBadInput) {
+  LikelihoodVolume vol;
+  Rays empty;
+  EXPECT_THAT(ComputeLikelihood(*table_, empty, {}, &vol), StatusIs(absl::StatusCode::kInvalidArgument));
+  Rays ok;
+  ok.bearings = {0.0};
+  ok.ranges = {1.0};
+  LikelihoodOptions bad;
+  bad.scale = -1;
+  EXPECT_THAT(ComputeLikelihood(*table_, ok, bad, &vol), StatusIs(absl::StatusCode::kInvalidArgument));
+  bad = {};
+  bad.z_rand = 0;
+  EXPECT_THAT(ComputeLikelihood(*table_, ok, bad, &vol), StatusIs(absl::StatusCode::kInvalidArgument));
+}
+
+TEST_F(LikelihoodTest, SameResultWithAndWithoutThreads) {
+  const Rays rays = OracleRays({5.0, 2.0, 1.0}, EquiangularBearings(9, 0.12));
+  LikelihoodVolume a, b;
+  ASSERT_THAT(ComputeLikelihood(*table_, rays, {}, &a, nullptr), IsOk());
+  ASSERT_THAT(ComputeLikelihood(*table_, rays, {}, &b, &pool_), IsOk());
+  EXPECT_EQ(a.log_likelihood, b.log_likelihood);
+  EXPECT_EQ(a.argmax, b.argmax);
+}
+
+}  // namespace
+}  // namespace floc::core

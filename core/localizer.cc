@@ -1,0 +1,135 @@
+#include "core/localizer.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "absl/status/status.h"
+
+namespace floc::core {
+namespace {
+
+double MsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+absl::Status LocalizerOptions::Validate() const {
+  if (auto s = likelihood.Validate(); !s.ok()) return s;
+  if (auto s = filter.Validate(); !s.ok()) return s;
+  if (!(refine.radius_m >= 0) || !(refine.radius_rad >= 0) || refine.levels < 1 ||
+      refine.levels > 10 || refine.steps < 1 || refine.steps > 5) {
+    return absl::InvalidArgumentError(
+        "LocalizerOptions.refine needs radius >= 0, levels in [1, 10], steps in [1, 5]");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::unique_ptr<Localizer>> Localizer::Create(
+    std::shared_ptr<const Floorplan> floorplan, std::shared_ptr<const RayTable> table,
+    const LocalizerOptions& options, ThreadPool* pool, std::shared_ptr<const RayCaster> caster) {
+  if (floorplan == nullptr || table == nullptr) {
+    return absl::InvalidArgumentError("Localizer needs a floorplan and a ray table");
+  }
+  if (table->floorplan_hash() != floorplan->content_hash()) {
+    return absl::InvalidArgumentError("ray table was built for another floorplan");
+  }
+  if (auto s = options.Validate(); !s.ok()) return s;
+  if (caster == nullptr) {
+    auto built = RayCaster::Create(*floorplan);
+    if (!built.ok()) return built.status();
+    caster = std::make_shared<const RayCaster>(std::move(*built));
+  }
+  auto loc = std::unique_ptr<Localizer>(new Localizer(std::move(floorplan), std::move(table),
+                                                      std::move(caster), options, pool));
+  auto filter = HistogramFilter::Create(*loc->table_, options.filter, pool);
+  if (!filter.ok()) return filter.status();
+  loc->filter_ = std::move(*filter);
+  return loc;
+}
+
+Localizer::Localizer(std::shared_ptr<const Floorplan> floorplan,
+                     std::shared_ptr<const RayTable> table,
+                     std::shared_ptr<const RayCaster> caster, const LocalizerOptions& options,
+                     ThreadPool* pool)
+    : floorplan_(std::move(floorplan)),
+      table_(std::move(table)),
+      caster_(std::move(caster)),
+      options_(options),
+      pool_(pool) {}
+
+void Localizer::Reset() {
+  filter_->ResetUniform();
+  first_frame_ = true;
+}
+
+void Localizer::ResetToPose(const Pose2& world_pose, double sigma_m, double sigma_rad) {
+  filter_->ResetToPose(floorplan_->WorldToMap(world_pose), sigma_m, sigma_rad);
+  first_frame_ = true;
+}
+
+absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& relative_motion,
+                                                   const Rays& rays) {
+  if (relative_motion.has_value() && !relative_motion->IsFinite()) {
+    return absl::InvalidArgumentError("relative motion must be finite");
+  }
+  if (auto s = rays.Validate(); !s.ok()) return s;
+  LocalizationResult result;
+  auto t0 = std::chrono::steady_clock::now();
+  if (!first_frame_) {
+    if (auto s = filter_->Predict(relative_motion.value_or(Pose2{})); !s.ok()) return s;
+  }
+  result.timings.predict_ms = MsSince(t0);
+
+  t0 = std::chrono::steady_clock::now();
+  if (auto s = ComputeLikelihood(*table_, rays, options_.likelihood, &likelihood_, pool_);
+      !s.ok()) {
+    return s;
+  }
+  result.timings.likelihood_ms = MsSince(t0);
+
+  t0 = std::chrono::steady_clock::now();
+  if (auto s = filter_->Update(likelihood_); !s.ok()) return s;
+  first_frame_ = false;
+  result.timings.update_ms = MsSince(t0);
+
+  t0 = std::chrono::steady_clock::now();
+  PoseEstimate est = filter_->Estimate();
+  if (options_.refine_with_observation) {
+    RefineOptions refine = options_.refine;
+    refine.radius_m = std::max(refine.radius_m, table_->cell_size());
+    refine.radius_rad = std::max(refine.radius_rad, table_->heading_step());
+    // The posterior (not just this frame) constrains the pose: use it as the
+    // refinement's prior, so that an aperture problem (a corridor seen
+    // sideways) does not let one frame drag the estimate along it.
+    if (refine.prior_sigma_m <= 0) {
+      refine.prior_sigma_m = std::max(
+          0.5 * table_->cell_size(),
+          std::sqrt(0.5 * (est.covariance(0, 0) + est.covariance(1, 1))));
+    }
+    if (refine.prior_sigma_rad <= 0) {
+      refine.prior_sigma_rad =
+          std::max(0.5 * table_->heading_step(), std::sqrt(est.covariance(2, 2)));
+    }
+    est.pose = RefinePose(*caster_, table_->options().max_range_m, rays, options_.likelihood,
+                          est.pose, refine);
+    if (!est.modes.empty()) est.modes.front().pose = est.pose;
+  }
+  // Map frame -> world frame.
+  const Pose2& wm = floorplan_->world_from_map();
+  est.pose = floorplan_->MapToWorld(est.pose);
+  est.argmax_pose = floorplan_->MapToWorld(est.argmax_pose);
+  for (PoseMode& m : est.modes) m.pose = floorplan_->MapToWorld(m.pose);
+  if (wm.yaw != 0.0) {
+    Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
+    rot.topLeftCorner<2, 2>() << std::cos(wm.yaw), -std::sin(wm.yaw), std::sin(wm.yaw),
+        std::cos(wm.yaw);
+    est.covariance = rot * est.covariance * rot.transpose();
+  }
+  result.timings.estimate_ms = MsSince(t0);
+  result.estimate = std::move(est);
+  return result;
+}
+
+}  // namespace floc::core

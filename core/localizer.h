@@ -1,0 +1,83 @@
+// Localizer: one session's localization pipeline over a shared floorplan and
+// ray table: rays -> full-map likelihood -> histogram filter -> estimate,
+// with sub-cell refinement against the latest rays.
+//
+// Frames: inputs and outputs here are in the floorplan's WORLD frame (metres,
+// x right, y up, yaw CCW from +x); relative motions are in the body frame of
+// the previous pose (x forward, y left). Internally everything runs in the
+// map frame (see floorplan.h).
+// Thread-safety: not thread-safe; a session serialises its calls. The shared
+// Floorplan and RayTable are immutable and may be shared across sessions.
+#ifndef FLOC_CORE_LOCALIZER_H_
+#define FLOC_CORE_LOCALIZER_H_
+
+#include <memory>
+#include <optional>
+
+#include "absl/status/statusor.h"
+#include "core/filter.h"
+#include "core/floorplan.h"
+#include "core/likelihood.h"
+#include "core/ray_caster.h"
+#include "core/raymap.h"
+
+namespace floc::core {
+
+struct LocalizerOptions {
+  LikelihoodOptions likelihood;
+  FilterOptions filter;
+  bool refine_with_observation = true;
+  RefineOptions refine;
+  absl::Status Validate() const;
+};
+
+struct StageTimings {
+  double likelihood_ms = 0, predict_ms = 0, update_ms = 0, estimate_ms = 0;
+};
+
+struct LocalizationResult {
+  PoseEstimate estimate;  // poses in the WORLD frame (modes too)
+  StageTimings timings;
+};
+
+class Localizer {
+ public:
+  // 'caster' (shared across sessions of a floorplan) is built when null.
+  static absl::StatusOr<std::unique_ptr<Localizer>> Create(
+      std::shared_ptr<const Floorplan> floorplan, std::shared_ptr<const RayTable> table,
+      const LocalizerOptions& options, ThreadPool* pool = nullptr,
+      std::shared_ptr<const RayCaster> caster = nullptr);
+
+  // Restarts from a uniform belief, or around a world-frame hint.
+  void Reset();
+  void ResetToPose(const Pose2& world_pose, double sigma_m, double sigma_rad);
+
+  // One frame: 'relative_motion' since the previous frame (ignored for the
+  // first frame after a reset; nullopt = no odometry, only the noise floor of
+  // the motion model is applied) then the observation update.
+  absl::StatusOr<LocalizationResult> Step(const std::optional<Pose2>& relative_motion,
+                                          const Rays& rays);
+
+  const HistogramFilter& filter() const { return *filter_; }
+  const Floorplan& floorplan() const { return *floorplan_; }
+  const RayTable& table() const { return *table_; }
+  const LikelihoodVolume& last_likelihood() const { return likelihood_; }
+
+ private:
+  Localizer(std::shared_ptr<const Floorplan> floorplan, std::shared_ptr<const RayTable> table,
+            std::shared_ptr<const RayCaster> caster, const LocalizerOptions& options,
+            ThreadPool* pool);
+
+  std::shared_ptr<const Floorplan> floorplan_;
+  std::shared_ptr<const RayTable> table_;
+  std::shared_ptr<const RayCaster> caster_;
+  const LocalizerOptions options_;
+  ThreadPool* const pool_;
+  std::unique_ptr<HistogramFilter> filter_;
+  LikelihoodVolume likelihood_;
+  bool first_frame_ = true;
+};
+
+}  // namespace floc::core
+
+#endif  // FLOC_CORE_LOCALIZER_H_

@@ -1,0 +1,111 @@
+// Why sphere tracing: F3Loc casts every ray pixel by pixel (hours for a
+// 50 m map). Here a ray advances by the clearance the EDT guarantees,
+// EDT - sqrt(2) pixels (the start point and the nearest occupied square can
+// each be sqrt(2)/2 from their pixel centres), so open space costs a handful
+// of steps; within ~2.4 pixels of a wall it switches to Amanatides-Woo
+// traversal, which finds exactly the pixel a brute-force caster finds.
+#include "core/ray_caster.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <opencv2/imgproc.hpp>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+
+namespace floc::core {
+
+absl::StatusOr<RayCaster> RayCaster::Create(const Floorplan& floorplan) {
+  RayCaster c;
+  c.width_ = floorplan.width();
+  c.height_ = floorplan.height();
+  c.resolution_ = floorplan.resolution();
+  c.occupied_.resize(static_cast<size_t>(c.width_) * c.height_);
+  // Padded binary image: 0 = occupied or border, 255 = passable.
+  cv::Mat passable(c.height_ + 2, c.width_ + 2, CV_8U, cv::Scalar(0));
+  for (int iy = 0; iy < c.height_; ++iy) {
+    uint8_t* row = passable.ptr<uint8_t>(iy + 1);
+    for (int ix = 0; ix < c.width_; ++ix) {
+      const bool occ = floorplan.at(ix, iy) == Occupancy::kOccupied;
+      c.occupied_[static_cast<size_t>(iy) * c.width_ + ix] = occ;
+      row[ix + 1] = occ ? 0 : 255;
+    }
+  }
+  try {
+    cv::distanceTransform(passable, c.edt_, cv::DIST_L2, cv::DIST_MASK_PRECISE, CV_32F);
+  } catch (const cv::Exception& e) {
+    return absl::InternalError(absl::StrCat("distance transform failed: ", e.what()));
+  }
+  return c;
+}
+
+double RayCaster::Traverse(double px, double py, double dx, double dy, double t_limit,
+                           int max_cells, double* resume_t) const {
+  int ix = static_cast<int>(std::floor(px));
+  int iy = static_cast<int>(std::floor(py));
+  if (Occupied(ix, iy)) return 0.0;
+  const int step_x = dx > 0 ? 1 : -1;
+  const int step_y = dy > 0 ? 1 : -1;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double t_delta_x = dx != 0 ? std::abs(1.0 / dx) : kInf;
+  const double t_delta_y = dy != 0 ? std::abs(1.0 / dy) : kInf;
+  double t_max_x = dx > 0 ? (ix + 1 - px) * t_delta_x : dx < 0 ? (px - ix) * t_delta_x : kInf;
+  double t_max_y = dy > 0 ? (iy + 1 - py) * t_delta_y : dy < 0 ? (py - iy) * t_delta_y : kInf;
+  for (int visited = 0; visited < max_cells; ++visited) {
+    double t;
+    if (dx != 0 && dy != 0 && std::abs(t_max_x - t_max_y) <= 1e-9 * (1.0 + t_max_x)) {
+      // Through a pixel corner: touching either side pixel counts as a hit,
+      // so rays cannot leak through walls whose pixels meet diagonally.
+      t = t_max_x;
+      if (t > t_limit) return t_limit;
+      if (Occupied(ix + step_x, iy) || Occupied(ix, iy + step_y)) return t;
+      ix += step_x;
+      iy += step_y;
+      t_max_x += t_delta_x;
+      t_max_y += t_delta_y;
+    } else if (t_max_x < t_max_y) {
+      t = t_max_x;
+      ix += step_x;
+      t_max_x += t_delta_x;
+    } else {
+      t = t_max_y;
+      iy += step_y;
+      t_max_y += t_delta_y;
+    }
+    if (t > t_limit) return t_limit;
+    if (Occupied(ix, iy)) return t;
+    if (resume_t != nullptr) *resume_t = t;
+  }
+  return -1.0;  // budget exhausted; resume from *resume_t
+}
+
+double RayCaster::Cast(const Eigen::Vector2d& p, double heading, double max_range_m) const {
+  constexpr double kMargin = 1.41421356237309515;
+  const double px = p.x() / resolution_, py = p.y() / resolution_;
+  // Snap cos/sin of axis headings (cos(3 pi / 2) = -1.8e-16) to exact zeros.
+  const double dx = std::abs(std::cos(heading)) < 1e-12 ? 0.0 : std::cos(heading);
+  const double dy = std::abs(std::sin(heading)) < 1e-12 ? 0.0 : std::sin(heading);
+  const double max_t = max_range_m / resolution_;
+  double t = 0.0;
+  while (t < max_t) {
+    const double qx = px + t * dx, qy = py + t * dy;
+    const int ix = static_cast<int>(std::floor(qx)), iy = static_cast<int>(std::floor(qy));
+    if (ix < 0 || iy < 0 || ix >= width_ || iy >= height_) return t * resolution_;
+    const double clearance = edt_.at<float>(iy + 1, ix + 1) - kMargin;
+    if (clearance >= 1.0) {
+      t += clearance;
+      continue;
+    }
+    // Four pixels after the start lie at least (4 - 2) / sqrt(2) pixels
+    // along the ray, so each round of exact traversal makes progress.
+    double resume = 0.0;
+    const double hit = Traverse(qx, qy, dx, dy, max_t - t, /*max_cells=*/4, &resume);
+    if (hit >= 0.0) return std::min(max_t, t + hit) * resolution_;
+    t += resume;
+  }
+  return max_range_m;
+}
+
+}  // namespace floc::core

@@ -1,0 +1,51 @@
+// Fast exact ray casting on a floorplan: sphere tracing over a Euclidean
+// distance transform, finished by pixel traversal (see ray_caster.cc).
+//
+// Frames: map frame of the floorplan (metres, x right, y up, yaw CCW from
+// +x). A ray's distance is where it enters its first occupied pixel; the map
+// border counts as a wall; unknown pixels are passable.
+// Thread-safety: immutable after construction; Cast is safe to call
+// concurrently.
+#ifndef FLOC_CORE_RAY_CASTER_H_
+#define FLOC_CORE_RAY_CASTER_H_
+
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+
+#include "absl/status/statusor.h"
+#include "core/floorplan.h"
+
+namespace floc::core {
+
+class RayCaster {
+ public:
+  static absl::StatusOr<RayCaster> Create(const Floorplan& floorplan);
+
+  // Distance in metres from map-frame point 'p' along yaw 'heading' to the
+  // first occupied pixel, at most 'max_range_m'. Same result as CastRay.
+  double Cast(const Eigen::Vector2d& p, double heading, double max_range_m) const;
+
+  double resolution() const { return resolution_; }
+  size_t memory_bytes() const { return occupied_.size() + edt_.total() * sizeof(float); }
+
+ private:
+  RayCaster() = default;
+  bool Occupied(int ix, int iy) const {
+    return ix < 0 || iy < 0 || ix >= width_ || iy >= height_ ||
+           occupied_[static_cast<size_t>(iy) * width_ + ix] != 0;
+  }
+  // Exact traversal for at most 'max_cells' pixels; see ray_caster.cc.
+  double Traverse(double px, double py, double dx, double dy, double t_limit, int max_cells,
+                  double* resume_t) const;
+
+  int width_ = 0, height_ = 0;
+  double resolution_ = 0;
+  std::vector<uint8_t> occupied_;
+  cv::Mat edt_;  // CV_32F, (height + 2) x (width + 2), pixels to the nearest wall centre
+};
+
+}  // namespace floc::core
+
+#endif  // FLOC_CORE_RAY_CASTER_H_

@@ -1,0 +1,49 @@
+// The learned observation model's seam: RGB frames -> rays.
+//
+// Implementations (the FLoc encoder with its mono / multi-view / fusion heads,
+// loaded from models/) plug in here; the server only sees this interface, so
+// adding a model touches no server code.
+// Frames: see observation.h (bearings CCW from the optical axis, image left +)
+// and gravity.h (gravity in the camera frame, pointing down).
+// Thread-safety: implementations must be safe for concurrent EncodeFrame
+// calls (e.g. one inference context per thread).
+#ifndef FLOC_CORE_RAY_ENCODER_H_
+#define FLOC_CORE_RAY_ENCODER_H_
+
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+#include <opencv2/core/mat.hpp>
+
+#include "absl/status/statusor.h"
+#include "core/geometry.h"
+#include "core/observation.h"
+
+namespace floc::core {
+
+struct EncoderFrame {
+  cv::Mat rgb;  // CV_8UC3, RGB order, as decoded
+  PinholeIntrinsics intrinsics;
+  Eigen::Vector3d gravity{0, 1, 0};
+  // Relative pose of this frame to the previous one (gravity-aligned, planar),
+  // for multi-frame models that keep a window of past frames.
+  Pose2 relative_motion;
+};
+
+class RayEncoderInterface {
+ public:
+  virtual ~RayEncoderInterface() = default;
+  // Rays for one frame (multi-frame models may use earlier frames they kept).
+  virtual absl::StatusOr<Rays> EncodeFrame(const EncoderFrame& frame) = 0;
+  // Identifies the weights, reported with every estimate.
+  virtual std::string version() const = 0;
+};
+
+// Loads an encoder from a model directory. Until floc ships trained weights
+// this returns FailedPrecondition naming what is missing.
+absl::StatusOr<std::unique_ptr<RayEncoderInterface>> LoadRayEncoder(const std::string& model_dir);
+
+}  // namespace floc::core
+
+#endif  // FLOC_CORE_RAY_ENCODER_H_

@@ -1,0 +1,117 @@
+// Ray tables (F3Loc's "DESDF"): for every cell of a regular grid laid over a
+// floorplan and every one of O equally spaced headings, the distance from the
+// cell centre to the first occupied map pixel along that heading.
+//
+// Frames: map frame of the Floorplan (metres, x right, y up). Cell (cx, cy)
+// has its centre at ((cx + 0.5) * cell_size, (cy + 0.5) * cell_size); heading
+// o points at yaw o * 2 pi / O, CCW from +x. Distances are in metres, clipped
+// at max_range_m, stored as uint16 millimetres (so max_range_m <= 65 m).
+//
+// Layout: heading-major, distances_[o][cy][cx], so that the matcher streams
+// contiguous cells for each heading.
+//
+// Thread-safety: immutable after construction; safe for concurrent reads.
+#ifndef FLOC_CORE_RAYMAP_H_
+#define FLOC_CORE_RAYMAP_H_
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/floorplan.h"
+
+namespace floc::core {
+
+class ThreadPool;
+
+struct RayTableOptions {
+  double cell_size_m = 0.1;  // > 0, and >= the floorplan resolution
+  int num_headings = 36;     // >= 4
+  double max_range_m = 10.0; // (0, 65]
+  // A cell is a candidate pose when the map pixel under its centre is free.
+  absl::Status Validate() const;
+};
+
+class RayTable {
+ public:
+  static constexpr double kMetresPerUnit = 0.001;  // storage unit: millimetres
+
+  // Builds the table. Work is split over 'pool' when given (else the calling
+  // thread). Exact against pixel-traversal ray casting: the distance is where
+  // the ray from the cell centre enters its first occupied pixel.
+  static absl::StatusOr<RayTable> Build(const Floorplan& floorplan,
+                                        const RayTableOptions& options,
+                                        ThreadPool* pool = nullptr);
+
+  const RayTableOptions& options() const { return options_; }
+  int width() const { return width_; }    // cells along x
+  int height() const { return height_; }  // cells along y
+  int num_headings() const { return options_.num_headings; }
+  double cell_size() const { return options_.cell_size_m; }
+  int64_t num_cells() const { return static_cast<int64_t>(width_) * height_; }
+  double heading_step() const;  // radians per heading bin
+  // The floorplan content hash this table was built from.
+  const std::string& floorplan_hash() const { return floorplan_hash_; }
+
+  // Distance in metres from cell (cx, cy) along heading bin o.
+  double distance(int cx, int cy, int o) const {
+    return raw(o)[static_cast<size_t>(cy) * width_ + cx] * kMetresPerUnit;
+  }
+  // Contiguous row-major cells for heading o, in storage units (mm).
+  const uint16_t* raw(int o) const { return distances_.data() + static_cast<size_t>(o) * num_cells(); }
+  // 1 where the cell is a candidate pose (free space), row-major.
+  const std::vector<uint8_t>& free_mask() const { return free_; }
+  int64_t num_free_cells() const { return num_free_; }
+  bool IsFreeCell(int cx, int cy) const { return free_[static_cast<size_t>(cy) * width_ + cx] != 0; }
+  // Map-frame centre of cell (cx, cy).
+  Eigen::Vector2d CellCentre(int cx, int cy) const {
+    return {(cx + 0.5) * options_.cell_size_m, (cy + 0.5) * options_.cell_size_m};
+  }
+  size_t memory_bytes() const { return distances_.size() * sizeof(uint16_t) + free_.size(); }
+
+  // Continuous lookup: distance at map-frame point 'p' along yaw 'heading',
+  // trilinear in (x, y, heading). Points outside the grid clamp to the border.
+  double Interpolate(const Eigen::Vector2d& p, double heading) const;
+
+  // Serialisation to a versioned, checksummed file. The file records the
+  // floorplan hash and options; Load rejects (DataLoss / FailedPrecondition)
+  // a corrupt file or one built for another floorplan or other options.
+  absl::Status Save(const std::string& path) const;  // atomic (temp + rename)
+  static absl::StatusOr<RayTable> Load(const std::string& path,
+                                       const std::string& expected_floorplan_hash,
+                                       const RayTableOptions& expected_options);
+
+  // Loads from 'cache_dir' when a valid cache file exists, otherwise builds
+  // and saves it. 'rebuilt' (optional) reports whether a build happened.
+  static absl::StatusOr<RayTable> LoadOrBuild(const Floorplan& floorplan,
+                                              const RayTableOptions& options,
+                                              const std::string& cache_dir,
+                                              ThreadPool* pool = nullptr,
+                                              bool* rebuilt = nullptr);
+  // The cache file name for a floorplan and options (content-addressed).
+  static std::string CacheFileName(const std::string& floorplan_hash,
+                                   const RayTableOptions& options);
+
+ private:
+  RayTable() = default;
+
+  RayTableOptions options_;
+  int width_ = 0;
+  int height_ = 0;
+  int64_t num_free_ = 0;
+  std::string floorplan_hash_;
+  std::vector<uint16_t> distances_;
+  std::vector<uint8_t> free_;
+};
+
+// Reference ray caster: walks map pixels (Amanatides-Woo) from map-frame point
+// 'p' along yaw 'heading' and returns the distance in metres to where the ray
+// enters the first occupied pixel, or 'max_range_m' if none is closer. Used by
+// tests, the renderer's checks and refinement; O(range / resolution).
+double CastRay(const Floorplan& floorplan, const Eigen::Vector2d& p, double heading,
+               double max_range_m);
+
+}  // namespace floc::core
+
+#endif  // FLOC_CORE_RAYMAP_H_

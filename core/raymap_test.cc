@@ -1,0 +1,203 @@
+#include "core/raymap.h"
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "core/file_util.h"
+#include "core/parallel.h"
+#include "core/testing/matchers.h"
+#include "core/testing/test_maps.h"
+
+namespace floc::core {
+namespace {
+
+using ::floc::core::testing::IsOk;
+using ::floc::core::testing::StatusIs;
+
+// Independent brute-force reference: march in steps of 1/20 pixel and report
+// the first sample inside an occupied pixel. Agrees with exact traversal to
+// within the step, so the table must match it to within one map pixel.
+double MarchRay(const Floorplan& map, Eigen::Vector2d p, double heading, double max_range) {
+  const double step = map.resolution() / 20.0;
+  const Eigen::Vector2d d(std::cos(heading), std::sin(heading));
+  for (double t = 0; t < max_range; t += step) {
+    const Eigen::Vector2d q = p + t * d;
+    if (map.IsOccupied(static_cast<int>(std::floor(q.x() / map.resolution())),
+                       static_cast<int>(std::floor(q.y() / map.resolution())))) {
+      return t;
+    }
+  }
+  return max_range;
+}
+
+struct BruteForceCase {
+  double res;
+  double cell;
+  int headings;
+};
+
+class RayTableBruteForceTest : public ::testing::TestWithParam<BruteForceCase> {};
+
+TEST_P(RayTableBruteForceTest, MatchesBruteForceWithinOnePixel) {
+  const BruteForceCase c = GetParam();
+  const Floorplan map = testing::MakeRandomBoxes(6.0, c.res, 12, /*seed=*/42);
+  RayTableOptions opt;
+  opt.cell_size_m = c.cell;
+  opt.num_headings = c.headings;
+  opt.max_range_m = 5.0;
+  ThreadPool pool(2);
+  auto table = RayTable::Build(map, opt, &pool);
+  ASSERT_THAT(table, IsOk());
+  EXPECT_EQ(table->floorplan_hash(), map.content_hash());
+  int checked = 0, exact = 0, far_from_marching = 0;
+  for (int cy = 0; cy < table->height(); ++cy) {
+    for (int cx = 0; cx < table->width(); ++cx) {
+      if (!table->IsFreeCell(cx, cy)) continue;
+      for (int o = 0; o < table->num_headings(); ++o) {
+        const double yaw = o * table->heading_step();
+        const double expected = CastRay(map, table->CellCentre(cx, cy), yaw, opt.max_range_m);
+        const double got = table->distance(cx, cy, o);
+        // Exact traversal, up to the millimetre storage rounding.
+        EXPECT_NEAR(got, expected, 0.0005 + 1e-9) << "cell " << cx << "," << cy << " o " << o;
+        exact += std::abs(got - expected) <= 0.0005 + 1e-9;
+        const double marched = MarchRay(map, table->CellCentre(cx, cy), yaw, opt.max_range_m);
+        far_from_marching += std::abs(got - marched) > c.res + 1e-9;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 1000);
+  EXPECT_EQ(exact, checked);
+  // Marching only differs for rays through a pixel corner where two occupied
+  // pixels meet diagonally (traversal counts the touch as a hit, marching
+  // samples slip past); such grazing rays are rare.
+  EXPECT_LE(far_from_marching, checked / 200) << "rays more than a pixel from marching";
+}
+
+INSTANTIATE_TEST_SUITE_P(Resolutions, RayTableBruteForceTest,
+                         ::testing::Values(BruteForceCase{0.05, 0.1, 36},
+                                           BruteForceCase{0.02, 0.1, 36},
+                                           BruteForceCase{0.05, 0.2, 7},
+                                           BruteForceCase{0.05, 0.1, 72}));
+
+TEST(RayTableTest, KnownDistancesInARoom) {
+  // 6 x 4 m free inside 0.1 m walls; the cell at (1.05, 2.05) sees the left
+  // wall's inner face (x = 0.1) 0.95 m away, the right one (x = 6.1) 5.05 m.
+  const Floorplan room = testing::MakeSingleRoom(6.0, 4.0, 0.01);
+  RayTableOptions opt;
+  auto table = RayTable::Build(room, opt);
+  ASSERT_THAT(table, IsOk());
+  EXPECT_NEAR(table->distance(10, 20, 18), 0.95, 0.011);  // heading 180 deg
+  EXPECT_NEAR(table->distance(10, 20, 0), 5.05, 0.011);   // heading 0 (pillar is elsewhere)
+  EXPECT_NEAR(table->distance(10, 20, 9), 2.05, 0.011);   // heading 90 deg: top wall at 4.1
+  EXPECT_FALSE(table->IsFreeCell(0, 0));                  // inside the wall
+  EXPECT_TRUE(table->IsFreeCell(10, 20));
+}
+
+TEST(RayTableTest, ClipsAtMaxRange) {
+  const Floorplan room = testing::MakeSingleRoom(20.0, 3.0, 0.05);
+  RayTableOptions opt;
+  opt.max_range_m = 4.0;
+  auto table = RayTable::Build(room, opt);
+  ASSERT_THAT(table, IsOk());
+  EXPECT_DOUBLE_EQ(table->distance(5, 15, 0), 4.0);
+}
+
+TEST(RayTableTest, RejectsBadOptions) {
+  const Floorplan room = testing::MakeSingleRoom(2.0, 2.0, 0.05);
+  RayTableOptions opt;
+  opt.num_headings = 3;
+  EXPECT_THAT(RayTable::Build(room, opt), StatusIs(absl::StatusCode::kInvalidArgument));
+  opt = {};
+  opt.cell_size_m = 0.0;
+  EXPECT_THAT(RayTable::Build(room, opt), StatusIs(absl::StatusCode::kInvalidArgument));
+  opt = {};
+  opt.cell_size_m = 0.02;  // finer than the map
+  EXPECT_THAT(RayTable::Build(room, opt), StatusIs(absl::StatusCode::kInvalidArgument));
+  opt = {};
+  opt.max_range_m = 100.0;  // beyond uint16 millimetres
+  EXPECT_THAT(RayTable::Build(room, opt), StatusIs(absl::StatusCode::kInvalidArgument));
+}
+
+TEST(RayTableTest, InterpolatesBetweenCellsAndHeadings) {
+  const Floorplan room = testing::MakeSingleRoom(6.0, 4.0, 0.01);
+  auto table = RayTable::Build(room, {});
+  ASSERT_THAT(table, IsOk());
+  // Facing the left wall (x = 0.1) from x = 1.0: 0.9 m, linear along x.
+  EXPECT_NEAR(table->Interpolate({1.0, 2.0}, kPi), 0.9, 0.012);
+  EXPECT_NEAR(table->Interpolate({1.03, 2.0}, kPi), 0.93, 0.012);
+  // Halfway between headings 0 and 10 degrees facing the right wall.
+  const double expected = 5.1 / std::cos(5.0 * kPi / 180.0);
+  EXPECT_NEAR(table->Interpolate({1.0, 2.0}, 5.0 * kPi / 180.0), expected, 0.03);
+}
+
+class RayTableCacheTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("floc_raymap_test_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+TEST_F(RayTableCacheTest, RoundTripAndRebuildOnCorruption) {
+  const Floorplan room = testing::MakeSingleRoom(4.0, 3.0, 0.05);
+  RayTableOptions opt;
+  bool rebuilt = false;
+  auto first = RayTable::LoadOrBuild(room, opt, dir_.string(), nullptr, &rebuilt);
+  ASSERT_THAT(first, IsOk());
+  EXPECT_TRUE(rebuilt);
+  auto second = RayTable::LoadOrBuild(room, opt, dir_.string(), nullptr, &rebuilt);
+  ASSERT_THAT(second, IsOk());
+  EXPECT_FALSE(rebuilt);
+  for (int o = 0; o < opt.num_headings; ++o) {
+    EXPECT_TRUE(std::equal(first->raw(o), first->raw(o) + first->num_cells(), second->raw(o)));
+  }
+  EXPECT_EQ(first->free_mask(), second->free_mask());
+
+  // Flip one byte in the payload: checksum mismatch -> DataLoss, then rebuilt.
+  const std::string path =
+      (dir_ / RayTable::CacheFileName(room.content_hash(), opt)).string();
+  std::string bytes = *ReadFile(path);
+  bytes[bytes.size() / 2] ^= 0x5a;
+  ASSERT_THAT(WriteFileAtomic(path, bytes), IsOk());
+  EXPECT_THAT(RayTable::Load(path, room.content_hash(), opt),
+              StatusIs(absl::StatusCode::kDataLoss));
+  ASSERT_THAT(RayTable::LoadOrBuild(room, opt, dir_.string(), nullptr, &rebuilt), IsOk());
+  EXPECT_TRUE(rebuilt);
+  EXPECT_THAT(RayTable::Load(path, room.content_hash(), opt), IsOk());
+
+  // Truncated file.
+  ASSERT_THAT(WriteFileAtomic(path, bytes.substr(0, 100)), IsOk());
+  EXPECT_THAT(RayTable::Load(path, room.content_hash(), opt),
+              StatusIs(absl::StatusCode::kDataLoss));
+}
+
+TEST_F(RayTableCacheTest, MismatchedFloorplanOrOptionsAreRejected) {
+  const Floorplan room = testing::MakeSingleRoom(4.0, 3.0, 0.05);
+  auto table = RayTable::Build(room, {});
+  ASSERT_THAT(table, IsOk());
+  std::filesystem::create_directories(dir_);
+  const std::string path = (dir_ / "t.bin").string();
+  ASSERT_THAT(table->Save(path), IsOk());
+  RayTableOptions other;
+  other.num_headings = 72;
+  EXPECT_THAT(RayTable::Load(path, room.content_hash(), other),
+              StatusIs(absl::StatusCode::kFailedPrecondition));
+  EXPECT_THAT(RayTable::Load(path, std::string(64, 'a'), {}),
+              StatusIs(absl::StatusCode::kFailedPrecondition));
+  EXPECT_THAT(RayTable::Load((dir_ / "none.bin").string(), room.content_hash(), {}),
+              StatusIs(absl::StatusCode::kNotFound));
+  // Different options give different cache names: both can coexist.
+  EXPECT_NE(RayTable::CacheFileName(room.content_hash(), {}),
+            RayTable::CacheFileName(room.content_hash(), other));
+}
+
+}  // namespace
+}  // namespace floc::core

@@ -1,0 +1,1 @@
+# floc-engine demo (see floc_engine_main.cc)
