@@ -292,8 +292,9 @@ absl::StatusOr<Floorplan> DecodeF3LocMap(const std::string& png_bytes,
   for (int r = 0; r < h; ++r) {
     const uint8_t* row = image->ptr<uint8_t>(r);
     for (int c = 0; c < w; ++c) {
-      // F3Loc: row = +y without a flip, so iy = row.
-      cells[static_cast<size_t>(r) * w + c] = row[c] == 255 ? Occupancy::kFree : Occupancy::kOccupied;
+      // Row 0 is the top (see floorplan.h: F3Loc's frame is mirrored in y).
+      cells[static_cast<size_t>(h - 1 - r) * w + c] =
+          row[c] == 255 ? Occupancy::kFree : Occupancy::kOccupied;
     }
   }
   const Pose2 origin{-0.5 * w * kF3LocMapResolution, -0.5 * h * kF3LocMapResolution, 0.0};
@@ -331,7 +332,7 @@ absl::Status WriteF3LocMap(const Floorplan& floorplan, const std::string& png_pa
   }
   cv::Mat img(floorplan.height(), floorplan.width(), CV_8U);
   for (int iy = 0; iy < floorplan.height(); ++iy) {
-    uint8_t* row = img.ptr<uint8_t>(iy);  // row = +y, no flip
+    uint8_t* row = img.ptr<uint8_t>(floorplan.height() - 1 - iy);  // row 0 = top
     for (int ix = 0; ix < floorplan.width(); ++ix) row[ix] = floorplan.IsFree(ix, iy) ? 255 : 0;
   }
   auto png = EncodePng(img);

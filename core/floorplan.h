@@ -116,12 +116,27 @@ absl::StatusOr<Floorplan> ParseRosMap(const std::string& yaml_text,
                                       const FloorplanLimits& limits = {});
 
 // F3Loc's map.png: 0.01 m per pixel, 255 = free (everything else occupied),
-// world origin at the image centre, image row = +y (no flip).
+// world origin at the image centre.
+//
+// F3Loc's frame is a MIRROR IMAGE of floc's: its poses (x, y, yaw) and the
+// map's rows run along its +y (row = y / 0.01 + H / 2), and its cameras put
+// image column i at heading yaw + a_i with a_i < 0 on the image left, i.e.
+// image left is clockwise. A right-handed frame with left = counter-clockwise
+// (floc's) is obtained by flipping y: floc reads map.png with row 0 as the
+// TOP (largest y) and converts F3Loc poses with WorldFromF3LocPose
+// (x, -y, -yaw); relative motions convert the same way. With these, F3Loc's
+// own formulas hold on its files and floc's bearings hold on floc's frames.
 inline constexpr double kF3LocMapResolution = 0.01;
 absl::StatusOr<Floorplan> LoadF3LocMap(const std::string& png_path,
                                        const FloorplanLimits& limits = {});
 absl::StatusOr<Floorplan> DecodeF3LocMap(const std::string& png_bytes,
                                          const FloorplanLimits& limits = {});
+inline Pose2 WorldFromF3LocPose(const Pose2& f3loc) {
+  return {f3loc.x, -f3loc.y, WrapAngle(-f3loc.yaw)};
+}
+inline Pose2 F3LocFromWorldPose(const Pose2& world) {
+  return {world.x, -world.y, WrapAngle(-world.yaw)};
+}
 
 // Writes a floorplan as ROS map_server YAML + PNG (trinary, negate 0).
 // Both files are written atomically. 'image_file_name' is relative to the YAML.

@@ -127,15 +127,20 @@ TEST(FloorplanTest, RejectsEmptyAndAllOccupied) {
               StatusIs(absl::StatusCode::kInvalidArgument));
 }
 
-TEST(FloorplanTest, F3LocMapHasCentredOriginAndNoFlip) {
+TEST(FloorplanTest, F3LocMapHasCentredOriginAndMirroredY) {
   cv::Mat img(200, 300, CV_8U, cv::Scalar(255));
-  img.row(0).setTo(0);  // row 0 is the smallest y in F3Loc maps
+  img.row(199).setTo(0);  // F3Loc's row 199 is its largest y_f3loc, floc's smallest y
   std::vector<uchar> png;
   cv::imencode(".png", img, png);
   auto map = DecodeF3LocMap(std::string(png.begin(), png.end()));
   ASSERT_THAT(map, IsOk());
   EXPECT_EQ(map->at(10, 0), Occupancy::kOccupied);
   EXPECT_EQ(map->at(10, 199), Occupancy::kFree);
+  // A pose converts by mirroring y, so a point at F3Loc row 199 maps to floc's bottom.
+  const Pose2 w = WorldFromF3LocPose({0.5, 0.995, 0.3});
+  EXPECT_DOUBLE_EQ(w.y, -0.995);
+  EXPECT_DOUBLE_EQ(w.yaw, -0.3);
+  EXPECT_EQ(F3LocFromWorldPose(w).y, 0.995);
   const Pose2 world = map->MapToWorld({1.5, 1.0, 0.0});  // the image centre
   EXPECT_NEAR(world.x, 0.0, 1e-12);
   EXPECT_NEAR(world.y, 0.0, 1e-12);

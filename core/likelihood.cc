@@ -110,10 +110,14 @@ absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Ra
 }
 
 // acc[c] += w * rho(r - ((1 - f) a[c] + f b[c])) for c in [0, n).
-FLOC_HOT_CLONES void AccumulateRay(const uint16_t* __restrict a, const uint16_t* __restrict b,
+FLOC_HOT_CLONES void AccumulateRay(const float* __restrict a, const float* __restrict b,
                                    int n, float frac, float range_mm, float weight,
                                    CostParams params, float* __restrict acc) {
   const float wa = 1.0f - frac;
+  if (frac == 0.0f && params.cost == RobustCost::kL1) {  // F3Loc: whole-bin offsets
+    for (int c = 0; c < n; ++c) acc[c] += weight * std::abs(range_mm - a[c]);
+    return;
+  }
   switch (params.cost) {
     case RobustCost::kL1:
       for (int c = 0; c < n; ++c) {
@@ -135,7 +139,7 @@ FLOC_HOT_CLONES void AccumulateRay(const uint16_t* __restrict a, const uint16_t*
   }
 }
 
-FLOC_HOT_CLONES void AccumulateRayLut(const uint16_t* __restrict a, const uint16_t* __restrict b,
+FLOC_HOT_CLONES void AccumulateRayLut(const float* __restrict a, const float* __restrict b,
                                       int n, float frac, float weight, const float* __restrict lut,
                                       float* __restrict acc) {
   const float wa = 1.0f - frac;
@@ -144,6 +148,11 @@ FLOC_HOT_CLONES void AccumulateRayLut(const uint16_t* __restrict a, const uint16
     const int j = static_cast<int>((wa * a[c] + frac * b[c]) * kInvStep + 0.5f);
     acc[c] += weight * lut[j];
   }
+}
+
+// dst[c] = float(src[c]).
+FLOC_HOT_CLONES void ToFloat(const uint16_t* __restrict src, int n, float* __restrict dst) {
+  for (int c = 0; c < n; ++c) dst[c] = src[c];
 }
 
 // best[c] = min(best[c], acc[c]).
@@ -219,12 +228,20 @@ absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
   const int samples = f3loc ? 1 : options.heading_samples;
   ParallelFor(pool, num_tiles, 1, [&](int64_t t_begin, int64_t t_end) {
     std::vector<float> acc(kTile), best_acc(kTile);
+    // The tile's rows of every heading, converted to float once (they are
+    // read once per ray and sample) and kept in L2.
+    std::vector<float> rows(static_cast<size_t>(num_o) * kTile);
     float local_best = kNegInf;
     int64_t local_index = -1;
     for (int64_t t = t_begin; t < t_end; ++t) {
       const int64_t c0 = t * kTile;
       const int len = static_cast<int>(std::min<int64_t>(kTile, n - c0));
       const bool any_free = std::any_of(free + c0, free + c0 + len, [](uint8_t f) { return f; });
+      if (any_free) {
+        for (int o = 0; o < num_o; ++o) {
+          ToFloat(table.raw(o) + c0, len, rows.data() + static_cast<size_t>(o) * kTile);
+        }
+      }
       for (int o = 0; o < num_o; ++o) {
         float* dst = out->log_likelihood.data() + static_cast<size_t>(o) * n + c0;
         if (!any_free) {
@@ -245,8 +262,8 @@ absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
             }
             const int oa = ((o + bin) % num_o + num_o) % num_o;
             const int ob = (oa + 1) % num_o;
-            const uint16_t* a = table.raw(oa) + c0;
-            const uint16_t* b = table.raw(ob) + c0;
+            const float* a = rows.data() + static_cast<size_t>(oa) * kTile;
+            const float* b = rows.data() + static_cast<size_t>(ob) * kTile;
             if (use_lut) {
               AccumulateRayLut(a, b, len, frac, r.weight, r.lut.data(), target);
             } else {

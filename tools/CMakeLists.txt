@@ -1,1 +1,5 @@
-# floc-engine demo (see floc_engine_main.cc)
+# floc-engine: a CLI over core alone (no server): builds or loads a floorplan's
+# ray table and localizes exact rays on it, for a quick check of a map.
+add_executable(floc-engine floc_engine_main.cc)
+target_link_libraries(floc-engine PRIVATE floc_core)
+floc_target_options(floc-engine)

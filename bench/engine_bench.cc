@@ -1,0 +1,112 @@
+// Engine benchmarks. Run: ./build/bench/floc_engine_bench
+// (add --benchmark_repetitions=5 --benchmark_report_aggregates_only=true for
+// medians). Every kernel runs on a pool of 1 worker + the calling thread, i.e.
+// both cores of the reference machine.
+#include <memory>
+
+#include <benchmark/benchmark.h>
+
+#include "bench/bench_maps.h"
+#include "core/filter.h"
+#include "core/likelihood.h"
+#include "core/parallel.h"
+#include "core/raymap.h"
+
+namespace floc::bench {
+namespace {
+
+using core::Pose2;
+
+core::ThreadPool& Pool() {
+  static core::ThreadPool pool(1);
+  return pool;
+}
+
+struct World {
+  std::unique_ptr<core::Floorplan> map;
+  std::unique_ptr<core::RayTable> table;
+};
+
+const World& GetWorld(int size_m) {
+  static World worlds[2];
+  World& w = worlds[size_m >= 50 ? 1 : 0];
+  if (w.map == nullptr) {
+    w.map = std::make_unique<core::Floorplan>(MakeOfficeGrid(size_m));
+    w.table = std::make_unique<core::RayTable>(*core::RayTable::Build(*w.map, {}, &Pool()));
+  }
+  return w;
+}
+
+core::Rays MakeRays(const World& w, int n, double spacing) {
+  core::Rays r;
+  r.bearings = core::EquiangularBearings(n, spacing);
+  const Pose2 p{7.3, 6.1, 0.4};
+  for (double b : r.bearings) r.ranges.push_back(core::CastRay(*w.map, p.translation(), p.yaw + b, 10));
+  return r;
+}
+
+void BM_RayTableBuild(benchmark::State& state) {
+  const core::Floorplan map = MakeOfficeGrid(state.range(0));
+  for (auto _ : state) {
+    auto table = core::RayTable::Build(map, {}, &Pool());
+    benchmark::DoNotOptimize(table);
+  }
+  const double cells = (state.range(0) / 0.1) * (state.range(0) / 0.1);
+  state.counters["rays/s"] = benchmark::Counter(cells * 36, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["map_px"] = map.width() * double(map.height());
+}
+BENCHMARK(BM_RayTableBuild)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Match(benchmark::State& state, core::MatchMode mode, int rays, int samples) {
+  const World& w = GetWorld(state.range(0));
+  const core::Rays r = MakeRays(w, rays, mode == core::MatchMode::kF3Loc
+                                             ? w.table->heading_step()
+                                             : 1.7 / (rays - 1));
+  core::LikelihoodOptions opt;
+  opt.mode = mode;
+  opt.heading_samples = samples;
+  core::LikelihoodVolume vol;
+  for (auto _ : state) {
+    auto s = core::ComputeLikelihood(*w.table, r, opt, &vol, &Pool());
+    benchmark::DoNotOptimize(s);
+  }
+  state.counters["poses/s"] = benchmark::Counter(double(w.table->num_cells()) * 36,
+                                                 benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK_CAPTURE(BM_Match, f3loc_11rays, core::MatchMode::kF3Loc, 11, 1)
+    ->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Match, general_11rays_1sample, core::MatchMode::kGeneral, 11, 1)
+    ->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Match, general_11rays_3samples, core::MatchMode::kGeneral, 11, 3)
+    ->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK_CAPTURE(BM_Match, general_40rays_1sample, core::MatchMode::kGeneral, 40, 1)
+    ->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One filter step: motion update (predict) + measurement update.
+void BM_FilterStep(benchmark::State& state) {
+  const World& w = GetWorld(state.range(0));
+  auto filter = *core::HistogramFilter::Create(*w.table, {}, &Pool());
+  core::LikelihoodVolume vol;
+  (void)core::ComputeLikelihood(*w.table, MakeRays(w, 11, 0.17), {}, &vol, &Pool());
+  for (auto _ : state) {
+    (void)filter->Predict({0.3, 0.05, 0.1});
+    (void)filter->Update(vol);
+  }
+  state.counters["state_MB"] = filter->memory_bytes() / 1e6;
+}
+BENCHMARK(BM_FilterStep)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_FilterEstimate(benchmark::State& state) {
+  const World& w = GetWorld(state.range(0));
+  auto filter = *core::HistogramFilter::Create(*w.table, {}, &Pool());
+  core::LikelihoodVolume vol;
+  (void)core::ComputeLikelihood(*w.table, MakeRays(w, 11, 0.17), {}, &vol, &Pool());
+  (void)filter->Update(vol);
+  for (auto _ : state) benchmark::DoNotOptimize(filter->Estimate());
+}
+BENCHMARK(BM_FilterEstimate)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace floc::bench
+
+BENCHMARK_MAIN();

@@ -1,0 +1,240 @@
+// floc-engine: exercise the engine on one floorplan without the service.
+//
+//   floc-engine --map building.yaml            # ROS map_server YAML + image
+//   floc-engine --map map.png --f3loc          # F3Loc map.png (0.01 m/px)
+//   options: --cache DIR  --cell M  --headings N  --range M  --fov DEG
+//            --poses N (single-frame trials)  --track N (frames of tracking)
+//            --seed S
+//
+// It builds (or loads from --cache) the ray table, then (1) localizes N
+// random free-space poses from exact rays of a camera with --fov, reporting
+// the error of F3Loc's argmax and of floc's refined estimate, and (2) tracks a
+// random walk of --track frames with noisy odometry, reporting the error after
+// convergence. Poses are in the floorplan's world frame: metres, radians, x
+// right, y up, yaw CCW from +x.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/floorplan.h"
+#include "core/localizer.h"
+#include "core/parallel.h"
+#include "core/ray_caster.h"
+#include "core/raymap.h"
+
+namespace {
+
+using floc::core::Pose2;
+
+struct Args {
+  std::string map;
+  bool f3loc = false;
+  std::string cache;
+  double cell = 0.1, range = 10.0, fov_deg = 90.0;
+  int headings = 36, poses = 20, track = 200;
+  unsigned seed = 1;
+};
+
+[[noreturn]] void Usage(const std::string& error) {
+  std::fprintf(stderr,
+               "error: %s\nusage: floc-engine --map FILE [--f3loc] [--cache DIR] [--cell M] "
+               "[--headings N] [--range M] [--fov DEG] [--poses N] [--track N] [--seed S]\n",
+               error.c_str());
+  std::exit(2);
+}
+
+double ParseDouble(const std::string& flag, const char* v, double lo, double hi) {
+  char* end = nullptr;
+  const double d = std::strtod(v, &end);
+  if (end == v || *end != '\0' || !(d >= lo && d <= hi)) {
+    Usage(flag + " needs a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  return d;
+}
+
+Args Parse(int argc, char** argv) {
+  Args a;
+  for (int i = 1; i < argc; ++i) {
+    const std::string f = argv[i];
+    auto value = [&]() -> const char* {
+      if (i + 1 >= argc) Usage(f + " needs a value");
+      return argv[++i];
+    };
+    if (f == "--map") a.map = value();
+    else if (f == "--f3loc") a.f3loc = true;
+    else if (f == "--cache") a.cache = value();
+    else if (f == "--cell") a.cell = ParseDouble(f, value(), 0.01, 2.0);
+    else if (f == "--headings") a.headings = static_cast<int>(ParseDouble(f, value(), 4, 720));
+    else if (f == "--range") a.range = ParseDouble(f, value(), 0.5, 65);
+    else if (f == "--fov") a.fov_deg = ParseDouble(f, value(), 50, 120);
+    else if (f == "--poses") a.poses = static_cast<int>(ParseDouble(f, value(), 0, 100000));
+    else if (f == "--track") a.track = static_cast<int>(ParseDouble(f, value(), 0, 1000000));
+    else if (f == "--seed") a.seed = static_cast<unsigned>(ParseDouble(f, value(), 0, 4e9));
+    else if (f == "--help" || f == "-h") Usage("help requested");
+    else Usage("unknown argument '" + f + "'");
+  }
+  if (a.map.empty()) Usage("--map is required");
+  return a;
+}
+
+double Ms(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  namespace core = floc::core;
+  const Args args = Parse(argc, argv);
+  auto loaded = args.f3loc ? core::LoadF3LocMap(args.map) : core::LoadRosMap(args.map);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "error: cannot load floorplan: %s\n", loaded.status().ToString().c_str());
+    return 1;
+  }
+  auto floorplan = std::make_shared<const core::Floorplan>(std::move(*loaded));
+  std::printf("floorplan %s: %d x %d px at %.3f m/px (%.1f x %.1f m), hash %.12s\n",
+              args.map.c_str(), floorplan->width(), floorplan->height(), floorplan->resolution(),
+              floorplan->width_m(), floorplan->height_m(), floorplan->content_hash().c_str());
+
+  core::ThreadPool pool(1);  // plus the calling thread: both cores
+  core::RayTableOptions topt;
+  topt.cell_size_m = std::max(args.cell, floorplan->resolution());
+  topt.num_headings = args.headings;
+  topt.max_range_m = args.range;
+  auto t0 = std::chrono::steady_clock::now();
+  bool rebuilt = true;
+  auto table = args.cache.empty()
+                   ? core::RayTable::Build(*floorplan, topt, &pool)
+                   : core::RayTable::LoadOrBuild(*floorplan, topt, args.cache, &pool, &rebuilt);
+  if (!table.ok()) {
+    std::fprintf(stderr, "error: ray table: %s\n", table.status().ToString().c_str());
+    return 1;
+  }
+  auto shared_table = std::make_shared<const core::RayTable>(std::move(*table));
+  std::printf("ray table %d x %d cells x %d headings, %lld free cells, %.1f MB, %s in %.0f ms\n",
+              shared_table->width(), shared_table->height(), shared_table->num_headings(),
+              static_cast<long long>(shared_table->num_free_cells()),
+              shared_table->memory_bytes() / 1e6, rebuilt ? "built" : "loaded", Ms(t0));
+  auto caster = std::make_shared<const core::RayCaster>(*core::RayCaster::Create(*floorplan));
+
+  const auto camera = core::PinholeIntrinsics::FromHorizontalFov(640, 480, args.fov_deg * core::kPi / 180);
+  const auto bearings = core::DefaultMatchingBearings(camera);
+  std::mt19937 rng(args.seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  auto random_free_pose = [&]() {
+    for (;;) {
+      const int cx = static_cast<int>(u01(rng) * shared_table->width());
+      const int cy = static_cast<int>(u01(rng) * shared_table->height());
+      if (cx >= shared_table->width() || cy >= shared_table->height() ||
+          !shared_table->IsFreeCell(cx, cy)) {
+        continue;
+      }
+      const Eigen::Vector2d c = shared_table->CellCentre(cx, cy);
+      const Pose2 map_pose{c.x() + (u01(rng) - 0.5) * topt.cell_size_m,
+                           c.y() + (u01(rng) - 0.5) * topt.cell_size_m,
+                           (u01(rng) * 2 - 1) * core::kPi};
+      if (caster->Cast(map_pose.translation(), 0, 1) < 0.3) continue;  // not hugging a wall
+      return map_pose;
+    }
+  };
+  auto exact_rays = [&](const Pose2& map_pose) {
+    core::Rays r;
+    r.bearings = bearings;
+    for (double b : bearings) r.ranges.push_back(caster->Cast(map_pose.translation(), map_pose.yaw + b, args.range));
+    return r;
+  };
+
+  core::LocalizerOptions lopt;
+  if (args.poses > 0) {
+    int good_argmax = 0, good_refined = 0;
+    double ms = 0;
+    for (int i = 0; i < args.poses; ++i) {
+      const Pose2 truth_map = random_free_pose();
+      auto loc = core::Localizer::Create(floorplan, shared_table, lopt, &pool, caster);
+      if (!loc.ok()) {
+        std::fprintf(stderr, "error: %s\n", loc.status().ToString().c_str());
+        return 1;
+      }
+      t0 = std::chrono::steady_clock::now();
+      auto r = (*loc)->Step(std::nullopt, exact_rays(truth_map));
+      ms += Ms(t0);
+      if (!r.ok()) {
+        std::fprintf(stderr, "error: %s\n", r.status().ToString().c_str());
+        return 1;
+      }
+      const Pose2 truth = floorplan->MapToWorld(truth_map);
+      auto err = [&](const Pose2& p) { return std::hypot(p.x - truth.x, p.y - truth.y); };
+      good_argmax += err(r->estimate.argmax_pose) < 0.1;
+      good_refined += err(r->estimate.pose) < 0.1;
+    }
+    std::printf("single frame, %zu exact rays over %.0f deg, %d poses: within 0.1 m argmax %.0f%%, "
+                "refined %.0f%%; %.1f ms per frame\n",
+                bearings.size(), args.fov_deg, args.poses, 100.0 * good_argmax / args.poses,
+                100.0 * good_refined / args.poses, ms / args.poses);
+  }
+
+  if (args.track > 0) {
+    auto loc = core::Localizer::Create(floorplan, shared_table, lopt, &pool, caster);
+    if (!loc.ok()) {
+      std::fprintf(stderr, "error: %s\n", loc.status().ToString().c_str());
+      return 1;
+    }
+    std::normal_distribution<double> n01(0.0, 1.0);
+    Pose2 truth = random_free_pose();
+    int first_tracking = -1;
+    double sum_err = 0, worst = 0, ms = 0;
+    int counted = 0;
+    for (int i = 0; i < args.track; ++i) {
+      std::optional<Pose2> odom;
+      if (i > 0) {
+        // Walk forward 0.2 m through free space, turning away from walls.
+        Pose2 step{0.2, 0.0, 0.1 * n01(rng)};
+        const Pose2 next = truth * step;
+        const int cx = static_cast<int>(next.x / topt.cell_size_m);
+        const int cy = static_cast<int>(next.y / topt.cell_size_m);
+        const bool ok = cx >= 0 && cy >= 0 && cx < shared_table->width() &&
+                        cy < shared_table->height() && shared_table->IsFreeCell(cx, cy) &&
+                        caster->Cast(truth.translation(), truth.yaw, 1.0) >= 0.6;
+        if (!ok) step = {0.0, 0.0, 0.6};
+        truth = truth * step;
+        odom = Pose2{step.x * (1 + 0.03 * n01(rng)), 0.01 * n01(rng), step.yaw + 0.01 * n01(rng)};
+      }
+      t0 = std::chrono::steady_clock::now();
+      auto r = (*loc)->Step(odom, exact_rays(truth));
+      ms += Ms(t0);
+      if (!r.ok()) {
+        std::fprintf(stderr, "error: %s\n", r.status().ToString().c_str());
+        return 1;
+      }
+      const Pose2 t_world = floorplan->MapToWorld(truth);
+      const double e = std::hypot(r->estimate.pose.x - t_world.x, r->estimate.pose.y - t_world.y);
+      if (first_tracking < 0 && r->estimate.status == core::TrackStatus::kTracking) first_tracking = i;
+      if (first_tracking >= 0) {
+        sum_err += e;
+        worst = std::max(worst, e);
+        ++counted;
+      }
+      if (i % 25 == 0 || i + 1 == args.track) {
+        std::printf("frame %4d  true (%7.2f, %7.2f, %6.1f deg)  est (%7.2f, %7.2f, %6.1f deg)  "
+                    "err %.2f m  r68 %.2f m  %s\n",
+                    i, t_world.x, t_world.y, t_world.yaw * 180 / core::kPi, r->estimate.pose.x,
+                    r->estimate.pose.y, r->estimate.pose.yaw * 180 / core::kPi, e,
+                    r->estimate.horizontal_radius_68_m,
+                    core::TrackStatusName(r->estimate.status));
+      }
+    }
+    if (first_tracking < 0) {
+      std::printf("tracking: never converged in %d frames\n", args.track);
+    } else {
+      std::printf("tracking: converged at frame %d; after that mean error %.3f m, worst %.3f m; "
+                  "%.1f ms per frame\n",
+                  first_tracking, sum_err / counted, worst, ms / args.track);
+    }
+  }
+  return 0;
+}
