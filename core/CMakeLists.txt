@@ -19,9 +19,12 @@ target_link_libraries(floc_core
   PUBLIC Eigen3::Eigen opencv_core opencv_imgproc absl::status absl::statusor absl::strings
   PRIVATE opencv_imgcodecs yaml-cpp spdlog::spdlog Threads::Threads OpenSSL::Crypto)
 floc_target_options(floc_core)
-# Hot kernels: allow the compiler to vectorise aggressively for the host
-# baseline while target_clones (see simd.h) adds AVX2/FMA versions.
-target_compile_options(floc_core PRIVATE -O3 -fno-math-errno)
+# Hot kernels: target_clones (see simd.h) adds AVX2/FMA and AVX-512 versions.
+# -fassociative-math (with its prerequisites) lets float sums and maxima be
+# vectorised; infinities and NaN keep their meaning (no -ffinite-math-only),
+# which the -inf log-likelihood of walls relies on.
+target_compile_options(floc_core PRIVATE -O3 -fno-math-errno -fassociative-math -fno-signed-zeros
+                                         -fno-trapping-math)
 
 get_target_property(_floc_core_links floc_core LINK_LIBRARIES)
 foreach(_lib IN LISTS _floc_core_links)

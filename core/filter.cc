@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <bit>
 #include <numeric>
 
 #include <opencv2/imgproc.hpp>
@@ -87,16 +88,74 @@ FLOC_HOT_CLONES void Scale(float* __restrict v, int64_t n, float s) {
   for (int64_t i = 0; i < n; ++i) v[i] *= s;
 }
 
-// marginal[c] += slice[c]; returns sum of -p log p over the slice.
-FLOC_HOT_CLONES float AccumulateSlice(const float* __restrict slice, float* __restrict marginal,
-                                      int64_t n) {
-  float ent = 0;
-  for (int64_t i = 0; i < n; ++i) {
-    const float p = slice[i];
-    marginal[i] += p;
-    ent -= p > 1e-30f ? p * FastLog(p) : 0.0f;
+// v[i] = v[i] * keep + (free[i] ? add : 0).
+FLOC_HOT_CLONES void ScaleAddMasked(float* __restrict v, const uint8_t* __restrict free, int64_t n,
+                                    float keep, float add) {
+  for (int64_t i = 0; i < n; ++i) v[i] = v[i] * keep + (free[i] ? add : 0.0f);
+}
+
+// v[i] = free[i] ? v[i] : 0; returns the sum.
+FLOC_HOT_CLONES double MaskAndSum(float* __restrict v, const uint8_t* __restrict free, int64_t n) {
+  double total = 0;
+  for (int64_t b = 0; b < n; b += 4096) {
+    const int64_t e = std::min(n, b + 4096);
+    float s = 0;
+    for (int64_t i = b; i < e; ++i) {
+      v[i] = free[i] ? v[i] : 0.0f;
+      s += v[i];
+    }
+    total += s;
   }
-  return ent;
+  return total;
+}
+
+// bel[i] *= exp(lik[i] - max); returns the sums before and after.
+FLOC_HOT_CLONES void MultiplyExpSums(float* __restrict bel, const float* __restrict lik,
+                                     float max_lik, int64_t n, double* before, double* after) {
+  double sb = 0, sa = 0;
+  for (int64_t b = 0; b < n; b += 4096) {
+    const int64_t e = std::min(n, b + 4096);
+    float fb = 0, fa = 0;
+    for (int64_t i = b; i < e; ++i) {
+      fb += bel[i];
+      bel[i] *= FastExp(lik[i] - max_lik);
+      fa += bel[i];
+    }
+    sb += fb;
+    sa += fa;
+  }
+  *before = sb;
+  *after = sa;
+}
+
+// Per-slice statistics gathered in one pass (see Estimate).
+struct SliceStats {
+  double mass = 0, sum_x = 0, sum_y = 0, entropy = 0;
+  float max_value = -1;
+  int64_t max_index = 0;
+};
+
+// One row: marginal[x] += p[x]; returns sum p, sum p * xc, -sum p log p and
+// the max (as int bits: p >= 0 orders like its bit pattern, which lets the
+// compiler vectorise the max without fast-math).
+FLOC_HOT_CLONES void RowStats(const float* __restrict p, float* __restrict marginal,
+                              const float* __restrict xc, int n, float* mass, float* sum_x,
+                              float* entropy, int32_t* max_bits) {
+  float m = 0, sx = 0, ent = 0;
+  int32_t mb = 0;
+  for (int i = 0; i < n; ++i) {
+    const float v = p[i];
+    marginal[i] += v;
+    m += v;
+    sx += v * xc[i];
+    ent -= v > 1e-30f ? v * FastLog(v) : 0.0f;
+    const int32_t b = std::bit_cast<int32_t>(v);
+    mb = b > mb ? b : mb;
+  }
+  *mass = m;
+  *sum_x = sx;
+  *entropy = ent;
+  *max_bits = mb;
 }
 
 }  // namespace
@@ -247,21 +306,23 @@ double HistogramFilter::Normalize() {
 }
 
 void HistogramFilter::ApplyFloor() {
-  if (options_.uniform_floor <= 0) return;
+  ScaleAndFloor(1.0);
+}
+
+void HistogramFilter::ScaleAndFloor(double scale) {
   const int64_t n = table_.num_cells();
-  const float keep = static_cast<float>(1.0 - options_.uniform_floor);
-  const float add =
-      static_cast<float>(options_.uniform_floor / (double(free_cells_.size()) * num_headings_));
+  const double floor = options_.uniform_floor;
+  const float keep = static_cast<float>(scale * (1.0 - floor));
+  const float add = static_cast<float>(floor / (double(free_cells_.size()) * num_headings_));
+  const uint8_t* free = table_.free_mask().data();
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
-    for (int64_t o = b; o < e; ++o) {
-      float* slice = belief_.data() + o * n;
-      for (uint32_t c : free_cells_) slice[c] = slice[c] * keep + add;
-    }
+    for (int64_t o = b; o < e; ++o) ScaleAddMasked(belief_.data() + o * n, free, n, keep, add);
   });
 }
 
-void HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
+double HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
   const int64_t n = table_.num_cells();
+  std::vector<double> slice_mass(num_headings_, 0.0);
   const double cell = table_.cell_size();
   const double sigma_cells = sigma_m / cell;
   const uint8_t* free = table_.free_mask().data();
@@ -296,9 +357,10 @@ void HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
         }
       }
       // Mass that moved into walls or unknown space is impossible.
-      for (int64_t c = 0; c < n; ++c) slice[c] = free[c] ? slice[c] : 0.0f;
+      slice_mass[o] = MaskAndSum(slice, free, n);
     }
   });
+  return std::accumulate(slice_mass.begin(), slice_mass.end(), 0.0);
 }
 
 void HistogramFilter::ShiftHeadings(double shift_bins, double sigma_bins) {
@@ -347,16 +409,16 @@ absl::Status HistogramFilter::Predict(const Pose2& m) {
                                      dist * table_.heading_step() / std::sqrt(12.0));
   const double sigma_yaw =
       noise.sigma_yaw_rad + noise.sigma_yaw_per_rad * turn + noise.sigma_yaw_per_m * dist;
-  TranslateSlices(m, sigma_xy);
-  ShiftHeadings(WrapAngle(m.yaw) / table_.heading_step(), sigma_yaw / table_.heading_step());
-  const double total = Normalize();
-  if (!(total > 0) || !std::isfinite(total)) {
+  const double total = TranslateSlices(m, sigma_xy);
+  if (!(total > 1e-30) || !std::isfinite(total)) {
     // Every hypothesis walked into a wall: the odometry contradicts the map.
     ResetUniform();
     relocalized_ = true;
-  } else {
-    ApplyFloor();
+    return absl::OkStatus();
   }
+  // The heading shift conserves mass; Update renormalises (the belief need
+  // not sum to 1 between Predict and Update, which saves a pass).
+  ShiftHeadings(WrapAngle(m.yaw) / table_.heading_step(), sigma_yaw / table_.heading_step());
   return absl::OkStatus();
 }
 
@@ -376,8 +438,18 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
     return absl::InvalidArgumentError("likelihood volume has no finite value");
   }
   relocalized_ = false;
-  ApplyLikelihood(lik);
-  const double evidence = Normalize();  // sum_x bel(x) L(x) / max L
+  const int64_t n = table_.num_cells();
+  std::vector<double> before(num_headings_), after(num_headings_);
+  ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
+    for (int64_t o = b; o < e; ++o) {
+      MultiplyExpSums(belief_.data() + o * n, lik.log_likelihood.data() + o * n,
+                      lik.max_log_likelihood, n, &before[o], &after[o]);
+    }
+  });
+  const double mass_before = std::accumulate(before.begin(), before.end(), 0.0);
+  const double mass_after = std::accumulate(after.begin(), after.end(), 0.0);
+  // Evidence: sum_x bel(x) L(x) / max L, with bel normalised.
+  const double evidence = mass_before > 0 ? mass_after / mass_before : 0.0;
   last_log_evidence_ = evidence > 0 ? std::log(evidence) : -1e30;
   const bool bad =
       status_ == TrackStatus::kTracking && last_log_evidence_ < options_.lost_log_evidence;
@@ -386,14 +458,17 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
   last_update_bad_ = bad || bad_evidence_frames_ > 0;
   bad_evidence_frames_ = bad ? bad_evidence_frames_ + 1 : 0;
   const bool lost = bad_evidence_frames_ >= options_.lost_frames;
-  if (!(evidence > 0) || (lost && options_.relocalize_when_lost)) {
+  if (!(evidence > 0) || !std::isfinite(mass_after) ||
+      (lost && options_.relocalize_when_lost)) {
     // Global relocalization: start over from this observation alone.
     ResetUniform();
     ApplyLikelihood(lik);
     Normalize();
+    ApplyFloor();
     relocalized_ = true;
+  } else {
+    ScaleAndFloor(1.0 / mass_after);
   }
-  ApplyFloor();
   ++steps_;
   if (lost) {
     status_ = TrackStatus::kLost;
@@ -410,19 +485,42 @@ PoseEstimate HistogramFilter::Estimate() const {
   marginal_.assign(static_cast<size_t>(n), 0.0f);
 
   // One pass over the volume: position marginal, heading marginal, entropy,
-  // and the joint argmax (first maximum in (heading, row, column) order).
+  // first moments per heading and the joint argmax (first maximum in
+  // (heading, row, column) order).
+  std::vector<float> xc(width_);
+  for (int x = 0; x < width_; ++x) xc[x] = static_cast<float>((x + 0.5) * cell);
+  std::vector<SliceStats> stats(num_headings_);
+  for (int o = 0; o < num_headings_; ++o) {
+    const float* slice = belief_.data() + static_cast<size_t>(o) * n;
+    SliceStats& st = stats[o];
+    int32_t best_bits = -1;
+    int best_row = 0;
+    for (int y = 0; y < height_; ++y) {
+      float m, sx, ent;
+      int32_t mb;
+      RowStats(slice + static_cast<size_t>(y) * width_, marginal_.data() + static_cast<size_t>(y) * width_,
+               xc.data(), width_, &m, &sx, &ent, &mb);
+      st.mass += m;
+      st.sum_x += sx;
+      st.sum_y += m * (y + 0.5) * cell;
+      st.entropy += ent;
+      if (mb > best_bits) best_bits = mb, best_row = y;
+    }
+    const float* row = slice + static_cast<size_t>(best_row) * width_;
+    const int col = static_cast<int>(std::max_element(row, row + width_) - row);
+    st.max_value = row[col];
+    st.max_index = static_cast<int64_t>(best_row) * width_ + col;
+  }
   std::vector<double> heading_mass(num_headings_, 0.0);
   double entropy = 0;
   float best = -1.0f;
   int64_t best_index = 0;
   for (int o = 0; o < num_headings_; ++o) {
-    const float* slice = belief_.data() + static_cast<size_t>(o) * n;
-    entropy += AccumulateSlice(slice, marginal_.data(), n);
-    heading_mass[o] = Sum(slice, n);
-    const int64_t i = std::max_element(slice, slice + n) - slice;
-    if (slice[i] > best) {
-      best = slice[i];
-      best_index = static_cast<int64_t>(o) * n + i;
+    heading_mass[o] = stats[o].mass;
+    entropy += stats[o].entropy;
+    if (stats[o].max_value > best) {
+      best = stats[o].max_value;
+      best_index = static_cast<int64_t>(o) * n + stats[o].max_index;
     }
   }
   est.entropy_nats = entropy;
@@ -482,18 +580,11 @@ PoseEstimate HistogramFilter::Estimate() const {
     const double d = WrapAngle(o * step - est.pose.yaw);
     syaw += heading_mass[o] * d * d;
   }
-  // Cross terms x-yaw, y-yaw from per-heading position means.
+  // Cross terms x-yaw, y-yaw from the per-heading first moments.
   for (int o = 0; o < num_headings_; ++o) {
-    if (heading_mass[o] < 1e-6) continue;
-    const float* slice = belief_.data() + static_cast<size_t>(o) * n;
-    double mx = 0, my = 0;
-    for (uint32_t c : free_cells_) {
-      mx += slice[c] * (((c % width_) + 0.5) * cell - est.pose.x);
-      my += slice[c] * (((c / width_) + 0.5) * cell - est.pose.y);
-    }
     const double d = WrapAngle(o * step - est.pose.yaw);
-    sxyaw += mx * d;
-    syyaw += my * d;
+    sxyaw += (stats[o].sum_x - stats[o].mass * est.pose.x) * d;
+    syyaw += (stats[o].sum_y - stats[o].mass * est.pose.y) * d;
   }
   est.covariance << sxx + cell * cell / 12, sxy, sxyaw, sxy, syy + cell * cell / 12, syyaw, sxyaw,
       syyaw, syaw + step * step / 12;

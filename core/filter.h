@@ -125,8 +125,11 @@ class HistogramFilter {
   double Normalize();
   void ApplyLikelihood(const LikelihoodVolume& likelihood);
   void ApplyFloor();
+  // belief = belief * scale * (1 - floor) + floor / N over free cells.
+  void ScaleAndFloor(double scale);
   void ShiftHeadings(double shift_bins, double sigma_bins);
-  void TranslateSlices(const Pose2& motion, double sigma_m);
+  // Returns the mass left in free space.
+  double TranslateSlices(const Pose2& motion, double sigma_m);
 
   const RayTable& table_;
   const FilterOptions options_;

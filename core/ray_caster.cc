@@ -82,11 +82,16 @@ double RayCaster::Traverse(double px, double py, double dx, double dy, double t_
 }
 
 double RayCaster::Cast(const Eigen::Vector2d& p, double heading, double max_range_m) const {
+  // Snap cos/sin of axis headings (cos(3 pi / 2) = -1.8e-16) to exact zeros.
+  const double c = std::cos(heading), s = std::sin(heading);
+  return CastDirection(p, std::abs(c) < 1e-12 ? 0.0 : c, std::abs(s) < 1e-12 ? 0.0 : s,
+                       max_range_m);
+}
+
+double RayCaster::CastDirection(const Eigen::Vector2d& p, double dx, double dy,
+                                double max_range_m) const {
   constexpr double kMargin = 1.41421356237309515;
   const double px = p.x() / resolution_, py = p.y() / resolution_;
-  // Snap cos/sin of axis headings (cos(3 pi / 2) = -1.8e-16) to exact zeros.
-  const double dx = std::abs(std::cos(heading)) < 1e-12 ? 0.0 : std::cos(heading);
-  const double dy = std::abs(std::sin(heading)) < 1e-12 ? 0.0 : std::sin(heading);
   const double max_t = max_range_m / resolution_;
   double t = 0.0;
   while (t < max_t) {

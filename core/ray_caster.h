@@ -26,6 +26,9 @@ class RayCaster {
   // Distance in metres from map-frame point 'p' along yaw 'heading' to the
   // first occupied pixel, at most 'max_range_m'. Same result as CastRay.
   double Cast(const Eigen::Vector2d& p, double heading, double max_range_m) const;
+  // The same along a unit direction (dx, dy), for callers that cast many
+  // rays per heading (axis directions must have exact zero components).
+  double CastDirection(const Eigen::Vector2d& p, double dx, double dy, double max_range_m) const;
 
   double resolution() const { return resolution_; }
   size_t memory_bytes() const { return occupied_.size() + edt_.total() * sizeof(float); }

@@ -135,13 +135,16 @@ absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTa
       const int o = static_cast<int>(r / table.height_);
       const int cy = static_cast<int>(r % table.height_);
       const double yaw = o * kTwoPi / num_o;
+      const double c = std::cos(yaw), s = std::sin(yaw);
+      const double dx = std::abs(c) < 1e-12 ? 0.0 : c, dy = std::abs(s) < 1e-12 ? 0.0 : s;
       uint16_t* out = table.distances_.data() + static_cast<size_t>(o) * n +
                       static_cast<size_t>(cy) * table.width_;
       const uint8_t* cast_row = castable.data() + static_cast<size_t>(cy) * table.width_;
       for (int cx = 0; cx < table.width_; ++cx) {
         if (!cast_row[cx]) continue;
-        const double d = caster->Cast(table.CellCentre(cx, cy), yaw, options.max_range_m);
-        out[cx] = static_cast<uint16_t>(std::lround(d / kMetresPerUnit));
+        const double d = caster->CastDirection(table.CellCentre(cx, cy), dx, dy,
+                                               options.max_range_m);
+        out[cx] = static_cast<uint16_t>(d / kMetresPerUnit + 0.5);
       }
     }
   });

@@ -1,7 +1,7 @@
 // Portable vectorisation helpers for floc's hot loops.
 //
 // FLOC_HOT_CLONES compiles a function twice on x86-64 GCC/Clang, for AVX2+FMA
-// and for the baseline, and picks one at load time (ifunc), so one binary is
+// AVX-512 (x86-64-v4) and for the baseline, and picks one at load time (ifunc), so one binary is
 // both portable and fast. Elsewhere it expands to nothing.
 #ifndef FLOC_CORE_SIMD_H_
 #define FLOC_CORE_SIMD_H_
@@ -10,7 +10,7 @@
 #include <cstdint>
 
 #if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && defined(__linux__)
-#define FLOC_HOT_CLONES __attribute__((target_clones("arch=haswell", "default")))
+#define FLOC_HOT_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=haswell", "default")))
 #else
 #define FLOC_HOT_CLONES
 #endif
@@ -20,7 +20,7 @@ namespace floc::core {
 // exp(x) for x in [-87, 88], relative error < 1e-5, written so that the
 // compiler vectorises loops calling it (no libm call, no branches). Values
 // below -87 return 0 (the callers only need underflow to zero).
-inline float FastExp(float x) {
+__attribute__((always_inline)) inline float FastExp(float x) {
   x = x < -87.0f ? -87.0f : (x > 88.0f ? 88.0f : x);
   const float t = x * 1.44269504088896341f;  // x / ln 2
   const float fi = t - 0.5f + 12582912.0f;   // floor via the magic-number trick
@@ -41,7 +41,7 @@ inline float FastExp(float x) {
 
 // Natural log for x > 0 (normal floats), absolute error < 1e-5, vectorisable.
 // Used for entropies, where that accuracy is ample.
-inline float FastLog(float x) {
+__attribute__((always_inline)) inline float FastLog(float x) {
   const uint32_t bits = std::bit_cast<uint32_t>(x);
   const float e = static_cast<float>(static_cast<int32_t>(bits >> 23) - 127);
   const float m = std::bit_cast<float>((bits & 0x007FFFFFu) | 0x3F800000u);  // [1, 2)
