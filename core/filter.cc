@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <bit>
+#include <functional>
 #include <numeric>
 
 #include <opencv2/imgproc.hpp>
@@ -448,9 +449,35 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
   });
   const double mass_before = std::accumulate(before.begin(), before.end(), 0.0);
   const double mass_after = std::accumulate(after.begin(), after.end(), 0.0);
+  FinishUpdate(mass_before, mass_after, 0.0, [&] {
+    ApplyLikelihood(lik);
+    Normalize();
+  });
+  return absl::OkStatus();
+}
+
+absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodOptions& options) {
+  relocalized_ = false;
+  auto stats = MultiplyByLikelihood(table_, rays, options, &belief_, pool_);
+  if (!stats.ok()) return stats.status();
+  if (!std::isfinite(stats->max_log_likelihood)) {
+    return absl::InvalidArgumentError("observation has no finite likelihood anywhere");
+  }
+  // mass_after used exp(log L - bound); relative to the max it is larger by
+  // exp(bound - max).
+  FinishUpdate(stats->mass_before, stats->mass_after,
+               stats->log_bound - stats->max_log_likelihood, [&] {
+                 (void)MultiplyByLikelihood(table_, rays, options, &belief_, pool_);
+                 Normalize();
+               });
+  return absl::OkStatus();
+}
+
+void HistogramFilter::FinishUpdate(double mass_before, double mass_after, double log_scale,
+                                   const std::function<void()>& reapply) {
   // Evidence: sum_x bel(x) L(x) / max L, with bel normalised.
   const double evidence = mass_before > 0 ? mass_after / mass_before : 0.0;
-  last_log_evidence_ = evidence > 0 ? std::log(evidence) : -1e30;
+  last_log_evidence_ = evidence > 0 ? std::log(evidence) + log_scale : -1e30;
   const bool bad =
       status_ == TrackStatus::kTracking && last_log_evidence_ < options_.lost_log_evidence;
   // A jump of the MAP counts as relocalization if this update or the streak
@@ -458,12 +485,11 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
   last_update_bad_ = bad || bad_evidence_frames_ > 0;
   bad_evidence_frames_ = bad ? bad_evidence_frames_ + 1 : 0;
   const bool lost = bad_evidence_frames_ >= options_.lost_frames;
-  if (!(evidence > 0) || !std::isfinite(mass_after) ||
+  if (!(mass_after > 0) || !std::isfinite(mass_after) ||
       (lost && options_.relocalize_when_lost)) {
     // Global relocalization: start over from this observation alone.
     ResetUniform();
-    ApplyLikelihood(lik);
-    Normalize();
+    reapply();
     ApplyFloor();
     relocalized_ = true;
   } else {
@@ -474,7 +500,6 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
     status_ = TrackStatus::kLost;
     bad_evidence_frames_ = 0;
   }
-  return absl::OkStatus();
 }
 
 PoseEstimate HistogramFilter::Estimate() const {

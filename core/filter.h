@@ -16,6 +16,7 @@
 #define FLOC_CORE_FILTER_H_
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -103,6 +104,11 @@ class HistogramFilter {
   // rule (which may reset the belief and re-apply 'likelihood').
   // InvalidArgument if the volume does not match the grid.
   absl::Status Update(const LikelihoodVolume& likelihood);
+  // The same update computed tile by tile from the rays, without a volume
+  // (saves the volume's memory, as large as the belief, and one pass). Exact
+  // when the cost is bounded (see CostIsBounded); otherwise cells far below
+  // the bound may underflow to the floor.
+  absl::Status UpdateWithRays(const Rays& rays, const LikelihoodOptions& options);
   // Estimate from the current belief. Its status follows these rules, first
   // match wins: kLost on the update that declared the track lost (see
   // FilterOptions; 'relocalized' is then set); kTracking when r68 <= tracking_radius_m and the top mode holds
@@ -124,6 +130,11 @@ class HistogramFilter {
   // Scales the belief to sum 1; returns the sum before scaling.
   double Normalize();
   void ApplyLikelihood(const LikelihoodVolume& likelihood);
+  // Evidence, lost-track rule, renormalisation and floor after the belief was
+  // multiplied by L / exp(log_scale) * max L; 'reapply' multiplies a fresh
+  // uniform belief by L again (for relocalization).
+  void FinishUpdate(double mass_before, double mass_after, double log_scale,
+                    const std::function<void()>& reapply);
   void ApplyFloor();
   // belief = belief * scale * (1 - floor) + floor / N over free cells.
   void ScaleAndFloor(double scale);

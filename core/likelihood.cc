@@ -199,18 +199,21 @@ absl::Status LikelihoodOptions::Validate() const {
   return absl::OkStatus();
 }
 
-absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
-                               const LikelihoodOptions& options, LikelihoodVolume* out,
-                               ThreadPool* pool) {
+namespace {
+
+// Runs the matching kernel over every tile and heading, handing each tile
+// row of scores to 'sink(o, c0, len, cost, free, scale, state)' where 'cost'
+// holds the best (minimum) weighted cost per cell over heading samples and
+// the log-likelihood is -scale * cost. 'State' is per-thread; the states are
+// returned for the caller to combine.
+template <typename State, typename Sink>
+absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const Rays& rays,
+                                                  const LikelihoodOptions& options,
+                                                  ThreadPool* pool, Sink sink) {
   auto prepared = Prepare(table, rays, options);
   if (!prepared.ok()) return prepared.status();
   const int num_o = table.num_headings();
   const int64_t n = table.num_cells();
-  out->width = table.width();
-  out->height = table.height();
-  out->num_headings = num_o;
-  out->log_likelihood.resize(static_cast<size_t>(n) * num_o);
-
   const bool f3loc = options.mode == MatchMode::kF3Loc;
   // F3Loc: -sum |e| (m) / T; general: -scale * sum w rho (m), weights sum to 1.
   const float scale = static_cast<float>(
@@ -220,19 +223,16 @@ absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
                           static_cast<float>(options.short_ray_factor)};
   const bool use_lut = !f3loc && options.cost == RobustCost::kBeamMixture;
   const uint8_t* free = table.free_mask().data();
-
   const int64_t num_tiles = (n + kTile - 1) / kTile;
-  std::mutex best_mu;
-  float best = kNegInf;
-  int64_t best_index = -1;
   const int samples = f3loc ? 1 : options.heading_samples;
+  std::mutex states_mu;
+  std::vector<State> states;
   ParallelFor(pool, num_tiles, 1, [&](int64_t t_begin, int64_t t_end) {
     std::vector<float> acc(kTile), best_acc(kTile);
     // The tile's rows of every heading, converted to float once (they are
     // read once per ray and sample) and kept in L2.
     std::vector<float> rows(static_cast<size_t>(num_o) * kTile);
-    float local_best = kNegInf;
-    int64_t local_index = -1;
+    State state;
     for (int64_t t = t_begin; t < t_end; ++t) {
       const int64_t c0 = t * kTile;
       const int len = static_cast<int>(std::min<int64_t>(kTile, n - c0));
@@ -243,9 +243,8 @@ absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
         }
       }
       for (int o = 0; o < num_o; ++o) {
-        float* dst = out->log_likelihood.data() + static_cast<size_t>(o) * n + c0;
         if (!any_free) {
-          std::fill(dst, dst + len, kNegInf);
+          sink(o, c0, len, nullptr, free + c0, scale, state);
           continue;
         }
         for (int sub = 0; sub < samples; ++sub) {
@@ -272,25 +271,143 @@ absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
           }
           if (sub > 0) MinInto(acc.data(), len, best_acc.data());
         }
-        const float m = Finish(best_acc.data(), free + c0, len, scale, dst);
-        if (m > local_best) {
-          local_best = m;
-          local_index = static_cast<int64_t>(o) * n + c0 +
-                        (std::max_element(dst, dst + len) - dst);
-        }
+        sink(o, c0, len, best_acc.data(), free + c0, scale, state);
       }
     }
-    std::lock_guard<std::mutex> lock(best_mu);
-    // Ties go to the smallest flat index, whichever thread found them.
-    if (local_best > best || (local_best == best && local_index >= 0 &&
-                              (best_index < 0 || local_index < best_index))) {
-      best = local_best;
-      best_index = local_index;
-    }
+    std::lock_guard<std::mutex> lock(states_mu);
+    states.push_back(std::move(state));
   });
-  out->max_log_likelihood = best;
-  out->argmax = best_index;
+  return states;
+}
+
+// An upper bound of the log-likelihood of any pose: costs are >= 0 except
+// the beam model's, whose per-ray minimum the lookup tables give.
+double LogLikelihoodBound(const RayTable& table, const Rays& rays,
+                          const LikelihoodOptions& options) {
+  if (options.mode == MatchMode::kF3Loc || options.cost != RobustCost::kBeamMixture) return 0.0;
+  auto prepared = Prepare(table, rays, options);
+  if (!prepared.ok()) return 0.0;
+  double min_cost = 0;
+  for (const PreparedRay& r : *prepared) {
+    min_cost += r.weight * *std::min_element(r.lut.begin(), r.lut.end());
+  }
+  return -options.scale * RayTable::kMetresPerUnit * min_cost;
+}
+
+// out *= exp(-scale * cost - bound) over free cells (0 elsewhere); sums.
+FLOC_HOT_CLONES void MultiplyLikelihood(const float* __restrict cost,
+                                        const uint8_t* __restrict free, int n, float scale,
+                                        float bound, float* __restrict bel, float* before,
+                                        float* after, float* max_log) {
+  float sb = 0, sa = 0, m = kNegInf;
+  for (int c = 0; c < n; ++c) {
+    const float l = -scale * cost[c];
+    const float v = bel[c];
+    sb += v;
+    const float nv = free[c] ? v * FastExp(l - bound) : 0.0f;
+    bel[c] = nv;
+    sa += nv;
+    m = free[c] && l > m ? l : m;
+  }
+  *before = sb;
+  *after = sa;
+  *max_log = m;
+}
+
+}  // namespace
+
+bool CostIsBounded(const LikelihoodOptions& options, double max_range_m) {
+  if (options.mode == MatchMode::kF3Loc) {
+    return 11.0 * max_range_m / options.f3loc_temperature < 60.0;  // up to 11 rays
+  }
+  if (options.cost == RobustCost::kTruncatedL1 || options.cost == RobustCost::kAsymmetric) {
+    return options.scale * options.truncation_m < 60.0;
+  }
+  return false;
+}
+
+absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
+                               const LikelihoodOptions& options, LikelihoodVolume* out,
+                               ThreadPool* pool) {
+  if (auto s = options.Validate(); !s.ok()) return s;
+  if (auto s = rays.Validate(); !s.ok()) return s;
+  const int64_t n = table.num_cells();
+  out->width = table.width();
+  out->height = table.height();
+  out->num_headings = table.num_headings();
+  out->log_likelihood.resize(static_cast<size_t>(n) * table.num_headings());
+  struct Best {
+    float value = kNegInf;
+    int64_t index = -1;
+  };
+  auto states = ForEachTileRow<Best>(
+      table, rays, options, pool,
+      [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
+          Best& best) {
+        float* dst = out->log_likelihood.data() + static_cast<size_t>(o) * n + c0;
+        if (cost == nullptr) {
+          std::fill(dst, dst + len, kNegInf);
+          return;
+        }
+        const float m = Finish(cost, free, len, scale, dst);
+        if (m > best.value) {
+          best.value = m;
+          best.index = static_cast<int64_t>(o) * n + c0 + (std::max_element(dst, dst + len) - dst);
+        }
+      });
+  if (!states.ok()) return states.status();
+  // Ties go to the smallest flat index, whichever thread found them.
+  Best best;
+  for (const Best& b : *states) {
+    if (b.value > best.value ||
+        (b.value == best.value && b.index >= 0 && (best.index < 0 || b.index < best.index))) {
+      best = b;
+    }
+  }
+  out->max_log_likelihood = best.value;
+  out->argmax = best.index;
   return absl::OkStatus();
+}
+
+absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, const Rays& rays,
+                                                      const LikelihoodOptions& options,
+                                                      std::vector<float>* belief,
+                                                      ThreadPool* pool) {
+  if (auto s = options.Validate(); !s.ok()) return s;
+  if (auto s = rays.Validate(); !s.ok()) return s;
+  const int64_t n = table.num_cells();
+  if (belief->size() != static_cast<size_t>(n) * table.num_headings()) {
+    return absl::InvalidArgumentError("belief does not match the ray table's grid");
+  }
+  const float bound = static_cast<float>(LogLikelihoodBound(table, rays, options));
+  struct Sums {
+    double before = 0, after = 0;
+    float max_log = kNegInf;
+  };
+  auto states = ForEachTileRow<Sums>(
+      table, rays, options, pool,
+      [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
+          Sums& sums) {
+        float* bel = belief->data() + static_cast<size_t>(o) * n + c0;
+        if (cost == nullptr) {  // no free cell in this tile
+          std::fill(bel, bel + len, 0.0f);
+          return;
+        }
+        float b, a, m;
+        MultiplyLikelihood(cost, free, len, scale, bound, bel, &b, &a, &m);
+        sums.before += b;
+        sums.after += a;
+        sums.max_log = std::max(sums.max_log, m);
+      });
+  if (!states.ok()) return states.status();
+  FusedUpdateStats stats;
+  stats.log_bound = bound;
+  for (const Sums& s : *states) {
+    stats.mass_before += s.before;
+    stats.mass_after += s.after;
+    stats.max_log_likelihood = std::max<double>(stats.max_log_likelihood, s.max_log);
+  }
+  return stats;
 }
 
 namespace {
@@ -339,8 +456,18 @@ double PoseLogLikelihood(const RayCaster& caster, double max_range_m, const Rays
 Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,
                  const LikelihoodOptions& options, const Pose2& initial,
                  const RefineOptions& refine) {
+  return RefinePose(caster, max_range_m, std::vector<RefineFrame>{{&rays, Pose2{}}}, options,
+                    initial, refine);
+}
+
+Pose2 RefinePose(const RayCaster& caster, double max_range_m,
+                 const std::vector<RefineFrame>& frames, const LikelihoodOptions& options,
+                 const Pose2& initial, const RefineOptions& refine) {
   auto score = [&](const Pose2& p) {
-    double s = PoseLogLikelihood(caster, max_range_m, rays, options, p);
+    double s = 0;
+    for (const RefineFrame& f : frames) {
+      s += PoseLogLikelihood(caster, max_range_m, *f.rays, options, p * f.body_from_frame);
+    }
     if (refine.prior_sigma_m > 0) {
       const double dx = p.x - initial.x, dy = p.y - initial.y;
       s -= 0.5 * (dx * dx + dy * dy) / (refine.prior_sigma_m * refine.prior_sigma_m);

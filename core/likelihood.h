@@ -18,6 +18,7 @@
 #define FLOC_CORE_LIKELIHOOD_H_
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -75,6 +76,27 @@ absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
                                const LikelihoodOptions& options, LikelihoodVolume* out,
                                ThreadPool* pool = nullptr);
 
+// The measurement update without materialising the volume (which would be
+// as large as the belief): belief[i] *= exp(log L(i) - log_bound) in place,
+// where log_bound >= every log L, and 0 outside free space. Returns the
+// sums before and after and the true max log L, from which the caller gets
+// the evidence and renormalises. InvalidArgument as ComputeLikelihood, or if
+// 'belief' does not match the grid.
+// True when every log-likelihood lies within 60 nats of the bound used by
+// MultiplyByLikelihood, so the fused update loses nothing to underflow:
+// kF3Loc (ranges are clipped), truncated and asymmetric costs.
+bool CostIsBounded(const LikelihoodOptions& options, double max_range_m);
+
+struct FusedUpdateStats {
+  double mass_before = 0, mass_after = 0;
+  double max_log_likelihood = -std::numeric_limits<double>::infinity();
+  double log_bound = 0;
+};
+absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, const Rays& rays,
+                                                      const LikelihoodOptions& options,
+                                                      std::vector<float>* belief,
+                                                      ThreadPool* pool = nullptr);
+
 // The log-likelihood of one continuous pose (map frame), using trilinear
 // interpolation of the table. Equals the volume's value at cell centres and
 // bin headings; between bins the interpolation blurs wall corners, so
@@ -102,6 +124,20 @@ struct RefineOptions {
 Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,
                  const LikelihoodOptions& options, const Pose2& initial,
                  const RefineOptions& refine = {});
+
+// Multi-frame refinement: 'frames[j]' holds earlier rays and the pose of
+// that earlier camera in the current camera's body frame (from odometry);
+// the score of a candidate pose p sums the log-likelihoods of every frame's
+// rays at p * body_from_frame. A window of a few frames resolves what one
+// frame cannot (a corridor seen lengthwise) while odometry is still exact
+// enough over it.
+struct RefineFrame {
+  const Rays* rays;
+  Pose2 body_from_frame;
+};
+Pose2 RefinePose(const RayCaster& caster, double max_range_m,
+                 const std::vector<RefineFrame>& frames, const LikelihoodOptions& options,
+                 const Pose2& initial, const RefineOptions& refine = {});
 
 }  // namespace floc::core
 

@@ -23,6 +23,9 @@ absl::Status LocalizerOptions::Validate() const {
     return absl::InvalidArgumentError(
         "LocalizerOptions.refine needs radius >= 0, levels in [1, 10], steps in [1, 5]");
   }
+  if (refine_window < 1 || refine_window > 32) {
+    return absl::InvalidArgumentError("LocalizerOptions.refine_window must be in [1, 32]");
+  }
   return absl::OkStatus();
 }
 
@@ -62,11 +65,13 @@ Localizer::Localizer(std::shared_ptr<const Floorplan> floorplan,
 void Localizer::Reset() {
   filter_->ResetUniform();
   first_frame_ = true;
+  window_.clear();
 }
 
 void Localizer::ResetToPose(const Pose2& world_pose, double sigma_m, double sigma_rad) {
   filter_->ResetToPose(floorplan_->WorldToMap(world_pose), sigma_m, sigma_rad);
   first_frame_ = true;
+  window_.clear();
 }
 
 absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& relative_motion,
@@ -76,45 +81,69 @@ absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& r
   }
   if (auto s = rays.Validate(); !s.ok()) return s;
   LocalizationResult result;
+  // Earlier frames seen from the new body frame: new_from_old = motion^-1.
+  const Pose2 new_from_prev = relative_motion.value_or(Pose2{}).Inverse();
+  for (auto& entry : window_) entry.second = new_from_prev * entry.second;
   auto t0 = std::chrono::steady_clock::now();
   if (!first_frame_) {
     if (auto s = filter_->Predict(relative_motion.value_or(Pose2{})); !s.ok()) return s;
   }
   result.timings.predict_ms = MsSince(t0);
 
+  // Bounded costs update the belief tile by tile (no volume in memory);
+  // others need the volume's true maximum for a stable update.
   t0 = std::chrono::steady_clock::now();
-  if (auto s = ComputeLikelihood(*table_, rays, options_.likelihood, &likelihood_, pool_);
-      !s.ok()) {
-    return s;
+  if (CostIsBounded(options_.likelihood, table_->options().max_range_m) &&
+      options_.likelihood.mode == MatchMode::kGeneral) {
+    if (auto s = filter_->UpdateWithRays(rays, options_.likelihood); !s.ok()) return s;
+    result.timings.likelihood_ms = MsSince(t0);  // matching and update are one pass
+  } else {
+    if (auto s = ComputeLikelihood(*table_, rays, options_.likelihood, &likelihood_, pool_);
+        !s.ok()) {
+      return s;
+    }
+    result.timings.likelihood_ms = MsSince(t0);
+    t0 = std::chrono::steady_clock::now();
+    if (auto s = filter_->Update(likelihood_); !s.ok()) return s;
+    result.timings.update_ms = MsSince(t0);
   }
-  result.timings.likelihood_ms = MsSince(t0);
-
-  t0 = std::chrono::steady_clock::now();
-  if (auto s = filter_->Update(likelihood_); !s.ok()) return s;
   first_frame_ = false;
-  result.timings.update_ms = MsSince(t0);
 
   t0 = std::chrono::steady_clock::now();
   PoseEstimate est = filter_->Estimate();
   if (options_.refine_with_observation) {
     RefineOptions refine = options_.refine;
-    refine.radius_m = std::max(refine.radius_m, table_->cell_size());
-    refine.radius_rad = std::max(refine.radius_rad, table_->heading_step());
-    // The posterior (not just this frame) constrains the pose: use it as the
-    // refinement's prior, so that an aperture problem (a corridor seen
-    // sideways) does not let one frame drag the estimate along it.
+    // Search two cells and one and a half bins around the filter's estimate
+    // (its sub-cell mean can sit more than a cell from the truth when the
+    // posterior is elongated).
+    refine.radius_m = std::max(refine.radius_m, 2.0 * table_->cell_size());
+    refine.radius_rad = std::max(refine.radius_rad, 1.5 * table_->heading_step());
+    // The posterior constrains the pose too: a weak prior (twice its spread;
+    // the posterior already counts this frame once) keeps an aperture problem
+    // (a corridor seen lengthwise) from dragging the estimate along it.
     if (refine.prior_sigma_m <= 0) {
       refine.prior_sigma_m = std::max(
           0.5 * table_->cell_size(),
-          std::sqrt(0.5 * (est.covariance(0, 0) + est.covariance(1, 1))));
+          2.0 * std::sqrt(0.5 * (est.covariance(0, 0) + est.covariance(1, 1))));
     }
     if (refine.prior_sigma_rad <= 0) {
       refine.prior_sigma_rad =
-          std::max(0.5 * table_->heading_step(), std::sqrt(est.covariance(2, 2)));
+          std::max(0.5 * table_->heading_step(), 2.0 * std::sqrt(est.covariance(2, 2)));
     }
-    est.pose = RefinePose(*caster_, table_->options().max_range_m, rays, options_.likelihood,
+    std::vector<RefineFrame> frames;
+    if (est.status == TrackStatus::kTracking) {
+      for (const auto& [r, pose] : window_) frames.push_back({&r, pose});
+    }
+    frames.push_back({&rays, Pose2{}});
+    est.pose = RefinePose(*caster_, table_->options().max_range_m, frames, options_.likelihood,
                           est.pose, refine);
     if (!est.modes.empty()) est.modes.front().pose = est.pose;
+  }
+  // Keep this frame for the next ones' refinement: earlier frames' poses are
+  // re-expressed in the next body frame when its motion arrives (Step start).
+  if (options_.refine_window > 1) {
+    window_.emplace_back(rays, Pose2{});
+    while (static_cast<int>(window_.size()) > options_.refine_window - 1) window_.pop_front();
   }
   // Map frame -> world frame.
   const Pose2& wm = floorplan_->world_from_map();

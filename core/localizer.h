@@ -11,8 +11,10 @@
 #ifndef FLOC_CORE_LOCALIZER_H_
 #define FLOC_CORE_LOCALIZER_H_
 
+#include <deque>
 #include <memory>
 #include <optional>
+#include <utility>
 
 #include "absl/status/statusor.h"
 #include "core/filter.h"
@@ -28,9 +30,14 @@ struct LocalizerOptions {
   FilterOptions filter;
   bool refine_with_observation = true;
   RefineOptions refine;
+  // Frames (this one included) whose rays the refinement uses while
+  // tracking, chained by the reported odometry; 1 = this frame only.
+  int refine_window = 4;
   absl::Status Validate() const;
 };
 
+// Milliseconds per stage. With bounded costs matching and the measurement
+// update run as one fused pass, reported as likelihood_ms (update_ms = 0).
 struct StageTimings {
   double likelihood_ms = 0, predict_ms = 0, update_ms = 0, estimate_ms = 0;
 };
@@ -61,7 +68,6 @@ class Localizer {
   const HistogramFilter& filter() const { return *filter_; }
   const Floorplan& floorplan() const { return *floorplan_; }
   const RayTable& table() const { return *table_; }
-  const LikelihoodVolume& last_likelihood() const { return likelihood_; }
 
  private:
   Localizer(std::shared_ptr<const Floorplan> floorplan, std::shared_ptr<const RayTable> table,
@@ -74,7 +80,10 @@ class Localizer {
   const LocalizerOptions options_;
   ThreadPool* const pool_;
   std::unique_ptr<HistogramFilter> filter_;
-  LikelihoodVolume likelihood_;
+  LikelihoodVolume likelihood_;  // only for costs that need the volume
+  // Recent frames for multi-frame refinement: rays and the pose of that
+  // frame in the current body frame, newest last.
+  std::deque<std::pair<Rays, Pose2>> window_;
   bool first_frame_ = true;
 };
 
