@@ -51,5 +51,6 @@ floc_cc_test(NAME floc_core_test
     localizer_test.cc
     parallel_test.cc
     file_util_test.cc
+    robustness_test.cc
   DEPS floc_core floc_core_testing opencv_imgcodecs
   LABELS core)
