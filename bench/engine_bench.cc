@@ -2,9 +2,9 @@
 // (add --benchmark_repetitions=5 --benchmark_report_aggregates_only=true for
 // medians). Every kernel runs on a pool of 1 worker + the calling thread, i.e.
 // both cores of the reference machine.
-#include <memory>
-
 #include <benchmark/benchmark.h>
+
+#include <memory>
 
 #include "bench/bench_maps.h"
 #include "core/filter.h"
@@ -41,7 +41,8 @@ core::Rays MakeRays(const World& w, int n, double spacing) {
   core::Rays r;
   r.bearings = core::EquiangularBearings(n, spacing);
   const Pose2 p{7.3, 6.1, 0.4};
-  for (double b : r.bearings) r.ranges.push_back(core::CastRay(*w.map, p.translation(), p.yaw + b, 10));
+  for (double b : r.bearings)
+    r.ranges.push_back(core::CastRay(*w.map, p.translation(), p.yaw + b, 10));
   return r;
 }
 
@@ -52,16 +53,16 @@ void BM_RayTableBuild(benchmark::State& state) {
     benchmark::DoNotOptimize(table);
   }
   const double cells = (state.range(0) / 0.1) * (state.range(0) / 0.1);
-  state.counters["rays/s"] = benchmark::Counter(cells * 36, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["rays/s"] =
+      benchmark::Counter(cells * 36, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["map_px"] = map.width() * double(map.height());
 }
 BENCHMARK(BM_RayTableBuild)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_Match(benchmark::State& state, core::MatchMode mode, int rays, int samples) {
   const World& w = GetWorld(state.range(0));
-  const core::Rays r = MakeRays(w, rays, mode == core::MatchMode::kF3Loc
-                                             ? w.table->heading_step()
-                                             : 1.7 / (rays - 1));
+  const core::Rays r = MakeRays(
+      w, rays, mode == core::MatchMode::kF3Loc ? w.table->heading_step() : 1.7 / (rays - 1));
   core::LikelihoodOptions opt;
   opt.mode = mode;
   opt.heading_samples = samples;
@@ -74,13 +75,25 @@ void BM_Match(benchmark::State& state, core::MatchMode mode, int rays, int sampl
                                                  benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK_CAPTURE(BM_Match, f3loc_11rays, core::MatchMode::kF3Loc, 11, 1)
-    ->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Arg(20)
+    ->Arg(50)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_Match, general_11rays_1sample, core::MatchMode::kGeneral, 11, 1)
-    ->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Arg(20)
+    ->Arg(50)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_Match, general_11rays_3samples, core::MatchMode::kGeneral, 11, 3)
-    ->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Arg(20)
+    ->Arg(50)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK_CAPTURE(BM_Match, general_40rays_1sample, core::MatchMode::kGeneral, 40, 1)
-    ->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+    ->Arg(20)
+    ->Arg(50)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 // One filter step: motion update (predict) + measurement update.
 void BM_FilterStep(benchmark::State& state) {

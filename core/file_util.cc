@@ -63,8 +63,7 @@ absl::Status WriteFileAtomic(const std::string& path, std::string_view contents)
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
-    return absl::InternalError(
-        absl::StrCat("rename to '", path, "' failed: ", std::strerror(err)));
+    return absl::InternalError(absl::StrCat("rename to '", path, "' failed: ", std::strerror(err)));
   }
   return absl::OkStatus();
 }

@@ -14,8 +14,7 @@
 namespace floc::core {
 
 // NotFound when missing, InvalidArgument when larger than 'max_bytes'.
-absl::StatusOr<std::string> ReadFile(const std::string& path,
-                                     int64_t max_bytes = int64_t{1} << 32);
+absl::StatusOr<std::string> ReadFile(const std::string& path, int64_t max_bytes = int64_t{1} << 32);
 
 // Writes to a temporary file beside 'path', fsyncs it and renames it over
 // 'path'. The temporary is removed on failure.

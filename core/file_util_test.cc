@@ -1,8 +1,8 @@
 #include "core/file_util.h"
 
-#include <filesystem>
-
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/image_io.h"
@@ -53,7 +53,8 @@ TEST(ImageIoTest, ProbesBeforeDecoding) {
   EXPECT_EQ(jh->width, 40);
   EXPECT_EQ(jh->height, 30);
   EXPECT_THAT(ProbeImage("GIF89a...."), StatusIs(absl::StatusCode::kInvalidArgument));
-  EXPECT_THAT(ProbeImage(std::string("\x89PNG\r\n\x1a\n", 8)), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(ProbeImage(std::string("\x89PNG\r\n\x1a\n", 8)),
+              StatusIs(absl::StatusCode::kInvalidArgument));
   // A PNG whose header claims a huge size is refused before decoding.
   std::string huge = *png;
   huge[16] = 0x00;

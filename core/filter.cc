@@ -5,11 +5,10 @@
 #include "core/filter.h"
 
 #include <algorithm>
-#include <cmath>
 #include <bit>
+#include <cmath>
 #include <functional>
 #include <numeric>
-
 #include <opencv2/imgproc.hpp>
 
 #include "absl/status/status.h"
@@ -50,8 +49,8 @@ Kernel MakeKernel(double shift, double sigma) {
   std::vector<double> w(2 * radius + 1);
   for (int j = 0; j <= 2 * radius; ++j) {
     const double x = k.first + j - shift;
-    w[j] = std::max(0.0, sigma * (Psi((x + 1) / sigma) - 2 * Psi(x / sigma) +
-                                  Psi((x - 1) / sigma)));
+    w[j] =
+        std::max(0.0, sigma * (Psi((x + 1) / sigma) - 2 * Psi(x / sigma) + Psi((x - 1) / sigma)));
     sum += w[j];
   }
   // Drop negligible tails so the convolutions stay short.
@@ -176,8 +175,10 @@ const char* TrackStatusName(TrackStatus status) {
 }
 
 absl::Status MotionNoise::Validate() const {
-  for (auto [v, name] : {std::pair{sigma_xy_m, "sigma_xy_m"}, {sigma_xy_per_m, "sigma_xy_per_m"},
-                         {sigma_yaw_rad, "sigma_yaw_rad"}, {sigma_yaw_per_rad, "sigma_yaw_per_rad"},
+  for (auto [v, name] : {std::pair{sigma_xy_m, "sigma_xy_m"},
+                         {sigma_xy_per_m, "sigma_xy_per_m"},
+                         {sigma_yaw_rad, "sigma_yaw_rad"},
+                         {sigma_yaw_per_rad, "sigma_yaw_per_rad"},
                          {sigma_yaw_per_m, "sigma_yaw_per_m"}}) {
     if (!(v >= 0) || !std::isfinite(v) || v > 100) {
       return absl::InvalidArgumentError(
@@ -306,9 +307,7 @@ double HistogramFilter::Normalize() {
   return total;
 }
 
-void HistogramFilter::ApplyFloor() {
-  ScaleAndFloor(1.0);
-}
+void HistogramFilter::ApplyFloor() { ScaleAndFloor(1.0); }
 
 void HistogramFilter::ScaleAndFloor(double scale) {
   const int64_t n = table_.num_cells();
@@ -369,7 +368,8 @@ void HistogramFilter::ShiftHeadings(double shift_bins, double sigma_bins) {
   // Fold the kernel onto the circle of bins.
   std::vector<float> w(num_headings_, 0.0f);
   for (size_t j = 0; j < k.w.size(); ++j) {
-    const int bin = ((k.first + static_cast<int>(j)) % num_headings_ + num_headings_) % num_headings_;
+    const int bin =
+        ((k.first + static_cast<int>(j)) % num_headings_ + num_headings_) % num_headings_;
     w[bin] += k.w[j];
   }
   if (w[0] == 1.0f) return;  // identity
@@ -465,8 +465,8 @@ absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodO
   }
   // mass_after used exp(log L - bound); relative to the max it is larger by
   // exp(bound - max).
-  FinishUpdate(stats->mass_before, stats->mass_after,
-               stats->log_bound - stats->max_log_likelihood, [&] {
+  FinishUpdate(stats->mass_before, stats->mass_after, stats->log_bound - stats->max_log_likelihood,
+               [&] {
                  (void)MultiplyByLikelihood(table_, rays, options, &belief_, pool_);
                  Normalize();
                });
@@ -485,8 +485,7 @@ void HistogramFilter::FinishUpdate(double mass_before, double mass_after, double
   last_update_bad_ = bad || bad_evidence_frames_ > 0;
   bad_evidence_frames_ = bad ? bad_evidence_frames_ + 1 : 0;
   const bool lost = bad_evidence_frames_ >= options_.lost_frames;
-  if (!(mass_after > 0) || !std::isfinite(mass_after) ||
-      (lost && options_.relocalize_when_lost)) {
+  if (!(mass_after > 0) || !std::isfinite(mass_after) || (lost && options_.relocalize_when_lost)) {
     // Global relocalization: start over from this observation alone.
     ResetUniform();
     reapply();
@@ -523,8 +522,9 @@ PoseEstimate HistogramFilter::Estimate() const {
     for (int y = 0; y < height_; ++y) {
       float m, sx, ent;
       int32_t mb;
-      RowStats(slice + static_cast<size_t>(y) * width_, marginal_.data() + static_cast<size_t>(y) * width_,
-               xc.data(), width_, &m, &sx, &ent, &mb);
+      RowStats(slice + static_cast<size_t>(y) * width_,
+               marginal_.data() + static_cast<size_t>(y) * width_, xc.data(), width_, &m, &sx, &ent,
+               &mb);
       st.mass += m;
       st.sum_x += sx;
       st.sum_y += m * (y + 0.5) * cell;
@@ -567,7 +567,8 @@ PoseEstimate HistogramFilter::Estimate() const {
         if (x < 0 || y < 0 || x >= width_ || y >= height_) continue;
         for (int d = -kR; d <= kR; ++d) {
           const int o = ((bo + d) % num_headings_ + num_headings_) % num_headings_;
-          const double p = belief_[static_cast<size_t>(o) * n + static_cast<size_t>(y) * width_ + x];
+          const double p =
+              belief_[static_cast<size_t>(o) * n + static_cast<size_t>(y) * width_ + x];
           sw += p;
           sx += p * (x + 0.5) * cell;
           sy += p * (y + 0.5) * cell;
@@ -697,9 +698,9 @@ PoseEstimate HistogramFilter::Estimate() const {
 
   int strong = 0;
   for (const PoseMode& m : est.modes) strong += m.mass >= options_.ambiguous_mode_mass;
-  const bool jumped = last_update_bad_ && status_ == TrackStatus::kTracking && has_last_pose_ &&
-                      (est.pose.translation() - last_pose_.translation()).norm() >
-                          options_.mode_separation_m;
+  const bool jumped =
+      last_update_bad_ && status_ == TrackStatus::kTracking && has_last_pose_ &&
+      (est.pose.translation() - last_pose_.translation()).norm() > options_.mode_separation_m;
   if (jumped) est.relocalized = true;
   if (status_ == TrackStatus::kLost || jumped) {
     est.status = TrackStatus::kLost;

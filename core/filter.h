@@ -15,13 +15,12 @@
 #ifndef FLOC_CORE_FILTER_H_
 #define FLOC_CORE_FILTER_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <functional>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "core/likelihood.h"
@@ -30,11 +29,11 @@
 namespace floc::core {
 
 struct MotionNoise {
-  double sigma_xy_m = 0.05;       // per step, plus...
-  double sigma_xy_per_m = 0.1;    // ... this much per metre travelled
-  double sigma_yaw_rad = 0.05;    // per step, plus...
-  double sigma_yaw_per_rad = 0.1; // ... this much per radian turned
-  double sigma_yaw_per_m = 0.02;  // ... and this much per metre travelled
+  double sigma_xy_m = 0.05;        // per step, plus...
+  double sigma_xy_per_m = 0.1;     // ... this much per metre travelled
+  double sigma_yaw_rad = 0.05;     // per step, plus...
+  double sigma_yaw_per_rad = 0.1;  // ... this much per radian turned
+  double sigma_yaw_per_m = 0.02;   // ... and this much per metre travelled
   absl::Status Validate() const;
 };
 
@@ -55,9 +54,9 @@ struct FilterOptions {
   // lost_log_evidence. The track is declared lost (a) after lost_frames
   // consecutive bad updates, when the filter resets to uniform (global
   // relocalization), or (b) at once when an update that is bad, or follows
-  // bad ones, moved the MAP more than mode_separation_m: the uniform floor let the belief jump to where the
-  // camera really is (a kidnapped or badly drifted camera), which the client
-  // must hear about because the pose jumped.
+  // bad ones, moved the MAP more than mode_separation_m: the uniform floor let the belief jump to
+  // where the camera really is (a kidnapped or badly drifted camera), which the client must hear
+  // about because the pose jumped.
   double lost_log_evidence = -6.0;
   int lost_frames = 5;
   bool relocalize_when_lost = true;
@@ -65,30 +64,30 @@ struct FilterOptions {
 };
 
 struct PoseMode {
-  Pose2 pose;         // map frame, refined
-  double mass = 0;    // posterior mass within mode_separation_m / 2
+  Pose2 pose;       // map frame, refined
+  double mass = 0;  // posterior mass within mode_separation_m / 2
 };
 
 struct PoseEstimate {
-  Pose2 pose;                   // map frame; MAP refined below the cell and bin size
-  Pose2 argmax_pose;            // raw MAP cell centre and bin heading (F3Loc's output)
+  Pose2 pose;         // map frame; MAP refined below the cell and bin size
+  Pose2 argmax_pose;  // raw MAP cell centre and bin heading (F3Loc's output)
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // (x, y, yaw) over the whole posterior
-  double horizontal_radius_68_m = 0;  // 68% of the mass lies within this radius of 'pose'
-  double heading_accuracy_68_rad = 0; // 68% of the heading mass within +- this of pose.yaw
+  double horizontal_radius_68_m = 0;   // 68% of the mass lies within this radius of 'pose'
+  double heading_accuracy_68_rad = 0;  // 68% of the heading mass within +- this of pose.yaw
   double entropy_nats = 0;
   std::vector<PoseMode> modes;  // up to max_modes, separated, by decreasing mass
   TrackStatus status = TrackStatus::kConverging;
-  double log_evidence = 0;      // of the last update (see FilterOptions)
-  bool relocalized = false;     // the filter reset itself during the last update
-  int64_t steps = 0;            // updates since the last reset
+  double log_evidence = 0;   // of the last update (see FilterOptions)
+  bool relocalized = false;  // the filter reset itself during the last update
+  int64_t steps = 0;         // updates since the last reset
 };
 
 class HistogramFilter {
  public:
   // 'table' must outlive the filter.
   static absl::StatusOr<std::unique_ptr<HistogramFilter>> Create(const RayTable& table,
-                                                                  const FilterOptions& options,
-                                                                  ThreadPool* pool = nullptr);
+                                                                 const FilterOptions& options,
+                                                                 ThreadPool* pool = nullptr);
   HistogramFilter(const HistogramFilter&) = delete;
   HistogramFilter& operator=(const HistogramFilter&) = delete;
 
@@ -111,7 +110,8 @@ class HistogramFilter {
   absl::Status UpdateWithRays(const Rays& rays, const LikelihoodOptions& options);
   // Estimate from the current belief. Its status follows these rules, first
   // match wins: kLost on the update that declared the track lost (see
-  // FilterOptions; 'relocalized' is then set); kTracking when r68 <= tracking_radius_m and the top mode holds
+  // FilterOptions; 'relocalized' is then set); kTracking when r68 <= tracking_radius_m and the top
+  // mode holds
   // >= tracking_mode_mass; kAmbiguous when two or more modes hold >=
   // ambiguous_mode_mass each; kConverging otherwise. The status is remembered
   // for the lost-track rule, which only runs while tracking.

@@ -1,8 +1,8 @@
 #include "core/filter.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "core/parallel.h"
 #include "core/testing/matchers.h"

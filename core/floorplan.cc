@@ -1,12 +1,12 @@
 #include "core/floorplan.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <cmath>
 #include <cstring>
 #include <filesystem>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <yaml-cpp/yaml.h>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -20,9 +20,8 @@ enum class RosMode { kTrinary, kScale, kRaw };
 
 absl::Status CheckSize(int width, int height, double resolution, const FloorplanLimits& limits) {
   if (!(resolution > 0) || !std::isfinite(resolution)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("floorplan resolution must be a positive number of metres per pixel, got ",
-                     resolution));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "floorplan resolution must be a positive number of metres per pixel, got ", resolution));
   }
   if (width <= 0 || height <= 0) {
     return absl::InvalidArgumentError(
@@ -33,9 +32,9 @@ absl::Status CheckSize(int width, int height, double resolution, const Floorplan
                                                    " pixels; the limit is ", limits.max_pixels));
   }
   if (width * resolution > limits.max_extent_m || height * resolution > limits.max_extent_m) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "floorplan is ", width * resolution, " m x ", height * resolution,
-        " m; the limit is ", limits.max_extent_m, " m on each side"));
+    return absl::InvalidArgumentError(absl::StrCat("floorplan is ", width * resolution, " m x ",
+                                                   height * resolution, " m; the limit is ",
+                                                   limits.max_extent_m, " m on each side"));
   }
   return absl::OkStatus();
 }
@@ -223,8 +222,8 @@ absl::StatusOr<Floorplan> Floorplan::FromOccupancy(int width, int height, double
   if (auto s = limits.Validate(); !s.ok()) return s;
   if (auto s = CheckSize(width, height, resolution_m, limits); !s.ok()) return s;
   if (cells.size() != static_cast<size_t>(width) * height) {
-    return absl::InvalidArgumentError(absl::StrCat("floorplan has ", cells.size(),
-                                                   " cells; expected ", width, "x", height));
+    return absl::InvalidArgumentError(
+        absl::StrCat("floorplan has ", cells.size(), " cells; expected ", width, "x", height));
   }
   if (!world_from_map.IsFinite()) {
     return absl::InvalidArgumentError("floorplan origin must be finite");
@@ -314,10 +313,10 @@ absl::Status WriteRosMap(const Floorplan& floorplan, const std::string& yaml_pat
   const std::filesystem::path dir = std::filesystem::path(yaml_path).parent_path();
   if (auto s = WriteFileAtomic((dir / image_file_name).string(), *png); !s.ok()) return s;
   const Pose2& o = floorplan.world_from_map();
-  const std::string yaml = absl::StrCat(
-      "image: ", image_file_name, "\nresolution: ", floorplan.resolution(), "\norigin: [", o.x,
-      ", ", o.y, ", ", o.yaw, "]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
-      "mode: trinary\n");
+  const std::string yaml =
+      absl::StrCat("image: ", image_file_name, "\nresolution: ", floorplan.resolution(),
+                   "\norigin: [", o.x, ", ", o.y, ", ", o.yaw,
+                   "]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n", "mode: trinary\n");
   return WriteFileAtomic(yaml_path, yaml);
 }
 

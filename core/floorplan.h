@@ -17,10 +17,9 @@
 #define FLOC_CORE_FLOORPLAN_H_
 
 #include <cstdint>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
 #include "core/geometry.h"
@@ -111,8 +110,7 @@ absl::StatusOr<Floorplan> LoadRosMap(const std::string& yaml_path,
 
 // Parses ROS map YAML text with the image bytes already in memory (for
 // uploads); 'image_bytes' is the encoded PGM/PNG.
-absl::StatusOr<Floorplan> ParseRosMap(const std::string& yaml_text,
-                                      const std::string& image_bytes,
+absl::StatusOr<Floorplan> ParseRosMap(const std::string& yaml_text, const std::string& image_bytes,
                                       const FloorplanLimits& limits = {});
 
 // F3Loc's map.png: 0.01 m per pixel, 255 = free (everything else occupied),

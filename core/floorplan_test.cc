@@ -1,9 +1,9 @@
 #include "core/floorplan.h"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/file_util.h"
@@ -76,19 +76,19 @@ TEST_F(FloorplanFilesTest, NegateAndThresholdsAndModes) {
                                 "occupied_thresh: 0.1\nfree_thresh: 0.05\nmode: scale\n"));
   ASSERT_THAT(loose, IsOk());
   EXPECT_EQ(loose->at(0, 1), Occupancy::kOccupied);  // p(205) = 0.196 > 0.1
-  auto raw = LoadRosMap(Write("r.yaml",
-                              "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\nmode: raw\n"));
+  auto raw =
+      LoadRosMap(Write("r.yaml", "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\nmode: raw\n"));
   ASSERT_THAT(raw, IsOk());
   EXPECT_EQ(raw->at(0, 2), Occupancy::kFree);  // value 0 in raw mode is free
-  EXPECT_THAT(LoadRosMap(Write("bad.yaml", "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\n"
-                                           "mode: fuzzy\n")),
+  EXPECT_THAT(LoadRosMap(Write("bad.yaml",
+                               "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\n"
+                               "mode: fuzzy\n")),
               StatusIs(absl::StatusCode::kInvalidArgument));
 }
 
 TEST_F(FloorplanFilesTest, BadInputsGiveClearErrors) {
   WriteImage("m.png");
-  EXPECT_THAT(LoadRosMap((dir_ / "missing.yaml").string()),
-              StatusIs(absl::StatusCode::kNotFound));
+  EXPECT_THAT(LoadRosMap((dir_ / "missing.yaml").string()), StatusIs(absl::StatusCode::kNotFound));
   EXPECT_THAT(LoadRosMap(Write("a.yaml", "image: [unclosed\n")),
               StatusIs(absl::StatusCode::kInvalidArgument));
   EXPECT_THAT(LoadRosMap(Write("b.yaml", "image: m.png\norigin: [0, 0, 0]\n")),
@@ -107,9 +107,9 @@ TEST_F(FloorplanFilesTest, BadInputsGiveClearErrors) {
       StatusIs(absl::StatusCode::kInvalidArgument));
   FloorplanLimits tiny;
   tiny.max_pixels = 5;
-  EXPECT_THAT(LoadRosMap(Write("h.yaml", "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\n"),
-                         tiny),
-              StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(
+      LoadRosMap(Write("h.yaml", "image: m.png\nresolution: 0.1\norigin: [0, 0, 0]\n"), tiny),
+      StatusIs(absl::StatusCode::kInvalidArgument));
   FloorplanLimits small;
   small.max_extent_m = 0.2;
   EXPECT_THAT(LoadRosMap((dir_ / "h.yaml").string(), small),
@@ -154,8 +154,8 @@ TEST_F(FloorplanFilesTest, RosAndF3LocRoundTrips) {
   ASSERT_THAT(back, IsOk());
   EXPECT_EQ(back->content_hash(), room.content_hash());
 
-  auto f3 = testing::MakeFloorplan(2.0, 1.0, 0.01, [](double x, double) { return x < 0.3; },
-                                   Pose2{-1.0, -0.5, 0.0});
+  auto f3 = testing::MakeFloorplan(
+      2.0, 1.0, 0.01, [](double x, double) { return x < 0.3; }, Pose2{-1.0, -0.5, 0.0});
   ASSERT_THAT(WriteF3LocMap(f3, (dir_ / "map.png").string()), IsOk());
   auto f3_back = LoadF3LocMap((dir_ / "map.png").string());
   ASSERT_THAT(f3_back, IsOk());
@@ -168,8 +168,8 @@ TEST(FloorplanTest, HashDependsOnContentAndFrame) {
   const Floorplan a = testing::MakeSingleRoom(3.0, 2.0, 0.05);
   const Floorplan b = testing::MakeSingleRoom(3.0, 2.05, 0.05);
   EXPECT_NE(a.content_hash(), b.content_hash());
-  auto moved = Floorplan::FromOccupancy(a.width(), a.height(), a.resolution(), {1, 0, 0},
-                                        a.cells());
+  auto moved =
+      Floorplan::FromOccupancy(a.width(), a.height(), a.resolution(), {1, 0, 0}, a.cells());
   ASSERT_THAT(moved, IsOk());
   EXPECT_NE(moved->content_hash(), a.content_hash());
   EXPECT_EQ(testing::MakeSingleRoom(3.0, 2.0, 0.05).content_hash(), a.content_hash());

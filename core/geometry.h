@@ -6,10 +6,9 @@
 #ifndef FLOC_CORE_GEOMETRY_H_
 #define FLOC_CORE_GEOMETRY_H_
 
+#include <Eigen/Core>
 #include <cmath>
 #include <numbers>
-
-#include <Eigen/Core>
 
 namespace floc::core {
 

@@ -1,10 +1,9 @@
 #include "core/gravity.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-
-#include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
 #include "absl/status/status.h"
@@ -17,8 +16,8 @@ absl::Status ValidateGravity(const Eigen::Vector3d& g) {
   if (!g.allFinite()) return absl::InvalidArgumentError("gravity must be finite");
   const double n = g.norm();
   if (n < 0.5 || n > 1.5) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "gravity must be a unit vector (length in [0.5, 1.5]), got length ", n));
+    return absl::InvalidArgumentError(
+        absl::StrCat("gravity must be a unit vector (length in [0.5, 1.5]), got length ", n));
   }
   if (g.y() / n < std::cos(60.0 * kPi / 180.0)) {
     return absl::InvalidArgumentError(
@@ -87,8 +86,7 @@ absl::Status DepthToRaysOptions::Validate() const {
     return absl::InvalidArgumentError("DepthToRaysOptions.min_pixels_per_ray must be >= 1");
   }
   if (!(min_depth_m >= 0 && max_depth_m > min_depth_m)) {
-    return absl::InvalidArgumentError(
-        "DepthToRaysOptions needs 0 <= min_depth_m < max_depth_m");
+    return absl::InvalidArgumentError("DepthToRaysOptions needs 0 <= min_depth_m < max_depth_m");
   }
   if (!(strip_half_width_rad >= 0)) {
     return absl::InvalidArgumentError("DepthToRaysOptions.strip_half_width_rad must be >= 0");
@@ -130,8 +128,7 @@ absl::StatusOr<Rays> RaysFromDepthImage(const cv::Mat& depth, const PinholeIntri
     sorted[i] = bearings[order[i]];
     if (i > 0) min_spacing = std::min(min_spacing, sorted[i] - sorted[i - 1]);
   }
-  double half_width = options.strip_half_width_rad > 0 ? options.strip_half_width_rad
-                                                       : 0.75 / k.fx;
+  double half_width = options.strip_half_width_rad > 0 ? options.strip_half_width_rad : 0.75 / k.fx;
   if (sorted.size() > 1) half_width = std::min(half_width, 0.5 * min_spacing);
 
   const Eigen::Matrix3d R = UprightFromCamera(gravity);
@@ -147,7 +144,8 @@ absl::StatusOr<Rays> RaysFromDepthImage(const cv::Mat& depth, const PinholeIntri
       if (p.z() <= 0) continue;
       const double bearing = std::atan2(-p.x(), p.z());
       auto it = std::lower_bound(sorted.begin(), sorted.end(), bearing);
-      size_t best = it == sorted.end() ? sorted.size() - 1 : static_cast<size_t>(it - sorted.begin());
+      size_t best =
+          it == sorted.end() ? sorted.size() - 1 : static_cast<size_t>(it - sorted.begin());
       if (best > 0 && (it == sorted.end() || bearing - sorted[best - 1] < sorted[best] - bearing)) {
         --best;
       }
@@ -162,7 +160,8 @@ absl::StatusOr<Rays> RaysFromDepthImage(const cv::Mat& depth, const PinholeIntri
   for (size_t r = 0; r < bearings.size(); ++r) {
     auto& s = strips[r];
     if (static_cast<int>(s.size()) < options.min_pixels_per_ray) continue;
-    const size_t q = std::min(s.size() - 1, static_cast<size_t>(options.range_quantile * (s.size() - 1) + 0.5));
+    const size_t q =
+        std::min(s.size() - 1, static_cast<size_t>(options.range_quantile * (s.size() - 1) + 0.5));
     std::nth_element(s.begin(), s.begin() + q, s.end());
     rays.ranges[r] = s[q];
     rays.valid[r] = 1;

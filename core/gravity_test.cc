@@ -27,7 +27,8 @@ TEST(GravityTest, UprightRotationMapsGravityDownAndRoundTrips) {
     }
   }
   // Positive pitch looks up: the optical axis gains an upward (-y) component.
-  const Eigen::Vector3d axis = UprightFromCamera(GravityFromRollPitch(0, 0.2)) * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d axis =
+      UprightFromCamera(GravityFromRollPitch(0, 0.2)) * Eigen::Vector3d::UnitZ();
   EXPECT_LT(axis.y(), 0);
 }
 
@@ -99,9 +100,11 @@ TEST(GravityTest, AlignedImageMatchesUprightView) {
   cv::Mat img(k.height, k.width, CV_8U);
   for (int v = 0; v < k.height; ++v) {
     for (int u = 0; u < k.width; ++u) {
-      const Eigen::Vector3d r = R * Eigen::Vector3d((u + 0.5 - k.cx) / k.fx, (v + 0.5 - k.cy) / k.fy, 1);
+      const Eigen::Vector3d r =
+          R * Eigen::Vector3d((u + 0.5 - k.cx) / k.fx, (v + 0.5 - k.cy) / k.fy, 1);
       const double x_on_wall = r.x() / r.z();  // upright image x / f
-      img.at<uint8_t>(v, u) = static_cast<uint8_t>(std::fmod(std::floor(x_on_wall * 20 + 100), 2) * 255);
+      img.at<uint8_t>(v, u) =
+          static_cast<uint8_t>(std::fmod(std::floor(x_on_wall * 20 + 100), 2) * 255);
     }
   }
   cv::Mat mask;

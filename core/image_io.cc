@@ -1,9 +1,8 @@
 #include "core/image_io.h"
 
 #include <cctype>
-#include <vector>
-
 #include <opencv2/imgcodecs.hpp>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -42,8 +41,8 @@ absl::StatusOr<ImageHeader> ProbeJpeg(std::string_view b) {
     }
     const size_t len = (size_t{p[i + 2]} << 8) | p[i + 3];
     if (len < 2) return absl::InvalidArgumentError("malformed JPEG segment length");
-    const bool sof = (marker >= 0xC0 && marker <= 0xCF) && marker != 0xC4 && marker != 0xC8 &&
-                     marker != 0xCC;
+    const bool sof =
+        (marker >= 0xC0 && marker <= 0xCF) && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
     if (sof) {
       if (i + 9 > b.size()) break;
       ImageHeader h{ImageFormat::kJpeg, (int{p[i + 7]} << 8) | p[i + 8],
@@ -113,8 +112,7 @@ absl::StatusOr<cv::Mat> DecodeImage(std::string_view bytes, int64_t max_pixels, 
   }
   cv::Mat decoded;
   try {
-    const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8U,
-                      const_cast<char*>(bytes.data()));
+    const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data()));
     decoded = cv::imdecode(buf, imread_flags);
   } catch (const cv::Exception& e) {
     return absl::InvalidArgumentError(absl::StrCat("image decoding failed: ", e.what()));

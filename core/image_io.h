@@ -5,10 +5,9 @@
 #define FLOC_CORE_IMAGE_IO_H_
 
 #include <cstdint>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <string_view>
-
-#include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
 

@@ -17,17 +17,17 @@
 namespace floc::core {
 namespace {
 
-constexpr int kTile = 2048;            // cells per tile
-constexpr float kLutStepMm = 10.0f;    // beam-model lookup resolution
+constexpr int kTile = 2048;          // cells per tile
+constexpr float kLutStepMm = 10.0f;  // beam-model lookup resolution
 constexpr float kNegInf = -std::numeric_limits<float>::infinity();
 
 // One ray prepared for the kernel.
 struct PreparedRay {
-  double offset;    // bearing / heading step
-  int bin_offset;   // floor(bearing / heading step)
-  float frac;       // weight of bin_offset + 1
-  float range_mm;   // observed range, clipped to the table's max range
-  float weight;     // normalised so that the weights sum to 1 (kGeneral)
+  double offset;           // bearing / heading step
+  int bin_offset;          // floor(bearing / heading step)
+  float frac;              // weight of bin_offset + 1
+  float range_mm;          // observed range, clipped to the table's max range
+  float weight;            // normalised so that the weights sum to 1 (kGeneral)
   std::vector<float> lut;  // kBeamMixture: cost by predicted range / kLutStepMm
 };
 
@@ -82,9 +82,9 @@ absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Ra
     if (options.mode == MatchMode::kF3Loc) {
       const double nearest = std::round(offset);
       if (std::abs(offset - nearest) > 1e-6) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "kF3Loc matching needs bearings at whole heading bins; ray ", k, " is ",
-            offset, " bins from the axis"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("kF3Loc matching needs bearings at whole heading bins; ray ", k, " is ",
+                         offset, " bins from the axis"));
       }
       r.bin_offset = static_cast<int>(nearest);
       r.frac = 0.0f;
@@ -96,9 +96,9 @@ absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Ra
       const int n = static_cast<int>(max_mm / kLutStepMm) + 2;
       r.lut.resize(n);
       for (int j = 0; j < n; ++j) {
-        r.lut[j] = static_cast<float>(
-            1000.0 * BeamRhoMetres(options, r.range_mm / 1000.0, j * kLutStepMm / 1000.0,
-                                   table.options().max_range_m));
+        r.lut[j] = static_cast<float>(1000.0 * BeamRhoMetres(options, r.range_mm / 1000.0,
+                                                             j * kLutStepMm / 1000.0,
+                                                             table.options().max_range_m));
       }
     }
     out.push_back(std::move(r));
@@ -110,9 +110,9 @@ absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Ra
 }
 
 // acc[c] += w * rho(r - ((1 - f) a[c] + f b[c])) for c in [0, n).
-FLOC_HOT_CLONES void AccumulateRay(const float* __restrict a, const float* __restrict b,
-                                   int n, float frac, float range_mm, float weight,
-                                   CostParams params, float* __restrict acc) {
+FLOC_HOT_CLONES void AccumulateRay(const float* __restrict a, const float* __restrict b, int n,
+                                   float frac, float range_mm, float weight, CostParams params,
+                                   float* __restrict acc) {
   const float wa = 1.0f - frac;
   if (frac == 0.0f && params.cost == RobustCost::kL1) {  // F3Loc: whole-bin offsets
     for (int c = 0; c < n; ++c) acc[c] += weight * std::abs(range_mm - a[c]);
@@ -139,8 +139,8 @@ FLOC_HOT_CLONES void AccumulateRay(const float* __restrict a, const float* __res
   }
 }
 
-FLOC_HOT_CLONES void AccumulateRayLut(const float* __restrict a, const float* __restrict b,
-                                      int n, float frac, float weight, const float* __restrict lut,
+FLOC_HOT_CLONES void AccumulateRayLut(const float* __restrict a, const float* __restrict b, int n,
+                                      float frac, float weight, const float* __restrict lut,
                                       float* __restrict acc) {
   const float wa = 1.0f - frac;
   constexpr float kInvStep = 1.0f / kLutStepMm;
@@ -216,8 +216,8 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
   const int64_t n = table.num_cells();
   const bool f3loc = options.mode == MatchMode::kF3Loc;
   // F3Loc: -sum |e| (m) / T; general: -scale * sum w rho (m), weights sum to 1.
-  const float scale = static_cast<float>(
-      (f3loc ? 1.0 / options.f3loc_temperature : options.scale) * RayTable::kMetresPerUnit);
+  const float scale = static_cast<float>((f3loc ? 1.0 / options.f3loc_temperature : options.scale) *
+                                         RayTable::kMetresPerUnit);
   const CostParams params{f3loc ? RobustCost::kL1 : options.cost,
                           static_cast<float>(options.truncation_m * 1000.0),
                           static_cast<float>(options.short_ray_factor)};
@@ -384,21 +384,21 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
     double before = 0, after = 0;
     float max_log = kNegInf;
   };
-  auto states = ForEachTileRow<Sums>(
-      table, rays, options, pool,
-      [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
-          Sums& sums) {
-        float* bel = belief->data() + static_cast<size_t>(o) * n + c0;
-        if (cost == nullptr) {  // no free cell in this tile
-          std::fill(bel, bel + len, 0.0f);
-          return;
-        }
-        float b, a, m;
-        MultiplyLikelihood(cost, free, len, scale, bound, bel, &b, &a, &m);
-        sums.before += b;
-        sums.after += a;
-        sums.max_log = std::max(sums.max_log, m);
-      });
+  auto states =
+      ForEachTileRow<Sums>(table, rays, options, pool,
+                           [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free,
+                               float scale, Sums& sums) {
+                             float* bel = belief->data() + static_cast<size_t>(o) * n + c0;
+                             if (cost == nullptr) {  // no free cell in this tile
+                               std::fill(bel, bel + len, 0.0f);
+                               return;
+                             }
+                             float b, a, m;
+                             MultiplyLikelihood(cost, free, len, scale, bound, bel, &b, &a, &m);
+                             sums.before += b;
+                             sums.after += a;
+                             sums.max_log = std::max(sums.max_log, m);
+                           });
   if (!states.ok()) return states.status();
   FusedUpdateStats stats;
   stats.log_bound = bound;
@@ -415,8 +415,8 @@ namespace {
 // Shared body of both PoseLogLikelihood overloads: 'predict(bearing)'
 // returns the predicted range of a ray.
 template <typename Predict>
-double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options,
-                             double max_range, Predict predict) {
+double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options, double max_range,
+                             Predict predict) {
   const bool f3loc = options.mode == MatchMode::kF3Loc;
   const CostParams params{f3loc ? RobustCost::kL1 : options.cost,
                           static_cast<float>(options.truncation_m),

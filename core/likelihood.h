@@ -31,8 +31,8 @@ namespace floc::core {
 enum class MatchMode { kF3Loc, kGeneral };
 
 enum class RobustCost {
-  kL1,            // rho(e) = |e|
-  kTruncatedL1,   // rho(e) = min(|e|, truncation_m)
+  kL1,           // rho(e) = |e|
+  kTruncatedL1,  // rho(e) = min(|e|, truncation_m)
   // Rays that come back SHORT (e < 0: furniture in front of the wall) cost
   // short_ray_factor * |e|; long rays cost |e|; both capped at truncation_m.
   kAsymmetric,
@@ -101,8 +101,8 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
 // interpolation of the table. Equals the volume's value at cell centres and
 // bin headings; between bins the interpolation blurs wall corners, so
 // refinement uses the exact version below.
-double PoseLogLikelihood(const RayTable& table, const Rays& rays,
-                         const LikelihoodOptions& options, const Pose2& map_pose);
+double PoseLogLikelihood(const RayTable& table, const Rays& rays, const LikelihoodOptions& options,
+                         const Pose2& map_pose);
 
 // The same with exact ray casts from the continuous pose (ranges clipped at
 // 'max_range_m' like the table's).

@@ -1,8 +1,8 @@
 #include "core/likelihood.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "core/parallel.h"
 #include "core/testing/matchers.h"
@@ -25,7 +25,8 @@ class LikelihoodTest : public ::testing::Test {
   Rays OracleRays(const Pose2& pose, const std::vector<double>& bearings) const {
     Rays r;
     r.bearings = bearings;
-    for (double b : bearings) r.ranges.push_back(CastRay(*map_, pose.translation(), pose.yaw + b, 10.0));
+    for (double b : bearings)
+      r.ranges.push_back(CastRay(*map_, pose.translation(), pose.yaw + b, 10.0));
     return r;
   }
   ThreadPool pool_{2};
@@ -56,7 +57,8 @@ TEST_F(LikelihoodTest, F3LocModeMatchesIndependentBruteForce) {
           cost += std::abs(table_->distance(cx, cy, ((i - 5 + k) % O + O) % O) - rays.ranges[k]);
         }
         const double expected = -cost / 40.0;
-        const double got = vol.log_likelihood[static_cast<size_t>(i) * n + cy * table_->width() + cx];
+        const double got =
+            vol.log_likelihood[static_cast<size_t>(i) * n + cy * table_->width() + cx];
         worst = std::max(worst, std::abs(got - expected));
       }
     }
@@ -73,7 +75,8 @@ TEST_F(LikelihoodTest, F3LocModeRejectsOffBinBearings) {
   LikelihoodOptions opt;
   opt.mode = MatchMode::kF3Loc;
   LikelihoodVolume vol;
-  EXPECT_THAT(ComputeLikelihood(*table_, rays, opt, &vol), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(ComputeLikelihood(*table_, rays, opt, &vol),
+              StatusIs(absl::StatusCode::kInvalidArgument));
 }
 
 TEST_F(LikelihoodTest, GeneralModeAgreesWithPoseLikelihoodAtCellCentres) {
@@ -141,7 +144,8 @@ TEST_F(LikelihoodTest, HeadingSamplesScoreTheBestHeadingWithinEachBin) {
     const Eigen::Vector2d p = table_->CellCentre(c % table_->width(), c / table_->width());
     double best = -1e30;
     for (double off : {-1.0 / 3, 0.0, 1.0 / 3}) {
-      best = std::max(best, PoseLogLikelihood(*table_, rays, one, {p.x(), p.y(), (o + off) * step}));
+      best =
+          std::max(best, PoseLogLikelihood(*table_, rays, one, {p.x(), p.y(), (o + off) * step}));
     }
     EXPECT_NEAR(b.log_likelihood[i], best, 1e-3);
     ++checked;
@@ -159,8 +163,8 @@ TEST_F(LikelihoodTest, AsymmetricCostForgivesShortRays) {
   l1.cost = RobustCost::kL1;
   LikelihoodOptions asym;
   asym.cost = RobustCost::kAsymmetric;
-  const double drop_l1 = PoseLogLikelihood(*table_, rays, l1, truth) -
-                         PoseLogLikelihood(*table_, occluded, l1, truth);
+  const double drop_l1 =
+      PoseLogLikelihood(*table_, rays, l1, truth) - PoseLogLikelihood(*table_, occluded, l1, truth);
   const double drop_asym = PoseLogLikelihood(*table_, rays, asym, truth) -
                            PoseLogLikelihood(*table_, occluded, asym, truth);
   EXPECT_GT(drop_l1, 0);
@@ -179,16 +183,19 @@ TEST_F(LikelihoodTest, RefinementRecoversSubCellPose) {
 TEST_F(LikelihoodTest, RejectsBadInput) {
   LikelihoodVolume vol;
   Rays empty;
-  EXPECT_THAT(ComputeLikelihood(*table_, empty, {}, &vol), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(ComputeLikelihood(*table_, empty, {}, &vol),
+              StatusIs(absl::StatusCode::kInvalidArgument));
   Rays ok;
   ok.bearings = {0.0};
   ok.ranges = {1.0};
   LikelihoodOptions bad;
   bad.scale = -1;
-  EXPECT_THAT(ComputeLikelihood(*table_, ok, bad, &vol), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(ComputeLikelihood(*table_, ok, bad, &vol),
+              StatusIs(absl::StatusCode::kInvalidArgument));
   bad = {};
   bad.z_rand = 0;
-  EXPECT_THAT(ComputeLikelihood(*table_, ok, bad, &vol), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(ComputeLikelihood(*table_, ok, bad, &vol),
+              StatusIs(absl::StatusCode::kInvalidArgument));
 }
 
 TEST_F(LikelihoodTest, SameResultWithAndWithoutThreads) {

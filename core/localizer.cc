@@ -44,8 +44,8 @@ absl::StatusOr<std::unique_ptr<Localizer>> Localizer::Create(
     if (!built.ok()) return built.status();
     caster = std::make_shared<const RayCaster>(std::move(*built));
   }
-  auto loc = std::unique_ptr<Localizer>(new Localizer(std::move(floorplan), std::move(table),
-                                                      std::move(caster), options, pool));
+  auto loc = std::unique_ptr<Localizer>(
+      new Localizer(std::move(floorplan), std::move(table), std::move(caster), options, pool));
   auto filter = HistogramFilter::Create(*loc->table_, options.filter, pool);
   if (!filter.ok()) return filter.status();
   loc->filter_ = std::move(*filter);
@@ -53,9 +53,8 @@ absl::StatusOr<std::unique_ptr<Localizer>> Localizer::Create(
 }
 
 Localizer::Localizer(std::shared_ptr<const Floorplan> floorplan,
-                     std::shared_ptr<const RayTable> table,
-                     std::shared_ptr<const RayCaster> caster, const LocalizerOptions& options,
-                     ThreadPool* pool)
+                     std::shared_ptr<const RayTable> table, std::shared_ptr<const RayCaster> caster,
+                     const LocalizerOptions& options, ThreadPool* pool)
     : floorplan_(std::move(floorplan)),
       table_(std::move(table)),
       caster_(std::move(caster)),
@@ -122,9 +121,9 @@ absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& r
     // the posterior already counts this frame once) keeps an aperture problem
     // (a corridor seen lengthwise) from dragging the estimate along it.
     if (refine.prior_sigma_m <= 0) {
-      refine.prior_sigma_m = std::max(
-          0.5 * table_->cell_size(),
-          2.0 * std::sqrt(0.5 * (est.covariance(0, 0) + est.covariance(1, 1))));
+      refine.prior_sigma_m =
+          std::max(0.5 * table_->cell_size(),
+                   2.0 * std::sqrt(0.5 * (est.covariance(0, 0) + est.covariance(1, 1))));
     }
     if (refine.prior_sigma_rad <= 0) {
       refine.prior_sigma_rad =

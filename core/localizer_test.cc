@@ -1,8 +1,8 @@
 #include "core/localizer.h"
 
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "core/parallel.h"
 #include "core/testing/matchers.h"
@@ -92,7 +92,8 @@ TEST(LocalizerTest, OracleTrackingConvergesAndStaysWithin20cm) {
   ASSERT_GT(tour.size(), 150u);
   for (const Pose2& p : tour) {  // the tour itself must stay clear of walls
     for (int k = 0; k < 8; ++k) {
-      ASSERT_GT(CastRay(*fx.floorplan, p.translation(), k * kPi / 4, 1.0), 0.15) << p.x << "," << p.y;
+      ASSERT_GT(CastRay(*fx.floorplan, p.translation(), k * kPi / 4, 1.0), 0.15)
+          << p.x << "," << p.y;
     }
   }
   std::mt19937 rng(5);
@@ -109,8 +110,8 @@ TEST(LocalizerTest, OracleTrackingConvergesAndStaysWithin20cm) {
     }
     auto result = (*loc)->Step(odom, ExactRays(*fx.floorplan, tour[i], bearings));
     ASSERT_THAT(result, IsOk());
-    const double err = std::hypot(result->estimate.pose.x - tour[i].x,
-                                  result->estimate.pose.y - tour[i].y);
+    const double err =
+        std::hypot(result->estimate.pose.x - tour[i].x, result->estimate.pose.y - tour[i].y);
     if (converged_at < 0 && result->estimate.status == TrackStatus::kTracking && err < 0.2) {
       converged_at = static_cast<int>(i);
     }
@@ -135,9 +136,9 @@ TEST_P(KidnapTest, KidnappedCameraIsDeclaredLostAndRelocalizes) {
   const std::vector<Pose2> tour = TourOfMultiRoom(0.15);
   size_t i = 0;
   for (; i < 60; ++i) {
-    auto r = (*loc)->Step(i ? std::optional<Pose2>(RelativePose(tour[i - 1], tour[i]))
-                            : std::nullopt,
-                          ExactRays(*fx.floorplan, tour[i], bearings));
+    auto r =
+        (*loc)->Step(i ? std::optional<Pose2>(RelativePose(tour[i - 1], tour[i])) : std::nullopt,
+                     ExactRays(*fx.floorplan, tour[i], bearings));
     ASSERT_THAT(r, IsOk());
   }
   ASSERT_EQ((*loc)->filter().Estimate().status, TrackStatus::kTracking);
@@ -149,8 +150,9 @@ TEST_P(KidnapTest, KidnappedCameraIsDeclaredLostAndRelocalizes) {
     auto r = (*loc)->Step(Pose2{0.05, 0.0, 0.05}, ExactRays(*fx.floorplan, kidnapped, bearings));
     ASSERT_THAT(r, IsOk());
     lost |= r->estimate.status == TrackStatus::kLost;
-    recovered = lost && r->estimate.status == TrackStatus::kTracking &&
-                std::hypot(r->estimate.pose.x - kidnapped.x, r->estimate.pose.y - kidnapped.y) < 0.2;
+    recovered =
+        lost && r->estimate.status == TrackStatus::kTracking &&
+        std::hypot(r->estimate.pose.x - kidnapped.x, r->estimate.pose.y - kidnapped.y) < 0.2;
   }
   EXPECT_TRUE(lost);
   EXPECT_TRUE(recovered);

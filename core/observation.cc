@@ -131,8 +131,8 @@ std::vector<double> DefaultMatchingBearings(const PinholeIntrinsics& k, double s
   // Usable half-angle: the narrower side of the image less a degree, so that
   // the outermost ray still falls between column centres of a 40-column
   // prediction (Gibson's 106-degree camera keeps F3Loc's +-50 degrees).
-  const double half = std::min(std::atan(k.cx / k.fx), std::atan((k.width - k.cx) / k.fx)) -
-                      kPi / 180.0;
+  const double half =
+      std::min(std::atan(k.cx / k.fx), std::atan((k.width - k.cx) / k.fx)) - kPi / 180.0;
   double spacing = spacing_rad;
   int n = 2 * static_cast<int>(std::floor(half / spacing)) + 1;
   if (n < 3) {

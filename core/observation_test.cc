@@ -62,10 +62,9 @@ TEST(ObservationTest, OutOfViewAndBadDepthsAreInvalid) {
   depths[20] = 0.0;
   auto rays = RaysFromColumnDepths(depths, k, {1.2, 0.0, -0.005});
   ASSERT_THAT(rays, IsOk());
-  EXPECT_FALSE(rays->is_valid(0));  // 69 degrees: outside a 106-degree view
+  EXPECT_FALSE(rays->is_valid(0));                       // 69 degrees: outside a 106-degree view
   EXPECT_FALSE(rays->is_valid(1) && rays->is_valid(2));  // next to the zero depth
-  EXPECT_THAT(RaysFromColumnDepths({1.0}, k, {0.0}),
-              StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(RaysFromColumnDepths({1.0}, k, {0.0}), StatusIs(absl::StatusCode::kInvalidArgument));
 }
 
 TEST(ObservationTest, DefaultFanFitsAnyFieldOfView) {

@@ -1,9 +1,9 @@
 #include "core/parallel.h"
 
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace floc::core {
 namespace {

@@ -9,10 +9,9 @@
 #ifndef FLOC_CORE_RAY_CASTER_H_
 #define FLOC_CORE_RAY_CASTER_H_
 
-#include <vector>
-
 #include <Eigen/Core>
 #include <opencv2/core/mat.hpp>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/floorplan.h"

@@ -10,11 +10,10 @@
 #ifndef FLOC_CORE_RAY_ENCODER_H_
 #define FLOC_CORE_RAY_ENCODER_H_
 
-#include <memory>
-#include <string>
-
 #include <Eigen/Core>
+#include <memory>
 #include <opencv2/core/mat.hpp>
+#include <string>
 
 #include "absl/status/statusor.h"
 #include "core/geometry.h"

@@ -8,7 +8,6 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
-
 #include <opencv2/imgproc.hpp>
 
 #include "absl/status/status.h"
@@ -51,7 +50,8 @@ double CastRay(const Floorplan& floorplan, const Eigen::Vector2d& p, double head
       // so rays cannot leak through walls whose pixels meet diagonally.
       t = t_max_x;
       if (t > t_limit) return max_range_m;
-      if (floorplan.IsOccupied(ix + step_x, iy) || floorplan.IsOccupied(ix, iy + step_y)) return t * res;
+      if (floorplan.IsOccupied(ix + step_x, iy) || floorplan.IsOccupied(ix, iy + step_y))
+        return t * res;
       ix += step_x;
       iy += step_y;
       t_max_x += t_delta_x;
@@ -89,9 +89,9 @@ absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTa
                                          ThreadPool* pool) {
   if (auto s = options.Validate(); !s.ok()) return s;
   if (options.cell_size_m < floorplan.resolution() - 1e-12) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "RayTableOptions.cell_size_m (", options.cell_size_m,
-        ") must be >= the floorplan resolution (", floorplan.resolution(), ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("RayTableOptions.cell_size_m (", options.cell_size_m,
+                     ") must be >= the floorplan resolution (", floorplan.resolution(), ")"));
   }
   RayTable table;
   table.options_ = options;
@@ -142,8 +142,8 @@ absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTa
       const uint8_t* cast_row = castable.data() + static_cast<size_t>(cy) * table.width_;
       for (int cx = 0; cx < table.width_; ++cx) {
         if (!cast_row[cx]) continue;
-        const double d = caster->CastDirection(table.CellCentre(cx, cy), dx, dy,
-                                               options.max_range_m);
+        const double d =
+            caster->CastDirection(table.CellCentre(cx, cy), dx, dy, options.max_range_m);
         out[cx] = static_cast<uint16_t>(d / kMetresPerUnit + 0.5);
       }
     }
@@ -231,9 +231,8 @@ absl::StatusOr<RayTable> RayTable::Load(const std::string& path,
     return absl::DataLossError(absl::StrCat("ray table '", path, "' has a truncated header"));
   }
   if (version != kFormatVersion) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("ray table '", path, "' has format version ", version, ", expected ",
-                     kFormatVersion));
+    return absl::FailedPreconditionError(absl::StrCat("ray table '", path, "' has format version ",
+                                                      version, ", expected ", kFormatVersion));
   }
   const std::string hash(in.substr(0, 64));
   in.remove_prefix(64);
@@ -265,9 +264,9 @@ absl::StatusOr<RayTable> RayTable::Load(const std::string& path,
 
 std::string RayTable::CacheFileName(const std::string& floorplan_hash,
                                     const RayTableOptions& options) {
-  const std::string key = absl::StrFormat("%s|%.9g|%d|%.9g|v%d", floorplan_hash,
-                                          options.cell_size_m, options.num_headings,
-                                          options.max_range_m, kFormatVersion);
+  const std::string key =
+      absl::StrFormat("%s|%.9g|%d|%.9g|v%d", floorplan_hash, options.cell_size_m,
+                      options.num_headings, options.max_range_m, kFormatVersion);
   return absl::StrCat("raytable-", Sha256Hex(key).substr(0, 32), ".bin");
 }
 

@@ -26,9 +26,9 @@ namespace floc::core {
 class ThreadPool;
 
 struct RayTableOptions {
-  double cell_size_m = 0.1;  // > 0, and >= the floorplan resolution
-  int num_headings = 36;     // >= 4
-  double max_range_m = 10.0; // (0, 65]
+  double cell_size_m = 0.1;   // > 0, and >= the floorplan resolution
+  int num_headings = 36;      // >= 4
+  double max_range_m = 10.0;  // (0, 65]
   // A cell is a candidate pose when the map pixel under its centre is free.
   absl::Status Validate() const;
 };
@@ -40,8 +40,7 @@ class RayTable {
   // Builds the table. Work is split over 'pool' when given (else the calling
   // thread). Exact against pixel-traversal ray casting: the distance is where
   // the ray from the cell centre enters its first occupied pixel.
-  static absl::StatusOr<RayTable> Build(const Floorplan& floorplan,
-                                        const RayTableOptions& options,
+  static absl::StatusOr<RayTable> Build(const Floorplan& floorplan, const RayTableOptions& options,
                                         ThreadPool* pool = nullptr);
 
   const RayTableOptions& options() const { return options_; }
@@ -59,11 +58,15 @@ class RayTable {
     return raw(o)[static_cast<size_t>(cy) * width_ + cx] * kMetresPerUnit;
   }
   // Contiguous row-major cells for heading o, in storage units (mm).
-  const uint16_t* raw(int o) const { return distances_.data() + static_cast<size_t>(o) * num_cells(); }
+  const uint16_t* raw(int o) const {
+    return distances_.data() + static_cast<size_t>(o) * num_cells();
+  }
   // 1 where the cell is a candidate pose (free space), row-major.
   const std::vector<uint8_t>& free_mask() const { return free_; }
   int64_t num_free_cells() const { return num_free_; }
-  bool IsFreeCell(int cx, int cy) const { return free_[static_cast<size_t>(cy) * width_ + cx] != 0; }
+  bool IsFreeCell(int cx, int cy) const {
+    return free_[static_cast<size_t>(cy) * width_ + cx] != 0;
+  }
   // Map-frame centre of cell (cx, cy).
   Eigen::Vector2d CellCentre(int cx, int cy) const {
     return {(cx + 0.5) * options_.cell_size_m, (cy + 0.5) * options_.cell_size_m};
@@ -87,8 +90,7 @@ class RayTable {
   static absl::StatusOr<RayTable> LoadOrBuild(const Floorplan& floorplan,
                                               const RayTableOptions& options,
                                               const std::string& cache_dir,
-                                              ThreadPool* pool = nullptr,
-                                              bool* rebuilt = nullptr);
+                                              ThreadPool* pool = nullptr, bool* rebuilt = nullptr);
   // The cache file name for a floorplan and options (content-addressed).
   static std::string CacheFileName(const std::string& floorplan_hash,
                                    const RayTableOptions& options);

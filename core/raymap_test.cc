@@ -1,10 +1,10 @@
 #include "core/raymap.h"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "core/file_util.h"
 #include "core/parallel.h"
@@ -162,8 +162,7 @@ TEST_F(RayTableCacheTest, RoundTripAndRebuildOnCorruption) {
   EXPECT_EQ(first->free_mask(), second->free_mask());
 
   // Flip one byte in the payload: checksum mismatch -> DataLoss, then rebuilt.
-  const std::string path =
-      (dir_ / RayTable::CacheFileName(room.content_hash(), opt)).string();
+  const std::string path = (dir_ / RayTable::CacheFileName(room.content_hash(), opt)).string();
   std::string bytes = *ReadFile(path);
   bytes[bytes.size() / 2] ^= 0x5a;
   ASSERT_THAT(WriteFileAtomic(path, bytes), IsOk());

@@ -1,11 +1,11 @@
 // Hostile inputs: every external byte stream core parses (images, map YAML,
 // F3Loc maps, ray-table caches) is fed mutated and random data. The contract
 // is a status, never a crash, hang or huge allocation. Fixed seeds.
-#include <filesystem>
-#include <random>
-
 #include <gtest/gtest.h>
+
+#include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <random>
 
 #include "core/file_util.h"
 #include "core/floorplan.h"

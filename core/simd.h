@@ -25,7 +25,7 @@ __attribute__((always_inline)) inline float FastExp(float x) {
   const float t = x * 1.44269504088896341f;  // x / ln 2
   const float fi = t - 0.5f + 12582912.0f;   // floor via the magic-number trick
   const float n = fi - 12582912.0f;
-  const float f = t - n;                     // f in [0, 1)
+  const float f = t - n;  // f in [0, 1)
   // 2^f on [0, 1): least-squares polynomial, degree 6 (rel. error 6e-9).
   float p = 2.18712624e-4f;
   p = p * f + 1.23824155e-3f;

@@ -65,18 +65,30 @@ Args Parse(int argc, char** argv) {
       if (i + 1 >= argc) Usage(f + " needs a value");
       return argv[++i];
     };
-    if (f == "--map") a.map = value();
-    else if (f == "--f3loc") a.f3loc = true;
-    else if (f == "--cache") a.cache = value();
-    else if (f == "--cell") a.cell = ParseDouble(f, value(), 0.01, 2.0);
-    else if (f == "--headings") a.headings = static_cast<int>(ParseDouble(f, value(), 4, 720));
-    else if (f == "--range") a.range = ParseDouble(f, value(), 0.5, 65);
-    else if (f == "--fov") a.fov_deg = ParseDouble(f, value(), 50, 120);
-    else if (f == "--poses") a.poses = static_cast<int>(ParseDouble(f, value(), 0, 100000));
-    else if (f == "--track") a.track = static_cast<int>(ParseDouble(f, value(), 0, 1000000));
-    else if (f == "--seed") a.seed = static_cast<unsigned>(ParseDouble(f, value(), 0, 4e9));
-    else if (f == "--help" || f == "-h") Usage("help requested");
-    else Usage("unknown argument '" + f + "'");
+    if (f == "--map")
+      a.map = value();
+    else if (f == "--f3loc")
+      a.f3loc = true;
+    else if (f == "--cache")
+      a.cache = value();
+    else if (f == "--cell")
+      a.cell = ParseDouble(f, value(), 0.01, 2.0);
+    else if (f == "--headings")
+      a.headings = static_cast<int>(ParseDouble(f, value(), 4, 720));
+    else if (f == "--range")
+      a.range = ParseDouble(f, value(), 0.5, 65);
+    else if (f == "--fov")
+      a.fov_deg = ParseDouble(f, value(), 50, 120);
+    else if (f == "--poses")
+      a.poses = static_cast<int>(ParseDouble(f, value(), 0, 100000));
+    else if (f == "--track")
+      a.track = static_cast<int>(ParseDouble(f, value(), 0, 1000000));
+    else if (f == "--seed")
+      a.seed = static_cast<unsigned>(ParseDouble(f, value(), 0, 4e9));
+    else if (f == "--help" || f == "-h")
+      Usage("help requested");
+    else
+      Usage("unknown argument '" + f + "'");
   }
   if (a.map.empty()) Usage("--map is required");
   return a;
@@ -122,7 +134,8 @@ int main(int argc, char** argv) {
               shared_table->memory_bytes() / 1e6, rebuilt ? "built" : "loaded", Ms(t0));
   auto caster = std::make_shared<const core::RayCaster>(*core::RayCaster::Create(*floorplan));
 
-  const auto camera = core::PinholeIntrinsics::FromHorizontalFov(640, 480, args.fov_deg * core::kPi / 180);
+  const auto camera =
+      core::PinholeIntrinsics::FromHorizontalFov(640, 480, args.fov_deg * core::kPi / 180);
   const auto bearings = core::DefaultMatchingBearings(camera);
   std::mt19937 rng(args.seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -145,7 +158,8 @@ int main(int argc, char** argv) {
   auto exact_rays = [&](const Pose2& map_pose) {
     core::Rays r;
     r.bearings = bearings;
-    for (double b : bearings) r.ranges.push_back(caster->Cast(map_pose.translation(), map_pose.yaw + b, args.range));
+    for (double b : bearings)
+      r.ranges.push_back(caster->Cast(map_pose.translation(), map_pose.yaw + b, args.range));
     return r;
   };
 
@@ -172,10 +186,11 @@ int main(int argc, char** argv) {
       good_argmax += err(r->estimate.argmax_pose) < 0.1;
       good_refined += err(r->estimate.pose) < 0.1;
     }
-    std::printf("single frame, %zu exact rays over %.0f deg, %d poses: within 0.1 m argmax %.0f%%, "
-                "refined %.0f%%; %.1f ms per frame\n",
-                bearings.size(), args.fov_deg, args.poses, 100.0 * good_argmax / args.poses,
-                100.0 * good_refined / args.poses, ms / args.poses);
+    std::printf(
+        "single frame, %zu exact rays over %.0f deg, %d poses: within 0.1 m argmax %.0f%%, "
+        "refined %.0f%%; %.1f ms per frame\n",
+        bearings.size(), args.fov_deg, args.poses, 100.0 * good_argmax / args.poses,
+        100.0 * good_refined / args.poses, ms / args.poses);
   }
 
   if (args.track > 0) {
@@ -213,27 +228,29 @@ int main(int argc, char** argv) {
       }
       const Pose2 t_world = floorplan->MapToWorld(truth);
       const double e = std::hypot(r->estimate.pose.x - t_world.x, r->estimate.pose.y - t_world.y);
-      if (first_tracking < 0 && r->estimate.status == core::TrackStatus::kTracking) first_tracking = i;
+      if (first_tracking < 0 && r->estimate.status == core::TrackStatus::kTracking)
+        first_tracking = i;
       if (first_tracking >= 0) {
         sum_err += e;
         worst = std::max(worst, e);
         ++counted;
       }
       if (i % 25 == 0 || i + 1 == args.track) {
-        std::printf("frame %4d  true (%7.2f, %7.2f, %6.1f deg)  est (%7.2f, %7.2f, %6.1f deg)  "
-                    "err %.2f m  r68 %.2f m  %s\n",
-                    i, t_world.x, t_world.y, t_world.yaw * 180 / core::kPi, r->estimate.pose.x,
-                    r->estimate.pose.y, r->estimate.pose.yaw * 180 / core::kPi, e,
-                    r->estimate.horizontal_radius_68_m,
-                    core::TrackStatusName(r->estimate.status));
+        std::printf(
+            "frame %4d  true (%7.2f, %7.2f, %6.1f deg)  est (%7.2f, %7.2f, %6.1f deg)  "
+            "err %.2f m  r68 %.2f m  %s\n",
+            i, t_world.x, t_world.y, t_world.yaw * 180 / core::kPi, r->estimate.pose.x,
+            r->estimate.pose.y, r->estimate.pose.yaw * 180 / core::kPi, e,
+            r->estimate.horizontal_radius_68_m, core::TrackStatusName(r->estimate.status));
       }
     }
     if (first_tracking < 0) {
       std::printf("tracking: never converged in %d frames\n", args.track);
     } else {
-      std::printf("tracking: converged at frame %d; after that mean error %.3f m, worst %.3f m; "
-                  "%.1f ms per frame\n",
-                  first_tracking, sum_err / counted, worst, ms / args.track);
+      std::printf(
+          "tracking: converged at frame %d; after that mean error %.3f m, worst %.3f m; "
+          "%.1f ms per frame\n",
+          first_tracking, sum_err / counted, worst, ms / args.track);
     }
   }
   return 0;

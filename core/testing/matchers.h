@@ -3,10 +3,10 @@
 #ifndef FLOC_CORE_TESTING_MATCHERS_H_
 #define FLOC_CORE_TESTING_MATCHERS_H_
 
+#include <gmock/gmock.h>
+
 #include <cmath>
 #include <ostream>
-
-#include <gmock/gmock.h>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"

@@ -32,8 +32,8 @@ Floorplan MakeSingleRoom(double w_m, double h_m, double res) {
   const double t = 0.1;
   return MakeFloorplan(w_m + 2 * t, h_m + 2 * t, res, [=](double x, double y) {
     const bool wall = x < t || y < t || x >= w_m + t || y >= h_m + t;
-    const bool pillar = InBox(x, y, t + 0.7 * w_m, t + 0.25 * h_m, t + 0.7 * w_m + 0.3,
-                              t + 0.25 * h_m + 0.5);
+    const bool pillar =
+        InBox(x, y, t + 0.7 * w_m, t + 0.25 * h_m, t + 0.7 * w_m + 0.3, t + 0.25 * h_m + 0.5);
     return wall || pillar;
   });
 }
@@ -45,12 +45,12 @@ Floorplan MakeMultiRoom(double res) {
     const double t = 0.1;
     bool wall = x < t || y < t || x >= 14 - t || y >= 9 - t;
     // Horizontal walls around the corridor with doors.
-    if (std::abs(y - 4.0) < t / 2 && !(InBox(x, y, 2.0, 3.0, 3.0, 5.0) ||
-                                        InBox(x, y, 10.0, 3.0, 11.2, 5.0))) {
+    if (std::abs(y - 4.0) < t / 2 &&
+        !(InBox(x, y, 2.0, 3.0, 3.0, 5.0) || InBox(x, y, 10.0, 3.0, 11.2, 5.0))) {
       wall = true;
     }
-    if (std::abs(y - 5.5) < t / 2 && !(InBox(x, y, 4.0, 5.0, 5.0, 6.0) ||
-                                        InBox(x, y, 12.0, 5.0, 12.9, 6.0))) {
+    if (std::abs(y - 5.5) < t / 2 &&
+        !(InBox(x, y, 4.0, 5.0, 5.0, 6.0) || InBox(x, y, 12.0, 5.0, 12.9, 6.0))) {
       wall = true;
     }
     // Vertical walls between rooms (with a door between A and B).
@@ -63,7 +63,7 @@ Floorplan MakeMultiRoom(double res) {
     wall |= InBox(x, y, 11.0, 7.5, 11.4, 7.9);
     wall |= InBox(x, y, 13.0, 4.0, 14.0, 4.6);
     wall |= InBox(x, y, 7.0, 4.0, 7.25, 4.3);  // a column in the corridor
-    wall |= InBox(x, y, 5.2, 5.25, 5.6, 5.5);   // and a cabinet opposite
+    wall |= InBox(x, y, 5.2, 5.25, 5.6, 5.5);  // and a cabinet opposite
     return wall;
   });
 }
