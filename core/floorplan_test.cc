@@ -8,6 +8,7 @@
 
 #include "core/file_util.h"
 #include "core/testing/matchers.h"
+#include "core/testing/temp_dir.h"
 #include "core/testing/test_maps.h"
 
 namespace floc::core {
@@ -18,13 +19,6 @@ using ::floc::core::testing::StatusIs;
 
 class FloorplanFilesTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("floc_floorplan_test_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::create_directories(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
   std::string Write(const std::string& name, const std::string& text) {
     const std::string path = (dir_ / name).string();
     std::ofstream(path, std::ios::binary) << text;
@@ -41,7 +35,8 @@ class FloorplanFilesTest : public ::testing::Test {
     cv::imwrite(path, img);
     return path;
   }
-  std::filesystem::path dir_;
+  testing::ScopedTempDir tmp_{"floc_floorplan_test"};
+  const std::filesystem::path& dir_ = tmp_.path();
 };
 
 TEST_F(FloorplanFilesTest, LoadsRosTrinaryWithYUpFlip) {

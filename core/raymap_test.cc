@@ -9,6 +9,7 @@
 #include "core/file_util.h"
 #include "core/parallel.h"
 #include "core/testing/matchers.h"
+#include "core/testing/temp_dir.h"
 #include "core/testing/test_maps.h"
 
 namespace floc::core {
@@ -136,14 +137,8 @@ TEST(RayTableTest, InterpolatesBetweenCellsAndHeadings) {
 
 class RayTableCacheTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("floc_raymap_test_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    std::filesystem::remove_all(dir_);
-  }
-  void TearDown() override { std::filesystem::remove_all(dir_); }
-  std::filesystem::path dir_;
+  testing::ScopedTempDir tmp_{"floc_raymap_test", /*create=*/false};
+  const std::filesystem::path& dir_ = tmp_.path();
 };
 
 TEST_F(RayTableCacheTest, RoundTripAndRebuildOnCorruption) {
