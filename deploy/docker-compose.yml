@@ -1,0 +1,33 @@
+# flocd with a persistent registry volume. Same flags as docs/service.md and
+# the README: gRPC on 50051, Prometheus metrics on 9464, data in /var/lib/floc.
+#   docker compose -f deploy/docker-compose.yml up --build -d
+#   build/client/floc --server 127.0.0.1:50051 health
+services:
+  flocd:
+    build:
+      context: ..
+      dockerfile: Dockerfile
+    image: floc:latest
+    command: ["--listen", "0.0.0.0:50051", "--metrics", "0.0.0.0:9464",
+              "--data_dir", "/var/lib/floc", "--log_level", "info"]
+    ports:
+      - "127.0.0.1:50051:50051"
+      - "127.0.0.1:9464:9464"
+    volumes:
+      - floc-data:/var/lib/floc
+    # flocd finishes in-flight frames within shutdown_grace_s (10 s) on SIGTERM.
+    stop_signal: SIGTERM
+    stop_grace_period: 15s
+    restart: unless-stopped
+    healthcheck:
+      test: ["CMD", "/usr/local/bin/floc", "--server", "127.0.0.1:50051", "--timeout", "3", "health"]
+      interval: 10s
+      timeout: 5s
+      retries: 3
+      start_period: 20s
+    read_only: true
+    tmpfs:
+      - /tmp
+
+volumes:
+  floc-data:

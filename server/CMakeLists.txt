@@ -1,0 +1,50 @@
+# floc_server_lib (handlers, sessions, registry, metrics, options) and flocd.
+find_package(gRPC CONFIG REQUIRED)
+find_package(prometheus-cpp CONFIG REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+
+add_library(floc_server_lib
+  conversions.cc
+  floorplan_registry.cc
+  metrics.cc
+  options.cc
+  server.cc
+  services.cc
+  session.cc
+  session_manager.cc
+  status_util.cc
+  worker_pool.cc
+  handlers/close_session_handler.cc
+  handlers/create_session_handler.cc
+  handlers/delete_floorplan_handler.cc
+  handlers/get_floorplan_handler.cc
+  handlers/get_posterior_handler.cc
+  handlers/get_session_handler.cc
+  handlers/handler_context.cc
+  handlers/list_floorplans_handler.cc
+  handlers/localize_handler.cc
+  handlers/upload_floorplan_handler.cc
+)
+target_include_directories(floc_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(floc_server_lib
+  PUBLIC floc_core floc_proto gRPC::grpc++ prometheus-cpp::core prometheus-cpp::pull
+         absl::synchronization absl::flat_hash_map absl::time absl::strings spdlog::spdlog
+  PRIVATE gRPC::grpc++_reflection nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc)
+floc_target_options(floc_server_lib)
+
+add_executable(flocd main.cc)
+target_link_libraries(flocd PRIVATE floc_server_lib CLI11::CLI11)
+floc_target_options(flocd)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/handlers/localization_handlers_test.cc)
+floc_cc_test(NAME floc_server_test
+  SRCS
+    options_test.cc
+    conversions_test.cc
+    worker_pool_test.cc
+    handlers/localization_handlers_test.cc
+    handlers/floorplan_admin_handlers_test.cc
+  DEPS floc_server_lib opencv_imgcodecs opencv_imgproc
+  LABELS server)
+endif()

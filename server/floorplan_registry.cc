@@ -1,0 +1,465 @@
+#include "server/floorplan_registry.h"
+
+#include <google/protobuf/util/json_util.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <random>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "core/file_util.h"
+#include "core/image_io.h"
+#include "server/conversions.h"
+#include "server/options.h"
+
+namespace floc::server {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr char kImageFile[] = "image.bin";
+constexpr char kYamlFile[] = "map.yaml";
+constexpr char kMetaFile[] = "meta.json";
+constexpr char kCurrentFile[] = "CURRENT";
+
+std::string RandomHex() {
+  static std::mutex mu;
+  static std::mt19937_64 rng{std::random_device{}()};
+  std::lock_guard<std::mutex> lock(mu);
+  return absl::StrCat(absl::Hex(rng(), absl::kZeroPad16));
+}
+
+int64_t NowUnixMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+bool IsHex64(const std::string& s) {
+  if (s.size() != 64) return false;
+  for (char c : s) {
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
+  }
+  return true;
+}
+
+void RemoveAllQuietly(const fs::path& p) {
+  std::error_code ec;
+  fs::remove_all(p, ec);
+  if (ec) spdlog::warn("event=remove_failed path={} error=\"{}\"", p.string(), ec.message());
+}
+
+// Probes an image header and checks the pixel limit before any decoding.
+absl::Status CheckImageSize(const std::string& bytes, const core::FloorplanLimits& limits) {
+  absl::StatusOr<core::ImageHeader> header = core::ProbeImage(bytes);
+  if (!header.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("floorplan image: ", header.status().message()));
+  }
+  const int64_t pixels = static_cast<int64_t>(header->width) * header->height;
+  if (pixels > limits.max_pixels) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("floorplan image is ", header->width, "x", header->height, " = ", pixels,
+                     " pixels, over limits.max_floorplan_pixels = ", limits.max_pixels));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status WithContext(const absl::Status& s, const std::string& context) {
+  if (s.ok()) return s;
+  return absl::Status(s.code(), absl::StrCat(context, ": ", s.message()));
+}
+
+}  // namespace
+
+absl::Status ValidateFloorplanId(const std::string& id) {
+  auto lower_alnum = [](char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9'); };
+  bool ok = !id.empty() && id.size() <= 64 && lower_alnum(id[0]);
+  for (size_t i = 1; ok && i < id.size(); ++i) {
+    ok = lower_alnum(id[i]) || id[i] == '.' || id[i] == '_' || id[i] == '-';
+  }
+  if (!ok) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("floorplan id '", id.substr(0, 80), "' must match [a-z0-9][a-z0-9._-]{0,63}"));
+  }
+  return absl::OkStatus();
+}
+
+void ToProto(const FloorplanEntry& e, v1::FloorplanInfo* out) {
+  out->set_id(e.id);
+  out->set_display_name(e.display_name);
+  out->set_version(e.version);
+  out->set_format(e.format);
+  out->set_width_m(e.floorplan->width_m());
+  out->set_height_m(e.floorplan->height_m());
+  out->set_resolution_m(e.floorplan->resolution());
+  out->set_width_px(static_cast<uint32_t>(e.floorplan->width()));
+  out->set_height_px(static_cast<uint32_t>(e.floorplan->height()));
+  ToProto(e.floorplan->world_from_map(), out->mutable_world_from_map());
+  *out->mutable_precompute() = e.precompute;
+  out->set_created_unix_ms(e.created_unix_ms);
+}
+
+// ---------------------------------------------------------------- Upload
+
+FloorplanRegistry::Upload::Upload(v1::UploadMetadata meta, std::string temp_dir)
+    : meta_(std::move(meta)), temp_dir_(std::move(temp_dir)) {}
+
+FloorplanRegistry::Upload::~Upload() {
+  image_.close();
+  yaml_.close();
+  if (!committed_) RemoveAllQuietly(temp_dir_);
+}
+
+absl::Status FloorplanRegistry::Upload::Append(v1::UploadPart part, int64_t offset,
+                                               const std::string& data) {
+  std::ofstream* out = nullptr;
+  int64_t* received = nullptr;
+  int64_t declared = 0;
+  const char* name = "";
+  if (part == v1::UPLOAD_PART_IMAGE) {
+    out = &image_, received = &image_received_, declared = meta_.image_bytes(), name = "image";
+  } else if (part == v1::UPLOAD_PART_ROS_YAML && meta_.format() == v1::FLOORPLAN_FORMAT_ROS_YAML) {
+    out = &yaml_, received = &yaml_received_, declared = meta_.yaml_bytes(), name = "yaml";
+  } else {
+    return absl::InvalidArgumentError(absl::StrCat("chunk.part ", v1::UploadPart_Name(part),
+                                                   " is not expected for format ",
+                                                   v1::FloorplanFormat_Name(meta_.format())));
+  }
+  if (data.empty()) return absl::InvalidArgumentError("chunk.data must not be empty");
+  if (offset != *received) {
+    return absl::InvalidArgumentError(absl::StrCat("chunk out of order: ", name, " offset ", offset,
+                                                   " but ", *received, " bytes received so far"));
+  }
+  if (*received + static_cast<int64_t>(data.size()) > declared) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("chunk overruns the declared ", name, " size of ", declared, " bytes"));
+  }
+  out->write(data.data(), static_cast<std::streamsize>(data.size()));
+  if (!*out) return absl::InternalError(absl::StrCat("writing upload ", name, " failed"));
+  *received += static_cast<int64_t>(data.size());
+  return absl::OkStatus();
+}
+
+// ---------------------------------------------------------------- Registry
+
+FloorplanRegistry::FloorplanRegistry(Options options, core::ThreadPool* compute)
+    : options_(std::move(options)), compute_(compute) {}
+
+absl::StatusOr<std::unique_ptr<FloorplanRegistry>> FloorplanRegistry::Open(
+    const Options& options, core::ThreadPool* compute) {
+  if (options.data_dir.empty()) return absl::InvalidArgumentError("data_dir must not be empty");
+  if (absl::Status s = options.ray_table.Validate(); !s.ok()) return WithContext(s, "ray_table");
+  std::error_code ec;
+  for (const char* sub : {"tmp", "floorplans", "raytables"}) {
+    fs::create_directories(fs::path(options.data_dir) / sub, ec);
+    if (ec) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "cannot create ", (fs::path(options.data_dir) / sub).string(), ": ", ec.message()));
+    }
+  }
+  auto registry = std::unique_ptr<FloorplanRegistry>(new FloorplanRegistry(options, compute));
+  if (absl::Status s = registry->LoadAll(); !s.ok()) return s;
+  return registry;
+}
+
+std::string FloorplanRegistry::IdDir(const std::string& id) const {
+  return (fs::path(options_.data_dir) / "floorplans" / id).string();
+}
+
+absl::Status FloorplanRegistry::LoadAll() {
+  std::error_code ec;
+  // Leftovers of uploads (and deletes) interrupted by a crash.
+  for (const auto& e : fs::directory_iterator(fs::path(options_.data_dir) / "tmp", ec)) {
+    spdlog::info("event=drop_incomplete_upload path={}", e.path().string());
+    RemoveAllQuietly(e.path());
+  }
+  std::vector<fs::path> id_dirs;
+  for (const auto& e : fs::directory_iterator(fs::path(options_.data_dir) / "floorplans", ec)) {
+    if (e.is_directory()) id_dirs.push_back(e.path());
+  }
+  if (ec) return absl::InternalError(absl::StrCat("listing floorplans: ", ec.message()));
+  for (const fs::path& dir : id_dirs) {
+    const std::string id = dir.filename().string();
+    if (!ValidateFloorplanId(id).ok()) {
+      spdlog::warn("event=skip_foreign_dir path={}", dir.string());
+      continue;
+    }
+    absl::StatusOr<std::string> current = core::ReadFile((dir / kCurrentFile).string(), 256);
+    std::string version = current.ok() ? std::string(absl::StripAsciiWhitespace(*current)) : "";
+    if (!IsHex64(version) || !fs::is_directory(dir / version)) {
+      spdlog::info("event=drop_incomplete_floorplan id={}", id);
+      RemoveAllQuietly(dir);
+      continue;
+    }
+    // Older versions: no session survives a restart, so nothing uses them.
+    for (const auto& v : fs::directory_iterator(dir, ec)) {
+      if (v.is_directory() && v.path().filename() != version) RemoveAllQuietly(v.path());
+    }
+    const fs::path vdir = dir / version;
+    absl::StatusOr<std::string> meta_text = core::ReadFile((vdir / kMetaFile).string(), 1 << 20);
+    nlohmann::json meta_json;
+    v1::UploadMetadata meta;
+    bool meta_ok = meta_text.ok();
+    if (meta_ok) {
+      meta_json = nlohmann::json::parse(*meta_text, nullptr, /*allow_exceptions=*/false);
+      meta_ok =
+          meta_json.is_object() && meta_json.contains("metadata") &&
+          google::protobuf::util::JsonStringToMessage(meta_json["metadata"].dump(), &meta).ok();
+    }
+    if (!meta_ok) {
+      spdlog::error("event=floorplan_meta_unreadable id={} version={}", id, version);
+      continue;
+    }
+    absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry = Materialize(meta, vdir.string());
+    if (!entry.ok()) {
+      spdlog::error("event=floorplan_load_failed id={} error=\"{}\"", id,
+                    entry.status().ToString());
+      continue;
+    }
+    if ((*entry)->version != version) {
+      spdlog::error("event=floorplan_hash_mismatch id={} expected={} got={}", id, version,
+                    (*entry)->version);
+      continue;
+    }
+    (*entry)->created_unix_ms = meta_json.value("created_unix_ms", int64_t{0});
+    spdlog::info("event=floorplan_loaded id={} version={} table_from_cache={}", id, version,
+                 (*entry)->precompute.loaded_from_cache());
+    absl::MutexLock lock(&mu_);
+    entries_[id] = std::move(*entry);
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::unique_ptr<FloorplanRegistry::Upload>> FloorplanRegistry::BeginUpload(
+    const v1::UploadMetadata& meta) {
+  if (absl::Status s = ValidateFloorplanId(meta.id()); !s.ok()) return s;
+  if (meta.display_name().size() > 256) {
+    return absl::InvalidArgumentError("metadata.display_name must be at most 256 bytes");
+  }
+  switch (meta.format()) {
+    case v1::FLOORPLAN_FORMAT_ROS_YAML:
+      if (meta.yaml_bytes() <= 0) {
+        return absl::InvalidArgumentError("metadata.yaml_bytes must be > 0 for ROS_YAML");
+      }
+      break;
+    case v1::FLOORPLAN_FORMAT_F3LOC_PNG:
+      break;
+    case v1::FLOORPLAN_FORMAT_RAW_IMAGE: {
+      if (!std::isfinite(meta.resolution_m()) || meta.resolution_m() <= 0) {
+        return absl::InvalidArgumentError(
+            "metadata.resolution_m must be finite and > 0 for RAW_IMAGE");
+      }
+      if (absl::StatusOr<core::Pose2> p = Pose2FromProto(meta.origin(), "metadata.origin"); !p.ok())
+        return p.status();
+      break;
+    }
+    default:
+      return absl::InvalidArgumentError("metadata.format must be ROS_YAML, F3LOC_PNG or RAW_IMAGE");
+  }
+  if (meta.format() != v1::FLOORPLAN_FORMAT_ROS_YAML && meta.yaml_bytes() != 0) {
+    return absl::InvalidArgumentError("metadata.yaml_bytes is only allowed with ROS_YAML");
+  }
+  if (meta.image_bytes() <= 0)
+    return absl::InvalidArgumentError("metadata.image_bytes must be > 0");
+  if (meta.image_bytes() + meta.yaml_bytes() > options_.max_upload_bytes) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat("upload of ", meta.image_bytes() + meta.yaml_bytes(),
+                     " bytes exceeds limits.max_upload_bytes = ", options_.max_upload_bytes));
+  }
+  const fs::path dir = fs::path(options_.data_dir) / "tmp" / ("upload-" + RandomHex());
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) return absl::InternalError(absl::StrCat("creating ", dir.string(), ": ", ec.message()));
+  auto upload = std::unique_ptr<Upload>(new Upload(meta, dir.string()));
+  upload->image_.open(dir / kImageFile, std::ios::binary | std::ios::trunc);
+  if (meta.format() == v1::FLOORPLAN_FORMAT_ROS_YAML) {
+    upload->yaml_.open(dir / kYamlFile, std::ios::binary | std::ios::trunc);
+  }
+  if (!upload->image_ || (meta.format() == v1::FLOORPLAN_FORMAT_ROS_YAML && !upload->yaml_)) {
+    return absl::InternalError("cannot open upload files");
+  }
+  return upload;
+}
+
+absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
+    const v1::UploadMetadata& meta, const std::string& dir) {
+  absl::StatusOr<std::string> image =
+      core::ReadFile((fs::path(dir) / kImageFile).string(), options_.max_upload_bytes);
+  if (!image.ok()) return WithContext(image.status(), "floorplan image");
+  if (absl::Status s = CheckImageSize(*image, options_.limits); !s.ok()) return s;
+  absl::StatusOr<core::Floorplan> fp = absl::InternalError("unreachable");
+  switch (meta.format()) {
+    case v1::FLOORPLAN_FORMAT_ROS_YAML: {
+      absl::StatusOr<std::string> yaml =
+          core::ReadFile((fs::path(dir) / kYamlFile).string(), options_.max_upload_bytes);
+      if (!yaml.ok()) return WithContext(yaml.status(), "floorplan yaml");
+      fp = core::ParseRosMap(*yaml, *image, options_.limits);
+      break;
+    }
+    case v1::FLOORPLAN_FORMAT_F3LOC_PNG:
+      fp = core::DecodeF3LocMap(*image, options_.limits);
+      break;
+    case v1::FLOORPLAN_FORMAT_RAW_IMAGE: {
+      absl::StatusOr<cv::Mat> img =
+          core::DecodeImage(*image, options_.limits.max_pixels, cv::IMREAD_GRAYSCALE);
+      if (!img.ok()) return WithContext(img.status(), "floorplan image");
+      fp = core::Floorplan::FromImage(*img, meta.resolution_m(), FromProto(meta.origin()),
+                                      /*row0_is_top=*/!meta.row0_is_bottom(), {}, options_.limits);
+      break;
+    }
+    default:
+      return absl::InvalidArgumentError("unknown floorplan format");
+  }
+  if (!fp.ok()) {
+    // Parse failures are the client's input; keep the code core chose for
+    // limits (ResourceExhausted/InvalidArgument) and name the stage.
+    return WithContext(fp.status(), "floorplan does not parse");
+  }
+  auto entry = std::make_shared<FloorplanEntry>();
+  entry->id = meta.id();
+  entry->display_name = meta.display_name();
+  entry->format = meta.format();
+  entry->version = fp->content_hash();
+  auto floorplan = std::make_shared<const core::Floorplan>(std::move(*fp));
+  const auto t0 = std::chrono::steady_clock::now();
+  bool rebuilt = false;
+  absl::StatusOr<core::RayTable> table = core::RayTable::LoadOrBuild(
+      *floorplan, options_.ray_table, (fs::path(options_.data_dir) / "raytables").string(),
+      compute_, &rebuilt);
+  if (!table.ok()) return WithContext(table.status(), "ray table");
+  const double build_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  absl::StatusOr<core::RayCaster> caster = core::RayCaster::Create(*floorplan);
+  if (!caster.ok()) return WithContext(caster.status(), "ray caster");
+  entry->caster = std::make_shared<const core::RayCaster>(std::move(*caster));
+  entry->floorplan = std::move(floorplan);
+  entry->table = std::make_shared<const core::RayTable>(std::move(*table));
+  ToProto(options_.ray_table, entry->precompute.mutable_ray_table());
+  entry->precompute.set_grid_cells(entry->table->num_cells());
+  entry->precompute.set_free_cells(entry->table->num_free_cells());
+  entry->precompute.set_table_bytes(static_cast<int64_t>(entry->table->memory_bytes()));
+  entry->precompute.set_build_ms(build_ms);
+  entry->precompute.set_loaded_from_cache(!rebuilt);
+  return entry;
+}
+
+absl::StatusOr<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::Commit(
+    std::unique_ptr<Upload> upload, bool* unchanged) {
+  const v1::UploadMetadata& meta = upload->meta_;
+  if (upload->image_received_ != meta.image_bytes()) {
+    return absl::InvalidArgumentError(absl::StrCat("upload ended after ", upload->image_received_,
+                                                   " of ", meta.image_bytes(), " image bytes"));
+  }
+  if (upload->yaml_received_ != meta.yaml_bytes()) {
+    return absl::InvalidArgumentError(absl::StrCat("upload ended after ", upload->yaml_received_,
+                                                   " of ", meta.yaml_bytes(), " yaml bytes"));
+  }
+  // close() on a stream that was never opened (no YAML part) sets failbit.
+  const bool has_yaml = upload->yaml_.is_open();
+  upload->image_.close();
+  if (has_yaml) upload->yaml_.close();
+  if (upload->image_.fail() || (has_yaml && upload->yaml_.fail())) {
+    return absl::InternalError("closing upload files failed");
+  }
+  absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry = Materialize(meta, upload->temp_dir_);
+  if (!entry.ok()) return entry.status();
+  (*entry)->created_unix_ms = NowUnixMs();
+
+  std::string meta_json;
+  google::protobuf::util::JsonPrintOptions print;
+  print.preserve_proto_field_names = true;
+  (void)google::protobuf::util::MessageToJsonString(meta, &meta_json, print);
+  nlohmann::json j;
+  j["metadata"] = nlohmann::json::parse(meta_json, nullptr, false);
+  j["version"] = (*entry)->version;
+  j["created_unix_ms"] = (*entry)->created_unix_ms;
+  const std::string meta_text = j.dump(2);
+
+  const fs::path id_dir = IdDir(meta.id());
+  const fs::path final_dir = id_dir / (*entry)->version;
+  std::error_code ec;
+  absl::MutexLock lock(&mu_);
+  fs::create_directories(id_dir, ec);
+  if (ec)
+    return absl::InternalError(absl::StrCat("creating ", id_dir.string(), ": ", ec.message()));
+  if (fs::is_directory(final_dir)) {
+    // Same content again: refresh the metadata in place (atomic), drop the temp copy.
+    if (absl::Status s = core::WriteFileAtomic((final_dir / kMetaFile).string(), meta_text);
+        !s.ok())
+      return s;
+  } else {
+    if (absl::Status s =
+            core::WriteFileAtomic((fs::path(upload->temp_dir_) / kMetaFile).string(), meta_text);
+        !s.ok())
+      return s;
+    fs::rename(upload->temp_dir_, final_dir, ec);
+    if (ec)
+      return absl::InternalError(
+          absl::StrCat("publishing ", final_dir.string(), ": ", ec.message()));
+    upload->committed_ = true;
+  }
+  // The version becomes current only with this atomic write: a crash before
+  // it leaves the previous state (and the orphan version is removed on start).
+  if (absl::Status s =
+          core::WriteFileAtomic((id_dir / kCurrentFile).string(), (*entry)->version + "\n");
+      !s.ok())
+    return s;
+  auto it = entries_.find(meta.id());
+  const bool same = it != entries_.end() && it->second->version == (*entry)->version;
+  if (unchanged != nullptr) *unchanged = same;
+  if (it != entries_.end() && !same) {
+    // Running sessions hold the old entry in memory; its files can go.
+    RemoveAllQuietly(id_dir / it->second->version);
+  }
+  std::shared_ptr<const FloorplanEntry> published = std::move(*entry);
+  entries_[meta.id()] = published;
+  return published;
+}
+
+absl::StatusOr<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::Get(
+    const std::string& id) const {
+  if (absl::Status s = ValidateFloorplanId(id); !s.ok()) return s;
+  absl::MutexLock lock(&mu_);
+  auto it = entries_.find(id);
+  if (it == entries_.end())
+    return absl::NotFoundError(absl::StrCat("floorplan '", id, "' not found"));
+  return it->second;
+}
+
+std::vector<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::List() const {
+  std::vector<std::shared_ptr<const FloorplanEntry>> out;
+  {
+    absl::MutexLock lock(&mu_);
+    for (const auto& [id, e] : entries_) out.push_back(e);
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a->id < b->id; });
+  return out;
+}
+
+absl::Status FloorplanRegistry::Delete(const std::string& id) {
+  if (absl::Status s = ValidateFloorplanId(id); !s.ok()) return s;
+  absl::MutexLock lock(&mu_);
+  auto it = entries_.find(id);
+  if (it == entries_.end())
+    return absl::NotFoundError(absl::StrCat("floorplan '", id, "' not found"));
+  // Move the directory out of floorplans/ in one rename (a crash after it
+  // leaves only a tmp/ leftover, dropped on start), then remove it.
+  const fs::path trash = fs::path(options_.data_dir) / "tmp" / ("deleted-" + RandomHex());
+  std::error_code ec;
+  fs::rename(IdDir(id), trash, ec);
+  if (ec) return absl::InternalError(absl::StrCat("deleting floorplan '", id, "': ", ec.message()));
+  entries_.erase(it);
+  RemoveAllQuietly(trash);
+  return absl::OkStatus();
+}
+
+int FloorplanRegistry::size() const {
+  absl::MutexLock lock(&mu_);
+  return static_cast<int>(entries_.size());
+}
+
+}  // namespace floc::server

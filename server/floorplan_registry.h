@@ -1,0 +1,129 @@
+// The floorplan registry: floorplans by id, each with a current version,
+// persisted under a local data directory and reloaded on restart.
+//
+// On disk (all writes are temp + rename, so a killed process leaves either
+// the old state or the new one, never a partial entry):
+//   <data_dir>/tmp/upload-*/                 uploads in progress (dropped on start)
+//   <data_dir>/floorplans/<id>/<version>/    source files + meta.json
+//   <data_dir>/floorplans/<id>/CURRENT       the current version (one line)
+//   <data_dir>/raytables/                    ray tables, content-addressed (RayTable::LoadOrBuild)
+// An id directory without a valid CURRENT is an interrupted first upload and
+// is removed on start; versions other than CURRENT are removed on start too.
+// Versions are the floorplan's content hash (SHA-256, core::Floorplan).
+//
+// Entries are immutable and shared: a session keeps the shared_ptr of the
+// version it was created on, so replacing or deleting an id never breaks it.
+// Thread-safety: all methods are thread-safe; Upload objects are used by one
+// thread at a time.
+#ifndef FLOC_SERVER_FLOORPLAN_REGISTRY_H_
+#define FLOC_SERVER_FLOORPLAN_REGISTRY_H_
+
+#include <cstdint>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/container/flat_hash_map.h"
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "core/floorplan.h"
+#include "core/parallel.h"
+#include "core/ray_caster.h"
+#include "core/raymap.h"
+#include "floc/v1/floorplan_admin.pb.h"
+#include "floc/v1/options.pb.h"
+
+namespace floc::server {
+
+struct FloorplanEntry {
+  std::string id;
+  std::string display_name;
+  std::string version;  // SHA-256 hex of the content
+  v1::FloorplanFormat format = v1::FLOORPLAN_FORMAT_UNSPECIFIED;
+  std::shared_ptr<const core::Floorplan> floorplan;
+  std::shared_ptr<const core::RayTable> table;
+  std::shared_ptr<const core::RayCaster> caster;  // shared by the sessions (refinement)
+  v1::PrecomputeInfo precompute;
+  int64_t created_unix_ms = 0;
+};
+
+// Fills everything but active_sessions.
+void ToProto(const FloorplanEntry& entry, v1::FloorplanInfo* out);
+
+// InvalidArgument unless 'id' matches [a-z0-9][a-z0-9._-]{0,63}.
+absl::Status ValidateFloorplanId(const std::string& id);
+
+class FloorplanRegistry {
+ public:
+  struct Options {
+    std::string data_dir;
+    core::RayTableOptions ray_table;
+    core::FloorplanLimits limits;
+    int64_t max_upload_bytes = 256ll << 20;
+  };
+
+  // An upload in progress: bytes go to a temporary directory; destroying an
+  // uncommitted Upload removes it.
+  class Upload {
+   public:
+    ~Upload();
+    Upload(const Upload&) = delete;
+    Upload& operator=(const Upload&) = delete;
+    // InvalidArgument for an unknown/unexpected part, an offset other than
+    // the bytes received so far, empty data, or more bytes than declared;
+    // Internal for I/O errors.
+    absl::Status Append(v1::UploadPart part, int64_t offset, const std::string& data);
+    const v1::UploadMetadata& metadata() const { return meta_; }
+
+   private:
+    friend class FloorplanRegistry;
+    Upload(v1::UploadMetadata meta, std::string temp_dir);
+    v1::UploadMetadata meta_;
+    std::string temp_dir_;
+    std::ofstream image_, yaml_;
+    int64_t image_received_ = 0, yaml_received_ = 0;
+    bool committed_ = false;
+  };
+
+  // Opens (creating) the data directory, drops leftovers of interrupted
+  // uploads and reloads every floorplan (ray tables from the cache).
+  // 'compute' (optional) parallelises ray-table builds.
+  static absl::StatusOr<std::unique_ptr<FloorplanRegistry>> Open(const Options& options,
+                                                                 core::ThreadPool* compute);
+
+  // Validates the metadata and creates the temporary directory.
+  absl::StatusOr<std::unique_ptr<Upload>> BeginUpload(const v1::UploadMetadata& meta);
+  // Checks sizes, parses, builds (or loads) the ray table, persists and
+  // publishes the new version as current. Heavy: call off gRPC threads.
+  // 'unchanged' (optional) reports that the content equals the current one.
+  absl::StatusOr<std::shared_ptr<const FloorplanEntry>> Commit(std::unique_ptr<Upload> upload,
+                                                               bool* unchanged = nullptr);
+
+  // The current version of 'id'; NotFound if unknown.
+  absl::StatusOr<std::shared_ptr<const FloorplanEntry>> Get(const std::string& id) const;
+  std::vector<std::shared_ptr<const FloorplanEntry>> List() const;  // sorted by id
+  // Removes the id and its files. NotFound if unknown.
+  absl::Status Delete(const std::string& id);
+
+  const Options& options() const { return options_; }
+  int size() const;
+
+ private:
+  FloorplanRegistry(Options options, core::ThreadPool* compute);
+  absl::Status LoadAll();
+  // Parses the source files in 'dir' per 'meta' and prepares the ray table.
+  absl::StatusOr<std::shared_ptr<FloorplanEntry>> Materialize(const v1::UploadMetadata& meta,
+                                                              const std::string& dir);
+  std::string IdDir(const std::string& id) const;
+
+  const Options options_;
+  core::ThreadPool* const compute_;
+  mutable absl::Mutex mu_;
+  absl::flat_hash_map<std::string, std::shared_ptr<const FloorplanEntry>> entries_
+      ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace floc::server
+
+#endif  // FLOC_SERVER_FLOORPLAN_REGISTRY_H_

@@ -1,0 +1,74 @@
+#include "server/handlers/create_session_handler.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "server/conversions.h"
+#include "server/options.h"
+#include "server/status_util.h"
+
+namespace floc::server {
+
+absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest& request,
+                                                 const v1::ServerOptions& options) {
+  SessionSpec spec;
+  if (absl::Status s = ValidateFloorplanId(request.floorplan_id()); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("floorplan_id: ", s.message()));
+  }
+  spec.floorplan_id = request.floorplan_id();
+  spec.floorplan_version = request.floorplan_version();
+  if (!request.has_intrinsics()) return absl::InvalidArgumentError("intrinsics is required");
+  absl::StatusOr<core::PinholeIntrinsics> k =
+      IntrinsicsFromProto(request.intrinsics(), options.limits().max_image_dimension());
+  if (!k.ok()) return k.status();
+  spec.intrinsics = *k;
+  switch (request.observation_kind()) {
+    case v1::OBSERVATION_KIND_DEPTH:
+    case v1::OBSERVATION_KIND_RAYS:
+    case v1::OBSERVATION_KIND_RGB:
+      spec.kind = request.observation_kind();
+      break;
+    default:
+      return absl::InvalidArgumentError("observation_kind must be DEPTH, RAYS or RGB");
+  }
+  if (request.has_initial_pose()) {
+    const v1::PoseHint& hint = request.initial_pose();
+    absl::StatusOr<core::Pose2> pose = Pose2FromProto(hint.pose(), "initial_pose.pose");
+    if (!pose.ok()) return pose.status();
+    if (!std::isfinite(hint.sigma_xy_m()) || hint.sigma_xy_m() <= 0 ||
+        !std::isfinite(hint.sigma_yaw_rad()) || hint.sigma_yaw_rad() <= 0) {
+      return absl::InvalidArgumentError(
+          "initial_pose.sigma_xy_m and initial_pose.sigma_yaw_rad must be finite and > 0");
+    }
+    spec.hint = PoseHintSpec{*pose, hint.sigma_xy_m(), hint.sigma_yaw_rad()};
+  }
+  if (absl::Status s = ValidateFilterOptions(request.filter(), "filter."); !s.ok()) return s;
+  absl::StatusOr<core::LocalizerOptions> lo =
+      ToCoreLocalizerOptions(options.default_filter(), request.filter());
+  if (!lo.ok()) return lo.status();
+  spec.localizer = *lo;
+  return spec;
+}
+
+grpc::ServerUnaryReactor* HandleCreateSession(const HandlerContext& ctx,
+                                              grpc::CallbackServerContext* context,
+                                              const v1::CreateSessionRequest* request,
+                                              v1::SessionInfo* response) {
+  static constexpr char kMethod[] = "CreateSession";
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(*request, ctx.options);
+  if (!spec.ok()) {
+    FinishUnary(ctx, reactor, kMethod, ToGrpcStatus(spec.status()));
+    return reactor;
+  }
+  const HandlerContext* c = &ctx;
+  RunOnPool(ctx, reactor, kMethod, [c, spec = std::move(*spec), response] {
+    absl::StatusOr<SessionSnapshot> snapshot = c->sessions->CreateSession(spec);
+    if (!snapshot.ok()) return ToGrpcStatus(snapshot.status());
+    ToProto(*snapshot, c->options.sessions().idle_timeout_s(), response);
+    return grpc::Status::OK;
+  });
+  return reactor;
+}
+
+}  // namespace floc::server

@@ -1,0 +1,68 @@
+#include "server/handlers/handler_context.h"
+
+#include <spdlog/spdlog.h>
+
+#include "server/conversions.h"
+#include "server/status_util.h"
+
+namespace floc::server {
+
+void RecordRpc(const HandlerContext& ctx, const char* method, const grpc::Status& status) {
+  if (ctx.metrics != nullptr) ctx.metrics->RecordRpc(method, status.error_code());
+  if (!status.ok()) {
+    spdlog::info("event=rpc_error method={} code={} message=\"{}\"", method,
+                 GrpcCodeName(status.error_code()), status.error_message());
+  }
+}
+
+void FinishUnary(const HandlerContext& ctx, grpc::ServerUnaryReactor* reactor, const char* method,
+                 const grpc::Status& status) {
+  RecordRpc(ctx, method, status);
+  reactor->Finish(status);
+}
+
+grpc::Status PoolFullStatus() {
+  return grpc::Status(
+      grpc::StatusCode::RESOURCE_EXHAUSTED,
+      "server busy: the worker queue is full (workers.queue_capacity); retry later");
+}
+
+grpc::Status RequireSessionId(const std::string& session_id) {
+  if (session_id.empty()) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "session_id is required");
+  }
+  return grpc::Status::OK;
+}
+
+int ActiveSessions(const HandlerContext& ctx, const std::string& floorplan_id) {
+  return ctx.sessions != nullptr ? ctx.sessions->CountSessionsUsing(floorplan_id) : 0;
+}
+
+void RunOnPool(const HandlerContext& ctx, grpc::ServerUnaryReactor* reactor, const char* method,
+               std::function<grpc::Status()> work) {
+  const HandlerContext* c = &ctx;
+  const bool accepted = ctx.pool->TrySchedule(
+      [c, reactor, method, work = std::move(work)] { FinishUnary(*c, reactor, method, work()); });
+  if (!accepted) {
+    if (ctx.metrics != nullptr) ctx.metrics->WorkerRejected();
+    FinishUnary(ctx, reactor, method, PoolFullStatus());
+  }
+}
+
+void ToProto(const SessionSnapshot& s, double idle_timeout_s, v1::SessionInfo* out) {
+  out->set_session_id(s.session_id);
+  out->set_floorplan_id(s.floorplan_id);
+  out->set_floorplan_version(s.floorplan_version);
+  out->set_observation_kind(s.kind);
+  out->set_model_version(s.model_version);
+  out->set_frames(s.frames);
+  out->set_last_sequence(s.last_sequence);
+  out->set_status(s.frames > 0 ? ToProto(s.status) : v1::TRACK_STATUS_CONVERGING);
+  if (s.last_pose.has_value()) ToProto(*s.last_pose, out->mutable_last_pose());
+  out->set_created_unix_ms(absl::ToUnixMillis(s.created));
+  out->set_last_active_unix_ms(absl::ToUnixMillis(s.last_active));
+  out->set_idle_timeout_s(idle_timeout_s);
+  out->set_num_rays(static_cast<uint32_t>(s.num_rays));
+}
+
+}  // namespace floc::server

@@ -1,0 +1,309 @@
+#include "server/handlers/localize_handler.h"
+
+#include <spdlog/spdlog.h>
+
+#include <optional>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/synchronization/mutex.h"
+#include "server/conversions.h"
+#include "server/status_util.h"
+
+namespace floc::server {
+namespace {
+
+constexpr char kMethod[] = "Localize";
+
+const char* KindLabel(v1::Frame::ObservationCase c) {
+  switch (c) {
+    case v1::Frame::kDepth:
+      return "depth";
+    case v1::Frame::kRays:
+      return "rays";
+    case v1::Frame::kRgb:
+      return "rgb";
+    default:
+      return "none";
+  }
+}
+
+void EstimateToProto(const FrameResult& r, v1::Estimate* out) {
+  out->Clear();
+  out->set_sequence(r.sequence);
+  out->set_timestamp_s(r.timestamp_s);
+  ToProto(r.result.estimate, out);
+  v1::StageTimings* t = out->mutable_timings();
+  ToProto(r.result.timings, t);
+  t->set_queue_ms(r.queue_ms);
+  t->set_decode_ms(r.decode_ms);
+  t->set_rays_ms(r.rays_ms);
+  t->set_total_ms(r.total_ms);
+  out->set_floorplan_version(r.floorplan_version);
+  out->set_model_version(r.model_version);
+}
+
+// State machine (all under mu_):
+//   reading_     a StartRead is outstanding
+//   processing_  a frame is on the worker pool
+//   writing_     a StartWrite is outstanding
+//   pending_     a validated frame waiting for the worker (read-ahead)
+//   starting_    Start* calls decided under the lock but not yet returned
+// Finish is called exactly once, only when nothing is processing or being
+// written or started, so the worker never touches a finished reactor.
+class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> {
+ public:
+  LocalizeReactor(const HandlerContext& ctx, grpc::CallbackServerContext* context) : ctx_(ctx) {
+    const auto& md = context->client_metadata();
+    auto it = md.find(kSessionMetadataKey);
+    if (it != md.end()) session_id_ = std::string(it->second.data(), it->second.size());
+    Actions a;
+    {
+      absl::MutexLock lock(&mu_);
+      if (ctx_.sessions == nullptr) {
+        Fail(grpc::Status(grpc::StatusCode::INTERNAL, "no session manager"));
+      } else {
+        a.read = StartReadLocked();
+      }
+      a.finish = DecideFinishLocked();
+    }
+    Act(a);
+  }
+
+  void OnReadDone(bool ok) override {
+    Actions a;
+    {
+      absl::MutexLock lock(&mu_);
+      reading_ = false;
+      if (!ok) {
+        read_closed_ = true;  // client half-close, or cancellation
+      } else if (!done_) {
+        std::string id;
+        absl::StatusOr<FrameInput> input =
+            FrameFromProto(&read_buf_, session_id_, ctx_.options, &id);
+        if (!input.ok()) {
+          Fail(ToGrpcStatus(input.status()));
+        } else {
+          session_id_ = id;
+          if (!processing_ && !writing_ && !pending_.has_value()) {
+            Dispatch(std::move(*input));
+          } else {
+            pending_ = std::move(*input);
+          }
+          // Read ahead only while nothing waits: at most one frame is held.
+          if (!pending_.has_value()) a.read = StartReadLocked();
+        }
+      }
+      a.finish = DecideFinishLocked();
+    }
+    Act(a);
+  }
+
+  void OnWriteDone(bool ok) override {
+    Actions a;
+    {
+      absl::MutexLock lock(&mu_);
+      writing_ = false;
+      if (!ok) {
+        Fail(grpc::Status(grpc::StatusCode::CANCELLED, "client went away"));
+      } else if (pending_.has_value() && !done_) {
+        FrameInput next = std::move(*pending_);
+        pending_.reset();
+        Dispatch(std::move(next));
+        a.read = StartReadLocked();
+      }
+      a.finish = DecideFinishLocked();
+    }
+    Act(a);
+  }
+
+  void OnCancel() override {
+    Actions a;
+    {
+      absl::MutexLock lock(&mu_);
+      Fail(grpc::Status::CANCELLED);
+      a.finish = DecideFinishLocked();
+    }
+    Act(a);
+  }
+
+  void OnDone() override {
+    RecordRpc(ctx_, kMethod, final_status_);
+    delete this;
+  }
+
+ private:
+  struct Actions {
+    bool read = false;
+    bool write = false;
+    std::optional<grpc::Status> finish;
+  };
+
+  bool StartReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (done_ || read_closed_ || reading_) return false;
+    reading_ = true;
+    ++starting_;
+    return true;
+  }
+
+  void Fail(grpc::Status status) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (done_) return;
+    done_ = true;
+    final_status_ = std::move(status);
+    pending_.reset();
+  }
+
+  std::optional<grpc::Status> DecideFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    if (finished_ || processing_ || writing_ || starting_ > 0) return std::nullopt;
+    const bool drained = read_closed_ && !pending_.has_value();
+    if (!done_ && !drained) return std::nullopt;
+    finished_ = true;
+    return final_status_;
+  }
+
+  // Runs the Start*/Finish calls decided under the lock, outside it (gRPC
+  // may run a reaction inline).
+  void Act(const Actions& a) {
+    if (a.read) StartRead(&read_buf_);
+    if (a.write) StartWrite(&write_buf_);
+    std::optional<grpc::Status> finish = a.finish;
+    if (a.read || a.write) {
+      absl::MutexLock lock(&mu_);
+      starting_ -= (a.read ? 1 : 0) + (a.write ? 1 : 0);
+      if (!finish.has_value()) finish = DecideFinishLocked();
+    }
+    if (finish.has_value()) Finish(*finish);
+  }
+
+  void Dispatch(FrameInput input) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    processing_ = true;
+    const std::string id = session_id_;
+    const bool accepted = ctx_.pool->TrySchedule(
+        [this, id, input = std::move(input)]() mutable { Work(id, std::move(input)); });
+    if (!accepted) {
+      processing_ = false;
+      if (ctx_.metrics != nullptr) ctx_.metrics->WorkerRejected();
+      Fail(PoolFullStatus());
+    }
+  }
+
+  void Work(const std::string& id, FrameInput input) {
+    const v1::Frame::ObservationCase kind = input.observation;
+    absl::StatusOr<FrameResult> result = ctx_.sessions->ProcessFrame(id, input);
+    if (result.ok() && ctx_.metrics != nullptr) ctx_.metrics->RecordFrame(KindLabel(kind), *result);
+    Actions a;
+    {
+      absl::MutexLock lock(&mu_);
+      processing_ = false;
+      if (!result.ok()) {
+        Fail(ToGrpcStatus(result.status()));
+      } else if (!done_) {
+        EstimateToProto(*result, &write_buf_);
+        writing_ = true;
+        ++starting_;
+        a.write = true;
+      }
+      a.finish = DecideFinishLocked();
+    }
+    Act(a);
+  }
+
+  const HandlerContext& ctx_;
+  absl::Mutex mu_;
+  std::string session_id_ ABSL_GUARDED_BY(mu_);
+  v1::Frame read_buf_;      // owned by the outstanding read
+  v1::Estimate write_buf_;  // owned by the outstanding write
+  std::optional<FrameInput> pending_ ABSL_GUARDED_BY(mu_);
+  bool reading_ ABSL_GUARDED_BY(mu_) = false;
+  bool processing_ ABSL_GUARDED_BY(mu_) = false;
+  bool writing_ ABSL_GUARDED_BY(mu_) = false;
+  bool read_closed_ ABSL_GUARDED_BY(mu_) = false;
+  bool done_ ABSL_GUARDED_BY(mu_) = false;      // failed or cancelled
+  bool finished_ ABSL_GUARDED_BY(mu_) = false;  // Finish decided
+  int starting_ ABSL_GUARDED_BY(mu_) = 0;
+  grpc::Status final_status_;  // written before finished_, read in OnDone
+};
+
+}  // namespace
+
+absl::StatusOr<FrameInput> FrameFromProto(v1::Frame* frame, const std::string& bound_session,
+                                          const v1::ServerOptions& options,
+                                          std::string* session_id) {
+  if (!frame->session_id().empty() && !bound_session.empty() &&
+      frame->session_id() != bound_session) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame.session_id '", frame->session_id().substr(0, 80),
+                     "' differs from the stream's session '", bound_session.substr(0, 80),
+                     "' (x-floc-session metadata or an earlier frame)"));
+  }
+  *session_id = bound_session.empty() ? frame->session_id() : bound_session;
+  if (session_id->empty()) {
+    return absl::InvalidArgumentError(
+        "no session id: set frame.session_id or the x-floc-session metadata");
+  }
+  FrameInput in;
+  if (frame->sequence() == 0) return absl::InvalidArgumentError("frame.sequence must be > 0");
+  in.sequence = frame->sequence();
+  if (!std::isfinite(frame->timestamp_s())) {
+    return absl::InvalidArgumentError("frame.timestamp_s must be finite");
+  }
+  in.timestamp_s = frame->timestamp_s();
+  if (frame->has_gravity()) {
+    absl::StatusOr<Eigen::Vector3d> g = GravityFromProto(frame->gravity());
+    if (!g.ok()) return g.status();
+    in.gravity = *g;
+  }
+  if (frame->has_relative_pose()) {
+    absl::StatusOr<Eigen::Isometry3d> t = Pose3FromProto(frame->relative_pose());
+    if (!t.ok()) return t.status();
+    in.relative_pose = *t;
+  }
+  in.observation = frame->observation_case();
+  const int max_dim = options.limits().max_image_dimension();
+  switch (frame->observation_case()) {
+    case v1::Frame::kDepth: {
+      v1::DepthImage* d = frame->mutable_depth();
+      if (d->data().empty()) return absl::InvalidArgumentError("depth.data is empty");
+      in.depth_encoding = d->encoding();
+      if (d->encoding() == v1::DepthImage::ENCODING_RAW_FLOAT32) {
+        if (d->width() == 0 || d->height() == 0) {
+          return absl::InvalidArgumentError(
+              "depth.width and depth.height are required for RAW_FLOAT32");
+        }
+        if (d->width() > static_cast<uint32_t>(max_dim) ||
+            d->height() > static_cast<uint32_t>(max_dim)) {
+          return absl::ResourceExhaustedError(
+              absl::StrCat("depth image ", d->width(), "x", d->height(),
+                           " exceeds limits.max_image_dimension = ", max_dim));
+        }
+        in.raw_width = static_cast<int>(d->width());
+        in.raw_height = static_cast<int>(d->height());
+      } else if (d->encoding() != v1::DepthImage::ENCODING_PNG16_MM) {
+        return absl::InvalidArgumentError("depth.encoding must be PNG16_MM or RAW_FLOAT32");
+      }
+      in.image_bytes = std::move(*d->mutable_data());
+      break;
+    }
+    case v1::Frame::kRgb:
+      if (frame->rgb().data().empty()) return absl::InvalidArgumentError("rgb.data is empty");
+      in.image_bytes = std::move(*frame->mutable_rgb()->mutable_data());
+      break;
+    case v1::Frame::kRays: {
+      absl::StatusOr<core::Rays> rays = RaysFromProto(frame->rays(), options.limits().max_rays());
+      if (!rays.ok()) return rays.status();
+      in.rays = std::move(*rays);
+      break;
+    }
+    default:
+      return absl::InvalidArgumentError("frame has no observation (set rgb, depth or rays)");
+  }
+  in.received = absl::Now();
+  return in;
+}
+
+grpc::ServerBidiReactor<v1::Frame, v1::Estimate>* HandleLocalize(
+    const HandlerContext& ctx, grpc::CallbackServerContext* context) {
+  return new LocalizeReactor(ctx, context);
+}
+
+}  // namespace floc::server

@@ -1,0 +1,84 @@
+// flocd: the floc localization server.
+//   flocd --config deploy/config/flocd.textproto [--listen 127.0.0.1:0] [--data_dir DIR] ...
+// Flags override the config file; everything is validated before binding.
+// SIGTERM / SIGINT: health NOT_SERVING, then a graceful shutdown.
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <csignal>
+#include <cstdio>
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "core/file_util.h"
+#include "server/options.h"
+#include "server/server.h"
+
+int main(int argc, char** argv) {
+  // Block the shutdown signals in every thread (threads inherit the mask);
+  // the main thread waits for them synchronously with sigwait.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  CLI::App app{"flocd: visual floorplan localization server (gRPC)"};
+  std::string config, listen, data_dir, metrics, log_level, port_file, model_dir;
+  int max_sessions = 0, workers = 0;
+  app.add_option("--config", config, "ServerOptions file (.textproto or .json)");
+  app.add_option("--listen", listen, "gRPC host:port (port 0 = any free port)");
+  app.add_option("--data_dir", data_dir, "registry directory");
+  app.add_option("--metrics", metrics, "Prometheus host:port ('off' disables)");
+  app.add_option("--log_level", log_level, "trace|debug|info|warn|error");
+  app.add_option("--port_file", port_file, "write the bound gRPC port here once serving");
+  app.add_option("--model_dir", model_dir, "learned ray encoder directory (enables RGB)");
+  app.add_option("--max_sessions", max_sessions, "session cap")->check(CLI::PositiveNumber);
+  app.add_option("--workers", workers, "request worker threads")->check(CLI::PositiveNumber);
+  CLI11_PARSE(app, argc, argv);
+
+  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e%z level=%l %v");
+  floc::v1::ServerOptions options = floc::server::DefaultServerOptions();
+  if (!config.empty()) {
+    absl::StatusOr<floc::v1::ServerOptions> loaded = floc::server::LoadServerOptionsFile(config);
+    if (!loaded.ok()) {
+      std::fprintf(stderr, "flocd: %s\n", std::string(loaded.status().message()).c_str());
+      return 2;
+    }
+    options = *loaded;
+  }
+  if (!listen.empty()) options.set_listen_address(listen);
+  if (!data_dir.empty()) options.set_data_dir(data_dir);
+  if (!metrics.empty()) options.set_metrics_address(metrics == "off" ? "" : metrics);
+  if (!log_level.empty()) options.set_log_level(log_level);
+  if (!port_file.empty()) options.set_port_file(port_file);
+  if (!model_dir.empty()) options.set_model_dir(model_dir);
+  if (max_sessions > 0) options.mutable_sessions()->set_max_sessions(max_sessions);
+  if (workers > 0) options.mutable_workers()->set_num_workers(workers);
+  if (absl::Status s = floc::server::ValidateServerOptions(options); !s.ok()) {
+    std::fprintf(stderr, "flocd: %s\n", std::string(s.message()).c_str());
+    return 2;
+  }
+  spdlog::set_level(spdlog::level::from_str(options.log_level()));
+
+  absl::StatusOr<std::unique_ptr<floc::server::FlocServer>> server =
+      floc::server::FlocServer::Start(options);
+  if (!server.ok()) {
+    std::fprintf(stderr, "flocd: %s\n", std::string(server.status().message()).c_str());
+    return 1;
+  }
+  if (!options.port_file().empty()) {
+    if (absl::Status s =
+            floc::core::WriteFileAtomic(options.port_file(), absl::StrCat((*server)->port(), "\n"));
+        !s.ok()) {
+      spdlog::error("event=port_file_failed path={} error=\"{}\"", options.port_file(),
+                    s.ToString());
+      return 1;
+    }
+  }
+  int sig = 0;
+  sigwait(&signals, &sig);
+  spdlog::info("event=signal signal={}", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+  (*server)->Shutdown(absl::Seconds(options.shutdown_grace_s()));
+  return 0;
+}

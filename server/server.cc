@@ -1,0 +1,121 @@
+#include "server/server.h"
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "server/options.h"
+
+namespace floc::server {
+
+absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOptions& options) {
+  if (absl::Status s = ValidateServerOptions(options); !s.ok()) return s;
+  spdlog::set_level(spdlog::level::from_str(options.log_level()));
+  auto server = std::unique_ptr<FlocServer>(new FlocServer());
+  FlocServer& f = *server;
+  f.options_ = options;
+  f.metrics_ = std::make_unique<Metrics>();
+  if (!options.metrics_address().empty()) {
+    if (absl::Status s = f.metrics_->Serve(options.metrics_address()); !s.ok()) return s;
+  }
+  if (options.workers().compute_threads() > 0) {
+    f.compute_ = std::make_unique<core::ThreadPool>(options.workers().compute_threads());
+  }
+  FloorplanRegistry::Options ro;
+  ro.data_dir = options.data_dir();
+  ro.ray_table = ToCoreRayTableOptions(options.ray_table());
+  ro.limits.max_pixels = options.limits().max_floorplan_pixels();
+  ro.limits.max_extent_m = options.limits().max_floorplan_extent_m();
+  ro.max_upload_bytes = options.limits().max_upload_bytes();
+  absl::StatusOr<std::unique_ptr<FloorplanRegistry>> registry =
+      FloorplanRegistry::Open(ro, f.compute_.get());
+  if (!registry.ok()) return registry.status();
+  f.registry_ = std::move(*registry);
+  f.metrics_->SetFloorplans(f.registry_->size());
+  if (!options.model_dir().empty()) {
+    absl::StatusOr<std::unique_ptr<core::RayEncoderInterface>> enc =
+        core::LoadRayEncoder(options.model_dir());
+    if (!enc.ok()) {
+      return absl::Status(enc.status().code(), absl::StrCat("model_dir ", options.model_dir(), ": ",
+                                                            enc.status().message()));
+    }
+    f.encoder_ = std::move(*enc);
+  }
+  SessionManager::Options so;
+  so.max_sessions = options.sessions().max_sessions();
+  so.idle_timeout = absl::Seconds(options.sessions().idle_timeout_s());
+  so.sweep_interval = absl::Seconds(options.sessions().sweep_interval_s());
+  so.frame_limits.max_image_dimension = options.limits().max_image_dimension();
+  f.sessions_ = std::make_unique<SessionManager>(so, f.registry_.get(), f.encoder_.get(),
+                                                 f.compute_.get(), f.metrics_.get());
+  f.pool_ = std::make_unique<WorkerPool>(options.workers().num_workers(),
+                                         options.workers().queue_capacity());
+  f.ctx_.sessions = f.sessions_.get();
+  f.ctx_.registry = f.registry_.get();
+  f.ctx_.pool = f.pool_.get();
+  f.ctx_.metrics = f.metrics_.get();
+  f.ctx_.options = options;
+  f.admin_service_ = std::make_unique<FloorplanAdminService>(&f.ctx_);
+  f.localization_service_ = std::make_unique<LocalizationService>(&f.ctx_);
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(options.listen_address(), grpc::InsecureServerCredentials(), &f.port_);
+  builder.SetMaxReceiveMessageSize(static_cast<int>(options.limits().max_message_bytes()));
+  builder.RegisterService(f.admin_service_.get());
+  builder.RegisterService(f.localization_service_.get());
+  f.server_ = builder.BuildAndStart();
+  if (f.server_ == nullptr || f.port_ == 0) {
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", options.listen_address(),
+                                               " (in use or not an address?)"));
+  }
+  grpc::HealthCheckServiceInterface* health = f.server_->GetHealthCheckService();
+  if (health != nullptr) {
+    health->SetServingStatus(true);
+    health->SetServingStatus("floc.v1.Localization", true);
+    health->SetServingStatus("floc.v1.FloorplanAdmin", true);
+  }
+  spdlog::info("event=serving address={} metrics_port={} floorplans={} workers={} queue={}",
+               server->address(), f.metrics_->port(), f.registry_->size(),
+               options.workers().num_workers(), options.workers().queue_capacity());
+  return server;
+}
+
+std::string FlocServer::address() const {
+  const std::string& listen = options_.listen_address();
+  const size_t colon = listen.rfind(':');
+  return absl::StrCat(listen.substr(0, colon), ":", port_);
+}
+
+FlocServer::~FlocServer() { Shutdown(absl::ZeroDuration()); }
+
+void FlocServer::Shutdown(absl::Duration grace) {
+  if (shut_down_.exchange(true)) {
+    Wait();
+    return;
+  }
+  spdlog::info("event=shutdown_begin grace_s={}", absl::ToDoubleSeconds(grace));
+  if (server_ != nullptr) {
+    if (grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService()) {
+      health->SetServingStatus(false);
+    }
+    // Waits for in-flight RPCs up to the deadline, then cancels them; the
+    // Localize reactors finish only after their frame on the pool is done.
+    server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
+  }
+  if (pool_ != nullptr) pool_->Shutdown();  // runs what was accepted
+  server_.reset();
+  sessions_.reset();
+  spdlog::info("event=shutdown_done");
+  absl::MutexLock lock(&mu_);
+  done_ = true;
+}
+
+void FlocServer::Wait() {
+  absl::MutexLock lock(&mu_);
+  mu_.Await(absl::Condition(&done_));
+}
+
+}  // namespace floc::server

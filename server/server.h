@@ -1,0 +1,72 @@
+// FlocServer: flocd's lifecycle. Start() wires the registry (loaded from the
+// data directory), the worker pool, the session manager, metrics, the two
+// floc.v1 services, grpc.health.v1 and server reflection, and binds.
+// Shutdown() first reports NOT_SERVING, then stops accepting RPCs, lets
+// in-flight ones (and their frames on the worker pool) finish within the
+// grace period, and cancels the rest.
+// Thread-safety: Shutdown() and Wait() may be called from any thread; the
+// accessors are safe once Start() has returned.
+#ifndef FLOC_SERVER_SERVER_H_
+#define FLOC_SERVER_SERVER_H_
+
+#include <grpcpp/grpcpp.h>
+
+#include <atomic>
+#include <memory>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "core/parallel.h"
+#include "core/ray_encoder.h"
+#include "floc/v1/options.pb.h"
+#include "server/floorplan_registry.h"
+#include "server/handlers/handler_context.h"
+#include "server/metrics.h"
+#include "server/services.h"
+#include "server/session_manager.h"
+#include "server/worker_pool.h"
+
+namespace floc::server {
+
+class FlocServer {
+ public:
+  // Validates 'options' (ValidateServerOptions) and starts serving.
+  static absl::StatusOr<std::unique_ptr<FlocServer>> Start(const v1::ServerOptions& options);
+  ~FlocServer();  // Shutdown(0) if still running
+  FlocServer(const FlocServer&) = delete;
+  FlocServer& operator=(const FlocServer&) = delete;
+
+  int port() const { return port_; }                     // bound gRPC port
+  int metrics_port() const { return metrics_->port(); }  // 0 when disabled
+  std::string address() const;                           // host:port actually bound
+
+  void Shutdown(absl::Duration grace);  // idempotent
+  void Wait();                          // blocks until Shutdown() has completed
+
+  FloorplanRegistry* registry() { return registry_.get(); }
+  SessionManager* sessions() { return sessions_.get(); }
+  Metrics* metrics() { return metrics_.get(); }
+
+ private:
+  FlocServer() = default;
+
+  v1::ServerOptions options_;
+  std::unique_ptr<Metrics> metrics_;
+  std::unique_ptr<core::ThreadPool> compute_;
+  std::unique_ptr<FloorplanRegistry> registry_;
+  std::unique_ptr<core::RayEncoderInterface> encoder_;
+  std::unique_ptr<SessionManager> sessions_;
+  std::unique_ptr<WorkerPool> pool_;
+  HandlerContext ctx_;
+  std::unique_ptr<FloorplanAdminService> admin_service_;
+  std::unique_ptr<LocalizationService> localization_service_;
+  std::unique_ptr<grpc::Server> server_;
+  int port_ = 0;
+  std::atomic<bool> shut_down_{false};
+  absl::Mutex mu_;
+  bool done_ ABSL_GUARDED_BY(mu_) = false;
+};
+
+}  // namespace floc::server
+
+#endif  // FLOC_SERVER_SERVER_H_

@@ -1,0 +1,329 @@
+#include "server/session.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/image_io.h"
+#include "server/conversions.h"
+
+namespace floc::server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+std::string ModelVersionFor(v1::ObservationKind kind, core::RayEncoderInterface* encoder) {
+  switch (kind) {
+    case v1::OBSERVATION_KIND_DEPTH:
+      return "depth-geometric-v1";
+    case v1::OBSERVATION_KIND_RAYS:
+      return "rays-v1";
+    case v1::OBSERVATION_KIND_RGB:
+      return encoder != nullptr ? encoder->version() : "none";
+    default:
+      return "none";
+  }
+}
+
+const char* ObservationName(v1::Frame::ObservationCase c) {
+  switch (c) {
+    case v1::Frame::kRgb:
+      return "rgb";
+    case v1::Frame::kDepth:
+      return "depth";
+    case v1::Frame::kRays:
+      return "rays";
+    default:
+      return "none";
+  }
+}
+
+v1::Frame::ObservationCase ExpectedObservation(v1::ObservationKind kind) {
+  switch (kind) {
+    case v1::OBSERVATION_KIND_DEPTH:
+      return v1::Frame::kDepth;
+    case v1::OBSERVATION_KIND_RAYS:
+      return v1::Frame::kRays;
+    case v1::OBSERVATION_KIND_RGB:
+      return v1::Frame::kRgb;
+    default:
+      return v1::Frame::OBSERVATION_NOT_SET;
+  }
+}
+
+// Checks an image's size (from its header, before decoding) against the
+// limit and the session's camera.
+absl::Status CheckFrameImageSize(int width, int height, const core::PinholeIntrinsics& k,
+                                 const FrameLimits& limits, const char* what) {
+  if (width > limits.max_image_dimension || height > limits.max_image_dimension) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat(what, " image is ", width, "x", height,
+                     ", over limits.max_image_dimension = ", limits.max_image_dimension));
+  }
+  if (width != k.width || height != k.height) {
+    return absl::InvalidArgumentError(absl::StrCat(what, " image is ", width, "x", height,
+                                                   " but the session's intrinsics are ", k.width,
+                                                   "x", k.height));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<Session>> Session::Create(
+    std::string id, const SessionSpec& spec, std::shared_ptr<const FloorplanEntry> floorplan,
+    core::RayEncoderInterface* encoder, core::ThreadPool* compute, FrameLimits limits) {
+  if (spec.kind == v1::OBSERVATION_KIND_RGB && encoder == nullptr) {
+    return absl::FailedPreconditionError(
+        "RGB observations need the learned ray encoder, and this server has no model configured "
+        "(set model_dir); use OBSERVATION_KIND_DEPTH or OBSERVATION_KIND_RAYS");
+  }
+  auto session =
+      std::unique_ptr<Session>(new Session(std::move(id), spec, floorplan, encoder, limits));
+  absl::StatusOr<std::unique_ptr<core::Localizer>> localizer = core::Localizer::Create(
+      floorplan->floorplan, floorplan->table, spec.localizer, compute, floorplan->caster);
+  if (!localizer.ok()) return localizer.status();
+  if (spec.hint.has_value()) {
+    (*localizer)->ResetToPose(spec.hint->pose, spec.hint->sigma_m, spec.hint->sigma_rad);
+  }
+  absl::MutexLock lock(&session->mu_);
+  session->localizer_ = std::move(*localizer);
+  return session;
+}
+
+Session::Session(std::string id, const SessionSpec& spec,
+                 std::shared_ptr<const FloorplanEntry> floorplan,
+                 core::RayEncoderInterface* encoder, FrameLimits limits)
+    : id_(std::move(id)),
+      spec_(spec),
+      floorplan_(std::move(floorplan)),
+      encoder_(encoder),
+      limits_(limits),
+      bearings_(core::DefaultMatchingBearings(spec.intrinsics)),
+      model_version_(ModelVersionFor(spec.kind, encoder)),
+      created_(absl::Now()),
+      last_active_(created_) {}
+
+absl::StatusOr<core::Rays> Session::ObservationToRays(const FrameInput& frame,
+                                                      const Eigen::Vector3d& g, double* decode_ms,
+                                                      double* rays_ms) {
+  const core::PinholeIntrinsics& k = spec_.intrinsics;
+  auto t0 = Clock::now();
+  switch (frame.observation) {
+    case v1::Frame::kRays:
+      return frame.rays;  // validated by the handler
+    case v1::Frame::kDepth: {
+      cv::Mat depth;
+      if (frame.depth_encoding == v1::DepthImage::ENCODING_PNG16_MM) {
+        absl::StatusOr<core::ImageHeader> header = core::ProbeImage(frame.image_bytes);
+        if (!header.ok()) {
+          return absl::InvalidArgumentError(absl::StrCat("depth: ", header.status().message()));
+        }
+        if (header->format != core::ImageFormat::kPng || header->bit_depth != 16) {
+          return absl::InvalidArgumentError("depth: ENCODING_PNG16_MM needs a 16-bit PNG");
+        }
+        if (absl::Status s =
+                CheckFrameImageSize(header->width, header->height, k, limits_, "depth");
+            !s.ok())
+          return s;
+        absl::StatusOr<cv::Mat> decoded = core::DecodeImage(
+            frame.image_bytes, static_cast<int64_t>(k.width) * k.height, cv::IMREAD_ANYDEPTH);
+        if (!decoded.ok()) {
+          return absl::InvalidArgumentError(absl::StrCat("depth: ", decoded.status().message()));
+        }
+        if (decoded->type() != CV_16UC1) {
+          return absl::InvalidArgumentError("depth: PNG must be single-channel 16-bit");
+        }
+        depth = *decoded;
+      } else if (frame.depth_encoding == v1::DepthImage::ENCODING_RAW_FLOAT32) {
+        if (absl::Status s =
+                CheckFrameImageSize(frame.raw_width, frame.raw_height, k, limits_, "depth");
+            !s.ok())
+          return s;
+        const size_t expected = static_cast<size_t>(frame.raw_width) * frame.raw_height * 4;
+        if (frame.image_bytes.size() != expected) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("depth: RAW_FLOAT32 data has ", frame.image_bytes.size(),
+                           " bytes, expected width * height * 4 = ", expected));
+        }
+        depth.create(frame.raw_height, frame.raw_width, CV_32FC1);
+        std::memcpy(depth.data, frame.image_bytes.data(), expected);
+      } else {
+        return absl::InvalidArgumentError("depth.encoding must be PNG16_MM or RAW_FLOAT32");
+      }
+      *decode_ms = MsSince(t0);
+      t0 = Clock::now();
+      absl::StatusOr<core::Rays> rays = core::RaysFromDepthImage(depth, k, g, bearings_);
+      *rays_ms = MsSince(t0);
+      if (!rays.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("depth: ", rays.status().message()));
+      }
+      return rays;
+    }
+    case v1::Frame::kRgb: {
+      if (encoder_ == nullptr) {
+        return absl::FailedPreconditionError(
+            "RGB frames need the learned ray encoder; no model is configured (set model_dir)");
+      }
+      absl::StatusOr<core::ImageHeader> header = core::ProbeImage(frame.image_bytes);
+      if (!header.ok())
+        return absl::InvalidArgumentError(absl::StrCat("rgb: ", header.status().message()));
+      if (absl::Status s = CheckFrameImageSize(header->width, header->height, k, limits_, "rgb");
+          !s.ok())
+        return s;
+      absl::StatusOr<cv::Mat> bgr = core::DecodeImage(
+          frame.image_bytes, static_cast<int64_t>(k.width) * k.height, cv::IMREAD_COLOR);
+      if (!bgr.ok())
+        return absl::InvalidArgumentError(absl::StrCat("rgb: ", bgr.status().message()));
+      core::EncoderFrame ef;
+      cv::cvtColor(*bgr, ef.rgb, cv::COLOR_BGR2RGB);
+      ef.intrinsics = k;
+      ef.gravity = g;
+      *decode_ms = MsSince(t0);
+      t0 = Clock::now();
+      absl::StatusOr<core::Rays> rays = encoder_->EncodeFrame(ef);
+      *rays_ms = MsSince(t0);
+      return rays;
+    }
+    default:
+      return absl::InvalidArgumentError("frame has no observation");
+  }
+}
+
+absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
+  const auto start = Clock::now();
+  FrameResult out;
+  out.queue_ms = absl::ToDoubleMilliseconds(absl::Now() - frame.received);
+  absl::MutexLock lock(&mu_);
+  last_active_ = absl::Now();
+  if (frame.sequence <= last_sequence_) {
+    return absl::InvalidArgumentError(absl::StrCat("sequence ", frame.sequence,
+                                                   " must be greater than the session's last (",
+                                                   last_sequence_, ")"));
+  }
+  const v1::Frame::ObservationCase expected = ExpectedObservation(spec_.kind);
+  if (frame.observation != expected) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("frame carries a ", ObservationName(frame.observation),
+                     " observation but the session expects ", ObservationName(expected)));
+  }
+  if (!frame.gravity.has_value() &&
+      (frame.observation != v1::Frame::kRays || frame.relative_pose.has_value())) {
+    return absl::InvalidArgumentError(
+        "gravity is required for depth and RGB frames and whenever relative_pose is set");
+  }
+  const Eigen::Vector3d g = frame.gravity.value_or(Eigen::Vector3d(0, 1, 0));
+  absl::StatusOr<core::Rays> rays = ObservationToRays(frame, g, &out.decode_ms, &out.rays_ms);
+  if (!rays.ok()) return rays.status();
+  std::optional<core::Pose2> motion;
+  if (frame.relative_pose.has_value() && frames_ > 0) {
+    motion = ProjectMotionToFloor(*frame.relative_pose, last_gravity_, g);
+  }
+  absl::StatusOr<core::LocalizationResult> result = localizer_->Step(motion, *rays);
+  if (!result.ok()) return result.status();
+  ++frames_;
+  last_sequence_ = frame.sequence;
+  last_gravity_ = g;
+  last_estimate_ = result->estimate;
+  out.sequence = frame.sequence;
+  out.timestamp_s = frame.timestamp_s;
+  out.result = std::move(*result);
+  out.floorplan_version = floorplan_->version;
+  out.model_version = model_version_;
+  out.total_ms = MsSince(start) + out.queue_ms;
+  return out;
+}
+
+SessionSnapshot Session::Snapshot() const {
+  SessionSnapshot s;
+  s.session_id = id_;
+  s.floorplan_id = floorplan_->id;
+  s.floorplan_version = floorplan_->version;
+  s.kind = spec_.kind;
+  s.model_version = model_version_;
+  s.created = created_;
+  s.num_rays = spec_.kind == v1::OBSERVATION_KIND_DEPTH ? static_cast<int>(bearings_.size()) : 0;
+  absl::MutexLock lock(&mu_);
+  s.frames = frames_;
+  s.last_sequence = last_sequence_;
+  s.last_active = last_active_;
+  if (last_estimate_.has_value()) {
+    s.status = last_estimate_->status;
+    s.last_pose = last_estimate_->pose;
+  }
+  return s;
+}
+
+absl::Time Session::last_active() const {
+  absl::MutexLock lock(&mu_);
+  return last_active_;
+}
+
+absl::StatusOr<PosteriorImage> Session::RenderPosterior(int max_side_px) const {
+  const core::Floorplan& fp = *floorplan_->floorplan;
+  const core::RayTable& table = *floorplan_->table;
+  const int cw = table.width(), ch = table.height(), no = table.num_headings();
+  // Max over headings per cell, copied under the lock; rendering runs outside.
+  std::vector<float> heat(static_cast<size_t>(cw) * ch, 0.0f);
+  {
+    absl::MutexLock lock(&mu_);
+    const std::vector<float>& belief = localizer_->filter().belief();
+    const size_t cells = heat.size();
+    if (belief.size() != cells * no) return absl::InternalError("belief does not match the grid");
+    for (int o = 0; o < no; ++o) {
+      const float* slice = belief.data() + o * cells;
+      for (size_t i = 0; i < cells; ++i) heat[i] = std::max(heat[i], slice[i]);
+    }
+  }
+  const float peak = *std::max_element(heat.begin(), heat.end());
+  const double extent = std::max(fp.width_m(), fp.height_m());
+  const double mpp = std::max(fp.resolution(), extent / std::max(16, max_side_px));
+  const int out_w = std::max(1, static_cast<int>(std::ceil(fp.width_m() / mpp)));
+  const int out_h = std::max(1, static_cast<int>(std::ceil(fp.height_m() / mpp)));
+  cv::Mat heat8(out_h, out_w, CV_8UC1), base(out_h, out_w, CV_8UC3);
+  for (int row = 0; row < out_h; ++row) {
+    const double y = (out_h - row - 0.5) * mpp;
+    for (int col = 0; col < out_w; ++col) {
+      const double x = (col + 0.5) * mpp;
+      const int ix = std::min(fp.width() - 1, static_cast<int>(x / fp.resolution()));
+      const int iy = std::min(fp.height() - 1, static_cast<int>(y / fp.resolution()));
+      const uint8_t grey = fp.IsOccupied(ix, iy) ? 0 : (fp.IsFree(ix, iy) ? 255 : 205);
+      base.at<cv::Vec3b>(row, col) = cv::Vec3b(grey, grey, grey);
+      const int cx = std::min(cw - 1, static_cast<int>(x / table.cell_size()));
+      const int cy = std::min(ch - 1, static_cast<int>(y / table.cell_size()));
+      const float v = peak > 0 ? heat[static_cast<size_t>(cy) * cw + cx] / peak : 0.0f;
+      heat8.at<uint8_t>(row, col) = static_cast<uint8_t>(std::lround(255.0 * std::sqrt(v)));
+    }
+  }
+  cv::Mat colour;
+  cv::applyColorMap(heat8, colour, cv::COLORMAP_INFERNO);
+  for (int row = 0; row < out_h; ++row) {
+    for (int col = 0; col < out_w; ++col) {
+      const double a = std::min(1.0, heat8.at<uint8_t>(row, col) / 255.0 * 1.5);
+      cv::Vec3b& b = base.at<cv::Vec3b>(row, col);
+      const cv::Vec3b& c = colour.at<cv::Vec3b>(row, col);
+      for (int ch3 = 0; ch3 < 3; ++ch3) {
+        b[ch3] = static_cast<uint8_t>(std::lround((1 - a) * b[ch3] + a * c[ch3]));
+      }
+    }
+  }
+  absl::StatusOr<std::string> png = core::EncodePng(base);
+  if (!png.ok()) return png.status();
+  PosteriorImage out;
+  out.png = std::move(*png);
+  out.width_px = out_w;
+  out.height_px = out_h;
+  out.metres_per_pixel = mpp;
+  out.world_from_image_bottom_left = fp.world_from_map();
+  return out;
+}
+
+}  // namespace floc::server

@@ -1,0 +1,150 @@
+// One localization session: a core::Localizer (histogram filter) over one
+// floorplan version, plus what the stream protocol needs (last sequence
+// number, last gravity for projecting VIO motion, counters).
+//
+// Frames: poses in the floorplan WORLD frame (metres, x right, y up, yaw CCW
+// from +x); gravity in the OpenCV camera frame (x right, y down, z forward);
+// VIO motion T_prev_curr between camera frames (see conversions.h).
+// Thread-safety: thread-safe; every call takes the session's own mutex, so
+// frames of one session are processed one at a time while different
+// sessions run in parallel.
+#ifndef FLOC_SERVER_SESSION_H_
+#define FLOC_SERVER_SESSION_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
+#include "absl/time/time.h"
+#include "core/gravity.h"
+#include "core/localizer.h"
+#include "core/parallel.h"
+#include "core/ray_encoder.h"
+#include "floc/v1/localization.pb.h"
+#include "server/floorplan_registry.h"
+
+namespace floc::server {
+
+struct PoseHintSpec {
+  core::Pose2 pose;  // world frame
+  double sigma_m = 0;
+  double sigma_rad = 0;
+};
+
+// A validated CreateSession request.
+struct SessionSpec {
+  std::string floorplan_id;
+  std::string floorplan_version;  // empty = current
+  core::PinholeIntrinsics intrinsics;
+  v1::ObservationKind kind = v1::OBSERVATION_KIND_UNSPECIFIED;
+  std::optional<PoseHintSpec> hint;
+  core::LocalizerOptions localizer;
+};
+
+// A validated frame; the observation is still encoded (decoding is heavy and
+// runs on a worker, inside ProcessFrame).
+struct FrameInput {
+  uint64_t sequence = 0;
+  double timestamp_s = 0;
+  std::optional<Eigen::Vector3d> gravity;          // normalised, validated
+  std::optional<Eigen::Isometry3d> relative_pose;  // T_prev_curr, validated
+  v1::Frame::ObservationCase observation = v1::Frame::OBSERVATION_NOT_SET;
+  v1::DepthImage::Encoding depth_encoding = v1::DepthImage::ENCODING_UNSPECIFIED;
+  int raw_width = 0, raw_height = 0;  // RAW_FLOAT32 depth
+  std::string image_bytes;            // depth or rgb payload
+  core::Rays rays;                    // RAYS observation, validated
+  absl::Time received = absl::Now();
+};
+
+struct FrameResult {
+  uint64_t sequence = 0;
+  double timestamp_s = 0;
+  core::LocalizationResult result;  // world frame
+  double queue_ms = 0, decode_ms = 0, rays_ms = 0, total_ms = 0;
+  std::string floorplan_version;
+  std::string model_version;
+};
+
+struct SessionSnapshot {
+  std::string session_id;
+  std::string floorplan_id;
+  std::string floorplan_version;
+  v1::ObservationKind kind = v1::OBSERVATION_KIND_UNSPECIFIED;
+  std::string model_version;
+  uint64_t frames = 0;
+  uint64_t last_sequence = 0;
+  core::TrackStatus status = core::TrackStatus::kConverging;
+  std::optional<core::Pose2> last_pose;
+  absl::Time created, last_active;
+  int num_rays = 0;
+};
+
+struct PosteriorImage {
+  std::string png;
+  int width_px = 0, height_px = 0;
+  double metres_per_pixel = 0;
+  core::Pose2 world_from_image_bottom_left;
+};
+
+struct FrameLimits {
+  int max_image_dimension = 4096;
+};
+
+class Session {
+ public:
+  // 'encoder' (nullable, not owned, must outlive the session) is required for
+  // RGB sessions; 'compute' (nullable) parallelises the kernels.
+  static absl::StatusOr<std::unique_ptr<Session>> Create(
+      std::string id, const SessionSpec& spec, std::shared_ptr<const FloorplanEntry> floorplan,
+      core::RayEncoderInterface* encoder, core::ThreadPool* compute, FrameLimits limits);
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  // Decodes the observation, projects the motion, runs one filter step.
+  // InvalidArgument / ResourceExhausted / FailedPrecondition as documented
+  // in localization.proto; the session state is unchanged on error.
+  absl::StatusOr<FrameResult> ProcessFrame(const FrameInput& frame) ABSL_LOCKS_EXCLUDED(mu_);
+  SessionSnapshot Snapshot() const ABSL_LOCKS_EXCLUDED(mu_);
+  // The belief (max over headings) as a colour PNG over the floorplan;
+  // longest side at most 'max_side_px'.
+  absl::StatusOr<PosteriorImage> RenderPosterior(int max_side_px) const ABSL_LOCKS_EXCLUDED(mu_);
+
+  const std::string& id() const { return id_; }
+  const std::string& floorplan_id() const { return floorplan_->id; }
+  absl::Time last_active() const ABSL_LOCKS_EXCLUDED(mu_);
+
+ private:
+  Session(std::string id, const SessionSpec& spec, std::shared_ptr<const FloorplanEntry> floorplan,
+          core::RayEncoderInterface* encoder, FrameLimits limits);
+  absl::StatusOr<core::Rays> ObservationToRays(const FrameInput& frame, const Eigen::Vector3d& g,
+                                               double* decode_ms, double* rays_ms)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+
+  // Constant after construction.
+  const std::string id_;
+  const SessionSpec spec_;
+  const std::shared_ptr<const FloorplanEntry> floorplan_;
+  core::RayEncoderInterface* const encoder_;
+  const FrameLimits limits_;
+  const std::vector<double> bearings_;  // rays matched for depth frames
+  const std::string model_version_;
+  const absl::Time created_;
+
+  mutable absl::Mutex mu_;
+  std::unique_ptr<core::Localizer> localizer_ ABSL_GUARDED_BY(mu_);
+  uint64_t frames_ ABSL_GUARDED_BY(mu_) = 0;
+  uint64_t last_sequence_ ABSL_GUARDED_BY(mu_) = 0;
+  Eigen::Vector3d last_gravity_ ABSL_GUARDED_BY(mu_){0, 1, 0};
+  std::optional<core::PoseEstimate> last_estimate_ ABSL_GUARDED_BY(mu_);  // world frame
+  absl::Time last_active_ ABSL_GUARDED_BY(mu_);
+};
+
+}  // namespace floc::server
+
+#endif  // FLOC_SERVER_SESSION_H_

@@ -1,0 +1,196 @@
+#include "server/session_manager.h"
+
+#include <spdlog/spdlog.h>
+
+#include <random>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+
+namespace floc::server {
+
+SessionManager::SessionManager(const Options& options, FloorplanRegistry* registry,
+                               core::RayEncoderInterface* encoder, core::ThreadPool* compute,
+                               Metrics* metrics)
+    : options_(options),
+      registry_(registry),
+      encoder_(encoder),
+      compute_(compute),
+      metrics_(metrics),
+      sweeper_([this] { SweepLoop(); }) {}
+
+SessionManager::~SessionManager() {
+  {
+    absl::MutexLock lock(&mu_);
+    stopping_ = true;
+  }
+  sweeper_.join();
+}
+
+void SessionManager::SweepLoop() {
+  for (;;) {
+    {
+      absl::MutexLock lock(&mu_);
+      auto stop = [this]() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) { return stopping_; };
+      mu_.AwaitWithTimeout(absl::Condition(&stop), options_.sweep_interval);
+      if (stopping_) return;
+    }
+    ExpireIdle(absl::Now());
+  }
+}
+
+std::string SessionManager::NewSessionId() {
+  static std::mt19937_64 rng{std::random_device{}()};  // guarded by mu_
+  std::string id;
+  do {
+    id = absl::StrCat("s-", absl::Hex(rng(), absl::kZeroPad16), absl::Hex(rng(), absl::kZeroPad16));
+  } while (sessions_.contains(id));
+  return id;
+}
+
+absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec& spec) {
+  absl::StatusOr<std::shared_ptr<const FloorplanEntry>> entry = registry_->Get(spec.floorplan_id);
+  if (!entry.ok()) return entry.status();
+  if (!spec.floorplan_version.empty() && spec.floorplan_version != (*entry)->version) {
+    return absl::NotFoundError(absl::StrCat("floorplan '", spec.floorplan_id, "' version ",
+                                            spec.floorplan_version, " is not loaded (current is ",
+                                            (*entry)->version, ")"));
+  }
+  std::string id;
+  {
+    absl::MutexLock lock(&mu_);
+    if (static_cast<int>(sessions_.size()) + creating_ >= options_.max_sessions) {
+      return absl::ResourceExhaustedError(
+          absl::StrCat("session cap reached (sessions.max_sessions = ", options_.max_sessions,
+                       "); close a session or wait for idle ones to expire"));
+    }
+    ++creating_;
+    id = NewSessionId();
+  }
+  // Building the filter allocates the belief; do it outside the manager lock.
+  absl::StatusOr<std::unique_ptr<Session>> session =
+      Session::Create(id, spec, *entry, encoder_, compute_, options_.frame_limits);
+  std::shared_ptr<Session> shared;
+  {
+    absl::MutexLock lock(&mu_);
+    --creating_;
+    if (!session.ok()) return session.status();
+    shared = std::move(*session);
+    sessions_[id] = shared;
+    if (metrics_ != nullptr) {
+      metrics_->SessionCreated();
+      metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
+    }
+  }
+  spdlog::info("event=session_created session={} floorplan={} version={} kind={}", id,
+               spec.floorplan_id, (*entry)->version.substr(0, 12),
+               v1::ObservationKind_Name(spec.kind));
+  return shared->Snapshot();
+}
+
+absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const std::string& session_id) {
+  absl::MutexLock lock(&mu_);
+  auto it = sessions_.find(session_id);
+  if (it == sessions_.end()) {
+    return absl::NotFoundError(absl::StrCat("session '", session_id.substr(0, 80), "' not found"));
+  }
+  return it->second;
+}
+
+absl::StatusOr<FrameResult> SessionManager::ProcessFrame(const std::string& session_id,
+                                                         const FrameInput& frame) {
+  absl::StatusOr<std::shared_ptr<Session>> s = Find(session_id);
+  if (!s.ok()) return s.status();
+  return (*s)->ProcessFrame(frame);
+}
+
+absl::StatusOr<SessionSnapshot> SessionManager::GetSession(const std::string& session_id) {
+  absl::StatusOr<std::shared_ptr<Session>> s = Find(session_id);
+  if (!s.ok()) return s.status();
+  return (*s)->Snapshot();
+}
+
+absl::StatusOr<SessionSnapshot> SessionManager::CloseSession(const std::string& session_id) {
+  std::shared_ptr<Session> session;
+  {
+    absl::MutexLock lock(&mu_);
+    auto it = sessions_.find(session_id);
+    if (it == sessions_.end()) {
+      return absl::NotFoundError(
+          absl::StrCat("session '", session_id.substr(0, 80), "' not found"));
+    }
+    session = std::move(it->second);
+    sessions_.erase(it);
+    if (metrics_ != nullptr) {
+      metrics_->SessionClosed("client");
+      metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
+    }
+  }
+  spdlog::info("event=session_closed session={} reason=client", session_id);
+  // A frame still running holds its own reference; it finishes normally.
+  return session->Snapshot();
+}
+
+absl::StatusOr<PosteriorImage> SessionManager::RenderPosterior(const std::string& session_id,
+                                                               int max_side_px) {
+  absl::StatusOr<std::shared_ptr<Session>> s = Find(session_id);
+  if (!s.ok()) return s.status();
+  return (*s)->RenderPosterior(max_side_px);
+}
+
+int SessionManager::CountSessionsUsing(const std::string& floorplan_id) {
+  absl::MutexLock lock(&mu_);
+  int n = 0;
+  for (const auto& [id, s] : sessions_) n += s->floorplan_id() == floorplan_id ? 1 : 0;
+  return n;
+}
+
+int SessionManager::CloseSessionsUsing(const std::string& floorplan_id) {
+  absl::MutexLock lock(&mu_);
+  int n = 0;
+  for (auto it = sessions_.begin(); it != sessions_.end();) {
+    if (it->second->floorplan_id() == floorplan_id) {
+      spdlog::info("event=session_closed session={} reason=floorplan_deleted", it->first);
+      sessions_.erase(it++);
+      ++n;
+      if (metrics_ != nullptr) metrics_->SessionClosed("floorplan_deleted");
+    } else {
+      ++it;
+    }
+  }
+  if (metrics_ != nullptr) metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
+  return n;
+}
+
+int SessionManager::num_sessions() {
+  absl::MutexLock lock(&mu_);
+  return static_cast<int>(sessions_.size());
+}
+
+int SessionManager::ExpireIdle(absl::Time now) {
+  std::vector<std::shared_ptr<Session>> candidates;
+  {
+    absl::MutexLock lock(&mu_);
+    for (const auto& [id, s] : sessions_) candidates.push_back(s);
+  }
+  // last_active() takes each session's lock: never under the manager lock.
+  std::vector<std::string> expired;
+  for (const auto& s : candidates) {
+    if (now - s->last_active() > options_.idle_timeout) expired.push_back(s->id());
+  }
+  if (expired.empty()) return 0;
+  absl::MutexLock lock(&mu_);
+  int n = 0;
+  for (const std::string& id : expired) {
+    if (sessions_.erase(id) > 0) {
+      ++n;
+      spdlog::info("event=session_closed session={} reason=idle", id);
+      if (metrics_ != nullptr) metrics_->SessionClosed("idle");
+    }
+  }
+  if (metrics_ != nullptr) metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
+  return n;
+}
+
+}  // namespace floc::server

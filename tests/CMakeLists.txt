@@ -1,0 +1,62 @@
+# Integration tests against a real flocd (in-process FlocServer on
+# 127.0.0.1:0, or the flocd binary for crash tests), the Python client test,
+# and the service benchmark.
+if(NOT TARGET floc_server_lib)
+  return()
+endif()
+
+floc_cc_test(NAME floc_integration_test
+  SRCS
+    integration/service_test.cc
+    integration/bad_input_test.cc
+    integration/test_env.cc
+  DEPS floc_server_lib floc_client_lib floc_sim
+  LABELS integration)
+target_compile_definitions(floc_integration_test PRIVATE
+  FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>"
+  FLOCD_BIN="$<TARGET_FILE:flocd>"
+  FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(floc_integration_test floc-synth flocd)
+
+# Python client (Debian's python3-grpcio): stubs generated at build time with
+# protoc + grpc_python_plugin (python3-grpc-tools in bookworm is too old).
+find_package(Protobuf REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_program(FLOC_GRPC_PYTHON_PLUGIN grpc_python_plugin)
+find_program(FLOC_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(FLOC_GRPC_PYTHON_PLUGIN AND FLOC_SYSTEM_PYTHON)
+  set(_pyout ${CMAKE_CURRENT_BINARY_DIR}/python_stubs)
+  set(_pyprotos floc/v1/types.proto floc/v1/options.proto floc/v1/floorplan_admin.proto
+                floc/v1/localization.proto)
+  set(_pystamp ${_pyout}/.stamp)
+  add_custom_command(
+    OUTPUT ${_pystamp}
+    COMMAND ${CMAKE_COMMAND} -E make_directory ${_pyout}
+    COMMAND protobuf::protoc -I ${FLOC_PROTO_SOURCE_DIR}
+            --python_out=${_pyout} --grpc_out=${_pyout}
+            --plugin=protoc-gen-grpc=${FLOC_GRPC_PYTHON_PLUGIN}
+            ${_pyprotos}
+    COMMAND ${CMAKE_COMMAND} -E touch ${_pystamp}
+    DEPENDS ${FLOC_PROTO_SOURCE_DIR}/floc/v1/localization.proto
+            ${FLOC_PROTO_SOURCE_DIR}/floc/v1/floorplan_admin.proto
+            ${FLOC_PROTO_SOURCE_DIR}/floc/v1/types.proto
+            ${FLOC_PROTO_SOURCE_DIR}/floc/v1/options.proto
+    COMMENT "Python stubs for floc.v1"
+    VERBATIM)
+  add_custom_target(floc_python_stubs ALL DEPENDS ${_pystamp})
+  add_test(NAME floc_python_client_test
+    COMMAND ${FLOC_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/python/floc_client_test.py
+            --stubs ${_pyout} --flocd $<TARGET_FILE:flocd> --synth $<TARGET_FILE:floc-synth>)
+  set_tests_properties(floc_python_client_test PROPERTIES LABELS "integration;python" TIMEOUT 120)
+endif()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/service_bench.cc)
+add_executable(floc_service_bench bench/service_bench.cc integration/test_env.cc)
+target_link_libraries(floc_service_bench PRIVATE floc_server_lib floc_client_lib floc_sim CLI11::CLI11)
+target_include_directories(floc_service_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(floc_service_bench PRIVATE
+  FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>" FLOCD_BIN="$<TARGET_FILE:flocd>"
+  FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(floc_service_bench floc-synth)
+floc_target_options(floc_service_bench)
+endif()

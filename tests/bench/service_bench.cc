@@ -1,0 +1,233 @@
+// Service benchmark: frames per second and per-frame latency (p50 / p99) for
+// 1, 4 and 8 concurrent depth sessions on a synthetic building, through the
+// real server (FlocServer on 127.0.0.1, gRPC over loopback TCP, PNG depth
+// frames decoded on the server), next to the same frames run through core
+// directly in one process (depth already decoded: RaysFromDepthImage +
+// Localizer::Step). The difference is the gRPC, decoding and session
+// overhead.
+//
+//   floc_service_bench [--sessions 1,4,8] [--frames 60] [--size 30] [--out results.md]
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "client/dataset_frames.h"
+#include "client/floc_client.h"
+#include "core/file_util.h"
+#include "core/gravity.h"
+#include "core/localizer.h"
+#include "core/ray_caster.h"
+#include "server/conversions.h"
+#include "server/options.h"
+#include "tests/integration/test_env.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using namespace floc;
+
+struct Result {
+  double fps = 0, p50_ms = 0, p99_ms = 0;
+  int frames = 0;
+};
+
+Result Summarise(std::vector<double> latencies_ms, double wall_s) {
+  Result r;
+  r.frames = static_cast<int>(latencies_ms.size());
+  if (latencies_ms.empty()) return r;
+  std::sort(latencies_ms.begin(), latencies_ms.end());
+  r.fps = latencies_ms.size() / wall_s;
+  r.p50_ms = latencies_ms[latencies_ms.size() / 2];
+  r.p99_ms = latencies_ms[std::min(latencies_ms.size() - 1, latencies_ms.size() * 99 / 100)];
+  return r;
+}
+
+struct CoreFrame {
+  cv::Mat depth;
+  Eigen::Vector3d gravity;
+  std::optional<core::Pose2> motion;
+};
+
+Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorplan> fp,
+               std::shared_ptr<const core::RayTable> table,
+               std::shared_ptr<const core::RayCaster> caster, const std::vector<CoreFrame>& frames,
+               int sessions) {
+  const std::vector<double> bearings = core::DefaultMatchingBearings(scene.intrinsics);
+  std::vector<std::vector<double>> lat(sessions);
+  const auto t0 = Clock::now();
+  std::vector<std::thread> threads;
+  for (int s = 0; s < sessions; ++s) {
+    threads.emplace_back([&, s] {
+      auto loc = core::Localizer::Create(fp, table, core::LocalizerOptions{}, nullptr, caster);
+      if (!loc.ok()) return;
+      for (const CoreFrame& f : frames) {
+        const auto a = Clock::now();
+        auto rays = core::RaysFromDepthImage(f.depth, scene.intrinsics, f.gravity, bearings);
+        if (!rays.ok()) continue;
+        auto r = (*loc)->Step(f.motion, *rays);
+        (void)r;
+        lat[s].push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  std::vector<double> all;
+  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
+  return Summarise(all, wall);
+}
+
+// 'window' frames in flight per stream: 1 = lock-step (latency as a phone
+// waiting for each estimate sees it), 2 = the next frame is sent before the
+// previous estimate arrives (the server's read-ahead keeps its worker busy).
+Result RunService(client::FlocClient& client, const sim::F3LocScene& scene,
+                  const std::vector<v1::Frame>& frames, int sessions, int window) {
+  std::vector<std::string> ids;
+  for (int s = 0; s < sessions; ++s) {
+    auto info = client.CreateSession(
+        testing::SessionRequest("bench", scene.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+    if (!info.ok()) {
+      std::fprintf(stderr, "CreateSession: %s\n", info.status().ToString().c_str());
+      return {};
+    }
+    ids.push_back(info->session_id());
+  }
+  std::vector<std::vector<double>> lat(sessions);
+  const auto t0 = Clock::now();
+  std::vector<std::thread> threads;
+  for (int s = 0; s < sessions; ++s) {
+    threads.emplace_back([&, s] {
+      auto stream = client.OpenLocalize(ids[s], std::chrono::minutes(10));
+      if (!stream.ok()) return;
+      std::vector<Clock::time_point> sent(frames.size());
+      size_t next = 0;
+      for (size_t i = 0; i < frames.size(); ++i) {
+        while (next < frames.size() && next < i + window) {
+          sent[next] = Clock::now();
+          if (!(*stream)->Send(frames[next]).ok()) return;
+          ++next;
+        }
+        auto e = (*stream)->Receive();
+        if (!e.ok()) {
+          std::fprintf(stderr, "Localize: %s\n", e.status().ToString().c_str());
+          return;
+        }
+        lat[s].push_back(std::chrono::duration<double, std::milli>(Clock::now() - sent[i]).count());
+      }
+      (void)(*stream)->Finish();
+    });
+  }
+  for (auto& t : threads) t.join();
+  const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
+  for (const auto& id : ids) (void)client.CloseSession(id);
+  std::vector<double> all;
+  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
+  return Summarise(all, wall);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"floc service benchmark: gRPC server vs in-process core"};
+  std::string sessions_arg = "1,4,8", out;
+  int frames = 60, workers = 8;
+  double size = 30;
+  app.add_option("--sessions", sessions_arg, "comma list of concurrent session counts");
+  app.add_option("--frames", frames, "frames per session");
+  app.add_option("--size", size, "building size, metres");
+  app.add_option("--workers", workers, "server request workers");
+  app.add_option("--out", out, "also write a Markdown table here");
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::warn);
+
+  testing::DatasetSpec spec;
+  spec.frames = frames;
+  spec.min_size_m = spec.max_size_m = size;
+  spec.style = "office";
+  spec.seed = 3;
+  const std::string root = testing::TestDataset(spec);
+  auto scene = testing::LoadFirstScene(root);
+  if (root.empty() || !scene.ok()) {
+    std::fprintf(stderr, "dataset generation failed\n");
+    return 1;
+  }
+  // Core baseline inputs: the same ROS map the server gets, depth decoded.
+  auto fp = core::LoadRosMap(scene->path + "/map_ros.yaml");
+  if (!fp.ok()) return 1;
+  auto floorplan = std::make_shared<const core::Floorplan>(std::move(*fp));
+  auto table = core::RayTable::Build(*floorplan, core::RayTableOptions{});
+  auto caster = core::RayCaster::Create(*floorplan);
+  if (!table.ok() || !caster.ok()) return 1;
+  auto shared_table = std::make_shared<const core::RayTable>(std::move(*table));
+  auto shared_caster = std::make_shared<const core::RayCaster>(std::move(*caster));
+  std::vector<CoreFrame> core_frames;
+  std::vector<v1::Frame> wire_frames;
+  Eigen::Vector3d prev_g(0, 1, 0);
+  for (size_t i = 0; i < scene->frames.size(); ++i) {
+    auto wf = client::BuildFrame(*scene, i, {});
+    if (!wf.ok()) return 1;
+    CoreFrame cf;
+    cf.depth = cv::imread(scene->frames[i].depth_path, cv::IMREAD_ANYDEPTH);
+    cf.gravity = Eigen::Vector3d(wf->gravity().x(), wf->gravity().y(), wf->gravity().z());
+    if (i > 0 && wf->has_relative_pose()) {
+      auto t = server::Pose3FromProto(wf->relative_pose());
+      if (t.ok()) cf.motion = server::ProjectMotionToFloor(*t, prev_g, cf.gravity);
+    }
+    prev_g = cf.gravity;
+    core_frames.push_back(std::move(cf));
+    wire_frames.push_back(std::move(*wf));
+  }
+
+  testing::TempDir dir;
+  v1::ServerOptions options = testing::TestServerOptions(dir.path());
+  options.mutable_workers()->set_num_workers(workers);
+  auto server = testing::StartServer(options);
+  if (server == nullptr) return 1;
+  client::FlocClient client(server->address(), std::chrono::seconds(60));
+  auto up = testing::UploadScene(client, *scene, "bench");
+  if (!up.ok()) {
+    std::fprintf(stderr, "upload: %s\n", up.status().ToString().c_str());
+    return 1;
+  }
+
+  std::string table_md = absl::StrCat(
+      "Building ", up->floorplan().width_m(), " x ", up->floorplan().height_m(), " m, ",
+      up->floorplan().precompute().free_cells(), " free cells x ",
+      up->floorplan().precompute().ray_table().num_headings(), " headings; ", frames,
+      " depth frames ", scene->intrinsics.width, "x", scene->intrinsics.height, " per session; ",
+      std::thread::hardware_concurrency(), " hardware threads; server workers ", workers,
+      ".\n\n| sessions | core fps | core p50 ms | core p99 ms | service fps (lock-step) | service "
+      "p50 ms | "
+      "service p99 ms | service fps (2 in flight) | fps overhead (2 in flight) |\n"
+      "|---|---|---|---|---|---|---|---|---|\n");
+  std::printf("%s", table_md.c_str());
+  for (absl::string_view s : absl::StrSplit(sessions_arg, ',')) {
+    int n = 0;
+    if (!absl::SimpleAtoi(s, &n) || n < 1) continue;
+    // Warm-up pass (page cache, allocator) not counted.
+    (void)RunCore(*scene, floorplan, shared_table, shared_caster, core_frames, 1);
+    const Result c = RunCore(*scene, floorplan, shared_table, shared_caster, core_frames, n);
+    const Result v = RunService(client, *scene, wire_frames, n, /*window=*/1);
+    const Result p = RunService(client, *scene, wire_frames, n, /*window=*/2);
+    const double overhead = c.fps > 0 ? 100.0 * (1.0 - p.fps / c.fps) : 0;
+    const std::string row =
+        absl::StrFormat("| %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f%% |\n", n,
+                        c.fps, c.p50_ms, c.p99_ms, v.fps, v.p50_ms, v.p99_ms, p.fps, overhead);
+    std::printf("%s", row.c_str());
+    std::fflush(stdout);
+    table_md += row;
+  }
+  if (!out.empty()) (void)core::WriteFileAtomic(out, table_md);
+  server->Shutdown(absl::Seconds(2));
+  return 0;
+}

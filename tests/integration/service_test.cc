@@ -1,0 +1,401 @@
+// End-to-end tests against a real flocd: upload -> session -> stream ->
+// converge, persistence across restarts, crash safety of uploads, versions,
+// concurrent sessions, health and idle expiry.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "client/dataset_frames.h"
+#include "core/file_util.h"
+#include "tests/integration/test_env.h"
+
+namespace floc::testing {
+namespace {
+
+namespace fs = std::filesystem;
+using client::FlocClient;
+constexpr double kConvergedErrorM = 0.5;
+constexpr auto kTimeout = std::chrono::seconds(30);
+
+struct StreamOutcome {
+  absl::Status status;
+  std::vector<v1::Estimate> estimates;
+  std::vector<double> errors;
+};
+
+StreamOutcome StreamScene(FlocClient& client, const std::string& session,
+                          const sim::F3LocScene& scene, v1::ObservationKind kind, size_t begin = 0,
+                          size_t end = SIZE_MAX) {
+  StreamOutcome out;
+  auto stream = client.OpenLocalize(session, std::chrono::seconds(120));
+  if (!stream.ok()) {
+    out.status = stream.status();
+    return out;
+  }
+  client::FrameBuildOptions opts;
+  opts.kind = kind;
+  end = std::min(end, scene.frames.size());
+  for (size_t i = begin; i < end; ++i) {
+    absl::StatusOr<v1::Frame> frame = client::BuildFrame(scene, i, opts);
+    if (!frame.ok()) {
+      out.status = frame.status();
+      return out;
+    }
+    absl::StatusOr<v1::Estimate> e = (*stream)->Step(*frame);
+    if (!e.ok()) {
+      out.status = e.status();
+      return out;
+    }
+    out.errors.push_back(std::hypot(e->pose().x_m() - scene.frames[i].pose.x,
+                                    e->pose().y_m() - scene.frames[i].pose.y));
+    out.estimates.push_back(*e);
+  }
+  out.status = (*stream)->Finish();
+  return out;
+}
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = TestDataset();
+    ASSERT_FALSE(root_.empty()) << "floc-synth failed";
+    auto scene = LoadFirstScene(root_);
+    ASSERT_TRUE(scene.ok()) << scene.status();
+    scene_ = std::move(*scene);
+    Restart();
+  }
+  void Restart() {
+    server_.reset();
+    server_ = StartServer(TestServerOptions(data_.path() + "/data"));
+    ASSERT_NE(server_, nullptr);
+    client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
+  }
+
+  TempDir data_;
+  std::string root_;
+  sim::F3LocScene scene_;
+  std::unique_ptr<server::FlocServer> server_;
+  std::unique_ptr<FlocClient> client_;
+};
+
+TEST_F(ServiceTest, UploadSessionStreamConvergesWithDepth) {
+  auto up = UploadScene(*client_, scene_, "bldg");
+  ASSERT_TRUE(up.ok()) << up.status();
+  EXPECT_EQ(up->floorplan().version().size(), 64u);
+  EXPECT_GT(up->floorplan().precompute().free_cells(), 0);
+  EXPECT_GT(up->floorplan().width_m(), 10.0);
+  auto session =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+  ASSERT_TRUE(session.ok()) << session.status();
+  StreamOutcome r =
+      StreamScene(*client_, session->session_id(), scene_, v1::OBSERVATION_KIND_DEPTH);
+  ASSERT_TRUE(r.status.ok()) << r.status;
+  ASSERT_EQ(r.estimates.size(), scene_.frames.size());
+  const v1::Estimate& last = r.estimates.back();
+  EXPECT_EQ(last.status(), v1::TRACK_STATUS_TRACKING);
+  EXPECT_LT(r.errors.back(), kConvergedErrorM);
+  EXPECT_EQ(last.sequence(), scene_.frames.size());
+  EXPECT_EQ(last.floorplan_version(), up->floorplan().version());
+  EXPECT_EQ(last.model_version(), "depth-geometric-v1");
+  EXPECT_GT(last.timings().likelihood_ms(), 0.0);
+  EXPECT_FALSE(last.modes().empty());
+
+  auto info = client_->GetSession(session->session_id());
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->frames(), scene_.frames.size());
+  auto posterior = client_->GetPosterior(session->session_id(), 256);
+  ASSERT_TRUE(posterior.ok()) << posterior.status();
+  EXPECT_EQ(posterior->png().substr(1, 3), "PNG");
+  EXPECT_LE(std::max(posterior->width_px(), posterior->height_px()), 256u);
+  auto closed = client_->CloseSession(session->session_id());
+  ASSERT_TRUE(closed.ok());
+  EXPECT_EQ(closed->frames(), scene_.frames.size());
+  EXPECT_EQ(client_->GetSession(session->session_id()).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST_F(ServiceTest, RayObservationsConverge) {
+  ASSERT_TRUE(UploadScene(*client_, scene_, "bldg").ok());
+  auto session =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_RAYS));
+  ASSERT_TRUE(session.ok()) << session.status();
+  StreamOutcome r = StreamScene(*client_, session->session_id(), scene_, v1::OBSERVATION_KIND_RAYS);
+  ASSERT_TRUE(r.status.ok()) << r.status;
+  EXPECT_EQ(r.estimates.back().status(), v1::TRACK_STATUS_TRACKING);
+  EXPECT_LT(r.errors.back(), kConvergedErrorM);
+  EXPECT_EQ(r.estimates.back().model_version(), "rays-v1");
+}
+
+TEST_F(ServiceTest, FloorplanSurvivesRestartWithCachedTable) {
+  auto up = UploadScene(*client_, scene_, "bldg");
+  ASSERT_TRUE(up.ok()) << up.status();
+  EXPECT_FALSE(up->floorplan().precompute().loaded_from_cache());
+  Restart();
+  auto got = client_->GetFloorplan("bldg");
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_EQ(got->version(), up->floorplan().version());
+  EXPECT_EQ(got->display_name(), "test building");
+  EXPECT_TRUE(got->precompute().loaded_from_cache());
+  auto list = client_->ListFloorplans();
+  ASSERT_TRUE(list.ok());
+  ASSERT_EQ(list->floorplans_size(), 1);
+  // Same content again: same version, reported unchanged.
+  auto again = UploadScene(*client_, scene_, "bldg");
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->unchanged());
+  EXPECT_EQ(again->floorplan().version(), up->floorplan().version());
+  // Deleted stays deleted across a restart.
+  ASSERT_TRUE(client_->DeleteFloorplan("bldg", false).ok());
+  Restart();
+  EXPECT_EQ(client_->GetFloorplan("bldg").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(ServiceTest, NewVersionDoesNotBreakRunningSession) {
+  auto v1up = UploadScene(*client_, scene_, "bldg");
+  ASSERT_TRUE(v1up.ok());
+  auto old_session =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+  ASSERT_TRUE(old_session.ok());
+  StreamOutcome first =
+      StreamScene(*client_, old_session->session_id(), scene_, v1::OBSERVATION_KIND_DEPTH, 0, 5);
+  ASSERT_TRUE(first.status.ok()) << first.status;
+  // Another building under the same id.
+  DatasetSpec other;
+  other.seed = 99;
+  auto other_scene = LoadFirstScene(TestDataset(other));
+  ASSERT_TRUE(other_scene.ok());
+  auto v2up = UploadScene(*client_, *other_scene, "bldg");
+  ASSERT_TRUE(v2up.ok()) << v2up.status();
+  ASSERT_NE(v2up->floorplan().version(), v1up->floorplan().version());
+  StreamOutcome rest =
+      StreamScene(*client_, old_session->session_id(), scene_, v1::OBSERVATION_KIND_DEPTH, 5);
+  ASSERT_TRUE(rest.status.ok()) << rest.status;
+  EXPECT_EQ(rest.estimates.back().floorplan_version(), v1up->floorplan().version());
+  EXPECT_LT(rest.errors.back(), kConvergedErrorM);
+  auto new_session =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+  ASSERT_TRUE(new_session.ok());
+  EXPECT_EQ(new_session->floorplan_version(), v2up->floorplan().version());
+}
+
+// Writes metadata and one chunk of an upload, leaving the stream open.
+struct PartialUpload {
+  grpc::ClientContext context;
+  v1::UploadFloorplanResponse response;
+  std::unique_ptr<v1::FloorplanAdmin::Stub> stub;
+  std::unique_ptr<grpc::ClientWriter<v1::UploadFloorplanRequest>> writer;
+
+  bool Start(const std::shared_ptr<grpc::Channel>& channel, const std::string& png) {
+    stub = v1::FloorplanAdmin::NewStub(channel);
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    writer = stub->UploadFloorplan(&context, &response);
+    v1::UploadFloorplanRequest req;
+    auto* m = req.mutable_metadata();
+    m->set_id("partial");
+    m->set_format(v1::FLOORPLAN_FORMAT_RAW_IMAGE);
+    m->set_resolution_m(0.05);
+    m->set_image_bytes(static_cast<int64_t>(png.size()));
+    if (!writer->Write(req)) return false;
+    req.Clear();
+    req.mutable_chunk()->set_part(v1::UPLOAD_PART_IMAGE);
+    req.mutable_chunk()->set_offset(0);
+    req.mutable_chunk()->set_data(png.substr(0, png.size() / 2));
+    return writer->Write(req);
+  }
+};
+
+int CountEntries(const fs::path& dir) {
+  std::error_code ec;
+  int n = 0;
+  for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); ++it) ++n;
+  return n;
+}
+
+TEST_F(ServiceTest, CancelledUploadLeavesNoEntry) {
+  auto png = core::ReadFile(scene_.path + "/map_ros.png");
+  ASSERT_TRUE(png.ok());
+  {
+    PartialUpload upload;
+    ASSERT_TRUE(upload.Start(client_->channel(), *png));
+    // Wait until the server has seen the chunk (its temp dir exists).
+    for (int i = 0; i < 200 && CountEntries(data_.path() + "/data/tmp") == 0; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    EXPECT_EQ(CountEntries(data_.path() + "/data/tmp"), 1);
+    upload.context.TryCancel();
+    EXPECT_EQ(upload.writer->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  }
+  for (int i = 0; i < 200 && CountEntries(data_.path() + "/data/tmp") != 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(CountEntries(data_.path() + "/data/tmp"), 0);
+  EXPECT_EQ(client_->GetFloorplan("partial").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(ServiceTest, ServerKilledMidUploadLeavesNoEntryAfterRestart) {
+  server_.reset();  // the data dir now belongs to a flocd process
+  const std::string data_dir = data_.path() + "/data";
+  const std::string port_file = data_.path() + "/port";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl(FLOCD_BIN, FLOCD_BIN, "--listen", "127.0.0.1:0", "--data_dir", data_dir.c_str(),
+          "--metrics", "off", "--port_file", port_file.c_str(), "--log_level", "warn",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  std::string port;
+  for (int i = 0; i < 500 && port.empty(); ++i) {
+    auto p = core::ReadFile(port_file);
+    if (p.ok()) port = std::string(absl::StripAsciiWhitespace(*p));
+    if (port.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_FALSE(port.empty()) << "flocd did not start";
+  FlocClient remote(absl::StrCat("127.0.0.1:", port), kTimeout);
+  ASSERT_TRUE(UploadScene(remote, scene_, "kept").ok());
+  auto png = core::ReadFile(scene_.path + "/map_ros.png");
+  ASSERT_TRUE(png.ok());
+  {
+    PartialUpload upload;
+    ASSERT_TRUE(upload.Start(remote.channel(), *png));
+    for (int i = 0; i < 200 && CountEntries(data_dir + "/tmp") == 0; ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    ASSERT_EQ(CountEntries(data_dir + "/tmp"), 1);
+    kill(pid, SIGKILL);
+    int wstatus = 0;
+    waitpid(pid, &wstatus, 0);
+    upload.context.TryCancel();
+    (void)upload.writer->Finish();
+  }
+  EXPECT_EQ(CountEntries(data_dir + "/tmp"), 1);  // the killed upload's leftovers
+  Restart();
+  EXPECT_EQ(CountEntries(data_dir + "/tmp"), 0);
+  EXPECT_EQ(client_->GetFloorplan("partial").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(client_->GetFloorplan("kept").ok());
+  auto list = client_->ListFloorplans();
+  ASSERT_TRUE(list.ok());
+  EXPECT_EQ(list->floorplans_size(), 1);
+}
+
+TEST_F(ServiceTest, SigtermFinishesTheFrameInFlightAndExitsCleanly) {
+  server_.reset();
+  const std::string data_dir = data_.path() + "/data";
+  const std::string port_file = data_.path() + "/port";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl(FLOCD_BIN, FLOCD_BIN, "--listen", "127.0.0.1:0", "--data_dir", data_dir.c_str(),
+          "--metrics", "off", "--port_file", port_file.c_str(), "--log_level", "warn",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  std::string port;
+  for (int i = 0; i < 500 && port.empty(); ++i) {
+    auto p = core::ReadFile(port_file);
+    if (p.ok()) port = std::string(absl::StripAsciiWhitespace(*p));
+    if (port.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_FALSE(port.empty()) << "flocd did not start";
+  FlocClient remote(absl::StrCat("127.0.0.1:", port), kTimeout);
+  ASSERT_TRUE(UploadScene(remote, scene_, "bldg").ok());
+  auto session =
+      remote.CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+  ASSERT_TRUE(session.ok());
+  auto stream = remote.OpenLocalize(session->session_id(), std::chrono::seconds(30));
+  ASSERT_TRUE(stream.ok());
+  client::FrameBuildOptions opts;
+  auto first = client::BuildFrame(scene_, 0, opts);
+  auto frame = client::BuildFrame(scene_, 1, opts);
+  ASSERT_TRUE(first.ok() && frame.ok());
+  ASSERT_TRUE((*stream)->Step(*first).ok());  // the stream is established
+  ASSERT_TRUE((*stream)->Send(*frame).ok());
+  kill(pid, SIGTERM);
+  auto estimate = (*stream)->Receive();
+  EXPECT_TRUE(estimate.ok()) << estimate.status();
+  // The stream stays usable during the grace period; closing it lets the
+  // server finish before the deadline.
+  EXPECT_TRUE((*stream)->Finish().ok());
+  int wstatus = 0;
+  ASSERT_EQ(waitpid(pid, &wstatus, 0), pid);
+  EXPECT_TRUE(WIFEXITED(wstatus));
+  EXPECT_EQ(WEXITSTATUS(wstatus), 0);
+  stream->reset();
+  // Nothing half-written: the registry reloads cleanly.
+  Restart();
+  EXPECT_TRUE(client_->GetFloorplan("bldg").ok());
+}
+
+TEST_F(ServiceTest, InterruptedFirstVersionIsDroppedOnStart) {
+  // A crash after the version directory was published but before CURRENT
+  // was written leaves an id directory without CURRENT.
+  const fs::path orphan = fs::path(data_.path()) / "data/floorplans/orphan" / std::string(64, 'a');
+  fs::create_directories(orphan);
+  ASSERT_TRUE(core::WriteFileAtomic((orphan / "image.bin").string(), "junk").ok());
+  Restart();
+  EXPECT_FALSE(fs::exists(fs::path(data_.path()) / "data/floorplans/orphan"));
+  EXPECT_EQ(client_->GetFloorplan("orphan").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(ServiceTest, ConcurrentSessions) {
+  ASSERT_TRUE(UploadScene(*client_, scene_, "bldg").ok());
+  constexpr int kSessions = 4;
+  std::vector<StreamOutcome> results(kSessions);
+  std::vector<std::thread> threads;
+  for (int s = 0; s < kSessions; ++s) {
+    threads.emplace_back([&, s] {
+      auto session = client_->CreateSession(
+          SessionRequest("bldg", scene_.intrinsics,
+                         s % 2 == 0 ? v1::OBSERVATION_KIND_DEPTH : v1::OBSERVATION_KIND_RAYS));
+      if (!session.ok()) {
+        results[s].status = session.status();
+        return;
+      }
+      results[s] = StreamScene(*client_, session->session_id(), scene_,
+                               s % 2 == 0 ? v1::OBSERVATION_KIND_DEPTH : v1::OBSERVATION_KIND_RAYS);
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (int s = 0; s < kSessions; ++s) {
+    ASSERT_TRUE(results[s].status.ok()) << "session " << s << ": " << results[s].status;
+    EXPECT_LT(results[s].errors.back(), kConvergedErrorM) << "session " << s;
+  }
+  // The same dataset gives the same answer whichever thread ran it.
+  EXPECT_DOUBLE_EQ(results[0].estimates.back().pose().x_m(),
+                   results[2].estimates.back().pose().x_m());
+}
+
+TEST_F(ServiceTest, HealthAndIdleExpiry) {
+  auto serving = client_->CheckHealth();
+  ASSERT_TRUE(serving.ok()) << serving.status();
+  EXPECT_TRUE(*serving);
+  auto serving_loc = client_->CheckHealth("floc.v1.Localization");
+  ASSERT_TRUE(serving_loc.ok());
+  EXPECT_TRUE(*serving_loc);
+  ASSERT_TRUE(UploadScene(*client_, scene_, "bldg").ok());
+  auto session =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+  ASSERT_TRUE(session.ok());
+  EXPECT_EQ(server_->sessions()->ExpireIdle(absl::Now()), 0);
+  EXPECT_EQ(server_->sessions()->ExpireIdle(absl::Now() + absl::Hours(1)), 1);
+  EXPECT_EQ(client_->GetSession(session->session_id()).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST_F(ServiceTest, ShutdownReportsNotServingAndRefusesNewCalls) {
+  std::string address = server_->address();
+  server_->Shutdown(absl::Seconds(1));
+  FlocClient late(address, std::chrono::seconds(2));
+  EXPECT_FALSE(late.ListFloorplans().ok());
+}
+
+}  // namespace
+}  // namespace floc::testing

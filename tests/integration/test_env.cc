@@ -1,0 +1,103 @@
+#include "tests/integration/test_env.h"
+
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <mutex>
+
+#include "absl/strings/str_cat.h"
+#include "core/file_util.h"
+#include "server/options.h"
+
+namespace floc::testing {
+namespace fs = std::filesystem;
+
+TempDir::TempDir() {
+  const char* tmp = std::getenv("TMPDIR");
+  std::string tmpl = absl::StrCat(tmp != nullptr ? tmp : "/tmp", "/floc-test-XXXXXX");
+  char* made = mkdtemp(tmpl.data());
+  path_ = made != nullptr ? made : "/tmp/floc-test-fallback";
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  fs::remove_all(path_, ec);
+}
+
+std::string TestDataset(const DatasetSpec& spec) {
+  static std::mutex mu;
+  static std::map<std::string, std::string>* cache = new std::map<std::string, std::string>();
+  static TempDir* root = new TempDir();  // lives for the process (removed at exit is not needed)
+  const std::string key = absl::StrCat(spec.frames, "-", spec.min_size_m, "-", spec.max_size_m, "-",
+                                       spec.width, "x", spec.height, "-", spec.hfov_deg, "-",
+                                       spec.seed, "-", spec.style, "-", spec.tilt_sigma_deg);
+  std::lock_guard<std::mutex> lock(mu);
+  auto it = cache->find(key);
+  if (it != cache->end()) return it->second;
+  const std::string out = absl::StrCat(root->path(), "/", cache->size());
+  const std::string cmd =
+      absl::StrCat(FLOC_SYNTH_BIN, " --out ", out, " --buildings 1 --sequences 1 --frames ",
+                   spec.frames, " --style ", spec.style, " --seed ", spec.seed,
+                   " --trajectory t --format f3loc --width ", spec.width, " --height ", spec.height,
+                   " --hfov ", spec.hfov_deg, " --min-size ", spec.min_size_m, " --max-size ",
+                   spec.max_size_m, " --tilt-sigma ", spec.tilt_sigma_deg, " --threads 2 --quiet");
+  if (std::system(cmd.c_str()) != 0) return "";
+  (*cache)[key] = out + "/f3loc";
+  return out + "/f3loc";
+}
+
+absl::StatusOr<sim::F3LocScene> LoadFirstScene(const std::string& root) {
+  absl::StatusOr<sim::F3LocDatasetReader> reader = sim::F3LocDatasetReader::Open(root);
+  if (!reader.ok()) return reader.status();
+  if (reader->scenes().empty()) return absl::NotFoundError("no scenes");
+  return reader->LoadScene(reader->scenes().front());
+}
+
+v1::ServerOptions TestServerOptions(const std::string& data_dir) {
+  v1::ServerOptions o = server::DefaultServerOptions();
+  o.set_listen_address("127.0.0.1:0");
+  o.set_metrics_address("");
+  o.set_data_dir(data_dir);
+  o.set_log_level("warn");
+  o.set_shutdown_grace_s(2);
+  o.mutable_workers()->set_num_workers(4);
+  return o;
+}
+
+std::unique_ptr<server::FlocServer> StartServer(const v1::ServerOptions& options) {
+  absl::StatusOr<std::unique_ptr<server::FlocServer>> s = server::FlocServer::Start(options);
+  if (!s.ok()) return nullptr;
+  return std::move(*s);
+}
+
+absl::StatusOr<v1::UploadFloorplanResponse> UploadScene(client::FlocClient& client,
+                                                        const sim::F3LocScene& scene,
+                                                        const std::string& id) {
+  absl::StatusOr<std::string> yaml = core::ReadFile(scene.path + "/map_ros.yaml");
+  if (!yaml.ok()) return yaml.status();
+  absl::StatusOr<std::string> png = core::ReadFile(scene.path + "/map_ros.png");
+  if (!png.ok()) return png.status();
+  v1::UploadMetadata meta;
+  meta.set_id(id);
+  meta.set_display_name("test building");
+  meta.set_format(v1::FLOORPLAN_FORMAT_ROS_YAML);
+  return client.UploadFloorplan(meta, *png, *yaml, 64 << 10);
+}
+
+v1::CreateSessionRequest SessionRequest(const std::string& floorplan_id,
+                                        const core::PinholeIntrinsics& k,
+                                        v1::ObservationKind kind) {
+  v1::CreateSessionRequest req;
+  req.set_floorplan_id(floorplan_id);
+  req.set_observation_kind(kind);
+  auto* in = req.mutable_intrinsics();
+  in->set_fx(k.fx);
+  in->set_fy(k.fy);
+  in->set_cx(k.cx);
+  in->set_cy(k.cy);
+  in->set_width(k.width);
+  in->set_height(k.height);
+  return req;
+}
+
+}  // namespace floc::testing

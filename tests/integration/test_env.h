@@ -1,0 +1,58 @@
+// Shared fixtures for the service integration tests and the benchmark: temp
+// directories, a synthetic dataset written by floc-synth, an in-process
+// flocd on 127.0.0.1:0, and floorplan upload from a dataset scene.
+// Thread-safety: TestDataset() is safe to call from several threads.
+#ifndef FLOC_TESTS_INTEGRATION_TEST_ENV_H_
+#define FLOC_TESTS_INTEGRATION_TEST_ENV_H_
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "client/floc_client.h"
+#include "server/server.h"
+#include "sim/dataset_f3loc.h"
+
+namespace floc::testing {
+
+// A fresh directory under $TMPDIR (removed by the destructor).
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+struct DatasetSpec {
+  int frames = 40;
+  double min_size_m = 14, max_size_m = 18;
+  int width = 160, height = 120;
+  double hfov_deg = 90;
+  uint64_t seed = 7;
+  std::string style = "apartment";
+  double tilt_sigma_deg = 3;
+};
+
+// Runs floc-synth (once per spec and process) and returns the F3Loc root.
+std::string TestDataset(const DatasetSpec& spec = {});
+absl::StatusOr<sim::F3LocScene> LoadFirstScene(const std::string& root);
+
+// Options for a test server: 127.0.0.1:0, no metrics endpoint, 'data_dir'.
+v1::ServerOptions TestServerOptions(const std::string& data_dir);
+std::unique_ptr<server::FlocServer> StartServer(const v1::ServerOptions& options);
+
+// Uploads the scene's map_ros.yaml + png as 'id'.
+absl::StatusOr<v1::UploadFloorplanResponse> UploadScene(client::FlocClient& client,
+                                                        const sim::F3LocScene& scene,
+                                                        const std::string& id);
+
+v1::CreateSessionRequest SessionRequest(const std::string& floorplan_id,
+                                        const core::PinholeIntrinsics& k, v1::ObservationKind kind);
+
+}  // namespace floc::testing
+
+#endif  // FLOC_TESTS_INTEGRATION_TEST_ENV_H_
