@@ -1,0 +1,97 @@
+#include "eval/config.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+namespace floc::eval {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+
+constexpr char kSuite[] = R"({
+  "name": "tiny",
+  "scenes": [{"name": "a", "synth_args": ["--seed", "9000001"]}, {"name": "b"}],
+  "defaults": {"headings": 36, "cost": "l1", "segments_per_scene": 2},
+  "experiments": [
+    {"name": "oracle-36", "source": "oracle"},
+    {"name": "depth-asym", "source": "depth", "cost": "asymmetric", "headings": 72,
+     "scenes": ["b"], "single_frame": false, "ray_spacing_deg": 5}
+  ]
+})";
+
+TEST(ConfigTest, ParsesSuiteWithDefaultsAndOverrides) {
+  absl::StatusOr<Suite> suite = ParseSuite(kSuite);
+  ASSERT_TRUE(suite.ok()) << suite.status();
+  EXPECT_EQ(suite->name, "tiny");
+  ASSERT_EQ(suite->scenes.size(), 2u);
+  EXPECT_THAT(suite->scenes[0].synth_args, ElementsAre("--seed", "9000001"));
+  ASSERT_EQ(suite->experiments.size(), 2u);
+  const ExperimentConfig& a = suite->experiments[0].config;
+  EXPECT_EQ(a.source, SourceKind::kOracle);
+  EXPECT_EQ(a.table.num_headings, 36);
+  EXPECT_EQ(a.localizer.likelihood.cost, core::RobustCost::kL1);
+  EXPECT_EQ(a.sequence.max_segments_per_scene, 2);
+  EXPECT_TRUE(suite->experiments[0].scenes.empty());
+  const ExperimentConfig& b = suite->experiments[1].config;
+  EXPECT_EQ(b.source, SourceKind::kDepthImage);
+  EXPECT_EQ(b.table.num_headings, 72);
+  EXPECT_EQ(b.localizer.likelihood.cost, core::RobustCost::kAsymmetric);
+  EXPECT_FALSE(b.run_single_frame);
+  EXPECT_NEAR(b.depth.bearings.spacing_rad, 5 * kDeg, 1e-12);
+  EXPECT_THAT(suite->experiments[1].scenes, ElementsAre("b"));
+}
+
+TEST(ConfigTest, RejectsTyposAndInconsistencies) {
+  EXPECT_THAT(ParseSuite(R"({"name":"x","scenes":[],"experiments":[{"name":"e","headngs":36}]})")
+                  .status()
+                  .message(),
+              HasSubstr("headngs"));
+  EXPECT_THAT(ParseSuite(R"({"name":"x","scenes":[],"experiments":[{"name":"e","scenes":["zz"]}]})")
+                  .status()
+                  .message(),
+              HasSubstr("zz"));
+  EXPECT_THAT(ParseSuite(R"({"name":"x","scenes":[],"experiments":[{"name":"e"},{"name":"e"}]})")
+                  .status()
+                  .message(),
+              HasSubstr("duplicate"));
+  EXPECT_FALSE(
+      ParseSuite(R"({"name":"x","scenes":[],"experiments":[{"name":"e","cost":"l3"}]})").ok());
+  EXPECT_FALSE(
+      ParseSuite(R"({"name":"x","scenes":[],"experiments":[{"name":"e","headings":"many"}]})")
+          .ok());
+  EXPECT_FALSE(ParseSuite("not json").ok());
+  EXPECT_FALSE(ParseSuite(R"({"name":"x","scenes":[],"experiments":[],"extra":1})").ok());
+}
+
+TEST(ConfigTest, NamesRoundTrip) {
+  for (core::RobustCost c : {core::RobustCost::kL1, core::RobustCost::kTruncatedL1,
+                             core::RobustCost::kAsymmetric, core::RobustCost::kBeamMixture}) {
+    absl::StatusOr<core::RobustCost> parsed = ParseRobustCost(RobustCostName(c));
+    ASSERT_TRUE(parsed.ok());
+    EXPECT_EQ(*parsed, c);
+  }
+  for (core::MatchMode m : {core::MatchMode::kF3Loc, core::MatchMode::kGeneral}) {
+    absl::StatusOr<core::MatchMode> parsed = ParseMatchMode(MatchModeName(m));
+    ASSERT_TRUE(parsed.ok());
+    EXPECT_EQ(*parsed, m);
+  }
+  for (SourceKind k : {SourceKind::kOracle, SourceKind::kDepthImage, SourceKind::kDepthScan,
+                       SourceKind::kColumnDepth, SourceKind::kEncoder}) {
+    absl::StatusOr<SourceKind> parsed = ParseSourceKind(SourceKindName(k));
+    ASSERT_TRUE(parsed.ok());
+    EXPECT_EQ(*parsed, k);
+  }
+}
+
+TEST(ConfigTest, ExperimentJsonAppliesOntoConfig) {
+  ExperimentConfig c;
+  ASSERT_TRUE(ApplyExperimentJson(R"({"name":"n","mode":"f3loc","oracle_noise_m":0.05})", &c).ok());
+  EXPECT_EQ(c.name, "n");
+  EXPECT_EQ(c.localizer.likelihood.mode, core::MatchMode::kF3Loc);
+  EXPECT_NEAR(c.oracle.range_noise_m, 0.05, 1e-12);
+  EXPECT_FALSE(ApplyExperimentJson(R"({"scenes":["a"]})", &c).ok());
+}
+
+}  // namespace
+}  // namespace floc::eval

@@ -1,0 +1,163 @@
+#!/usr/bin/python3
+"""Writes docs/results.md from a benchmark run (out/eval/results.{json,md}).
+
+Usage: eval/results_doc.py [--out-dir out/eval] [--doc docs/results.md]
+                           [--gen-s N] [--eval-s N] [--machine TEXT]
+The study tables and headline figures come from results.json; the full
+tables are results.md as floc-eval wrote it; the plots are copied next to
+the document (docs/results/).
+"""
+import argparse
+import json
+import os
+import shutil
+
+P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
+M = lambda x: "%.3f m" % x  # noqa: E731
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out-dir", default="out/eval")
+    ap.add_argument("--doc", default="docs/results.md")
+    ap.add_argument("--gen-s", type=float, default=0)
+    ap.add_argument("--eval-s", type=float, default=0)
+    ap.add_argument("--machine", default="the shared 2-core development machine")
+    a = ap.parse_args()
+    res = json.load(open(os.path.join(a.out_dir, "results.json")))
+    gen_md = open(os.path.join(a.out_dir, "results.md")).read()
+    E = {e["name"]: e for e in res["experiments"]}
+
+    def sf(n, k="refined"):
+        return E[n]["single_frame"][k]
+
+    def sq(n, k="refined"):
+        return E[n]["sequences"][k]
+
+    out = []
+    w = out.append
+    w("# floc benchmark results\n")
+    w("The current results of floc's fixed benchmark suite (`eval/suites/benchmark.json`), with the\n"
+      "papers' metrics (definitions in [eval.md](eval.md) and `shared/reference/f3loc-notes.md`,\n"
+      "\"Metrics\"). Regenerate with the command below, then `eval/results_doc.py`.\n")
+    w("Produced by (from a clean checkout):\n\n```\nscripts/eval_suite.sh\n```\n")
+    w("which runs `floc-synth` for every scene group into `data/eval-suite/` (skipped when its\n"
+      "manifest matches) and then\n\n```\n%s\n```\n" % res["command"].replace(
+          "floc-eval", "build-eval/eval/floc-eval", 1))
+    timing = ""
+    if a.gen_s or a.eval_s:
+        timing = " Generation took %.0f s and evaluation %.0f s (%.1f minutes in all)." % (
+            a.gen_s, a.eval_s, (a.gen_s + a.eval_s) / 60)
+    w("Run on %s, with other builds running at the same time, so latencies are indicative only.%s\n"
+      "The numbers belong to the engine of this tree at the time of the run (in-process backend,\n"
+      "`LocalizerOptions` defaults except what each experiment sets); re-run after engine changes.\n"
+      % (a.machine, timing))
+
+    w("## The data\n")
+    w("15 procedural buildings never used for training (floc-synth `--seed` 9,000,001 to 9,000,005;\n"
+      "training uses seeds below 1,000,000): 3 apartments, 3 offices, 3 halls, 3 malls (10-25 m,\n"
+      "furniture at 1 item / 8 m^2) and 3 cluttered buildings of mixed styles (3.5 items / 8 m^2).\n"
+      "One 300-frame Gibson(t)-style tour per building (through doors between rooms, hand-held\n"
+      "height and tilt jitter), F3Loc's Gibson camera (640x480, f = 240, HFoV 106 deg). Sequences:\n"
+      "three 100-frame segments per tour, each from a uniform prior, with ground-truth odometry as in\n"
+      "F3Loc's evaluation. Single frame: every 4th frame of the tours.\n")
+
+    o, d = E["oracle"], E["depth"]
+    w("## Headlines\n")
+    w("* **Oracle rays (the upper bound)**, %d segments: SR@1m %s, SR@0.5m %s, SR@0.2m %s,\n"
+      "  RMSE(Succ) %s, RMSE(All) %s; error < 1 m for good after %.1f frames (median; mean %.1f).\n"
+      "  For scale only (real Gibson scenes, learned rays): F3Loc_f on Gibson(t) reports SR@1m 94.6 %%,\n"
+      "  SR@0.2m 62.2 %%, RMSE(Succ) 0.12 m; the FLoc paper 98.1 %%, 74.6 %%, 0.11 m."
+      % (sq("oracle")["segments"], P(sq("oracle")["success"]["1.0m"]),
+         P(sq("oracle")["success"]["0.5m"]), P(sq("oracle")["success"]["0.2m"]),
+         M(sq("oracle")["rmse_succ_m"]), M(sq("oracle")["rmse_all_m"]),
+         o["sequences"]["convergence"]["to_1m"]["median_frames"],
+         o["sequences"]["convergence"]["to_1m"]["mean_frames"]))
+    w("* **Rendered depth images** (they see the furniture the floorplan lacks), asymmetric cost:\n"
+      "  SR@1m %s, SR@0.2m %s, RMSE(Succ) %s. The default depth-to-ray conversion takes the 0.98\n"
+      "  quantile of each column, which recovers the wall behind furniture lower than the camera."
+      % (P(sq("depth")["success"]["1.0m"]), P(sq("depth")["success"]["0.2m"]),
+         M(sq("depth")["rmse_succ_m"])))
+    w("* **Single frame is ambiguous even with perfect rays**: oracle SR@1m %s, because procedural\n"
+      "  buildings repeat rooms and 11 rays over 100 deg often cannot tell them apart. Within the\n"
+      "  right mode floc is precise: median error %s refined versus %s for the argmax.\n"
+      % (P(sf("oracle")["sr_1m"]), M(sf("oracle")["median_position_m"]),
+         M(sf("oracle", "argmax")["median_position_m"])))
+
+    w("## Quantization study (oracle rays, single frame, %d frames)\n" % sf("oracle")["frames"])
+    w("| ray table and matching | estimate | SR@0.1m | SR@1m | median error |\n|---|---|---|---|---|")
+    rows = [("oracle-f3loc", "36 headings (10 deg), F3Loc's exact matching"),
+            ("oracle", "36 headings (10 deg), floc's general L1"),
+            ("oracle-72", "72 headings (5 deg), floc's general L1")]
+    for n, label in rows:
+        for k, est in (("argmax", "argmax, as F3Loc reports it"), ("refined", "floc refined")):
+            w("| %s (`%s`) | %s | %s | %s | %s |" % (label, n, est, P(sf(n, k)["sr_0_1m"]),
+                                                   P(sf(n, k)["sr_1m"]),
+                                                   M(sf(n, k)["median_position_m"])))
+    gain36 = sf("oracle")["sr_0_1m"] - sf("oracle", "argmax")["sr_0_1m"]
+    gain72a = sf("oracle-72", "argmax")["sr_0_1m"] - sf("oracle", "argmax")["sr_0_1m"]
+    gain72r = sf("oracle-72")["sr_0_1m"] - sf("oracle")["sr_0_1m"]
+    w("\nWith perfect rays the 0.1 m / 10 deg argmax puts %s of the frames within 0.1 m: a heading\n"
+      "off by up to 5 deg moves the best cell. Refinement (coarse-to-fine search with exact ray\n"
+      "casts around the argmax) adds %.1f points at 36 headings; 72 headings add %.1f points to the\n"
+      "argmax and %.1f to the refined estimate. In sequences the filter's refined estimate against\n"
+      "its raw argmax at 0.2 m: %s vs %s (oracle), %s vs %s (depth).\n"
+      % (P(sf("oracle", "argmax")["sr_0_1m"]), 100 * gain36, 100 * gain72a, 100 * gain72r,
+         P(sq("oracle")["success"]["0.2m"]), P(sq("oracle", "argmax")["success"]["0.2m"]),
+         P(sq("depth")["success"]["0.2m"]), P(sq("depth", "argmax")["success"]["0.2m"])))
+
+    segs = sq("clutter-l1")["segments"]
+    w("## Robust cost on depth-image rays in cluttered rooms (%d segments, %d frames)\n"
+      % (segs, sf("clutter-l1")["frames"]))
+    w("| rays | cost | single SR@1m | single SR@0.1m | seq SR@1m | seq SR@0.2m | RMSE(All) | false tracking |\n"
+      "|---|---|---|---|---|---|---|---|")
+    for prefix, rays in (("clutter", "depth image (0.98 quantile per column)"),
+                         ("clutter-scan", "virtual laser 0.3-0.7 m above the floor (sees furniture)")):
+        for i, (suffix, cost) in enumerate((("l1", "L1"), ("trunc", "truncated L1 (1.5 m)"),
+                                            ("asym", "asymmetric (short rays x0.3)"),
+                                            ("beam", "beam mixture (AMCL)"))):
+            n = "%s-%s" % (prefix, suffix)
+            if n not in E:
+                continue
+            w("| %s | %s | %s | %s | %s | %s | %s | %s |" % (
+                rays if i == 0 else "", cost, P(sf(n)["sr_1m"]), P(sf(n)["sr_0_1m"]),
+                P(sq(n)["success"]["1.0m"]), P(sq(n)["success"]["0.2m"]), M(sq(n)["rmse_all_m"]),
+                P(E[n]["sequences"]["false_tracking_rate"])))
+    w("")
+    for prefix, rays in (("clutter", "depth-image rays"), ("clutter-scan", "virtual-laser rays")):
+        names = ["%s-%s" % (prefix, x) for x in ("trunc", "asym", "beam")]
+        base = "%s-l1" % prefix
+        if base not in E or not all(n in E for n in names):
+            continue
+        ds = [100 * (sq(n)["success"]["1.0m"] - sq(base)["success"]["1.0m"]) for n in names]
+        df = [100 * (sf(n)["sr_1m"] - sf(base)["sr_1m"]) for n in names]
+        w("* %s: against plain L1 the robust costs change sequence SR@1m by %+.1f to %+.1f points\n"
+          "  and single-frame SR@1m by %+.1f to %+.1f points." % (rays, min(ds), max(ds), min(df), max(df)))
+    w("\nThe depth-image rays already ignore most furniture (the 0.98 quantile finds the wall above it),\n"
+      "so there the robust costs mainly protect against the few rays that still come back short. The\n"
+      "virtual laser is the stress case where most rays hit furniture: robust costs help but cannot\n"
+      "make up for it, and the high false-tracking rates show the filter's status is over-confident\n"
+      "under such systematic errors.\n")
+    w("\nOne segment is %.0f points of sequence success here: read differences of one segment as noise.\n"
+      "The encoder experiment (learned observation model) is skipped until trained weights ship;\n"
+      "`core::LoadRayEncoder` plugs it in without harness changes.\n" % (100.0 / segs))
+
+    plot_dir = os.path.join(os.path.dirname(a.doc), "results")
+    os.makedirs(plot_dir, exist_ok=True)
+    plots = [("recall_curves.png", "recall"), ("success_vs_frames.png", "success vs frames"),
+             ("trajectories_depth.png", "trajectories"), ("posterior_oracle.png", "posterior")]
+    w("## Plots\n")
+    w("Recall curves (refined), success at 1 m versus frames used, a depth-ray trajectory over its\n"
+      "floorplan, and the oracle posterior over a segment's first 100 frames. Every experiment's\n"
+      "plots are in `out/eval/` after a run.\n")
+    for f, alt in plots:
+        shutil.copyfile(os.path.join(a.out_dir, f), os.path.join(plot_dir, f))
+        w("![%s](results/%s)" % (alt, f))
+    w("\n## Full tables (as floc-eval wrote them)\n")
+    body = gen_md[gen_md.index("## Experiments"):]
+    w("\n".join(("#" + l if l.startswith("#") else l) for l in body.split("\n")))
+    open(a.doc, "w").write("\n".join(out) + "\n")
+
+
+if __name__ == "__main__":
+    main()
