@@ -5,6 +5,7 @@
 #include "core/likelihood.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <mutex>
@@ -61,7 +62,18 @@ double BeamRhoMetres(const LikelihoodOptions& o, double observed, double predict
     }
     return v + o.z_rand / max_range;
   };
-  return -std::log(p(observed, predicted)) + std::log(p(observed, observed));
+  // Shift by the supremum over predicted ranges of p(r | d), reached as d
+  // approaches r from above (hit peak plus the short-ray term), so that
+  // rho >= 0 like every other cost (the kernel's minimum search relies on it).
+  const double r = observed, s = o.sigma_hit_m;
+  double sup = o.z_hit / (s * 2.5066282746310002) + o.z_rand / max_range;
+  if (r > 0) {
+    sup += o.z_short * o.lambda_short * std::exp(-o.lambda_short * r) /
+           (1.0 - std::exp(-o.lambda_short * r));
+  } else {
+    sup += o.z_short / 1e-9;  // r = 0: the short term is unbounded as d -> 0
+  }
+  return std::max(0.0, -std::log(p(observed, predicted)) + std::log(sup));
 }
 
 absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Rays& rays,
@@ -161,15 +173,20 @@ FLOC_HOT_CLONES void MinInto(const float* __restrict acc, int n, float* __restri
 }
 
 // out[c] = free[c] ? -scale * acc[c] : -inf; returns the max over free cells.
+// Costs are >= 0, and non-negative floats order like their bit patterns, so
+// the minimum cost is an integer min reduction, which vectorises without
+// fast-math (a float max does not).
+constexpr int32_t kInfBits = 0x7f800000;
+
 FLOC_HOT_CLONES float Finish(const float* __restrict acc, const uint8_t* __restrict free, int n,
                              float scale, float* __restrict out) {
-  float best = kNegInf;
+  int32_t best_bits = kInfBits;
   for (int c = 0; c < n; ++c) {
-    const float v = free[c] ? -scale * acc[c] : kNegInf;
-    out[c] = v;
-    best = v > best ? v : best;
+    out[c] = free[c] ? -scale * acc[c] : kNegInf;
+    const int32_t b = free[c] ? std::bit_cast<int32_t>(acc[c]) : kInfBits;
+    best_bits = b < best_bits ? b : best_bits;
   }
-  return best;
+  return best_bits == kInfBits ? kNegInf : -scale * std::bit_cast<float>(best_bits);
 }
 
 }  // namespace
@@ -299,7 +316,8 @@ FLOC_HOT_CLONES void MultiplyLikelihood(const float* __restrict cost,
                                         const uint8_t* __restrict free, int n, float scale,
                                         float bound, float* __restrict bel, float* before,
                                         float* after, float* max_log) {
-  float sb = 0, sa = 0, m = kNegInf;
+  float sb = 0, sa = 0;
+  int32_t best_bits = kInfBits;
   for (int c = 0; c < n; ++c) {
     const float l = -scale * cost[c];
     const float v = bel[c];
@@ -307,11 +325,12 @@ FLOC_HOT_CLONES void MultiplyLikelihood(const float* __restrict cost,
     const float nv = free[c] ? v * FastExp(l - bound) : 0.0f;
     bel[c] = nv;
     sa += nv;
-    m = free[c] && l > m ? l : m;
+    const int32_t b = free[c] ? std::bit_cast<int32_t>(cost[c]) : kInfBits;
+    best_bits = b < best_bits ? b : best_bits;
   }
   *before = sb;
   *after = sa;
-  *max_log = m;
+  *max_log = best_bits == kInfBits ? kNegInf : -scale * std::bit_cast<float>(best_bits);
 }
 
 }  // namespace

@@ -38,7 +38,7 @@ enum class RobustCost {
   kAsymmetric,
   // AMCL's beam model: p(e) = z_hit N(e; 0, sigma_hit) + z_short lambda
   // exp(-lambda r) [r < predicted] + z_rand / max_range; rho = -log p,
-  // shifted so that rho(0) = 0.
+  // shifted by its supremum over predicted ranges so that rho >= 0.
   kBeamMixture,
 };
 
