@@ -11,5 +11,5 @@ target_link_libraries(floc_client_lib
 floc_target_options(floc_client_lib)
 
 add_executable(floc main.cc)
-target_link_libraries(floc PRIVATE floc_client_lib CLI11::CLI11)
+target_link_libraries(floc PRIVATE floc_client_lib floc_eval_cli CLI11::CLI11)
 floc_target_options(floc)

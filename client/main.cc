@@ -20,6 +20,7 @@
 #include "client/trajectory_png.h"
 #include "core/file_util.h"
 #include "core/geometry.h"
+#include "eval/eval_cli.h"
 #include "sim/dataset_f3loc.h"
 
 namespace {
@@ -159,12 +160,26 @@ int main(int argc, char** argv) {
   std::string hc_service;
   hc->add_option("--service", hc_service, "service name (default: the whole server)");
 
+  CLI::App* ev = app.add_subcommand(
+      "eval", "evaluate datasets with the papers' metrics through this flocd (see floc-eval)");
+  floc::eval::EvalCliArgs eval_args;
+  bool eval_in_process = false;
+  floc::eval::AddEvalCliOptions(ev, &eval_args, /*with_server_option=*/false);
+  ev->add_flag("--in-process", eval_in_process,
+               "run the engine in this process instead of through flocd");
+
   CLI::App* po = app.add_subcommand("posterior", "write a session's belief as a PNG");
   std::string po_id, po_out;
   po->add_option("--session", po_id)->required();
   po->add_option("--out", po_out)->required();
 
   CLI11_PARSE(app, argc, argv);
+  if (*ev) {
+    // Sequences go through the flocd given by --server unless --in-process.
+    if (!eval_in_process) eval_args.server = server;
+    return floc::eval::RunEvalCli(eval_args, "floc eval",
+                                  floc::eval::QuoteCommand(argc, argv, 1, "floc"));
+  }
   FlocClient client(server, std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
 
   if (*hc) {

@@ -42,12 +42,17 @@ if(TARGET floc_client_lib)
     LABELS eval)
 endif()
 
-add_executable(floc-eval floc_eval_main.cc)
-target_link_libraries(floc-eval PRIVATE floc_eval CLI11::CLI11 absl::strings)
+# The command itself, shared by floc-eval and `floc eval` (client/).
+add_library(floc_eval_cli eval_cli.cc)
+target_link_libraries(floc_eval_cli PUBLIC floc_eval CLI11::CLI11 PRIVATE absl::strings)
 if(TARGET floc_eval_grpc)
-  target_link_libraries(floc-eval PRIVATE floc_eval_grpc)
-  target_compile_definitions(floc-eval PRIVATE FLOC_EVAL_WITH_GRPC=1)
+  target_link_libraries(floc_eval_cli PRIVATE floc_eval_grpc)
+  target_compile_definitions(floc_eval_cli PRIVATE FLOC_EVAL_WITH_GRPC=1)
 endif()
+floc_target_options(floc_eval_cli)
+
+add_executable(floc-eval floc_eval_main.cc)
+target_link_libraries(floc-eval PRIVATE floc_eval_cli)
 floc_target_options(floc-eval)
 
 floc_cc_test(NAME floc_eval_test
