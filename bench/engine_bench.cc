@@ -9,6 +9,7 @@
 #include "bench/bench_maps.h"
 #include "core/filter.h"
 #include "core/likelihood.h"
+#include "core/localizer.h"
 #include "core/parallel.h"
 #include "core/raymap.h"
 
@@ -118,6 +119,37 @@ void BM_FilterEstimate(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(filter->Estimate());
 }
 BENCHMARK(BM_FilterEstimate)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// A whole Localizer frame as a session runs it: predict, fused match + update
+// (default options: general mode, asymmetric cost, 3 heading samples),
+// estimate and multi-frame refinement, while tracking.
+void BM_LocalizerFrame(benchmark::State& state) {
+  const World& w = GetWorld(state.range(0));
+  auto map = std::make_shared<const core::Floorplan>(*w.map);
+  auto table = std::make_shared<const core::RayTable>(*w.table);
+  auto loc = *core::Localizer::Create(map, table, {}, &Pool());
+  Pose2 truth{7.3, 6.1, 0.4};
+  const auto bearings = core::EquiangularBearings(11, 0.17);
+  auto rays_at = [&](const Pose2& p) {
+    core::Rays r;
+    r.bearings = bearings;
+    for (double b : bearings)
+      r.ranges.push_back(core::CastRay(*w.map, p.translation(), p.yaw + b, 10));
+    return r;
+  };
+  for (int i = 0; i < 10; ++i)
+    (void)loc->Step(i ? std::optional<Pose2>(Pose2{}) : std::nullopt, rays_at(truth));
+  const Pose2 step{0.02, 0.0, 0.0};
+  for (auto _ : state) {
+    state.PauseTiming();
+    truth = truth * step;
+    const core::Rays r = rays_at(truth);
+    state.ResumeTiming();
+    auto result = loc->Step(step, r);
+    benchmark::DoNotOptimize(result);
+  }
+}
+BENCHMARK(BM_LocalizerFrame)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace floc::bench
