@@ -240,24 +240,34 @@ TEST_F(ServiceTest, CancelledUploadLeavesNoEntry) {
   EXPECT_EQ(client_->GetFloorplan("partial").status().code(), absl::StatusCode::kNotFound);
 }
 
-TEST_F(ServiceTest, ServerKilledMidUploadLeavesNoEntryAfterRestart) {
-  server_.reset();  // the data dir now belongs to a flocd process
-  const std::string data_dir = data_.path() + "/data";
-  const std::string port_file = data_.path() + "/port";
+// Starts the real flocd binary as a child process on an ephemeral loopback
+// port with 'data_dir'; returns its pid and sets '*port' (empty if it did not
+// come up within 5 s). The caller kills and reaps it.
+pid_t StartFlocdProcess(const std::string& data_dir, const std::string& port_file,
+                        std::string* port) {
   const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
   if (pid == 0) {
     execl(FLOCD_BIN, FLOCD_BIN, "--listen", "127.0.0.1:0", "--data_dir", data_dir.c_str(),
           "--metrics", "off", "--port_file", port_file.c_str(), "--log_level", "warn",
           static_cast<char*>(nullptr));
     _exit(127);
   }
-  std::string port;
-  for (int i = 0; i < 500 && port.empty(); ++i) {
+  port->clear();
+  for (int i = 0; pid > 0 && i < 500 && port->empty(); ++i) {
     auto p = core::ReadFile(port_file);
-    if (p.ok()) port = std::string(absl::StripAsciiWhitespace(*p));
-    if (port.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (p.ok()) *port = std::string(absl::StripAsciiWhitespace(*p));
+    if (port->empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+  return pid;
+}
+
+TEST_F(ServiceTest, ServerKilledMidUploadLeavesNoEntryAfterRestart) {
+  server_.reset();  // the data dir now belongs to a flocd process
+  const std::string data_dir = data_.path() + "/data";
+  const std::string port_file = data_.path() + "/port";
+  std::string port;
+  const pid_t pid = StartFlocdProcess(data_dir, port_file, &port);
+  ASSERT_GE(pid, 0);
   ASSERT_FALSE(port.empty()) << "flocd did not start";
   FlocClient remote(absl::StrCat("127.0.0.1:", port), kTimeout);
   ASSERT_TRUE(UploadScene(remote, scene_, "kept").ok());
@@ -290,20 +300,9 @@ TEST_F(ServiceTest, SigtermFinishesTheFrameInFlightAndExitsCleanly) {
   server_.reset();
   const std::string data_dir = data_.path() + "/data";
   const std::string port_file = data_.path() + "/port";
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    execl(FLOCD_BIN, FLOCD_BIN, "--listen", "127.0.0.1:0", "--data_dir", data_dir.c_str(),
-          "--metrics", "off", "--port_file", port_file.c_str(), "--log_level", "warn",
-          static_cast<char*>(nullptr));
-    _exit(127);
-  }
   std::string port;
-  for (int i = 0; i < 500 && port.empty(); ++i) {
-    auto p = core::ReadFile(port_file);
-    if (p.ok()) port = std::string(absl::StripAsciiWhitespace(*p));
-    if (port.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
+  const pid_t pid = StartFlocdProcess(data_dir, port_file, &port);
+  ASSERT_GE(pid, 0);
   ASSERT_FALSE(port.empty()) << "flocd did not start";
   FlocClient remote(absl::StrCat("127.0.0.1:", port), kTimeout);
   ASSERT_TRUE(UploadScene(remote, scene_, "bldg").ok());

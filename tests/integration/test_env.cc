@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
+#include "server/conversions.h"
 #include "server/options.h"
 
 namespace floc::testing {
@@ -90,13 +91,7 @@ v1::CreateSessionRequest SessionRequest(const std::string& floorplan_id,
   v1::CreateSessionRequest req;
   req.set_floorplan_id(floorplan_id);
   req.set_observation_kind(kind);
-  auto* in = req.mutable_intrinsics();
-  in->set_fx(k.fx);
-  in->set_fy(k.fy);
-  in->set_cx(k.cx);
-  in->set_cy(k.cy);
-  in->set_width(k.width);
-  in->set_height(k.height);
+  server::ToProto(k, req.mutable_intrinsics());
   return req;
 }
 
