@@ -78,6 +78,10 @@ struct PoseEstimate {
   std::vector<PoseMode> modes;  // up to max_modes, separated, by decreasing mass
   TrackStatus status = TrackStatus::kConverging;
   double log_evidence = 0;   // of the last update (see FilterOptions)
+  // Localizer only: mean of min(|observed - predicted|, 1.5 m) over this
+  // frame's valid rays at 'pose' with exact ray casts, metres; how well the
+  // reported pose explains what the camera sees. 0 when not computed.
+  double fit_residual_m = 0;
   bool relocalized = false;  // the filter reset itself during the last update
   int64_t steps = 0;         // updates since the last reset
 };

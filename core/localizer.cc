@@ -23,6 +23,9 @@ absl::Status LocalizerOptions::Validate() const {
     return absl::InvalidArgumentError(
         "LocalizerOptions.refine needs radius >= 0, levels in [1, 10], steps in [1, 5]");
   }
+  if (!(max_tracking_residual_m >= 0)) {
+    return absl::InvalidArgumentError("LocalizerOptions.max_tracking_residual_m must be >= 0");
+  }
   if (refine_window < 1 || refine_window > 32) {
     return absl::InvalidArgumentError("LocalizerOptions.refine_window must be in [1, 32]");
   }
@@ -137,6 +140,23 @@ absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& r
     est.pose = RefinePose(*caster_, table_->options().max_range_m, frames, options_.likelihood,
                           est.pose, refine);
     if (!est.modes.empty()) est.modes.front().pose = est.pose;
+  }
+  {
+    double sum = 0, weight = 0;
+    const double max_range = table_->options().max_range_m;
+    for (size_t k = 0; k < rays.size(); ++k) {
+      if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+      const double predicted =
+          caster_->Cast(est.pose.translation(), est.pose.yaw + rays.bearings[k], max_range);
+      sum +=
+          rays.weight(k) * std::min(std::abs(std::min(rays.ranges[k], max_range) - predicted), 1.5);
+      weight += rays.weight(k);
+    }
+    est.fit_residual_m = weight > 0 ? sum / weight : 0.0;
+    if (est.status == TrackStatus::kTracking && options_.max_tracking_residual_m > 0 &&
+        est.fit_residual_m > options_.max_tracking_residual_m) {
+      est.status = TrackStatus::kConverging;
+    }
   }
   // Keep this frame for the next ones' refinement: earlier frames' poses are
   // re-expressed in the next body frame when its motion arrives (Step start).

@@ -33,6 +33,12 @@ struct LocalizerOptions {
   // Frames (this one included) whose rays the refinement uses while
   // tracking, chained by the reported odometry; 1 = this frame only.
   int refine_window = 4;
+  // A filter that tracks a pose which does not explain the rays (a mean
+  // residual above this, see PoseEstimate::fit_residual_m) reports
+  // kConverging instead of kTracking: rays that are systematically wrong
+  // (furniture everywhere, a bad model) must not look like a confident fix.
+  // 0 disables the check.
+  double max_tracking_residual_m = 0.3;
   absl::Status Validate() const;
 };
 

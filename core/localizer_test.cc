@@ -160,6 +160,46 @@ TEST_P(KidnapTest, KidnappedCameraIsDeclaredLostAndRelocalizes) {
 
 INSTANTIATE_TEST_SUITE_P(Floors, KidnapTest, ::testing::Values(1e-6, 0.0));
 
+TEST(LocalizerTest, RaysThePoseCannotExplainRarelyReportTracking) {
+  // Every range comes back at 60%: furniture everywhere, or a bad model. The
+  // filter still settles somewhere, but its pose does not explain the rays.
+  Fixture fx(testing::MakeMultiRoom(0.02));
+  const auto bearings = EquiangularBearings(11, 10 * kDeg);
+  auto loc = Localizer::Create(fx.floorplan, fx.table, {}, &fx.pool);
+  ASSERT_THAT(loc, IsOk());
+  const std::vector<Pose2> tour = TourOfMultiRoom(0.15);
+  int tracking_exact = 0, tracking_bad = 0;
+  double residual_bad = 0;
+  for (size_t i = 0; i < 80; ++i) {
+    Rays rays = ExactRays(*fx.floorplan, tour[i], bearings);
+    for (double& r : rays.ranges) r *= 0.6;
+    auto r = (*loc)->Step(
+        i ? std::optional<Pose2>(RelativePose(tour[i - 1], tour[i])) : std::nullopt, rays);
+    ASSERT_THAT(r, IsOk());
+    tracking_bad += r->estimate.status == TrackStatus::kTracking;
+    residual_bad = std::max(residual_bad, r->estimate.fit_residual_m);
+    if (r->estimate.status == TrackStatus::kTracking) {  // the contract
+      EXPECT_LE(r->estimate.fit_residual_m, LocalizerOptions{}.max_tracking_residual_m);
+    }
+  }
+  auto exact = Localizer::Create(fx.floorplan, fx.table, {}, &fx.pool);
+  ASSERT_THAT(exact, IsOk());
+  for (size_t i = 0; i < 80; ++i) {
+    auto r =
+        (*exact)->Step(i ? std::optional<Pose2>(RelativePose(tour[i - 1], tour[i])) : std::nullopt,
+                       ExactRays(*fx.floorplan, tour[i], bearings));
+    ASSERT_THAT(r, IsOk());
+    tracking_exact += r->estimate.status == TrackStatus::kTracking;
+    if (r->estimate.status == TrackStatus::kTracking) {
+      EXPECT_LT(r->estimate.fit_residual_m, 0.2);
+    }
+  }
+  EXPECT_GT(tracking_exact, 60);
+  // Where the scaled rays happen to fit some pose (near walls the 40% error
+  // is small in metres) the gate cannot tell; elsewhere it withholds the fix.
+  EXPECT_LT(tracking_bad, tracking_exact / 2) << "max residual " << residual_bad;
+}
+
 TEST(LocalizerTest, RejectsMismatchedTableAndBadInput) {
   Fixture a(testing::MakeSingleRoom(3.0, 3.0, 0.05));
   Fixture b(testing::MakeSingleRoom(4.0, 3.0, 0.05));
