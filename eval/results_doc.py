@@ -22,7 +22,8 @@ def main():
     ap.add_argument("--doc", default="docs/results.md")
     ap.add_argument("--gen-s", type=float, default=0)
     ap.add_argument("--eval-s", type=float, default=0)
-    ap.add_argument("--machine", default="the shared 2-core development machine")
+    ap.add_argument("--machine", default="the 2-core development machine, otherwise idle",
+                    help="where and how the suite ran (latencies depend on it)")
     a = ap.parse_args()
     res = json.load(open(os.path.join(a.out_dir, "results.json")))
     gen_md = open(os.path.join(a.out_dir, "results.md")).read()
@@ -45,10 +46,12 @@ def main():
       "manifest matches) and then\n\n```\n%s\n```\n" % res["command"].replace(
           "floc-eval", "build-eval/eval/floc-eval", 1))
     timing = ""
-    if a.gen_s or a.eval_s:
+    if a.gen_s:
         timing = " Generation took %.0f s and evaluation %.0f s (%.1f minutes in all)." % (
             a.gen_s, a.eval_s, (a.gen_s + a.eval_s) / 60)
-    w("Run on %s, with other builds running at the same time, so latencies are indicative only.%s\n"
+    elif a.eval_s:
+        timing = " Evaluation took %.0f s (the generated data was reused)." % a.eval_s
+    w("Run on %s.%s\n"
       "The numbers belong to the engine of this tree at the time of the run (in-process backend,\n"
       "`LocalizerOptions` defaults except what each experiment sets); re-run after engine changes.\n"
       % (a.machine, timing))
@@ -133,11 +136,15 @@ def main():
         df = [100 * (sf(n)["sr_1m"] - sf(base)["sr_1m"]) for n in names]
         w("* %s: against plain L1 the robust costs change sequence SR@1m by %+.1f to %+.1f points\n"
           "  and single-frame SR@1m by %+.1f to %+.1f points." % (rays, min(ds), max(ds), min(df), max(df)))
+    scan_rates = [100 * E[n]["sequences"]["false_tracking_rate"] for n in E if n.startswith("clutter-scan-")]
+    scan_false = ("%.0f-%.0f %%" % (min(scan_rates), max(scan_rates))) if scan_rates else "some"
     w("\nThe depth-image rays already ignore most furniture (the 0.98 quantile finds the wall above it),\n"
       "so there the robust costs mainly protect against the few rays that still come back short. The\n"
       "virtual laser is the stress case where most rays hit furniture: robust costs help but cannot\n"
-      "make up for it, and the high false-tracking rates show the filter's status is over-confident\n"
-      "under such systematic errors.\n")
+      "make up for it. A fix whose rays do not fit (mean residual above 0.3 m) is reported as\n"
+      "converging, not tracking; even so %s of the stress case's tracking frames are more than 1 m\n"
+      "off, because wrong rays can fit a wrong pose: under such systematic errors the status is\n"
+      "still over-confident.\n" % scan_false)
     w("\nOne segment is %.0f points of sequence success here: read differences of one segment as noise.\n"
       "The encoder experiment (learned observation model) is skipped until trained weights ship;\n"
       "`core::LoadRayEncoder` plugs it in without harness changes.\n" % (100.0 / segs))
