@@ -71,9 +71,9 @@ class GrpcSession final : public BackendSessionInterface {
     if (!e.ok()) return e.status();
     StepOutput out;
     out.estimate.pose = FromProto(e->pose());
-    // The service reports the refined MAP pose only; its raw argmax is not
-    // exposed, so the argmax metrics of a remote run equal the refined ones.
-    out.estimate.argmax_pose = out.estimate.pose;
+    out.estimate.argmax_pose =
+        e->has_argmax_pose() ? FromProto(e->argmax_pose()) : out.estimate.pose;
+    out.estimate.fit_residual_m = e->fit_residual_m();
     out.estimate.status = FromProto(e->status());
     out.estimate.horizontal_radius_68_m = e->horizontal_radius_68_m();
     out.estimate.heading_accuracy_68_rad = e->heading_accuracy_68_rad();

@@ -183,6 +183,8 @@ void ToProto(const core::PoseEstimate& estimate, v1::Estimate* out) {
   out->set_relocalized(estimate.relocalized);
   out->set_filter_steps(estimate.steps);
   out->set_entropy_nats(estimate.entropy_nats);
+  ToProto(estimate.argmax_pose, out->mutable_argmax_pose());
+  out->set_fit_residual_m(estimate.fit_residual_m);
 }
 
 }  // namespace floc::server

@@ -102,6 +102,14 @@ TEST_F(ServiceTest, UploadSessionStreamConvergesWithDepth) {
   const v1::Estimate& last = r.estimates.back();
   EXPECT_EQ(last.status(), v1::TRACK_STATUS_TRACKING);
   EXPECT_LT(r.errors.back(), kConvergedErrorM);
+  // The raw argmax is within a cell and a bin of the refined pose, and a
+  // tracked pose explains the rays.
+  ASSERT_TRUE(last.has_argmax_pose());
+  EXPECT_LT(std::hypot(last.argmax_pose().x_m() - last.pose().x_m(),
+                       last.argmax_pose().y_m() - last.pose().y_m()),
+            0.5);
+  EXPECT_GT(last.fit_residual_m(), 0.0);
+  EXPECT_LE(last.fit_residual_m(), 0.3);
   EXPECT_EQ(last.sequence(), scene_.frames.size());
   EXPECT_EQ(last.floorplan_version(), up->floorplan().version());
   EXPECT_EQ(last.model_version(), "depth-geometric-v1");
