@@ -67,11 +67,6 @@ FLOC_HOT_CLONES void Axpy(float w, const float* __restrict src, float* __restric
   for (int i = 0; i < n; ++i) dst[i] += w * src[i];
 }
 
-FLOC_HOT_CLONES void MultiplyExp(float* __restrict bel, const float* __restrict lik, float max_lik,
-                                 int64_t n) {
-  for (int64_t i = 0; i < n; ++i) bel[i] *= FastExp(lik[i] - max_lik);
-}
-
 FLOC_HOT_CLONES double Sum(const float* __restrict v, int64_t n) {
   // Blocked float sums, combined in double: accurate and vectorisable.
   double total = 0;
@@ -423,11 +418,17 @@ absl::Status HistogramFilter::Predict(const Pose2& m) {
   return absl::OkStatus();
 }
 
-void HistogramFilter::ApplyLikelihood(const LikelihoodVolume& lik) {
-  const int64_t total = static_cast<int64_t>(belief_.size());
-  ParallelFor(pool_, total, 1 << 16, [&](int64_t b, int64_t e) {
-    MultiplyExp(belief_.data() + b, lik.log_likelihood.data() + b, lik.max_log_likelihood, e - b);
+std::pair<double, double> HistogramFilter::ApplyLikelihood(const LikelihoodVolume& lik) {
+  const int64_t n = table_.num_cells();
+  std::vector<double> before(num_headings_), after(num_headings_);
+  ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
+    for (int64_t o = b; o < e; ++o) {
+      MultiplyExpSums(belief_.data() + o * n, lik.log_likelihood.data() + o * n,
+                      lik.max_log_likelihood, n, &before[o], &after[o]);
+    }
   });
+  return {std::accumulate(before.begin(), before.end(), 0.0),
+          std::accumulate(after.begin(), after.end(), 0.0)};
 }
 
 absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
@@ -439,16 +440,7 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
     return absl::InvalidArgumentError("likelihood volume has no finite value");
   }
   relocalized_ = false;
-  const int64_t n = table_.num_cells();
-  std::vector<double> before(num_headings_), after(num_headings_);
-  ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
-    for (int64_t o = b; o < e; ++o) {
-      MultiplyExpSums(belief_.data() + o * n, lik.log_likelihood.data() + o * n,
-                      lik.max_log_likelihood, n, &before[o], &after[o]);
-    }
-  });
-  const double mass_before = std::accumulate(before.begin(), before.end(), 0.0);
-  const double mass_after = std::accumulate(after.begin(), after.end(), 0.0);
+  const auto [mass_before, mass_after] = ApplyLikelihood(lik);
   FinishUpdate(mass_before, mass_after, 0.0, [&] {
     ApplyLikelihood(lik);
     Normalize();

@@ -20,6 +20,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -77,7 +78,7 @@ struct PoseEstimate {
   double entropy_nats = 0;
   std::vector<PoseMode> modes;  // up to max_modes, separated, by decreasing mass
   TrackStatus status = TrackStatus::kConverging;
-  double log_evidence = 0;   // of the last update (see FilterOptions)
+  double log_evidence = 0;  // of the last update (see FilterOptions)
   // Localizer only: mean of min(|observed - predicted|, 1.5 m) over this
   // frame's valid rays at 'pose' with exact ray casts, metres; how well the
   // reported pose explains what the camera sees. 0 when not computed.
@@ -133,7 +134,8 @@ class HistogramFilter {
   HistogramFilter(const RayTable& table, const FilterOptions& options, ThreadPool* pool);
   // Scales the belief to sum 1; returns the sum before scaling.
   double Normalize();
-  void ApplyLikelihood(const LikelihoodVolume& likelihood);
+  // belief *= exp(log L - max log L); returns the sums before and after.
+  std::pair<double, double> ApplyLikelihood(const LikelihoodVolume& likelihood);
   // Evidence, lost-track rule, renormalisation and floor after the belief was
   // multiplied by L / exp(log_scale) * max L; 'reapply' multiplies a fresh
   // uniform belief by L again (for relocalization).

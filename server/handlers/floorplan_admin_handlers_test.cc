@@ -12,6 +12,7 @@
 #include "floc/v1/floorplan_admin.grpc.pb.h"
 #include "server/options.h"
 #include "server/services.h"
+#include "server/testing/loopback_server.h"
 #include "server/testing/mock_session_manager.h"
 
 namespace floc::server {
@@ -46,14 +47,10 @@ class FloorplanAdminHandlersTest : public ::testing::Test {
     ctx_.pool = pool_.get();
     ctx_.options = DefaultServerOptions();
     service_ = std::make_unique<FloorplanAdminService>(&ctx_);
-    grpc::ServerBuilder builder;
-    int port = 0;
-    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-    builder.RegisterService(service_.get());
-    server_ = builder.BuildAndStart();
-    ASSERT_NE(port, 0);
-    stub_ = v1::FloorplanAdmin::NewStub(grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
-                                                            grpc::InsecureChannelCredentials()));
+    LoopbackServer started = StartLoopbackServer(service_.get());
+    ASSERT_NE(started.server, nullptr);
+    server_ = std::move(started.server);
+    stub_ = v1::FloorplanAdmin::NewStub(started.channel);
   }
   void TearDown() override {
     server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));

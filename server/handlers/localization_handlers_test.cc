@@ -14,6 +14,7 @@
 #include "floc/v1/localization.grpc.pb.h"
 #include "server/options.h"
 #include "server/services.h"
+#include "server/testing/loopback_server.h"
 #include "server/testing/mock_session_manager.h"
 
 namespace floc::server {
@@ -33,14 +34,10 @@ class LocalizationHandlersTest : public ::testing::Test {
     ctx_.pool = pool_.get();
     ctx_.options = DefaultServerOptions();
     service_ = std::make_unique<LocalizationService>(&ctx_);
-    grpc::ServerBuilder builder;
-    int port = 0;
-    builder.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-    builder.RegisterService(service_.get());
-    server_ = builder.BuildAndStart();
-    ASSERT_NE(port, 0);
-    stub_ = v1::Localization::NewStub(grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
-                                                          grpc::InsecureChannelCredentials()));
+    LoopbackServer started = StartLoopbackServer(service_.get());
+    ASSERT_NE(started.server, nullptr);
+    server_ = std::move(started.server);
+    stub_ = v1::Localization::NewStub(started.channel);
   }
   void TearDown() override {
     if (server_) server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
