@@ -85,8 +85,20 @@ absl::StatusOr<v1::Frame> BuildFrame(const sim::F3LocScene& scene, size_t index,
       }
       break;
     }
+    case v1::OBSERVATION_KIND_RGB: {
+      // The image file as stored (PNG or JPEG): the server decodes it, so the
+      // client sends exactly what a phone would.
+      if (f.rgb_path.empty()) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("scene ", scene.name, " frame ", f.name, " has no RGB image (rgb/)"));
+      }
+      absl::StatusOr<std::string> bytes = core::ReadFile(f.rgb_path, 256 << 20);
+      if (!bytes.ok()) return bytes.status();
+      frame.mutable_rgb()->set_data(std::move(*bytes));
+      break;
+    }
     default:
-      return absl::InvalidArgumentError("--kind must be depth or rays (rgb needs a model)");
+      return absl::InvalidArgumentError("--kind must be depth, rays or rgb");
   }
   return frame;
 }

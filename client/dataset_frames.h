@@ -1,6 +1,7 @@
 // Turns frames of an F3Loc-format dataset scene (sim/dataset_f3loc.h, as
 // floc-synth writes them) into floc.v1 Frames: the depth PNG as stored
-// (16-bit millimetres), or rays from the depth40 columns; the camera's
+// (16-bit millimetres), the RGB image file as stored (PNG/JPEG, for the
+// server's learned encoder), or rays from the depth40 columns; the camera's
 // gravity; and the VIO motion since the previous frame, rebuilt as the SE(3)
 // camera motion a phone would report (T_prev_curr, OpenCV camera frames)
 // from the planar odometry and the two frames' gravity.
@@ -34,7 +35,8 @@ struct FrameBuildOptions {
 };
 
 // Builds frame 'index' of 'scene' with sequence number index + 1. Depth
-// needs the scene's depth/ images; rays need depth40 columns.
+// needs the scene's depth/ images, RGB its rgb/ images; rays need depth40
+// columns.
 absl::StatusOr<v1::Frame> BuildFrame(const sim::F3LocScene& scene, size_t index,
                                      const FrameBuildOptions& options);
 

@@ -147,7 +147,8 @@ int main(int argc, char** argv) {
   lz->add_option("--dataset", lz_dataset, "F3Loc-format dataset root (floc-synth output)")
       ->required();
   lz->add_option("--scene", lz_scene, "scene name (default: the first test scene)");
-  lz->add_option("--kind", lz_kind, "depth | rays");
+  lz->add_option("--kind", lz_kind,
+                 "depth | rays | rgb (rgb: the images go through the server's learned encoder)");
   lz->add_option("--rate", lz_rate, "frames per second (0 = as fast as possible)");
   lz->add_option("--max-frames", lz_max, "stop after this many frames (0 = all)");
   lz->add_option("--png", lz_png, "write the floorplan with true and estimated trajectories here");
@@ -344,8 +345,8 @@ int main(int argc, char** argv) {
   floc::client::FrameBuildOptions build;
   build.kind = ParseKind(lz_kind);
   build.use_odometry = !lz_no_odo;
-  if (build.kind != v1::OBSERVATION_KIND_DEPTH && build.kind != v1::OBSERVATION_KIND_RAYS) {
-    std::fprintf(stderr, "floc localize: --kind must be depth or rays\n");
+  if (build.kind == v1::OBSERVATION_KIND_UNSPECIFIED) {
+    std::fprintf(stderr, "floc localize: --kind must be depth, rays or rgb\n");
     return 2;
   }
   std::string session = lz_session;

@@ -1,0 +1,61 @@
+"""ONNX export of the mono network for OpenCV 4.6's dnn module.
+
+The exported graph has two inputs, "image" (1, 5, H, W) float32 and "mask"
+(1, 1, H, W) float32, and one output, "prob" (1, 128, 1, 40): the depth
+distribution of each column. Batch size is fixed at 1 (OpenCV 4.6 does not
+import dynamic batch). Identity nodes that torch 1.13 emits are removed
+because OpenCV's importer rejects them.
+"""
+import io
+
+import onnx
+import torch
+
+
+def strip_identity(model):
+    """Removes Identity nodes by rewiring their consumers to their inputs."""
+    g = model.graph
+    rename = {}
+    keep = []
+    for node in g.node:
+        if node.op_type == "Identity":
+            rename[node.output[0]] = node.input[0]
+        else:
+            keep.append(node)
+    def resolve(name):
+        while name in rename:
+            name = rename[name]
+        return name
+    graph_outputs = {o.name for o in g.output}
+    for node in keep:
+        for i, name in enumerate(node.input):
+            node.input[i] = resolve(name)
+    # An Identity that produced a graph output: rename the producer's output.
+    for out_name in graph_outputs:
+        if out_name in rename:
+            src = resolve(out_name)
+            for node in keep:
+                for i, name in enumerate(node.output):
+                    if name == src:
+                        node.output[i] = out_name
+    del g.node[:]
+    g.node.extend(keep)
+    return model
+
+
+def export_onnx(net, path, opset=11):
+    """Exports 'net' (a MonoNet in eval mode) to 'path'; returns the ONNX bytes."""
+    net = net.eval()
+    image = torch.zeros(1, 5, net.input_h, net.input_w)
+    mask = torch.ones(1, 1, net.input_h, net.input_w)
+    buf = io.BytesIO()
+    with torch.no_grad():
+        torch.onnx.export(net, (image, mask), buf, input_names=["image", "mask"],
+                          output_names=["prob"], opset_version=opset, do_constant_folding=True)
+    model = strip_identity(onnx.load_from_string(buf.getvalue()))
+    onnx.checker.check_model(model)
+    data = model.SerializeToString()
+    if path is not None:
+        with open(path, "wb") as f:
+            f.write(data)
+    return data

@@ -1,0 +1,23 @@
+"""Renders and caches the training data of a config (one command, cached by its arguments).
+
+Usage: /usr/bin/python3 training/make_data.py --config training/configs/mono.json [--cache DIR]
+Default cache: data/train-cache/<config name>. Needs build/sim/floc-synth (or $FLOC_SYNTH).
+"""
+import argparse, json, os, sys, time
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from floc_train.data import REPO, make_cache
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--cache")
+    ap.add_argument("--quiet", action="store_true")
+    a = ap.parse_args()
+    cfg = json.load(open(a.config))
+    cache = a.cache or os.path.join(REPO, "data", "train-cache", cfg["name"])
+    t = time.time()
+    make_cache(cfg, cache, progress=not a.quiet)
+    print(f"make_data: {cache} ready ({time.time() - t:.0f} s)")
+
+if __name__ == "__main__":
+    main()

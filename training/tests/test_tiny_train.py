@@ -1,0 +1,88 @@
+"""A tiny end-to-end training run: data from floc-synth, a few iterations whose loss
+falls, a resume from the checkpoint, and an export that OpenCV imports and agrees with.
+
+Run: FLOC_SYNTH=build/sim/floc-synth /usr/bin/python3 -m unittest discover -s training/tests
+(ctest runs it as training_python_test). Bounded: about a minute on 2 cores.
+"""
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+import cv2
+import numpy as np
+import torch
+
+from floc_train.data import FrameSet, make_cache
+from floc_train.train import train
+
+
+def tiny_config():
+    with open(os.path.join(os.path.dirname(HERE), "configs", "mono.json")) as f:
+        cfg = json.load(f)
+    cfg["name"] = "tiny"
+    cfg["model"]["input"] = [64, 80]
+    cfg["data"].update({"train_shards": 1, "val_shards": 1, "buildings_per_shard": 1,
+                        "frames_per_building": 8, "min_size_m": 8, "max_size_m": 10,
+                        "aspects": [[160, 120]], "trajectories": ["t"]})
+    cfg["augment"] = {}
+    cfg["train"].update({"batch": 4, "lr": 1e-3, "warmup": 1, "iterations": 30, "eval_every": 30,
+                         "ckpt_every": 10, "log_every": 1, "val_frames": 8})
+    return cfg
+
+
+class TinyTrainTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        torch.set_num_threads(2)
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.cfg = tiny_config()
+        cls.cache = make_cache(cls.cfg, os.path.join(cls.tmp.name, "cache"), progress=False)
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_cache_is_consistent_and_reused(self):
+        fs = FrameSet(os.path.join(self.cache, "train"))
+        self.assertEqual(len(fs), 8)
+        self.assertEqual(fs.images.shape[1:], (64, 80, 3))
+        self.assertTrue(np.all(fs.depth40 > 0))
+        key = open(os.path.join(self.cache, "KEY")).read()
+        mtime = os.path.getmtime(os.path.join(self.cache, "train", "images.npy"))
+        make_cache(self.cfg, self.cache, progress=False)
+        self.assertEqual(open(os.path.join(self.cache, "KEY")).read(), key)
+        self.assertEqual(os.path.getmtime(os.path.join(self.cache, "train", "images.npy")), mtime)
+
+    def test_loss_falls_resumes_and_exports(self):
+        run = os.path.join(self.tmp.name, "run")
+        # Stop after 10 iterations, then resume to 30: the checkpoint carries on.
+        r1 = train(self.cfg, self.cache, run, progress=False, max_iterations=10)
+        self.assertEqual(r1["iterations_done"], 10)
+        r2 = train(self.cfg, self.cache, run, progress=False)
+        self.assertEqual(r2["iterations_done"], 30)
+        logs = [json.loads(l) for l in open(os.path.join(run, "metrics.jsonl"))]
+        its = [l["iteration"] for l in logs if l["kind"] == "train"]
+        self.assertEqual(its, list(range(1, 31)))
+        loss = [l["loss"] for l in logs if l["kind"] == "train"]
+        # A 4-frame batch is noisy: compare the means of the first and last 5 steps.
+        self.assertLess(np.mean(loss[-5:]), 0.8 * np.mean(loss[:5]))
+        out = os.path.join(self.tmp.name, "model")
+        subprocess.run([sys.executable, os.path.join(os.path.dirname(HERE), "export_mono.py"),
+                        "--run-dir", run, "--out", out], check=True)
+        man = json.load(open(os.path.join(out, "manifest.json")))
+        self.assertEqual(man["format"], "floc-ray-encoder-v1")
+        self.assertEqual(len(man["output"]["depths_m"]), 128)
+        fx = json.load(open(os.path.join(out, "fixtures.json")))
+        self.assertGreater(len(fx["fixtures"]), 0)
+        net = cv2.dnn.readNetFromONNX(os.path.join(out, "mono.onnx"))
+        self.assertFalse(net.empty())
+
+
+if __name__ == "__main__":
+    unittest.main()

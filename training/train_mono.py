@@ -1,0 +1,32 @@
+"""Trains the mono network of a config (resumes when the run dir has a checkpoint).
+
+Usage: OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 training/train_mono.py --config training/configs/mono.json
+       [--run-dir out/train/<name>] [--cache data/train-cache/<name>] [--max-iterations N]
+       [--init-trunk trunk.pt]
+Builds the data cache first if it is missing (training/make_data.py).
+"""
+import argparse, json, os, sys
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+from floc_train.data import REPO, make_cache
+from floc_train.train import train
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", required=True)
+    ap.add_argument("--run-dir")
+    ap.add_argument("--cache")
+    ap.add_argument("--max-iterations", type=int)
+    ap.add_argument("--init-trunk")
+    ap.add_argument("--quiet", action="store_true")
+    a = ap.parse_args()
+    cfg = json.load(open(a.config))
+    cache = a.cache or os.path.join(REPO, "data", "train-cache", cfg["name"])
+    run = a.run_dir or os.path.join(REPO, "out", "train", cfg["name"])
+    make_cache(cfg, cache, progress=not a.quiet)
+    r = train(cfg, cache, run, progress=not a.quiet, max_iterations=a.max_iterations,
+              init_trunk=a.init_trunk)
+    print(json.dumps(r))
+
+if __name__ == "__main__":
+    main()
