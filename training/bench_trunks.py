@@ -44,10 +44,13 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(); ap.add_argument("--out"); ap.add_argument("--only")
     a = ap.parse_args()
     torch.set_num_threads(2); cv2.setNumThreads(2)
-    cands = [("layer2", 120, 160), ("layer3d", 120, 160), ("layer3", 128, 160), ("layer3d", 96, 128)]
+    cands = [("layer2", 120, 160), ("layer3d", 120, 160), ("layer3", 128, 160), ("layer3", 96, 128)]
     rows = []
     for c in cands:
         if a.only and c[0] + f"@{c[1]}x{c[2]}" not in a.only.split(","): continue
         r = bench(*c); print(json.dumps(r), flush=True); rows.append(r)
     if a.out:
-        with open(a.out, "w") as f: json.dump(rows, f, indent=1)
+        meta = {"command": "OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 training/bench_trunks.py --out " + a.out,
+                "machine": f"{os.cpu_count()} cores, 2 torch threads; batch 16 forward+backward+AdamW on random "
+                           "inputs; OpenCV dnn batch 1, median of 12", "candidates": rows}
+        with open(a.out, "w") as f: json.dump(meta, f, indent=1)
