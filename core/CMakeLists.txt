@@ -1,5 +1,7 @@
-# floc_core: the numeric engine. Depends on Eigen, OpenCV, abseil, spdlog and
-# yaml-cpp only; never on gRPC or protobuf (checked below).
+# floc_core: the numeric engine. Depends on Eigen, OpenCV (dnn for the learned
+# encoder), abseil, spdlog, yaml-cpp, nlohmann-json (model manifests) and
+# OpenSSL only; never on gRPC or protobuf (checked below).
+find_package(nlohmann_json 3 REQUIRED)
 add_library(floc_core
   floorplan.cc
   parallel.cc
@@ -10,6 +12,8 @@ add_library(floc_core
   filter.cc
   gravity.cc
   ray_encoder.cc
+  model_manifest.cc
+  mono_encoder.cc
   localizer.cc
   file_util.cc
   image_io.cc
@@ -17,7 +21,9 @@ add_library(floc_core
 target_include_directories(floc_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(floc_core
   PUBLIC Eigen3::Eigen opencv_core opencv_imgproc absl::status absl::statusor absl::strings
-  PRIVATE opencv_imgcodecs yaml-cpp spdlog::spdlog Threads::Threads OpenSSL::Crypto)
+         absl::synchronization
+  PRIVATE opencv_imgcodecs opencv_dnn yaml-cpp spdlog::spdlog Threads::Threads OpenSSL::Crypto
+          nlohmann_json::nlohmann_json)
 floc_target_options(floc_core)
 # Hot kernels: target_clones (see simd.h) adds AVX2/FMA and AVX-512 versions.
 # -fassociative-math (with its prerequisites) lets float sums and maxima be
@@ -25,6 +31,9 @@ floc_target_options(floc_core)
 # which the -inf log-likelihood of walls relies on.
 target_compile_options(floc_core PRIVATE -O3 -fno-math-errno -fassociative-math -fno-signed-zeros
                                          -fno-trapping-math)
+# The encoder's preprocessing reproduces the Python reference's float32
+# arithmetic operation by operation; no reassociation there.
+set_source_files_properties(mono_encoder.cc PROPERTIES COMPILE_OPTIONS -fno-associative-math)
 
 get_target_property(_floc_core_links floc_core LINK_LIBRARIES)
 foreach(_lib IN LISTS _floc_core_links)
@@ -52,5 +61,12 @@ floc_cc_test(NAME floc_core_test
     parallel_test.cc
     file_util_test.cc
     robustness_test.cc
-  DEPS floc_core floc_core_testing opencv_imgcodecs
+    mono_encoder_test.cc
+  DEPS floc_core floc_core_testing opencv_imgcodecs nlohmann_json::nlohmann_json
   LABELS core)
+# The shipped model, used by mono_encoder_test when FLOC_MODEL_DIR is unset
+# (the tests skip when neither directory exists).
+if(TARGET floc_core_test)
+  target_compile_definitions(floc_core_test PRIVATE
+    FLOC_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models/floc-mono-v1")
+endif()

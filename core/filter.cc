@@ -391,11 +391,17 @@ void HistogramFilter::ShiftHeadings(double shift_bins, double sigma_bins) {
   });
 }
 
-absl::Status HistogramFilter::Predict(const Pose2& m) {
+absl::Status HistogramFilter::ValidateMotion(const Pose2& m) {
   if (!m.IsFinite()) return absl::InvalidArgumentError("relative motion must be finite");
-  if (std::hypot(m.x, m.y) > 100.0) {
-    return absl::InvalidArgumentError("relative motion of more than 100 m in one step");
+  if (std::hypot(m.x, m.y) > kMaxStepM) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("relative motion of more than ", kMaxStepM, " m in one step"));
   }
+  return absl::OkStatus();
+}
+
+absl::Status HistogramFilter::Predict(const Pose2& m) {
+  if (absl::Status s = ValidateMotion(m); !s.ok()) return s;
   const MotionNoise& noise = options_.motion;
   const double dist = std::hypot(m.x, m.y);
   const double turn = std::abs(WrapAngle(m.yaw));

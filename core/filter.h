@@ -102,8 +102,13 @@ class HistogramFilter {
   // to uniform if no free cell lies within 3 sigma.
   void ResetToPose(const Pose2& map_pose, double sigma_m, double sigma_rad);
 
-  // Motion update with a body-frame relative motion. InvalidArgument if not finite.
+  // Motion update with a body-frame relative motion. InvalidArgument (and no
+  // change of state) when ValidateMotion rejects it.
   absl::Status Predict(const Pose2& relative_motion);
+  // The motions Predict accepts: finite, at most kMaxStepM of translation.
+  // Callers that keep state of their own (Localizer's window) check first.
+  static constexpr double kMaxStepM = 100.0;
+  static absl::Status ValidateMotion(const Pose2& relative_motion);
   // Measurement update: belief *= L, renormalise, uniform floor, lost-track
   // rule (which may reset the belief and re-apply 'likelihood').
   // InvalidArgument if the volume does not match the grid.

@@ -78,8 +78,11 @@ void Localizer::ResetToPose(const Pose2& world_pose, double sigma_m, double sigm
 
 absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& relative_motion,
                                                    const Rays& rays) {
-  if (relative_motion.has_value() && !relative_motion->IsFinite()) {
-    return absl::InvalidArgumentError("relative motion must be finite");
+  // Everything that can reject the frame is checked before any state changes
+  // (the refinement window, the belief): a rejected frame leaves the
+  // localizer exactly as it was.
+  if (relative_motion.has_value()) {
+    if (auto s = HistogramFilter::ValidateMotion(*relative_motion); !s.ok()) return s;
   }
   if (auto s = rays.Validate(); !s.ok()) return s;
   LocalizationResult result;

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "core/parallel.h"
@@ -120,6 +121,48 @@ TEST(LocalizerTest, OracleTrackingConvergesAndStaysWithin20cm) {
   ASSERT_GE(converged_at, 0) << "never converged";
   EXPECT_LT(converged_at, 30);
   EXPECT_LT(worst_after, 0.2);
+}
+
+// A frame the localizer rejects (here a 200 m step, beyond what Predict
+// accepts) must leave it exactly as it was: every later estimate is
+// bit-identical to a localizer that never saw the frame.
+TEST(LocalizerTest, RejectedFrameLeavesLaterEstimatesBitIdentical) {
+  Fixture fx(testing::MakeMultiRoom(0.02));
+  const auto bearings = EquiangularBearings(11, 10 * kDeg);
+  auto a = Localizer::Create(fx.floorplan, fx.table, {}, &fx.pool);
+  auto b = Localizer::Create(fx.floorplan, fx.table, {}, &fx.pool);
+  ASSERT_THAT(a, IsOk());
+  ASSERT_THAT(b, IsOk());
+  const std::vector<Pose2> tour = TourOfMultiRoom(0.15);
+  Rays bad_rays = ExactRays(*fx.floorplan, tour[0], bearings);
+  bad_rays.ranges[0] = -1.0;  // rejected by Rays::Validate
+  int compared = 0;
+  for (size_t i = 0; i < 60; ++i) {
+    std::optional<Pose2> odom;
+    if (i > 0) odom = RelativePose(tour[i - 1], tour[i]);
+    const Rays rays = ExactRays(*fx.floorplan, tour[i], bearings);
+    if (i == 20 || i == 35) {
+      EXPECT_THAT((*b)->Step(Pose2{200.0, 0.0, 0.1}, rays),
+                  StatusIs(absl::StatusCode::kInvalidArgument));
+      EXPECT_THAT((*b)->Step(Pose2{std::nan(""), 0.0, 0.0}, rays),
+                  StatusIs(absl::StatusCode::kInvalidArgument));
+      EXPECT_THAT((*b)->Step(odom, bad_rays), StatusIs(absl::StatusCode::kInvalidArgument));
+    }
+    auto ra = (*a)->Step(odom, rays);
+    auto rb = (*b)->Step(odom, rays);
+    ASSERT_THAT(ra, IsOk());
+    ASSERT_THAT(rb, IsOk());
+    const PoseEstimate& ea = ra->estimate;
+    const PoseEstimate& eb = rb->estimate;
+    ASSERT_EQ(ea.pose.x, eb.pose.x) << "frame " << i;
+    ASSERT_EQ(ea.pose.y, eb.pose.y) << "frame " << i;
+    ASSERT_EQ(ea.pose.yaw, eb.pose.yaw) << "frame " << i;
+    ASSERT_EQ(ea.status, eb.status) << "frame " << i;
+    ASSERT_EQ(ea.fit_residual_m, eb.fit_residual_m) << "frame " << i;
+    ASSERT_EQ(ea.covariance, eb.covariance) << "frame " << i;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 60);
 }
 
 class KidnapTest : public ::testing::TestWithParam<double> {};

@@ -2,16 +2,27 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/model_manifest.h"
+#include "core/mono_encoder.h"
 
 namespace floc::core {
 
 absl::StatusOr<std::unique_ptr<RayEncoderInterface>> LoadRayEncoder(const std::string& model_dir) {
-  // No trained weights ship yet (training/ is later work); say so plainly
-  // rather than returning a model that would produce meaningless rays.
-  return absl::FailedPreconditionError(absl::StrCat(
-      "no learned ray encoder is available (model dir '", model_dir,
-      "'): floc does not ship trained weights yet, so RGB observations cannot be localized; "
-      "send depth images or rays instead"));
+  if (model_dir.empty()) {
+    return absl::FailedPreconditionError(
+        "no learned ray encoder is configured (empty model directory), so RGB observations "
+        "cannot be localized; set a model directory or send depth images or rays instead");
+  }
+  absl::StatusOr<ModelManifest> manifest = ReadModelManifest(model_dir);
+  if (!manifest.ok()) return manifest.status();
+  // ReadModelManifest accepts only the kinds this build implements.
+  if (manifest->kind == "mono") {
+    absl::StatusOr<std::unique_ptr<MonoRayEncoder>> mono = MonoRayEncoder::Load(model_dir);
+    if (!mono.ok()) return mono.status();
+    return std::unique_ptr<RayEncoderInterface>(std::move(*mono));
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat(model_dir, "/manifest.json: kind \"", manifest->kind, "\" is not supported"));
 }
 
 }  // namespace floc::core

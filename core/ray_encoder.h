@@ -1,8 +1,8 @@
 // The learned observation model's seam: RGB frames -> rays.
 //
 // Implementations (the FLoc encoder with its mono / multi-view / fusion heads,
-// loaded from models/) plug in here; the server only sees this interface, so
-// adding a model touches no server code.
+// loaded from models/; today the mono head, mono_encoder.h) plug in here; the
+// server only sees this interface, so adding a model touches no server code.
 // Frames: see observation.h (bearings CCW from the optical axis, image left +)
 // and gravity.h (gravity in the camera frame, pointing down).
 // Thread-safety: implementations must be safe for concurrent EncodeFrame
@@ -14,6 +14,7 @@
 #include <memory>
 #include <opencv2/core/mat.hpp>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/geometry.h"
@@ -28,6 +29,9 @@ struct EncoderFrame {
   // Relative pose of this frame to the previous one (gravity-aligned, planar),
   // for multi-frame models that keep a window of past frames.
   Pose2 relative_motion;
+  // Upright-frame bearings to return rays at (radians, CCW from the optical
+  // axis, image left positive); empty = core::DefaultMatchingBearings(intrinsics).
+  std::vector<double> bearings;
 };
 
 class RayEncoderInterface {
@@ -39,8 +43,13 @@ class RayEncoderInterface {
   virtual std::string version() const = 0;
 };
 
-// Loads an encoder from a model directory. Until floc ships trained weights
-// this returns FailedPrecondition naming what is missing.
+// Loads the encoder a model directory holds (see model_manifest.h for the
+// layout), choosing the implementation from the manifest's "kind" ("mono":
+// MonoRayEncoder with default options). Errors: FailedPrecondition when
+// 'model_dir' is empty (no model configured: RGB cannot be localized);
+// NotFound when the directory, its manifest.json or its ONNX file is missing;
+// InvalidArgument for a malformed manifest or network; DataLoss when the ONNX
+// file does not match the manifest's hash. Messages name the file and field.
 absl::StatusOr<std::unique_ptr<RayEncoderInterface>> LoadRayEncoder(const std::string& model_dir);
 
 }  // namespace floc::core

@@ -181,8 +181,10 @@ int RunEvalCli(const EvalCliArgs& args, const std::string& program, const std::s
         floc::eval::RunExperiment(e.config, scenes, remote.get(), pool, !quiet);
     if (!r.ok()) {
       if (e.config.source == floc::eval::SourceKind::kEncoder &&
-          r.status().code() == absl::StatusCode::kFailedPrecondition) {
-        // No trained model yet: say so in the report rather than failing the suite.
+          (r.status().code() == absl::StatusCode::kFailedPrecondition ||
+           r.status().code() == absl::StatusCode::kNotFound)) {
+        // No model configured, or its directory is absent (no trained model
+        // yet): say so in the report rather than failing the suite.
         std::fprintf(stderr, "%s: skipping %s: %s\n", program.c_str(), e.config.name.c_str(),
                      r.status().ToString().c_str());
         notes.push_back(

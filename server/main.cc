@@ -2,6 +2,10 @@
 //   flocd --config deploy/config/flocd.textproto [--listen 127.0.0.1:0] [--data_dir DIR] ...
 // Flags override the config file; everything is validated before binding.
 // SIGTERM / SIGINT: health NOT_SERVING, then a graceful shutdown.
+// --model_dir: unset = the model shipped in the source tree
+// (FLOC_DEFAULT_MODEL_DIR) when it exists, else RGB sessions are refused with
+// a warning; "none" = no model; a given directory that fails to load stops
+// startup with the reason.
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -13,6 +17,10 @@
 #include "core/file_util.h"
 #include "server/options.h"
 #include "server/server.h"
+
+#ifndef FLOC_DEFAULT_MODEL_DIR
+#define FLOC_DEFAULT_MODEL_DIR ""
+#endif
 
 int main(int argc, char** argv) {
   // Block the shutdown signals in every thread (threads inherit the mask);
@@ -32,7 +40,9 @@ int main(int argc, char** argv) {
   app.add_option("--metrics", metrics, "Prometheus host:port ('off' disables)");
   app.add_option("--log_level", log_level, "trace|debug|info|warn|error");
   app.add_option("--port_file", port_file, "write the bound gRPC port here once serving");
-  app.add_option("--model_dir", model_dir, "learned ray encoder directory (enables RGB)");
+  app.add_option("--model_dir", model_dir,
+                 "learned ray encoder directory (enables RGB); default: the shipped model " +
+                     std::string(FLOC_DEFAULT_MODEL_DIR) + " when it exists; 'none' disables");
   app.add_option("--max_sessions", max_sessions, "session cap")->check(CLI::PositiveNumber);
   app.add_option("--workers", workers, "request worker threads")->check(CLI::PositiveNumber);
   CLI11_PARSE(app, argc, argv);
@@ -60,6 +70,19 @@ int main(int argc, char** argv) {
     return 2;
   }
   spdlog::set_level(spdlog::level::from_str(options.log_level()));
+  // model_dir: unset -> the shipped model when present; "none" -> no model;
+  // an explicit directory must load (FlocServer::Start fails otherwise).
+  if (options.model_dir().empty()) {
+    const std::string shipped =
+        floc::server::ResolveModelDir(options.model_dir(), FLOC_DEFAULT_MODEL_DIR);
+    if (shipped.empty()) {
+      spdlog::warn(
+          "event=no_model reason=\"model_dir unset and the shipped model {} is absent\" "
+          "rgb=refused",
+          FLOC_DEFAULT_MODEL_DIR);
+    }
+    options.set_model_dir(shipped.empty() ? floc::server::kNoModelDir : shipped);
+  }
 
   absl::StatusOr<std::unique_ptr<floc::server::FlocServer>> server =
       floc::server::FlocServer::Start(options);

@@ -5,6 +5,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 #include "absl/strings/match.h"
@@ -66,6 +67,16 @@ v1::ServerOptions DefaultServerOptions() {
   const core::RayTableOptions core_rt;
   ToProto(core_rt, rt);
   return o;
+}
+
+std::string ResolveModelDir(const std::string& configured, const std::string& shipped_default) {
+  if (configured == kNoModelDir) return "";
+  if (!configured.empty()) return configured;
+  std::error_code ec;
+  if (!shipped_default.empty() && std::filesystem::is_directory(shipped_default, ec)) {
+    return shipped_default;
+  }
+  return "";
 }
 
 absl::StatusOr<v1::ServerOptions> ParseServerOptions(const std::string& text, bool json) {

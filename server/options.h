@@ -27,6 +27,14 @@ absl::StatusOr<v1::ServerOptions> ParseServerOptions(const std::string& text, bo
 // Reads and parses a file; the format follows the extension (.json = JSON).
 absl::StatusOr<v1::ServerOptions> LoadServerOptionsFile(const std::string& path);
 
+// ServerOptions.model_dir value that disables the learned encoder.
+inline constexpr char kNoModelDir[] = "none";
+
+// The model directory flocd loads for 'configured' (ServerOptions.model_dir):
+// "" (none) for "none"; for "" (unset), 'shipped_default' when it names an
+// existing directory, else ""; any other value unchanged (it must load).
+std::string ResolveModelDir(const std::string& configured, const std::string& shipped_default);
+
 // InvalidArgument naming the field and the constraint it breaks.
 absl::Status ValidateServerOptions(const v1::ServerOptions& options);
 // Validates per-session overrides (unset fields are fine).

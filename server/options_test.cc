@@ -4,6 +4,8 @@
 #include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "core/file_util.h"
 
 namespace floc::server {
@@ -83,6 +85,16 @@ TEST(OptionsTest, FilterOverridesLayer) {
   EXPECT_EQ(lo->likelihood.truncation_m, 2);
   EXPECT_FALSE(lo->refine_with_observation);
   EXPECT_EQ(lo->filter.motion.sigma_xy_m, core::MotionNoise{}.sigma_xy_m);
+}
+
+TEST(OptionsTest, ModelDirResolution) {
+  const std::string existing = std::filesystem::temp_directory_path().string();
+  EXPECT_EQ(ResolveModelDir("", existing), existing);  // unset: the shipped model if present
+  EXPECT_EQ(ResolveModelDir("", "/nonexistent/floc-model"), "");
+  EXPECT_EQ(ResolveModelDir("", ""), "");
+  EXPECT_EQ(ResolveModelDir("none", existing), "");                // disabled
+  EXPECT_EQ(ResolveModelDir("/my/model", existing), "/my/model");  // explicit: must load
+  EXPECT_EQ(ResolveModelDir("/nonexistent/x", ""), "/nonexistent/x");
 }
 
 TEST(OptionsTest, MissingFileIsNotFound) {

@@ -33,7 +33,9 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   if (!registry.ok()) return registry.status();
   f.registry_ = std::move(*registry);
   f.metrics_->SetFloorplans(f.registry_->size());
-  if (!options.model_dir().empty()) {
+  // "" and "none" mean no model here; flocd's main resolves "" to the shipped
+  // model first (ResolveModelDir).
+  if (!options.model_dir().empty() && options.model_dir() != kNoModelDir) {
     absl::StatusOr<std::unique_ptr<core::RayEncoderInterface>> enc =
         core::LoadRayEncoder(options.model_dir());
     if (!enc.ok()) {
@@ -41,6 +43,10 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
                                                             enc.status().message()));
     }
     f.encoder_ = std::move(*enc);
+    spdlog::info("event=model_loaded model_dir={} version={}", options.model_dir(),
+                 f.encoder_->version());
+  } else {
+    spdlog::info("event=no_model rgb=refused");
   }
   SessionManager::Options so;
   so.max_sessions = options.sessions().max_sessions();

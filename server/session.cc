@@ -187,6 +187,7 @@ absl::StatusOr<core::Rays> Session::ObservationToRays(const FrameInput& frame,
       cv::cvtColor(*bgr, ef.rgb, cv::COLOR_BGR2RGB);
       ef.intrinsics = k;
       ef.gravity = g;
+      ef.bearings = bearings_;  // the same fan as depth frames
       *decode_ms = MsSince(t0);
       t0 = Clock::now();
       absl::StatusOr<core::Rays> rays = encoder_->EncodeFrame(ef);

@@ -254,6 +254,9 @@ TEST_F(LocalizationHandlersTest, SaturatedPoolGivesResourceExhausted) {
     release = true;
   }
   cv.notify_all();
+  // The task refers to this test's locals: wait for it to finish before they
+  // go out of scope (TearDown's shutdown would come too late).
+  pool_->Shutdown();
 }
 
 TEST_F(LocalizationHandlersTest, SessionRpcs) {

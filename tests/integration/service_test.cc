@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <thread>
 
@@ -15,6 +16,7 @@
 #include "absl/strings/strip.h"
 #include "client/dataset_frames.h"
 #include "core/file_util.h"
+#include "core/model_manifest.h"
 #include "tests/integration/test_env.h"
 
 namespace floc::testing {
@@ -85,6 +87,59 @@ class ServiceTest : public ::testing::Test {
   std::unique_ptr<server::FlocServer> server_;
   std::unique_ptr<FlocClient> client_;
 };
+
+// The model directory for RGB tests: $FLOC_MODEL_DIR, else the shipped model.
+std::string TestModelDir() {
+  if (const char* env = std::getenv("FLOC_MODEL_DIR"); env != nullptr && *env != '\0') return env;
+  return std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
+}
+
+TEST_F(ServiceTest, RgbSessionsRunTheLearnedEncoder) {
+  const std::string model = TestModelDir();
+  if (!fs::exists(fs::path(model) / "manifest.json")) {
+    GTEST_SKIP() << "no model at " << model << " (set FLOC_MODEL_DIR)";
+  }
+  absl::StatusOr<core::ModelManifest> manifest = core::ReadModelManifest(model);
+  ASSERT_TRUE(manifest.ok()) << manifest.status();
+  server_.reset();
+  v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
+  o.set_model_dir(model);
+  server_ = StartServer(o);
+  ASSERT_NE(server_, nullptr);
+  client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(*client_, scene_, "bldg").ok());
+  auto session =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_RGB));
+  ASSERT_TRUE(session.ok()) << session.status();
+  // The weights may be untrained: check the plumbing, not convergence.
+  StreamOutcome r =
+      StreamScene(*client_, session->session_id(), scene_, v1::OBSERVATION_KIND_RGB, 0, 4);
+  ASSERT_TRUE(r.status.ok()) << r.status;
+  ASSERT_EQ(r.estimates.size(), 4u);
+  EXPECT_EQ(r.estimates.back().model_version(), manifest->version);
+  EXPECT_GT(r.estimates.back().timings().rays_ms(), 0.0);
+}
+
+TEST_F(ServiceTest, ModelDirIsAStartupErrorUnlessItLoads) {
+  server_.reset();
+  v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
+  o.set_model_dir("/nonexistent/floc-model");
+  absl::StatusOr<std::unique_ptr<server::FlocServer>> s = server::FlocServer::Start(o);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(std::string(s.status().message()), ::testing::HasSubstr("/nonexistent/floc-model"));
+  // "none": no model, RGB sessions refused.
+  o.set_model_dir("none");
+  server_ = StartServer(o);
+  ASSERT_NE(server_, nullptr);
+  client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(*client_, scene_, "bldg").ok());
+  EXPECT_EQ(
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_RGB))
+          .status()
+          .code(),
+      absl::StatusCode::kFailedPrecondition);
+}
 
 TEST_F(ServiceTest, UploadSessionStreamConvergesWithDepth) {
   auto up = UploadScene(*client_, scene_, "bldg");
@@ -257,7 +312,7 @@ pid_t StartFlocdProcess(const std::string& data_dir, const std::string& port_fil
   if (pid == 0) {
     execl(FLOCD_BIN, FLOCD_BIN, "--listen", "127.0.0.1:0", "--data_dir", data_dir.c_str(),
           "--metrics", "off", "--port_file", port_file.c_str(), "--log_level", "warn",
-          static_cast<char*>(nullptr));
+          "--model_dir", "none", static_cast<char*>(nullptr));
     _exit(127);
   }
   port->clear();

@@ -1,0 +1,81 @@
+// The manifest of a learned ray-encoder model directory (what
+// training/export_mono.py writes and LoadRayEncoder reads):
+//
+//   <model_dir>/manifest.json   format "floc-ray-encoder-v1", name, kind,
+//                               version, onnx, onnx_sha256, input, output
+//   <model_dir>/<onnx>          the network (ONNX), checked against onnx_sha256
+//
+// Units and frames: input.height / input.width are the network's input size
+// in pixels (rows / columns of the gravity-aligned, resized image);
+// rgb_mean / rgb_std normalise RGB values scaled to [0, 1], in R, G, B order;
+// output.depths_m are the depth hypotheses in metres (camera z-depth of each
+// image column, upright camera frame, see gravity.h), strictly increasing.
+// Thread-safety: a plain value type; ReadModelManifest is reentrant.
+#ifndef FLOC_CORE_MODEL_MANIFEST_H_
+#define FLOC_CORE_MODEL_MANIFEST_H_
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+namespace floc::core {
+
+// The only manifest format this build reads (compared exactly).
+inline constexpr char kRayEncoderFormat[] = "floc-ray-encoder-v1";
+
+struct ModelManifest {
+  // Bounds enforced by Validate().
+  static constexpr int kMaxInputSide = 2048;  // input.height, input.width
+  static constexpr int kMaxColumns = 2048;    // output.columns
+  static constexpr int kMinDepths = 2;        // output.depths_m count
+  static constexpr int kMaxDepths = 1024;
+
+  std::string dir;          // the model directory it was read from (not in the file)
+  std::string format;       // == kRayEncoderFormat
+  std::string name;         // e.g. "floc-mono-v1"
+  std::string kind;         // "mono" (the only kind this build runs)
+  std::string version;      // identifies the weights, e.g. "floc-mono-v1-808cdf4f60b0"
+  std::string onnx;         // file name inside 'dir' (no directories)
+  std::string onnx_sha256;  // lower-case hex SHA-256 of that file (64 digits)
+  std::string trunk;        // informational; "" when absent
+
+  struct Input {
+    int height = 0, width = 0;          // pixels
+    std::array<double, 3> rgb_mean{};   // R, G, B of values in [0, 1]
+    std::array<double, 3> rgb_std{};    // each > 0
+    std::string resize;                 // "area" (cv::INTER_AREA), the only one supported
+    std::vector<std::string> channels;  // exactly r, g, b, x_n, y_n
+    bool mask = false;                  // the network takes a validity mask input; must be true
+  } input;
+
+  struct Output {
+    std::string name;              // the probability output's name, e.g. "prob"
+    int columns = 0;               // image columns predicted, left to right
+    std::vector<double> depths_m;  // depth hypotheses, metres, strictly increasing, > 0
+  } output;
+
+  // Full path of the ONNX file (dir / onnx).
+  std::string onnx_path() const;
+
+  // Checks every field; errors are InvalidArgument naming the field (as a
+  // JSON path, e.g. "input.rgb_std[1]").
+  absl::Status Validate() const;
+};
+
+// Reads and validates <model_dir>/manifest.json. It does NOT read the ONNX
+// file (see ReadVerifiedModelFile). Errors: NotFound when the directory or the
+// manifest is missing; InvalidArgument (message naming the file and the
+// field) when the manifest is not JSON, lacks a field, has one of the wrong
+// type or value, or has an unsupported format or kind.
+absl::StatusOr<ModelManifest> ReadModelManifest(const std::string& model_dir);
+
+// Reads the manifest's ONNX file (at most 1 GiB) and checks its SHA-256
+// against onnx_sha256. Returns its bytes. Errors: NotFound when missing,
+// DataLoss naming both hashes on a mismatch.
+absl::StatusOr<std::string> ReadVerifiedModelFile(const ModelManifest& manifest);
+
+}  // namespace floc::core
+
+#endif  // FLOC_CORE_MODEL_MANIFEST_H_

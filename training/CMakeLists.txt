@@ -1,0 +1,11 @@
+# training/ is Python (Debian's python3-torch); CMake only registers its tests
+# with ctest. They need floc-synth (data) and /usr/bin/python3 with torch,
+# torchvision, onnx and OpenCV (scripts/setup.sh installs them).
+find_program(FLOC_TRAIN_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT FLOC_TRAIN_PYTHON OR NOT TARGET floc-synth)
+  return()
+endif()
+add_test(NAME training_python_test
+  COMMAND ${CMAKE_COMMAND} -E env FLOC_SYNTH=$<TARGET_FILE:floc-synth> OMP_WAIT_POLICY=PASSIVE
+          ${FLOC_TRAIN_PYTHON} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/tests -v)
+set_tests_properties(training_python_test PROPERTIES LABELS "python;training" TIMEOUT 300)

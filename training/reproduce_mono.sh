@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Reproduces the shipped mono model from scratch: floc-synth data (cached by its
+# arguments), training (resumable: rerun after an interruption), export to
+# models/floc-mono-v1 with parity fixtures, and the run's results.
+# Usage: bash training/reproduce_mono.sh [CONFIG]   (default training/configs/mono.json)
+# Budget: ~10 min data + ~1.5-2.5 h training on 2 idle cores.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+CONFIG="${1:-training/configs/mono.json}"
+PY=/usr/bin/python3
+export OMP_WAIT_POLICY=PASSIVE
+NAME="$($PY -c 'import json,sys; print(json.load(open(sys.argv[1]))["name"])' "$CONFIG")"
+bash scripts/setup.sh
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j2 --target floc-synth
+$PY training/make_data.py --config "$CONFIG"
+$PY training/train_mono.py --config "$CONFIG"
+$PY training/export_mono.py --run-dir "out/train/$NAME" --out "models/$NAME"
+mkdir -p training/results
+cp "out/train/$NAME/result.json" "training/results/$NAME-result.json"
+cp "out/train/$NAME/metrics.jsonl" "training/results/$NAME-metrics.jsonl"
+$PY training/plot_curves.py --out docs/results/training-curves.png "out/train/$NAME"
+echo "reproduce_mono: models/$NAME ready"
