@@ -28,7 +28,7 @@ ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       libabsl20220623 libgrpc++1.51 libgrpc29 libprotobuf32 libc-ares2 libre2-9 libssl3 \
-      libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 \
+      libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 libopencv-dnn406 \
       libspdlog1.10 libfmt9 libyaml-cpp0.7 \
       libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libcivetweb1 \
  && rm -rf /var/lib/apt/lists/* \
@@ -37,6 +37,8 @@ RUN apt-get update \
  && chown floc:floc /var/lib/floc
 COPY --from=builder /out/bin/ /usr/local/bin/
 COPY deploy/config/flocd.textproto /etc/floc/flocd.textproto
+# The learned RGB encoder (models/floc-mono-v1: ONNX + manifest + fixtures).
+COPY models/floc-mono-v1 /usr/share/floc/models/floc-mono-v1
 USER floc
 WORKDIR /var/lib/floc
 VOLUME ["/var/lib/floc"]
@@ -45,4 +47,5 @@ EXPOSE 50051 9464
 HEALTHCHECK --interval=10s --timeout=5s --start-period=20s --retries=3 \
   CMD ["/usr/local/bin/floc", "--server", "127.0.0.1:50051", "--timeout", "3", "health"]
 ENTRYPOINT ["/usr/local/bin/flocd", "--config", "/etc/floc/flocd.textproto"]
-CMD ["--listen", "0.0.0.0:50051", "--metrics", "0.0.0.0:9464", "--data_dir", "/var/lib/floc"]
+CMD ["--listen", "0.0.0.0:50051", "--metrics", "0.0.0.0:9464", "--data_dir", "/var/lib/floc", \
+     "--model_dir", "/usr/share/floc/models/floc-mono-v1"]

@@ -118,15 +118,6 @@ absl::StatusOr<Rays> RaysFromColumnDepths(const std::vector<double>& depths,
   return rays;
 }
 
-std::vector<double> ColumnDepthsFromRanges(const std::vector<double>& ranges,
-                                           const std::vector<double>& bearings) {
-  std::vector<double> d(ranges.size());
-  for (size_t i = 0; i < ranges.size() && i < bearings.size(); ++i) {
-    d[i] = ranges[i] * std::cos(bearings[i]);
-  }
-  return d;
-}
-
 std::vector<double> DefaultMatchingBearings(const PinholeIntrinsics& k, double spacing_rad) {
   // Usable half-angle: the narrower side of the image less a degree, so that
   // the outermost ray still falls between column centres of a 40-column

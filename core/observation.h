@@ -60,11 +60,6 @@ absl::StatusOr<Rays> RaysFromColumnDepths(const std::vector<double>& column_dept
                                           const PinholeIntrinsics& intrinsics,
                                           const std::vector<double>& bearings);
 
-// Inverse: the camera z-depths of 'n' columns from rays given at the columns'
-// own bearings (range * cos(bearing)).
-std::vector<double> ColumnDepthsFromRanges(const std::vector<double>& ranges,
-                                           const std::vector<double>& bearings);
-
 // The fan of rays floc matches by default for a camera: as many rays
 // 'spacing_rad' apart as fit in the horizontal FoV less a margin of one
 // degree on each side, at least 3 (for narrow cameras the spacing

@@ -85,7 +85,6 @@ class InProcessBackend final : public LocalizationBackendInterface {
   // Milliseconds spent building (or loading) ray tables so far.
   double table_build_ms() const;
 
-  const core::LocalizerOptions& localizer_options() const { return localizer_; }
   core::ThreadPool* pool() const { return pool_; }
 
  private:

@@ -21,6 +21,7 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
                                               "description",
                                               "source",
                                               "encoder_dir",
+                                              "uncertainty_weights",
                                               "headings",
                                               "cell_size_m",
                                               "max_range_m",
@@ -55,6 +56,9 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
     c->source = *k;
   }
   if (j.contains("encoder_dir")) c->encoder_dir = j["encoder_dir"].get<std::string>();
+  if (j.contains("uncertainty_weights")) {
+    c->encoder_uncertainty_weights = j["uncertainty_weights"].get<bool>();
+  }
   if (j.contains("headings")) c->table.num_headings = j["headings"].get<int>();
   if (j.contains("cell_size_m")) c->table.cell_size_m = j["cell_size_m"].get<double>();
   if (j.contains("max_range_m")) {

@@ -16,8 +16,70 @@ P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
 M = lambda x: "%.3f m" % x  # noqa: E731
 
 
+def learned_section(w, E, sf, sq, a):
+    """The learned mono model next to oracle and depth-image rays on the same frames."""
+    if "mono" not in E or not E["mono"].get("single_frame"):
+        w("## Learned mono model\n\nNot in this run (no model directory, or the experiment was skipped).\n")
+        return
+    w("## Learned mono model (RGB frames -> rays)\n")
+    w("`models/floc-mono-v1` (docs/training.md, its MODEL_CARD.md) on the suite's RGB frames, the\n"
+      "same frames and floorplans as the oracle and depth-image rows; 11 rays 10 deg apart.\n")
+    w("| rays | cost | frames | SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | median error |\n"
+      "|---|---|---|---|---|---|---|---|")
+    rows = [("oracle", "oracle (floorplan ray casts)", "L1"), ("depth", "rendered depth image", "asymmetric"),
+            ("mono", "learned mono (RGB)", "asymmetric (default)"),
+            ("mono-weighted", "learned mono, uncertainty weights", "asymmetric (default)"),
+            ("mono-l1", "learned mono (RGB)", "L1 (F3Loc's)"),
+            ("oracle-cluttered", "oracle, cluttered buildings", "L1"),
+            ("mono-cluttered", "learned mono, cluttered buildings", "asymmetric (default)")]
+    for n, label, cost in rows:
+        if n not in E or not E[n].get("single_frame"):
+            continue
+        r = sf(n)
+        w("| %s | %s | %d | %s | %s | %s | %s | %s |" % (label, cost, r["frames"], P(r["sr_0_1m"]),
+                                                         P(r["sr_0_5m"]), P(r["sr_1m"]),
+                                                         P(r["sr_1m_30deg"]), M(r["median_position_m"])))
+    ratio = sf("mono")["sr_1m"] / max(1e-9, sf("oracle")["sr_1m"])
+    w("\nSingle-frame SR@1m of the learned rays is %.2f x the oracle's on the same frames (goal: at\n"
+      "least 0.75 x; the FLoc paper's Ours_s reaches 43.1 %% on real Gibson(g)).\n" % ratio)
+    w("| rays | segments | SR@1m | SR@0.5m | SR@0.2m | RMSE(Succ) | RMSE(All) | false tracking |\n"
+      "|---|---|---|---|---|---|---|---|")
+    for n, label in (("oracle", "oracle"), ("depth", "rendered depth image"), ("mono", "learned mono (RGB)"),
+                     ("mono-weighted", "learned mono, uncertainty weights"),
+                     ("mono-cluttered", "learned mono, cluttered buildings")):
+        if n not in E or not E[n].get("sequences"):
+            continue
+        q = sq(n)
+        w("| %s | %d | %s | %s | %s | %s | %s | %s |" % (
+            label, q["segments"], P(q["success"]["1.0m"]), P(q["success"]["0.5m"]),
+            P(q["success"]["0.2m"]), M(q["rmse_succ_m"]), M(q["rmse_all_m"]),
+            P(E[n]["sequences"]["false_tracking_rate"])))
+    w("\n100-frame segments from a uniform prior (goal: SR@1m >= 95 %%, RMSE(All) <= 0.35 m; the\n"
+      "paper's Ours_s on Gibson(t): 97.3 %% / 0.35 m).\n")
+    if a.ray_errors and os.path.exists(a.ray_errors):
+        re = json.load(open(a.ray_errors))
+        w("### Column-depth errors\n")
+        w("From `%s` (`training/ray_errors.py`): the network's 40 column depths against the\n"
+          "floorplan-only labels (depth40, clipped to 0.1-15 m).\n" % a.ray_errors)
+        w("| frames | group | columns | median abs error | p90 abs error | median relative | labels > 15 m |\n"
+          "|---|---|---|---|---|---|---|")
+        for g, v in sorted(re.get("suite", {}).items()):
+            w("| benchmark suite (Gibson camera) | %s | %d | %s | %s | %s | %s |" % (
+                g, v["columns"], M(v["median_abs_m"]), M(v["p90_abs_m"]), P(v["median_rel"]),
+                P(v["label_beyond_15m"])))
+        val = re.get("validation", {})
+        for key, label in (("by_hfov_deg", "HFoV %s deg"), ("by_clutter", "clutter %s items / 8 m^2")):
+            for g, v in val.get(key, {}).items():
+                w("| validation buildings (seeds 500000+) | %s | %d | %s | %s | %s | %s |" % (
+                    label % g, v["columns"], M(v["median_abs_m"]), M(v["p90_abs_m"]),
+                    P(v["median_rel"]), P(v["label_beyond_15m"])))
+        w("")
+
+
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--ray-errors", default="training/results/floc-mono-v1-ray-errors.json",
+                    help="training/ray_errors.py output for the learned model's section")
     ap.add_argument("--out-dir", default="out/eval")
     ap.add_argument("--doc", default="docs/results.md")
     ap.add_argument("--gen-s", type=float, default=0)
@@ -146,8 +208,8 @@ def main():
       "off, because wrong rays can fit a wrong pose: under such systematic errors the status is\n"
       "still over-confident.\n" % scan_false)
     w("\nOne segment is %.0f points of sequence success here: read differences of one segment as noise.\n"
-      "The encoder experiment (learned observation model) is skipped until trained weights ship;\n"
-      "`core::LoadRayEncoder` plugs it in without harness changes.\n" % (100.0 / segs))
+      % (100.0 / segs))
+    learned_section(w, E, sf, sq, a)
 
     plot_dir = os.path.join(os.path.dirname(a.doc), "results")
     os.makedirs(plot_dir, exist_ok=True)

@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/mono_encoder.h"
 #include "core/ray_encoder.h"
 
 namespace floc::eval {
@@ -311,8 +312,20 @@ absl::StatusOr<std::unique_ptr<RaySourceInterface>> MakeSource(const ExperimentC
       return std::unique_ptr<RaySourceInterface>(std::move(*s));
     }
     case SourceKind::kEncoder: {
-      absl::StatusOr<std::unique_ptr<core::RayEncoderInterface>> enc =
-          core::LoadRayEncoder(config.encoder_dir);
+      absl::StatusOr<std::unique_ptr<core::RayEncoderInterface>> enc;
+      if (config.encoder_uncertainty_weights) {
+        core::MonoEncoderOptions mo;
+        mo.weight_by_uncertainty = true;
+        absl::StatusOr<std::unique_ptr<core::MonoRayEncoder>> mono =
+            core::MonoRayEncoder::Load(config.encoder_dir, mo);
+        if (mono.ok()) {
+          enc = std::unique_ptr<core::RayEncoderInterface>(std::move(*mono));
+        } else {
+          enc = mono.status();
+        }
+      } else {
+        enc = core::LoadRayEncoder(config.encoder_dir);
+      }
       if (!enc.ok()) return enc.status();
       return std::unique_ptr<RaySourceInterface>(new EncoderRaySource(
           "encoder", std::shared_ptr<core::RayEncoderInterface>(std::move(*enc))));

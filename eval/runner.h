@@ -139,6 +139,9 @@ struct ExperimentConfig {
   DepthScanOptions depth_scan;
   BearingOptions column_bearings;
   std::string encoder_dir;  // SourceKind::kEncoder: model directory
+  // SourceKind::kEncoder, mono models: per-ray weights from the predicted
+  // depth spread (core::MonoEncoderOptions::weight_by_uncertainty).
+  bool encoder_uncertainty_weights = false;
   core::RayTableOptions table;
   core::LocalizerOptions localizer;  // its likelihood options drive single-frame too
   bool run_single_frame = true;

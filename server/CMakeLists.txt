@@ -30,7 +30,8 @@ target_include_directories(floc_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(floc_server_lib
   PUBLIC floc_core floc_proto gRPC::grpc++ prometheus-cpp::core prometheus-cpp::pull
          absl::synchronization absl::flat_hash_map absl::time absl::strings spdlog::spdlog
-  PRIVATE gRPC::grpc++_reflection nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc)
+  PRIVATE gRPC::grpc++_reflection nlohmann_json::nlohmann_json opencv_imgcodecs opencv_imgproc
+          OpenSSL::Crypto)
 floc_target_options(floc_server_lib)
 
 add_executable(flocd main.cc)
@@ -46,6 +47,7 @@ floc_cc_test(NAME floc_server_test
     options_test.cc
     conversions_test.cc
     worker_pool_test.cc
+    session_id_test.cc
     handlers/localization_handlers_test.cc
     handlers/floorplan_admin_handlers_test.cc
   DEPS floc_server_lib opencv_imgcodecs opencv_imgproc

@@ -37,7 +37,6 @@ class FlocServer {
   FlocServer& operator=(const FlocServer&) = delete;
 
   int port() const { return port_; }                     // bound gRPC port
-  int metrics_port() const { return metrics_->port(); }  // 0 when disabled
   std::string address() const;                           // host:port actually bound
 
   void Shutdown(absl::Duration grace);  // idempotent

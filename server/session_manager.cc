@@ -1,11 +1,13 @@
 #include "server/session_manager.h"
 
+#include <openssl/rand.h>
 #include <spdlog/spdlog.h>
 
-#include <random>
+#include <cstdlib>
 #include <utility>
 #include <vector>
 
+#include "absl/strings/escaping.h"
 #include "absl/strings/str_cat.h"
 
 namespace floc::server {
@@ -40,11 +42,25 @@ void SessionManager::SweepLoop() {
   }
 }
 
+std::string RandomSessionId() {
+  // The id is the only thing that protects a session, so it must not be
+  // predictable from earlier ids: never a PRNG whose state can be
+  // reconstructed from its output (std::mt19937_64 was, from ~150 ids).
+  unsigned char bytes[16];
+  if (RAND_bytes(bytes, sizeof(bytes)) != 1) {
+    // Only fails when the OS entropy source does; never fall back to
+    // anything weaker.
+    spdlog::critical("event=csprng_failure what=RAND_bytes");
+    std::abort();
+  }
+  return absl::StrCat("s-", absl::BytesToHexString(absl::string_view(
+                                reinterpret_cast<const char*>(bytes), sizeof(bytes))));
+}
+
 std::string SessionManager::NewSessionId() {
-  static std::mt19937_64 rng{std::random_device{}()};  // guarded by mu_
   std::string id;
   do {
-    id = absl::StrCat("s-", absl::Hex(rng(), absl::kZeroPad16), absl::Hex(rng(), absl::kZeroPad16));
+    id = RandomSessionId();
   } while (sessions_.contains(id));
   return id;
 }

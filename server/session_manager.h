@@ -22,6 +22,11 @@
 
 namespace floc::server {
 
+// A fresh session id: "s-" + 32 hex digits, 128 bits from OpenSSL's CSPRNG
+// (RAND_bytes, seeded by the OS). Not predictable from earlier ids. Aborts
+// the process if the CSPRNG fails (it never degrades to a weaker source).
+std::string RandomSessionId();
+
 class SessionManagerInterface {
  public:
   virtual ~SessionManagerInterface() = default;

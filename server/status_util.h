@@ -11,7 +11,6 @@
 namespace floc::server {
 
 grpc::Status ToGrpcStatus(const absl::Status& status);
-absl::Status FromGrpcStatus(const grpc::Status& status);
 // Name of a gRPC code, e.g. "INVALID_ARGUMENT" (for logs and metric labels).
 const char* GrpcCodeName(grpc::StatusCode code);
 

@@ -12,6 +12,7 @@
 // random walk of --track frames with noisy odometry, reporting the error after
 // convergence. Poses are in the floorplan's world frame: metres, radians, x
 // right, y up, yaw CCW from +x.
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -40,60 +41,6 @@ struct Args {
   unsigned seed = 1;
 };
 
-[[noreturn]] void Usage(const std::string& error) {
-  std::fprintf(stderr,
-               "error: %s\nusage: floc-engine --map FILE [--f3loc] [--cache DIR] [--cell M] "
-               "[--headings N] [--range M] [--fov DEG] [--poses N] [--track N] [--seed S]\n",
-               error.c_str());
-  std::exit(2);
-}
-
-double ParseDouble(const std::string& flag, const char* v, double lo, double hi) {
-  char* end = nullptr;
-  const double d = std::strtod(v, &end);
-  if (end == v || *end != '\0' || !(d >= lo && d <= hi)) {
-    Usage(flag + " needs a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-  }
-  return d;
-}
-
-Args Parse(int argc, char** argv) {
-  Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string f = argv[i];
-    auto value = [&]() -> const char* {
-      if (i + 1 >= argc) Usage(f + " needs a value");
-      return argv[++i];
-    };
-    if (f == "--map")
-      a.map = value();
-    else if (f == "--f3loc")
-      a.f3loc = true;
-    else if (f == "--cache")
-      a.cache = value();
-    else if (f == "--cell")
-      a.cell = ParseDouble(f, value(), 0.01, 2.0);
-    else if (f == "--headings")
-      a.headings = static_cast<int>(ParseDouble(f, value(), 4, 720));
-    else if (f == "--range")
-      a.range = ParseDouble(f, value(), 0.5, 65);
-    else if (f == "--fov")
-      a.fov_deg = ParseDouble(f, value(), 50, 120);
-    else if (f == "--poses")
-      a.poses = static_cast<int>(ParseDouble(f, value(), 0, 100000));
-    else if (f == "--track")
-      a.track = static_cast<int>(ParseDouble(f, value(), 0, 1000000));
-    else if (f == "--seed")
-      a.seed = static_cast<unsigned>(ParseDouble(f, value(), 0, 4e9));
-    else if (f == "--help" || f == "-h")
-      Usage("help requested");
-    else
-      Usage("unknown argument '" + f + "'");
-  }
-  if (a.map.empty()) Usage("--map is required");
-  return a;
-}
-
 double Ms(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -102,7 +49,23 @@ double Ms(std::chrono::steady_clock::time_point t0) {
 
 int main(int argc, char** argv) {
   namespace core = floc::core;
-  const Args args = Parse(argc, argv);
+  Args args;
+  CLI::App app{"floc-engine: the engine on one floorplan, without the service"};
+  app.add_option("--map", args.map, "ROS map_server YAML, or F3Loc map.png with --f3loc")
+      ->required();
+  app.add_flag("--f3loc", args.f3loc, "--map is an F3Loc map.png (0.01 m/px)");
+  app.add_option("--cache", args.cache, "ray-table cache directory");
+  app.add_option("--cell", args.cell, "cell size, metres")->check(CLI::Range(0.01, 2.0));
+  app.add_option("--headings", args.headings, "heading bins")->check(CLI::Range(4, 720));
+  app.add_option("--range", args.range, "ray-table range, metres")->check(CLI::Range(0.5, 65.0));
+  app.add_option("--fov", args.fov_deg, "camera horizontal FoV, degrees")
+      ->check(CLI::Range(50.0, 120.0));
+  app.add_option("--poses", args.poses, "single-frame trials")->check(CLI::Range(0, 100000));
+  app.add_option("--track", args.track, "frames of tracking")->check(CLI::Range(0, 1000000));
+  app.add_option("--seed", args.seed, "random seed");
+  // CLI11 rejects '--headings 4.7' for an int option instead of truncating,
+  // and --help prints the options and exits 0.
+  CLI11_PARSE(app, argc, argv);
   auto loaded = args.f3loc ? core::LoadF3LocMap(args.map) : core::LoadRosMap(args.map);
   if (!loaded.ok()) {
     std::fprintf(stderr, "error: cannot load floorplan: %s\n", loaded.status().ToString().c_str());

@@ -1,12 +1,18 @@
 // Service benchmark: frames per second and per-frame latency (p50 / p99) for
-// 1, 4 and 8 concurrent depth sessions on a synthetic building, through the
-// real server (FlocServer on 127.0.0.1, gRPC over loopback TCP, PNG depth
-// frames decoded on the server), next to the same frames run through core
-// directly in one process (depth already decoded: RaysFromDepthImage +
-// Localizer::Step). The difference is the gRPC, decoding and session
+// 1, 4 and 8 concurrent sessions on a synthetic building, through the real
+// server (FlocServer on 127.0.0.1, gRPC over loopback TCP, PNG frames decoded
+// on the server), next to the same frames run through core directly in one
+// process (image already decoded: RaysFromDepthImage or the learned encoder,
+// then Localizer::Step). The difference is the gRPC, decoding and session
 // overhead.
 //
-//   floc_service_bench [--sessions 1,4,8] [--frames 60] [--size 30] [--out results.md]
+// --kind depth (default): depth PNG frames. --kind rgb: RGB PNG frames through
+// the learned mono encoder (--model_dir, default the shipped model); the table
+// then also gives the encoder's own time per frame inside flocd (the
+// Estimate's rays_ms) at p50 / p99.
+//
+//   floc_service_bench [--kind depth|rgb] [--sessions 1,4,8] [--frames 60] [--size 30]
+//                      [--width 320 --height 240] [--model_dir DIR] [--out results.md]
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -14,6 +20,7 @@
 #include <chrono>
 #include <cstdio>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -26,6 +33,7 @@
 #include "core/file_util.h"
 #include "core/gravity.h"
 #include "core/localizer.h"
+#include "core/mono_encoder.h"
 #include "core/ray_caster.h"
 #include "server/conversions.h"
 #include "server/options.h"
@@ -39,7 +47,14 @@ using namespace floc;
 struct Result {
   double fps = 0, p50_ms = 0, p99_ms = 0;
   int frames = 0;
+  double encoder_p50_ms = 0, encoder_p99_ms = 0;  // server-side rays_ms (service runs)
 };
+
+double Percentile(std::vector<double> v, int pct) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, v.size() * pct / 100)];
+}
 
 Result Summarise(std::vector<double> latencies_ms, double wall_s) {
   Result r;
@@ -54,6 +69,7 @@ Result Summarise(std::vector<double> latencies_ms, double wall_s) {
 
 struct CoreFrame {
   cv::Mat depth;
+  cv::Mat rgb;  // RGB order (rgb mode)
   Eigen::Vector3d gravity;
   std::optional<core::Pose2> motion;
 };
@@ -61,7 +77,7 @@ struct CoreFrame {
 Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorplan> fp,
                std::shared_ptr<const core::RayTable> table,
                std::shared_ptr<const core::RayCaster> caster, const std::vector<CoreFrame>& frames,
-               int sessions) {
+               int sessions, core::MonoRayEncoder* encoder) {
   const std::vector<double> bearings = core::DefaultMatchingBearings(scene.intrinsics);
   std::vector<std::vector<double>> lat(sessions);
   const auto t0 = Clock::now();
@@ -72,7 +88,17 @@ Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorpl
       if (!loc.ok()) return;
       for (const CoreFrame& f : frames) {
         const auto a = Clock::now();
-        auto rays = core::RaysFromDepthImage(f.depth, scene.intrinsics, f.gravity, bearings);
+        absl::StatusOr<core::Rays> rays;
+        if (encoder != nullptr) {
+          core::EncoderFrame ef;
+          ef.rgb = f.rgb;
+          ef.intrinsics = scene.intrinsics;
+          ef.gravity = f.gravity;
+          ef.bearings = bearings;
+          rays = encoder->EncodeFrame(ef);
+        } else {
+          rays = core::RaysFromDepthImage(f.depth, scene.intrinsics, f.gravity, bearings);
+        }
         if (!rays.ok()) continue;
         auto r = (*loc)->Step(f.motion, *rays);
         (void)r;
@@ -91,18 +117,18 @@ Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorpl
 // waiting for each estimate sees it), 2 = the next frame is sent before the
 // previous estimate arrives (the server's read-ahead keeps its worker busy).
 Result RunService(client::FlocClient& client, const sim::F3LocScene& scene,
-                  const std::vector<v1::Frame>& frames, int sessions, int window) {
+                  const std::vector<v1::Frame>& frames, int sessions, int window,
+                  v1::ObservationKind kind) {
   std::vector<std::string> ids;
   for (int s = 0; s < sessions; ++s) {
-    auto info = client.CreateSession(
-        testing::SessionRequest("bench", scene.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+    auto info = client.CreateSession(testing::SessionRequest("bench", scene.intrinsics, kind));
     if (!info.ok()) {
       std::fprintf(stderr, "CreateSession: %s\n", info.status().ToString().c_str());
       return {};
     }
     ids.push_back(info->session_id());
   }
-  std::vector<std::vector<double>> lat(sessions);
+  std::vector<std::vector<double>> lat(sessions), enc(sessions);
   const auto t0 = Clock::now();
   std::vector<std::thread> threads;
   for (int s = 0; s < sessions; ++s) {
@@ -123,6 +149,7 @@ Result RunService(client::FlocClient& client, const sim::F3LocScene& scene,
           return;
         }
         lat[s].push_back(std::chrono::duration<double, std::milli>(Clock::now() - sent[i]).count());
+        enc[s].push_back(e->timings().rays_ms());
       }
       (void)(*stream)->Finish();
     });
@@ -130,18 +157,27 @@ Result RunService(client::FlocClient& client, const sim::F3LocScene& scene,
   for (auto& t : threads) t.join();
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   for (const auto& id : ids) (void)client.CloseSession(id);
-  std::vector<double> all;
+  std::vector<double> all, all_enc;
   for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
-  return Summarise(all, wall);
+  for (auto& l : enc) all_enc.insert(all_enc.end(), l.begin(), l.end());
+  Result r = Summarise(all, wall);
+  r.encoder_p50_ms = Percentile(all_enc, 50);
+  r.encoder_p99_ms = Percentile(all_enc, 99);
+  return r;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"floc service benchmark: gRPC server vs in-process core"};
-  std::string sessions_arg = "1,4,8", out;
-  int frames = 60, workers = 8;
+  std::string sessions_arg = "1,4,8", out, kind_arg = "depth",
+              model_dir = std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
+  int frames = 60, workers = 8, width = 160, height = 120;
   double size = 30;
+  app.add_option("--kind", kind_arg, "depth | rgb (rgb: the learned encoder)");
+  app.add_option("--model_dir", model_dir, "model for --kind rgb");
+  app.add_option("--width", width, "image width, pixels")->check(CLI::Range(32, 1920));
+  app.add_option("--height", height, "image height, pixels")->check(CLI::Range(32, 1920));
   app.add_option("--sessions", sessions_arg, "comma list of concurrent session counts");
   app.add_option("--frames", frames, "frames per session");
   app.add_option("--size", size, "building size, metres");
@@ -149,12 +185,29 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "also write a Markdown table here");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
+  if (kind_arg != "depth" && kind_arg != "rgb") {
+    std::fprintf(stderr, "--kind must be depth or rgb\n");
+    return 2;
+  }
+  const bool rgb = kind_arg == "rgb";
+  const v1::ObservationKind kind = rgb ? v1::OBSERVATION_KIND_RGB : v1::OBSERVATION_KIND_DEPTH;
+  std::unique_ptr<core::MonoRayEncoder> encoder;
+  if (rgb) {
+    auto enc = core::MonoRayEncoder::Load(model_dir);
+    if (!enc.ok()) {
+      std::fprintf(stderr, "model: %s\n", enc.status().ToString().c_str());
+      return 1;
+    }
+    encoder = std::move(*enc);
+  }
 
   testing::DatasetSpec spec;
   spec.frames = frames;
   spec.min_size_m = spec.max_size_m = size;
   spec.style = "office";
   spec.seed = 3;
+  spec.width = width;
+  spec.height = height;
   const std::string root = testing::TestDataset(spec);
   auto scene = testing::LoadFirstScene(root);
   if (root.empty() || !scene.ok()) {
@@ -174,10 +227,17 @@ int main(int argc, char** argv) {
   std::vector<v1::Frame> wire_frames;
   Eigen::Vector3d prev_g(0, 1, 0);
   for (size_t i = 0; i < scene->frames.size(); ++i) {
-    auto wf = client::BuildFrame(*scene, i, {});
+    client::FrameBuildOptions build;
+    build.kind = kind;
+    auto wf = client::BuildFrame(*scene, i, build);
     if (!wf.ok()) return 1;
     CoreFrame cf;
-    cf.depth = cv::imread(scene->frames[i].depth_path, cv::IMREAD_ANYDEPTH);
+    if (rgb) {
+      cv::cvtColor(cv::imread(scene->frames[i].rgb_path, cv::IMREAD_COLOR), cf.rgb,
+                   cv::COLOR_BGR2RGB);
+    } else {
+      cf.depth = cv::imread(scene->frames[i].depth_path, cv::IMREAD_ANYDEPTH);
+    }
     cf.gravity = Eigen::Vector3d(wf->gravity().x(), wf->gravity().y(), wf->gravity().z());
     if (i > 0 && wf->has_relative_pose()) {
       auto t = server::Pose3FromProto(wf->relative_pose());
@@ -191,6 +251,7 @@ int main(int argc, char** argv) {
   testing::TempDir dir;
   v1::ServerOptions options = testing::TestServerOptions(dir.path());
   options.mutable_workers()->set_num_workers(workers);
+  if (rgb) options.set_model_dir(model_dir);
   auto server = testing::StartServer(options);
   if (server == nullptr) return 1;
   client::FlocClient client(server->address(), std::chrono::seconds(60));
@@ -203,26 +264,32 @@ int main(int argc, char** argv) {
   std::string table_md = absl::StrCat(
       "Building ", up->floorplan().width_m(), " x ", up->floorplan().height_m(), " m, ",
       up->floorplan().precompute().free_cells(), " free cells x ",
-      up->floorplan().precompute().ray_table().num_headings(), " headings; ", frames,
-      " depth frames ", scene->intrinsics.width, "x", scene->intrinsics.height, " per session; ",
+      up->floorplan().precompute().ray_table().num_headings(), " headings; ", frames, " ", kind_arg,
+      " frames ", scene->intrinsics.width, "x", scene->intrinsics.height, " per session",
+      rgb ? absl::StrCat(" (model ", encoder->version(), ")") : "", "; ",
       std::thread::hardware_concurrency(), " hardware threads; server workers ", workers,
       ".\n\n| sessions | core fps | core p50 ms | core p99 ms | service fps (lock-step) | service "
       "p50 ms | "
-      "service p99 ms | service fps (2 in flight) | fps overhead (2 in flight) |\n"
-      "|---|---|---|---|---|---|---|---|---|\n");
+      "service p99 ms | service fps (2 in flight) | fps overhead (2 in flight) |",
+      rgb ? " encoder in flocd p50 ms | encoder p99 ms |" : "",
+      "\n|---|---|---|---|---|---|---|---|---|", rgb ? "---|---|" : "", "\n");
   std::printf("%s", table_md.c_str());
   for (absl::string_view s : absl::StrSplit(sessions_arg, ',')) {
     int n = 0;
     if (!absl::SimpleAtoi(s, &n) || n < 1) continue;
     // Warm-up pass (page cache, allocator) not counted.
-    (void)RunCore(*scene, floorplan, shared_table, shared_caster, core_frames, 1);
-    const Result c = RunCore(*scene, floorplan, shared_table, shared_caster, core_frames, n);
-    const Result v = RunService(client, *scene, wire_frames, n, /*window=*/1);
-    const Result p = RunService(client, *scene, wire_frames, n, /*window=*/2);
+    (void)RunCore(*scene, floorplan, shared_table, shared_caster, core_frames, 1, encoder.get());
+    const Result c =
+        RunCore(*scene, floorplan, shared_table, shared_caster, core_frames, n, encoder.get());
+    const Result v = RunService(client, *scene, wire_frames, n, /*window=*/1, kind);
+    const Result p = RunService(client, *scene, wire_frames, n, /*window=*/2, kind);
     const double overhead = c.fps > 0 ? 100.0 * (1.0 - p.fps / c.fps) : 0;
-    const std::string row =
-        absl::StrFormat("| %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f%% |\n", n,
+    std::string row =
+        absl::StrFormat("| %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f%% |", n,
                         c.fps, c.p50_ms, c.p99_ms, v.fps, v.p50_ms, v.p99_ms, p.fps, overhead);
+    if (rgb)
+      absl::StrAppend(&row, absl::StrFormat(" %.1f | %.1f |", v.encoder_p50_ms, v.encoder_p99_ms));
+    row += "\n";
     std::printf("%s", row.c_str());
     std::fflush(stdout);
     table_md += row;

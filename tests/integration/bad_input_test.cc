@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <limits>
 
 #include "client/dataset_frames.h"
@@ -151,6 +153,66 @@ TEST_F(BadInputTest, BadImages) {
   EXPECT_EQ(SendCode(f), StatusCode::kResourceExhausted);
   f.mutable_depth()->set_encoding(v1::DepthImage::ENCODING_UNSPECIFIED);
   EXPECT_EQ(SendCode(f), StatusCode::kInvalidArgument);
+}
+
+// RGB frames through the learned encoder: every bad frame keeps its status
+// and the session stays usable for the next good frame.
+TEST_F(BadInputTest, BadRgbFrames) {
+  const std::string model = std::getenv("FLOC_MODEL_DIR") != nullptr
+                                ? std::string(std::getenv("FLOC_MODEL_DIR"))
+                                : std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
+  if (!std::filesystem::exists(model + "/manifest.json")) GTEST_SKIP() << "no model at " << model;
+  server_.reset();
+  v1::ServerOptions o = TestServerOptions(dir_.path());
+  o.mutable_limits()->set_max_image_dimension(512);
+  o.set_model_dir(model);
+  server_ = StartServer(o);
+  ASSERT_NE(server_, nullptr);
+  client_ = std::make_unique<FlocClient>(server_->address(), std::chrono::seconds(30));
+  auto s = client_->CreateSession(Req(v1::OBSERVATION_KIND_RGB));
+  ASSERT_TRUE(s.ok()) << s.status();
+  const std::string rgb_session = s->session_id();
+  auto stream = client_->OpenLocalize(rgb_session, std::chrono::seconds(60));
+  ASSERT_TRUE(stream.ok());
+  uint64_t seq = 1;
+  auto step = [&](v1::Frame f) {
+    f.set_sequence(seq++);
+    return (*stream)->Step(f).status();
+  };
+  // A good frame first.
+  ASSERT_TRUE(step(GoodFrame(0, v1::OBSERVATION_KIND_RGB)).ok());
+  // Bad frames end the stream with their code; reopen after each.
+  auto expect_code = [&](v1::Frame f, StatusCode code, const char* what) {
+    EXPECT_EQ(step(std::move(f)).code(), code) << what;
+    (void)(*stream)->Finish();
+    stream = client_->OpenLocalize(rgb_session, std::chrono::seconds(60));
+    ASSERT_TRUE(stream.ok());
+  };
+  v1::Frame f = GoodFrame(1, v1::OBSERVATION_KIND_RGB);
+  f.mutable_rgb()->set_data("\xff\xd8\xff\xe0 not really a jpeg");
+  expect_code(f, StatusCode::kInvalidArgument, "corrupt JPEG");
+  // A truncated real PNG.
+  f = GoodFrame(1, v1::OBSERVATION_KIND_RGB);
+  f.mutable_rgb()->set_data(f.rgb().data().substr(0, f.rgb().data().size() / 2));
+  expect_code(f, StatusCode::kInvalidArgument, "truncated PNG");
+  // A valid image of the wrong size for the session's camera.
+  auto map_png = core::ReadFile(scene_->path + "/map_ros.png");
+  ASSERT_TRUE(map_png.ok());
+  f = GoodFrame(1, v1::OBSERVATION_KIND_RGB);
+  f.mutable_rgb()->set_data(*map_png);
+  expect_code(f, StatusCode::kInvalidArgument, "wrong size");
+  f = GoodFrame(1, v1::OBSERVATION_KIND_RGB);
+  f.clear_gravity();
+  expect_code(f, StatusCode::kInvalidArgument, "missing gravity");
+  f = GoodFrame(1, v1::OBSERVATION_KIND_RGB);
+  f.mutable_rgb()->clear_data();
+  expect_code(f, StatusCode::kInvalidArgument, "empty image");
+  // A depth frame in an RGB session.
+  expect_code(GoodFrame(1, v1::OBSERVATION_KIND_DEPTH), StatusCode::kInvalidArgument,
+              "depth frame in an RGB session");
+  // The session still works.
+  EXPECT_TRUE(step(GoodFrame(1, v1::OBSERVATION_KIND_RGB)).ok());
+  (void)(*stream)->Finish();
 }
 
 TEST_F(BadInputTest, OversizeMessage) {

@@ -25,6 +25,11 @@ namespace {
 namespace fs = std::filesystem;
 using client::FlocClient;
 constexpr double kConvergedErrorM = 0.5;
+// The RGB session test's bounds: measured runs of the shipped model (see the
+// test) converge by frame KRGB and track within MEAN; the bounds leave room
+// for noise only, so a worse model or a broken preprocessing path trips them.
+constexpr int kRgbConvergeBy = 60;
+constexpr double kRgbMeanErrorM = 0.5;
 constexpr auto kTimeout = std::chrono::seconds(30);
 
 struct StreamOutcome {
@@ -118,6 +123,65 @@ TEST_F(ServiceTest, RgbSessionsRunTheLearnedEncoder) {
   ASSERT_EQ(r.estimates.size(), 4u);
   EXPECT_EQ(r.estimates.back().model_version(), manifest->version);
   EXPECT_GT(r.estimates.back().timings().rays_ms(), 0.0);
+}
+
+// A phone's stream: hand-held RGB frames with gravity and VIO relative poses
+// through the shipped learned encoder, on a small synthetic building the model
+// never saw (seed 7 is outside training's seed ranges' buildings: training
+// shards derive their buildings from seeds 1000+). The session must converge
+// and stay on the true pose.
+TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
+  const std::string model = TestModelDir();
+  if (!fs::exists(fs::path(model) / "manifest.json")) {
+    GTEST_SKIP() << "no model at " << model << " (set FLOC_MODEL_DIR)";
+  }
+  DatasetSpec spec;
+  spec.frames = 90;
+  spec.width = 320;
+  spec.height = 240;
+  spec.hfov_deg = 90;
+  const std::string root = TestDataset(spec);
+  ASSERT_FALSE(root.empty());
+  absl::StatusOr<sim::F3LocScene> scene = LoadFirstScene(root);
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  server_.reset();
+  v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
+  o.set_model_dir(model);
+  server_ = StartServer(o);
+  ASSERT_NE(server_, nullptr);
+  client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(*client_, *scene, "bldg").ok());
+  auto session =
+      client_->CreateSession(SessionRequest("bldg", scene->intrinsics, v1::OBSERVATION_KIND_RGB));
+  ASSERT_TRUE(session.ok()) << session.status();
+  StreamOutcome r = StreamScene(*client_, session->session_id(), *scene, v1::OBSERVATION_KIND_RGB);
+  ASSERT_TRUE(r.status.ok()) << r.status;
+  ASSERT_EQ(r.estimates.size(), scene->frames.size());
+  int converged_at = -1;
+  for (size_t i = 0; i < r.estimates.size(); ++i) {
+    if (r.estimates[i].status() == v1::TRACK_STATUS_TRACKING && r.errors[i] < kConvergedErrorM) {
+      converged_at = static_cast<int>(i);
+      break;
+    }
+  }
+  ASSERT_GE(converged_at, 0) << "never converged";
+  double sum = 0, worst = 0;
+  int n = 0, wrong_tracking = 0;
+  for (size_t i = converged_at; i < r.errors.size(); ++i) {
+    sum += r.errors[i];
+    worst = std::max(worst, r.errors[i]);
+    ++n;
+    if (r.estimates[i].status() == v1::TRACK_STATUS_TRACKING && r.errors[i] > 1.0) ++wrong_tracking;
+  }
+  std::printf(
+      "rgb session: converged at frame %d, then mean error %.3f m, worst %.3f m, "
+      "%d tracking frames > 1 m off\n",
+      converged_at, sum / n, worst, wrong_tracking);
+  EXPECT_LT(converged_at, kRgbConvergeBy);
+  EXPECT_LT(sum / n, kRgbMeanErrorM);
+  EXPECT_LT(r.errors.back(), kConvergedErrorM);
+  EXPECT_EQ(wrong_tracking, 0);
+  EXPECT_EQ(r.estimates.back().model_version(), session->model_version());
 }
 
 TEST_F(ServiceTest, ModelDirIsAStartupErrorUnlessItLoads) {
