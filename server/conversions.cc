@@ -124,6 +124,19 @@ core::Pose2 ProjectMotionToFloor(const Eigen::Isometry3d& prev_from_curr,
   return {t.z(), -t.x(), std::atan2(-forward.x(), forward.z())};
 }
 
+const char* ObservationName(v1::Frame::ObservationCase c) {
+  switch (c) {
+    case v1::Frame::kRgb:
+      return "rgb";
+    case v1::Frame::kDepth:
+      return "depth";
+    case v1::Frame::kRays:
+      return "rays";
+    default:
+      return "none";
+  }
+}
+
 absl::StatusOr<core::Rays> RaysFromProto(const v1::RayObservation& in, int max_rays) {
   const int n = in.bearings_rad_size();
   if (n > max_rays) {

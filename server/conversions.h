@@ -52,6 +52,10 @@ core::Pose2 ProjectMotionToFloor(const Eigen::Isometry3d& prev_from_curr,
                                  const Eigen::Vector3d& gravity_curr);
 
 // Rays from the wire; at most 'max_rays'; then core::Rays::Validate().
+// "rgb" | "depth" | "rays" | "none": the observation's name in messages and
+// metric labels (one spelling for the handler and the session).
+const char* ObservationName(v1::Frame::ObservationCase observation);
+
 absl::StatusOr<core::Rays> RaysFromProto(const v1::RayObservation& in, int max_rays);
 void ToProto(const core::Rays& rays, v1::RayObservation* out);
 

@@ -33,19 +33,6 @@ std::string ModelVersionFor(v1::ObservationKind kind, core::RayEncoderInterface*
   }
 }
 
-const char* ObservationName(v1::Frame::ObservationCase c) {
-  switch (c) {
-    case v1::Frame::kRgb:
-      return "rgb";
-    case v1::Frame::kDepth:
-      return "depth";
-    case v1::Frame::kRays:
-      return "rays";
-    default:
-      return "none";
-  }
-}
-
 v1::Frame::ObservationCase ExpectedObservation(v1::ObservationKind kind) {
   switch (kind) {
     case v1::OBSERVATION_KIND_DEPTH:

@@ -15,19 +15,6 @@ namespace {
 
 constexpr char kMethod[] = "Localize";
 
-const char* KindLabel(v1::Frame::ObservationCase c) {
-  switch (c) {
-    case v1::Frame::kDepth:
-      return "depth";
-    case v1::Frame::kRays:
-      return "rays";
-    case v1::Frame::kRgb:
-      return "rgb";
-    default:
-      return "none";
-  }
-}
-
 void EstimateToProto(const FrameResult& r, v1::Estimate* out) {
   out->Clear();
   out->set_sequence(r.sequence);
@@ -190,7 +177,8 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
   void Work(const std::string& id, FrameInput input) {
     const v1::Frame::ObservationCase kind = input.observation;
     absl::StatusOr<FrameResult> result = ctx_.sessions->ProcessFrame(id, input);
-    if (result.ok() && ctx_.metrics != nullptr) ctx_.metrics->RecordFrame(KindLabel(kind), *result);
+    if (result.ok() && ctx_.metrics != nullptr)
+      ctx_.metrics->RecordFrame(ObservationName(kind), *result);
     Actions a;
     {
       absl::MutexLock lock(&mu_);
