@@ -21,4 +21,7 @@ mkdir -p training/results
 cp "out/train/$NAME/result.json" "training/results/$NAME-result.json"
 cp "out/train/$NAME/metrics.jsonl" "training/results/$NAME-metrics.jsonl"
 $PY training/plot_curves.py --out docs/results/training-curves.png "out/train/$NAME"
+$PY training/ray_errors.py --run-dir "out/train/$NAME" --out "training/results/$NAME-ray-errors.json"
+# The suite figures in the model card come from scripts/eval_suite.sh (out/eval/results.json).
+$PY training/model_card.py --model "models/$NAME"
 echo "reproduce_mono: models/$NAME ready"

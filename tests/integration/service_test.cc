@@ -25,11 +25,13 @@ namespace {
 namespace fs = std::filesystem;
 using client::FlocClient;
 constexpr double kConvergedErrorM = 0.5;
-// The RGB session test's bounds: measured runs of the shipped model (see the
-// test) converge by frame KRGB and track within MEAN; the bounds leave room
-// for noise only, so a worse model or a broken preprocessing path trips them.
-constexpr int kRgbConvergeBy = 60;
-constexpr double kRgbMeanErrorM = 0.5;
+// The RGB session test's bounds. floc-mono-v1 measured: converged at frame 12
+// of 90, then mean error 0.26 m, worst 0.70 m, no tracking frame > 1 m off.
+// The bounds leave room for noise only, so a worse model or a broken
+// preprocessing path trips them.
+constexpr int kRgbConvergeBy = 30;
+constexpr double kRgbMeanErrorM = 0.4;
+constexpr double kRgbWorstErrorM = 1.0;
 constexpr auto kTimeout = std::chrono::seconds(30);
 
 struct StreamOutcome {
@@ -179,7 +181,7 @@ TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
       converged_at, sum / n, worst, wrong_tracking);
   EXPECT_LT(converged_at, kRgbConvergeBy);
   EXPECT_LT(sum / n, kRgbMeanErrorM);
-  EXPECT_LT(r.errors.back(), kConvergedErrorM);
+  EXPECT_LT(worst, kRgbWorstErrorM);
   EXPECT_EQ(wrong_tracking, 0);
   EXPECT_EQ(r.estimates.back().model_version(), session->model_version());
 }
