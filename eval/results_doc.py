@@ -27,11 +27,11 @@ def learned_section(w, E, sf, sq, a):
     w("| rays | cost | frames | SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | median error |\n"
       "|---|---|---|---|---|---|---|---|")
     rows = [("oracle", "oracle (floorplan ray casts)", "L1"), ("depth", "rendered depth image", "asymmetric"),
-            ("mono", "learned mono (RGB)", "asymmetric (default)"),
-            ("mono-weighted", "learned mono, uncertainty weights", "asymmetric (default)"),
-            ("mono-l1", "learned mono (RGB)", "L1 (F3Loc's)"),
+            ("mono-l1", "learned mono (RGB)", "L1 (flocd's RGB default)"),
+            ("mono", "learned mono (RGB)", "asymmetric (the depth default)"),
+            ("mono-weighted", "learned mono, uncertainty weights", "asymmetric"),
             ("oracle-cluttered", "oracle, cluttered buildings", "L1"),
-            ("mono-cluttered", "learned mono, cluttered buildings", "asymmetric (default)")]
+            ("mono-cluttered", "learned mono, cluttered buildings", "asymmetric")]
     for n, label, cost in rows:
         if n not in E or not E[n].get("single_frame"):
             continue
@@ -39,12 +39,17 @@ def learned_section(w, E, sf, sq, a):
         w("| %s | %s | %d | %s | %s | %s | %s | %s |" % (label, cost, r["frames"], P(r["sr_0_1m"]),
                                                          P(r["sr_0_5m"]), P(r["sr_1m"]),
                                                          P(r["sr_1m_30deg"]), M(r["median_position_m"])))
-    ratio = sf("mono")["sr_1m"] / max(1e-9, sf("oracle")["sr_1m"])
-    w("\nSingle-frame SR@1m of the learned rays is %.2f x the oracle's on the same frames (goal: at\n"
-      "least 0.75 x; the FLoc paper's Ours_s reaches 43.1 %% on real Gibson(g)).\n" % ratio)
+    best = "mono-l1" if "mono-l1" in E else "mono"
+    ratio = sf(best)["sr_1m"] / max(1e-9, sf("oracle")["sr_1m"])
+    w("\nSingle-frame SR@1m of the learned rays (`%s`, what flocd runs) is %.2f x the oracle's on the\n"
+      "same frames (goal: at least 0.75 x; not reached). For scale: the FLoc paper's Ours_s reaches\n"
+      "43.1 %% on real Gibson(g). Per-ray weights from the predicted spread did not help (compare\n"
+      "`mono-weighted` with `mono`), so they stay off by default.\n" % (best, ratio))
     w("| rays | segments | SR@1m | SR@0.5m | SR@0.2m | RMSE(Succ) | RMSE(All) | false tracking |\n"
       "|---|---|---|---|---|---|---|---|")
-    for n, label in (("oracle", "oracle"), ("depth", "rendered depth image"), ("mono", "learned mono (RGB)"),
+    for n, label in (("oracle", "oracle"), ("depth", "rendered depth image"),
+                     ("mono-l1", "learned mono (RGB), L1 (flocd's RGB default)"),
+                     ("mono", "learned mono, asymmetric cost"),
                      ("mono-weighted", "learned mono, uncertainty weights"),
                      ("mono-cluttered", "learned mono, cluttered buildings")):
         if n not in E or not E[n].get("sequences"):
@@ -54,8 +59,9 @@ def learned_section(w, E, sf, sq, a):
             label, q["segments"], P(q["success"]["1.0m"]), P(q["success"]["0.5m"]),
             P(q["success"]["0.2m"]), M(q["rmse_succ_m"]), M(q["rmse_all_m"]),
             P(E[n]["sequences"]["false_tracking_rate"])))
-    w("\n100-frame segments from a uniform prior (goal: SR@1m >= 95 %%, RMSE(All) <= 0.35 m; the\n"
-      "paper's Ours_s on Gibson(t): 97.3 %% / 0.35 m).\n")
+    w("\n100-frame segments from a uniform prior (goal: SR@1m >= 95 %, RMSE(All) <= 0.35 m, not\n"
+      "reached; the paper's Ours_s on Gibson(t): 97.3 % / 0.35 m). False tracking = share of\n"
+      "frames reported as tracking while more than 1 m off.\n")
     if a.ray_errors and os.path.exists(a.ray_errors):
         re = json.load(open(a.ray_errors))
         w("### Column-depth errors\n")
@@ -74,12 +80,21 @@ def learned_section(w, E, sf, sq, a):
                     label % g, v["columns"], M(v["median_abs_m"]), M(v["p90_abs_m"]),
                     P(v["median_rel"]), P(v["label_beyond_15m"])))
         w("")
+    lat = "training/results/floc-mono-v1-latency.md"
+    if os.path.exists(lat):
+        w("### Latency in flocd\n")
+        w("`build/tests/floc_service_bench --kind rgb --sessions 1,4 --frames 40 --width 640 --height 480`\n"
+          "(%s; medians and p99 of one run, same machine):\n" % lat)
+        w(open(lat).read().strip() + "\n")
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ray-errors", default="training/results/floc-mono-v1-ray-errors.json",
                     help="training/ray_errors.py output for the learned model's section")
+    ap.add_argument("--extra", action="append", default=[],
+                    help="another floc-eval results.json (e.g. an --only rerun) whose experiments "
+                         "replace the main run's of the same name; named in the document")
     ap.add_argument("--out-dir", default="out/eval")
     ap.add_argument("--doc", default="docs/results.md")
     ap.add_argument("--gen-s", type=float, default=0)
@@ -90,6 +105,11 @@ def main():
     res = json.load(open(os.path.join(a.out_dir, "results.json")))
     gen_md = open(os.path.join(a.out_dir, "results.md")).read()
     E = {e["name"]: e for e in res["experiments"]}
+    extra_names = []
+    for path in a.extra:
+        for e in json.load(open(path))["experiments"]:
+            E[e["name"]] = e
+            extra_names.append(e["name"])
 
     def sf(n, k="refined"):
         return E[n]["single_frame"][k]
@@ -117,6 +137,10 @@ def main():
       "The numbers belong to the engine of this tree at the time of the run (in-process backend,\n"
       "`LocalizerOptions` defaults except what each experiment sets); re-run after engine changes.\n"
       % (a.machine, timing))
+    if extra_names:
+        w("Experiments %s come from a separate run of the same suite and tree (`scripts/eval_suite.sh\n"
+          "--only ...`); the full tables at the end are the main run's.\n"
+          % ", ".join("`%s`" % n for n in extra_names))
 
     w("## The data\n")
     w("15 procedural buildings never used for training (floc-synth `--seed` 9,000,001 to 9,000,005;\n"

@@ -102,7 +102,8 @@ def main():
         w("| rays | single SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | seq SR@1m | seq RMSE(All) |\n"
           "|---|---|---|---|---|---|---|")
         for n, label in (("oracle", "oracle (upper bound)"), ("depth", "rendered depth"),
-                         ("mono", "this model"), ("mono-weighted", "this model, uncertainty weights"),
+                         ("mono-l1", "this model, L1 cost (flocd's RGB default)"),
+                         ("mono", "this model, asymmetric cost"), ("mono-weighted", "this model, uncertainty weights"),
                          ("mono-cluttered", "this model, cluttered buildings")):
             e = E.get(n)
             if not e or not e.get("single_frame"):

@@ -23,5 +23,5 @@ cp "out/train/$NAME/metrics.jsonl" "training/results/$NAME-metrics.jsonl"
 $PY training/plot_curves.py --out docs/results/training-curves.png "out/train/$NAME"
 $PY training/ray_errors.py --run-dir "out/train/$NAME" --out "training/results/$NAME-ray-errors.json"
 # The suite figures in the model card come from scripts/eval_suite.sh (out/eval/results.json).
-$PY training/model_card.py --model "models/$NAME"
+$PY training/model_card.py --model "models/$NAME" --eval out/eval/results.json
 echo "reproduce_mono: models/$NAME ready"
