@@ -25,8 +25,9 @@ namespace {
 namespace fs = std::filesystem;
 using client::FlocClient;
 constexpr double kConvergedErrorM = 0.5;
-// The RGB session test's bounds. floc-mono-v1 measured: converged at frame 12
-// of 90, then mean error 0.26 m, worst 0.70 m, no tracking frame > 1 m off.
+// The RGB session test's bounds. floc-mono-v1 measured (L1 cost, RGB
+// sessions' default): converged at frame 14 of 90, then mean error 0.22 m,
+// worst 0.58 m, no tracking frame > 1 m off.
 // The bounds leave room for noise only, so a worse model or a broken
 // preprocessing path trips them.
 constexpr int kRgbConvergeBy = 30;
