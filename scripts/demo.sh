@@ -1,17 +1,21 @@
 #!/usr/bin/env bash
 # The floc demo: build, start flocd on a local data dir, generate a synthetic
-# building with floc-synth, upload its floorplan, stream a depth sequence
-# through the `floc` CLI, and print the converged trajectory error and the
+# building with floc-synth, upload its floorplan, stream its hand-held RGB
+# sequence (with gravity and VIO relative poses, as a phone sends them)
+# through the `floc` CLI into flocd's shipped learned encoder
+# (models/floc-mono-v1), and print the converged trajectory error and the
 # path of the trajectory PNG. Everything runs on this machine (no network).
 #
 #   scripts/demo.sh                 # defaults below
 #   BUILD_DIR=build OUT=out/demo FRAMES=80 SEED=3 scripts/demo.sh
+#   KIND=depth scripts/demo.sh      # the depth-image path instead of RGB
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD_DIR="${BUILD_DIR:-$ROOT/build}"
 OUT="${OUT:-$ROOT/out/demo}"
-FRAMES="${FRAMES:-60}"
+FRAMES="${FRAMES:-100}"
+KIND="${KIND:-rgb}"
 SEED="${SEED:-7}"
 STYLE="${STYLE:-apartment}"
 RATE="${RATE:-0}"            # frames per second for `floc localize` (0 = as fast as possible)
@@ -37,7 +41,7 @@ PORT_FILE="$OUT/flocd.port"
 
 echo "== generate a synthetic building (floc-synth, seed $SEED, $FRAMES frames)"
 "$SYNTH" --out "$OUT/synth" --buildings 1 --sequences 1 --frames "$FRAMES" --style "$STYLE" \
-  --seed "$SEED" --trajectory t --format f3loc --width 160 --height 120 --hfov 90 \
+  --seed "$SEED" --trajectory t --format f3loc --width 320 --height 240 --hfov 90 \
   --min-size 20 --max-size 30 --threads 2 --quiet
 DATASET="$OUT/synth/f3loc"
 SCENE="$(ls "$DATASET" | grep -v split.yaml | head -n1)"
@@ -65,9 +69,9 @@ echo "== upload the floorplan"
 "$FLOC" --server "$SERVER" floorplan upload --id demo --name "synthetic $STYLE (seed $SEED)" \
   --ros-yaml "$DATASET/$SCENE/map_ros.yaml"
 
-echo "== localize the depth sequence"
+echo "== localize the $KIND sequence"
 "$FLOC" --server "$SERVER" localize --floorplan demo --dataset "$DATASET" --scene "$SCENE" \
-  --kind depth --rate "$RATE" --png "$OUT/trajectory.png" --posterior "$OUT/posterior.png" \
+  --kind "$KIND" --rate "$RATE" --png "$OUT/trajectory.png" --posterior "$OUT/posterior.png" \
   | tee "$OUT/localize.txt" | awk 'NR <= 3 || /converged|did not converge|PNG|posterior/ || NR % 10 == 0'
 
 echo "== stop flocd (SIGTERM: NOT_SERVING, then a graceful shutdown)"
