@@ -43,19 +43,46 @@ TEST(RobustnessTest, MutatedImagesNeverCrashDecoders) {
   std::vector<uchar> jpg;
   cv::imencode(".jpg", room.ToImage(), jpg);
   const std::string pgm = "P5\n# c\n4 3\n255\n" + std::string(12, '\x80');
-  int ok = 0;
+  // Each call either decodes to something well-formed or fails with a
+  // caller's-fault status (the documented InvalidArgument, or
+  // ResourceExhausted for a header over the pixel limit), never Internal or
+  // Unknown, and never crashes.
+  auto bad_input = [](const absl::Status& st) {
+    return st.code() == absl::StatusCode::kInvalidArgument ||
+           st.code() == absl::StatusCode::kResourceExhausted;
+  };
+  int ok = 0, failed = 0;
   for (const std::string& seed : {png, std::string(jpg.begin(), jpg.end()), pgm}) {
     for (int i = 0; i < 300; ++i) {
       const std::string m = Mutate(seed, rng);
       auto img = DecodeImage(m, 1 << 20, cv::IMREAD_UNCHANGED);
-      ok += img.ok();
+      if (img.ok()) {
+        EXPECT_FALSE(img->empty());
+        EXPECT_LE(static_cast<int64_t>(img->cols) * img->rows, 1 << 20);
+      } else {
+        EXPECT_TRUE(bad_input(img.status())) << img.status();
+      }
       auto f3 = DecodeF3LocMap(m);
-      ok += f3.ok();
+      if (f3.ok()) {
+        EXPECT_GT(f3->width(), 0);
+        EXPECT_GT(f3->height(), 0);
+      } else {
+        EXPECT_TRUE(bad_input(f3.status())) << f3.status();
+      }
       auto ros = ParseRosMap("image: m.png\nresolution: 0.05\norigin: [0, 0, 0]\n", m);
-      ok += ros.ok();
+      if (ros.ok()) {
+        EXPECT_GT(ros->width(), 0);
+        EXPECT_GT(ros->height(), 0);
+      } else {
+        EXPECT_TRUE(bad_input(ros.status())) << ros.status();
+      }
+      ok += img.ok() + f3.ok() + ros.ok();
+      failed += !img.ok() + !f3.ok() + !ros.ok();
     }
   }
-  SUCCEED() << ok << " mutated inputs still decoded";
+  // The mutations must exercise both paths, or the test says nothing.
+  EXPECT_GT(ok, 0);
+  EXPECT_GT(failed, 0);
 }
 
 TEST(RobustnessTest, RandomAndMutatedYamlNeverCrashes) {
