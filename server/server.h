@@ -36,8 +36,8 @@ class FlocServer {
   FlocServer(const FlocServer&) = delete;
   FlocServer& operator=(const FlocServer&) = delete;
 
-  int port() const { return port_; }                     // bound gRPC port
-  std::string address() const;                           // host:port actually bound
+  int port() const { return port_; }  // bound gRPC port
+  std::string address() const;        // host:port actually bound
 
   void Shutdown(absl::Duration grace);  // idempotent
   void Wait();                          // blocks until Shutdown() has completed

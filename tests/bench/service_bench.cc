@@ -170,8 +170,7 @@ Result RunService(client::FlocClient& client, const sim::F3LocScene& scene,
 
 int main(int argc, char** argv) {
   CLI::App app{"floc service benchmark: gRPC server vs in-process core"};
-  std::string sessions_arg = "1,4,8", out, kind_arg = "depth",
-              model_dir = std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
+  std::string sessions_arg = "1,4,8", out, kind_arg = "depth", model_dir = testing::TestModelDir();
   int frames = 60, workers = 8, width = 160, height = 120;
   double size = 30;
   app.add_option("--kind", kind_arg, "depth | rgb (rgb: the learned encoder)");

@@ -158,9 +158,7 @@ TEST_F(BadInputTest, BadImages) {
 // RGB frames through the learned encoder: every bad frame keeps its status
 // and the session stays usable for the next good frame.
 TEST_F(BadInputTest, BadRgbFrames) {
-  const std::string model = std::getenv("FLOC_MODEL_DIR") != nullptr
-                                ? std::string(std::getenv("FLOC_MODEL_DIR"))
-                                : std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
+  const std::string model = TestModelDir();
   if (!std::filesystem::exists(model + "/manifest.json")) GTEST_SKIP() << "no model at " << model;
   server_.reset();
   v1::ServerOptions o = TestServerOptions(dir_.path());

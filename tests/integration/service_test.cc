@@ -82,9 +82,13 @@ class ServiceTest : public ::testing::Test {
     scene_ = std::move(*scene);
     Restart();
   }
-  void Restart() {
+  void Restart() { RestartWithModel(""); }
+  // Restarts the server on the same data dir with 'model_dir' ("" = none).
+  void RestartWithModel(const std::string& model_dir) {
     server_.reset();
-    server_ = StartServer(TestServerOptions(data_.path() + "/data"));
+    v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
+    if (!model_dir.empty()) o.set_model_dir(model_dir);
+    server_ = StartServer(o);
     ASSERT_NE(server_, nullptr);
     client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
   }
@@ -96,12 +100,6 @@ class ServiceTest : public ::testing::Test {
   std::unique_ptr<FlocClient> client_;
 };
 
-// The model directory for RGB tests: $FLOC_MODEL_DIR, else the shipped model.
-std::string TestModelDir() {
-  if (const char* env = std::getenv("FLOC_MODEL_DIR"); env != nullptr && *env != '\0') return env;
-  return std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
-}
-
 TEST_F(ServiceTest, RgbSessionsRunTheLearnedEncoder) {
   const std::string model = TestModelDir();
   if (!fs::exists(fs::path(model) / "manifest.json")) {
@@ -109,12 +107,7 @@ TEST_F(ServiceTest, RgbSessionsRunTheLearnedEncoder) {
   }
   absl::StatusOr<core::ModelManifest> manifest = core::ReadModelManifest(model);
   ASSERT_TRUE(manifest.ok()) << manifest.status();
-  server_.reset();
-  v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
-  o.set_model_dir(model);
-  server_ = StartServer(o);
-  ASSERT_NE(server_, nullptr);
-  client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
+  RestartWithModel(model);
   ASSERT_TRUE(UploadScene(*client_, scene_, "bldg").ok());
   auto session =
       client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_RGB));
@@ -130,9 +123,8 @@ TEST_F(ServiceTest, RgbSessionsRunTheLearnedEncoder) {
 
 // A phone's stream: hand-held RGB frames with gravity and VIO relative poses
 // through the shipped learned encoder, on a small synthetic building the model
-// never saw (seed 7 is outside training's seed ranges' buildings: training
-// shards derive their buildings from seeds 1000+). The session must converge
-// and stay on the true pose.
+// never saw (floc-synth seed 7; training uses seeds 1000 and up). The session
+// must converge and stay on the true pose.
 TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
   const std::string model = TestModelDir();
   if (!fs::exists(fs::path(model) / "manifest.json")) {
@@ -147,12 +139,7 @@ TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
   ASSERT_FALSE(root.empty());
   absl::StatusOr<sim::F3LocScene> scene = LoadFirstScene(root);
   ASSERT_TRUE(scene.ok()) << scene.status();
-  server_.reset();
-  v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
-  o.set_model_dir(model);
-  server_ = StartServer(o);
-  ASSERT_NE(server_, nullptr);
-  client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
+  RestartWithModel(model);
   ASSERT_TRUE(UploadScene(*client_, *scene, "bldg").ok());
   auto session =
       client_->CreateSession(SessionRequest("bldg", scene->intrinsics, v1::OBSERVATION_KIND_RGB));

@@ -54,6 +54,11 @@ absl::StatusOr<sim::F3LocScene> LoadFirstScene(const std::string& root) {
   return reader->LoadScene(reader->scenes().front());
 }
 
+std::string TestModelDir() {
+  if (const char* env = std::getenv("FLOC_MODEL_DIR"); env != nullptr && *env != '\0') return env;
+  return std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
+}
+
 v1::ServerOptions TestServerOptions(const std::string& data_dir) {
   v1::ServerOptions o = server::DefaultServerOptions();
   o.set_listen_address("127.0.0.1:0");

@@ -41,6 +41,10 @@ struct DatasetSpec {
 std::string TestDataset(const DatasetSpec& spec = {});
 absl::StatusOr<sim::F3LocScene> LoadFirstScene(const std::string& root);
 
+// The model directory for RGB tests: $FLOC_MODEL_DIR, else the shipped
+// models/floc-mono-v1 of the source tree.
+std::string TestModelDir();
+
 // Options for a test server: 127.0.0.1:0, no metrics endpoint, 'data_dir'.
 v1::ServerOptions TestServerOptions(const std::string& data_dir);
 std::unique_ptr<server::FlocServer> StartServer(const v1::ServerOptions& options);
