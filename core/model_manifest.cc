@@ -1,5 +1,6 @@
 #include "core/model_manifest.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -54,6 +55,14 @@ absl::StatusOr<int> GetInt(const Json& obj, const std::string& prefix, const std
     return FieldError(Join(prefix, key), absl::StrCat("is out of range (", i, ")"));
   }
   return static_cast<int>(i);
+}
+
+absl::StatusOr<double> GetDouble(const Json& obj, const std::string& prefix,
+                                 const std::string& key) {
+  absl::StatusOr<const Json*> v = Member(obj, prefix, key);
+  if (!v.ok()) return v.status();
+  if (!(*v)->is_number()) return FieldError(Join(prefix, key), "must be a number");
+  return (*v)->get<double>();
 }
 
 absl::StatusOr<bool> GetBool(const Json& obj, const std::string& prefix, const std::string& key) {
@@ -152,6 +161,20 @@ absl::Status ParseManifest(const Json& j, ModelManifest* m) {
   FLOC_ASSIGN_OR_RETURN_FIELD(m->output.name, GetString(*out, "output", "name"));
   FLOC_ASSIGN_OR_RETURN_FIELD(m->output.columns, GetInt(*out, "output", "columns"));
   FLOC_ASSIGN_OR_RETURN_FIELD(m->output.depths_m, GetNumbers(*out, "output", "depths_m"));
+  if (j.contains("matching")) {
+    const Json* mt = nullptr;
+    FLOC_ASSIGN_OR_RETURN_FIELD(mt, GetObject(j, "", "matching"));
+    if (mt->contains("cost")) {
+      FLOC_ASSIGN_OR_RETURN_FIELD(m->matching.cost, GetString(*mt, "matching", "cost"));
+    }
+    if (mt->contains("scale")) {
+      FLOC_ASSIGN_OR_RETURN_FIELD(m->matching.scale, GetDouble(*mt, "matching", "scale"));
+    }
+    if (mt->contains("ray_spacing_deg")) {
+      FLOC_ASSIGN_OR_RETURN_FIELD(m->matching.ray_spacing_deg,
+                                  GetDouble(*mt, "matching", "ray_spacing_deg"));
+    }
+  }
   // "training" and any other members are informational and ignored.
   return absl::OkStatus();
 }
@@ -239,6 +262,21 @@ absl::Status ModelManifest::Validate() const {
                         absl::StrCat("must be greater than the previous value (", d,
                                      " <= ", output.depths_m[i - 1], ")"));
     }
+  }
+  static const char* const kCosts[] = {"", "l1", "truncated_l1", "asymmetric", "beam_mixture"};
+  if (std::find(std::begin(kCosts), std::end(kCosts), matching.cost) == std::end(kCosts)) {
+    return FieldError("matching.cost",
+                      absl::StrCat("must be l1, truncated_l1, asymmetric or beam_mixture, got \"",
+                                   matching.cost, "\""));
+  }
+  if (!std::isfinite(matching.scale) || matching.scale < 0 || matching.scale > 1000) {
+    return FieldError("matching.scale",
+                      absl::StrCat("must be in (0, 1000] per metre, got ", matching.scale));
+  }
+  if (!std::isfinite(matching.ray_spacing_deg) || matching.ray_spacing_deg < 0 ||
+      matching.ray_spacing_deg > 90) {
+    return FieldError("matching.ray_spacing_deg",
+                      absl::StrCat("must be in (0, 90] degrees, got ", matching.ray_spacing_deg));
   }
   return absl::OkStatus();
 }

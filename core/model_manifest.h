@@ -2,7 +2,8 @@
 // training/export_mono.py writes and LoadRayEncoder reads):
 //
 //   <model_dir>/manifest.json   format "floc-ray-encoder-v1", name, kind,
-//                               version, onnx, onnx_sha256, input, output
+//                               version, onnx, onnx_sha256, input, output,
+//                               optional matching
 //   <model_dir>/<onnx>          the network (ONNX), checked against onnx_sha256
 //
 // Units and frames: input.height / input.width are the network's input size
@@ -55,6 +56,16 @@ struct ModelManifest {
     int columns = 0;               // image columns predicted, left to right
     std::vector<double> depths_m;  // depth hypotheses, metres, strictly increasing, > 0
   } output;
+
+  // How this model's rays should be matched, as calibrated for it (optional
+  // "matching" object; every member optional; unset = the server's defaults).
+  // A model's range errors decide its best cost and sharpness, so they travel
+  // with the weights rather than living in server code.
+  struct Matching {
+    std::string cost;            // "" | "l1" | "truncated_l1" | "asymmetric" | "beam_mixture"
+    double scale = 0;            // likelihood sharpness, 1/m (> 0); 0 = unset
+    double ray_spacing_deg = 0;  // matching fan spacing, degrees, (0, 90]; 0 = unset
+  } matching;
 
   // Full path of the ONNX file (dir / onnx).
   std::string onnx_path() const;

@@ -342,4 +342,6 @@ absl::StatusOr<Rays> MonoRayEncoder::EncodeFrame(const EncoderFrame& frame) {
   return rays;
 }
 
+EncoderMatching MonoRayEncoder::matching() const { return MatchingFromManifest(manifest_); }
+
 }  // namespace floc::core

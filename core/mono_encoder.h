@@ -106,6 +106,8 @@ class MonoRayEncoder : public RayEncoderInterface {
 
   // The manifest's version.
   std::string version() const override { return manifest_.version; }
+  // From the manifest's "matching" object.
+  EncoderMatching matching() const override;
   const ModelManifest& manifest() const { return manifest_; }
   const MonoEncoderOptions& options() const { return options_; }
   // Networks created so far (<= the resolved max_networks).

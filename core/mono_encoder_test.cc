@@ -419,6 +419,29 @@ TEST(ModelManifestTest, ReadsAValidManifest) {
   EXPECT_EQ(*bytes, onnx);
 }
 
+TEST(ModelManifestTest, MatchingIsOptionalAndBecomesEncoderMatching) {
+  ScopedTempDir dir("floc_manifest");
+  Json j = GoodManifestJson(Sha256Hex("bytes"));
+  WriteModel(dir, j, "bytes");
+  absl::StatusOr<ModelManifest> plain = ReadModelManifest(dir.path().string());
+  ASSERT_THAT(plain, IsOk());
+  const EncoderMatching none = MatchingFromManifest(*plain);
+  EXPECT_FALSE(none.cost.has_value());
+  EXPECT_FALSE(none.scale.has_value());
+  EXPECT_FALSE(none.ray_spacing_rad.has_value());
+
+  j["matching"] = {
+      {"cost", "l1"}, {"scale", 3.0}, {"ray_spacing_deg", 5.0}, {"calibrated_on", "x"}};
+  WriteModel(dir, j, "bytes");
+  absl::StatusOr<ModelManifest> m = ReadModelManifest(dir.path().string());
+  ASSERT_THAT(m, IsOk());
+  const EncoderMatching got = MatchingFromManifest(*m);
+  EXPECT_EQ(got.cost, RobustCost::kL1);
+  EXPECT_EQ(got.scale, 3.0);
+  ASSERT_TRUE(got.ray_spacing_rad.has_value());
+  EXPECT_NEAR(*got.ray_spacing_rad, 5.0 * kPi / 180.0, 1e-12);
+}
+
 // Each edit of the good manifest must give InvalidArgument naming 'field'.
 TEST(ModelManifestTest, NamesTheOffendingField) {
   struct Case {
@@ -462,6 +485,23 @@ TEST(ModelManifestTest, NamesTheOffendingField) {
          j["output"]["depths_m"] = {-1.0, 1.0, 2.0};
        }},
       {"output.depths_m", [](Json& j) { j["output"]["depths_m"] = Json::array(); }},
+      {"matching", [](Json& j) { j["matching"] = "l1"; }},
+      {"matching.cost",
+       [](Json& j) {
+         j["matching"] = {{"cost", "l2"}};
+       }},
+      {"matching.scale",
+       [](Json& j) {
+         j["matching"] = {{"scale", -3.0}};
+       }},
+      {"matching.scale",
+       [](Json& j) {
+         j["matching"] = {{"scale", "4"}};
+       }},
+      {"matching.ray_spacing_deg",
+       [](Json& j) {
+         j["matching"] = {{"ray_spacing_deg", 120.0}};
+       }},
   };
   for (const Case& c : cases) {
     ScopedTempDir dir("floc_manifest");

@@ -7,6 +7,18 @@
 
 namespace floc::core {
 
+EncoderMatching MatchingFromManifest(const ModelManifest& manifest) {
+  const ModelManifest::Matching& m = manifest.matching;
+  EncoderMatching out;
+  if (m.cost == "l1") out.cost = RobustCost::kL1;
+  if (m.cost == "truncated_l1") out.cost = RobustCost::kTruncatedL1;
+  if (m.cost == "asymmetric") out.cost = RobustCost::kAsymmetric;
+  if (m.cost == "beam_mixture") out.cost = RobustCost::kBeamMixture;
+  if (m.scale > 0) out.scale = m.scale;
+  if (m.ray_spacing_deg > 0) out.ray_spacing_rad = m.ray_spacing_deg * kPi / 180.0;
+  return out;
+}
+
 absl::StatusOr<std::unique_ptr<RayEncoderInterface>> LoadRayEncoder(const std::string& model_dir) {
   if (model_dir.empty()) {
     return absl::FailedPreconditionError(

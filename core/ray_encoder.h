@@ -13,11 +13,14 @@
 #include <Eigen/Core>
 #include <memory>
 #include <opencv2/core/mat.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/geometry.h"
+#include "core/likelihood.h"
+#include "core/model_manifest.h"
 #include "core/observation.h"
 
 namespace floc::core {
@@ -34,6 +37,15 @@ struct EncoderFrame {
   std::vector<double> bearings;
 };
 
+// How an encoder's rays are best matched: its calibrated cost, likelihood
+// sharpness (1/m) and matching-fan spacing (radians). Unset members mean the
+// caller's defaults; explicit settings from a client or operator win.
+struct EncoderMatching {
+  std::optional<RobustCost> cost;
+  std::optional<double> scale;
+  std::optional<double> ray_spacing_rad;
+};
+
 class RayEncoderInterface {
  public:
   virtual ~RayEncoderInterface() = default;
@@ -41,7 +53,12 @@ class RayEncoderInterface {
   virtual absl::StatusOr<Rays> EncodeFrame(const EncoderFrame& frame) = 0;
   // Identifies the weights, reported with every estimate.
   virtual std::string version() const = 0;
+  // The model's matching calibration (default: none).
+  virtual EncoderMatching matching() const { return {}; }
 };
+
+// A manifest's "matching" object as EncoderMatching (unset members stay unset).
+EncoderMatching MatchingFromManifest(const ModelManifest& manifest);
 
 // Loads the encoder a model directory holds (see model_manifest.h for the
 // layout), choosing the implementation from the manifest's "kind" ("mono":

@@ -22,6 +22,7 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
                                               "source",
                                               "encoder_dir",
                                               "uncertainty_weights",
+                                              "model_matching",
                                               "headings",
                                               "cell_size_m",
                                               "max_range_m",
@@ -59,6 +60,10 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
   if (j.contains("uncertainty_weights")) {
     c->encoder_uncertainty_weights = j["uncertainty_weights"].get<bool>();
   }
+  if (j.contains("model_matching")) c->model_matching = j["model_matching"].get<bool>();
+  if (j.contains("cost")) c->explicit_cost = true;
+  if (j.contains("scale")) c->explicit_scale = true;
+  if (j.contains("ray_spacing_deg")) c->explicit_ray_spacing = true;
   if (j.contains("headings")) c->table.num_headings = j["headings"].get<int>();
   if (j.contains("cell_size_m")) c->table.cell_size_m = j["cell_size_m"].get<double>();
   if (j.contains("max_range_m")) {

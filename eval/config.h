@@ -9,7 +9,9 @@
 //     "experiments": [ { "name": str, experiment fields } ... ] }
 // Experiment fields (all optional except name): "description", "source"
 // (oracle | depth | depth40 | encoder), "encoder_dir", "uncertainty_weights"
-// (bool: per-ray weights from the learned model's spread), "headings" (int),
+// (bool: per-ray weights from the learned model's spread), "model_matching"
+// (bool: match as flocd does, with the model manifest's calibrated cost, scale
+// and ray spacing wherever this experiment does not set them), "headings" (int),
 // "cell_size_m", "max_range_m", "mode" (general | f3loc), "cost" (l1 |
 // truncated_l1 | asymmetric | beam_mixture), "scale", "truncation_m",
 // "short_ray_factor", "refine" (bool), "single_frame" (bool), "sequences"

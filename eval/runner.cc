@@ -328,17 +328,35 @@ absl::StatusOr<std::unique_ptr<RaySourceInterface>> MakeSource(const ExperimentC
       }
       if (!enc.ok()) return enc.status();
       return std::unique_ptr<RaySourceInterface>(new EncoderRaySource(
-          "encoder", std::shared_ptr<core::RayEncoderInterface>(std::move(*enc))));
+          "encoder", std::shared_ptr<core::RayEncoderInterface>(std::move(*enc)),
+          config.column_bearings));
     }
   }
   return absl::InvalidArgumentError("unknown source kind");
 }
 
-absl::StatusOr<ExperimentResult> RunExperiment(const ExperimentConfig& config,
+absl::StatusOr<ExperimentConfig> WithModelMatching(const ExperimentConfig& config) {
+  if (!config.model_matching || config.source != SourceKind::kEncoder) return config;
+  absl::StatusOr<core::ModelManifest> manifest = core::ReadModelManifest(config.encoder_dir);
+  if (!manifest.ok()) return manifest.status();
+  const core::EncoderMatching m = core::MatchingFromManifest(*manifest);
+  ExperimentConfig out = config;
+  if (m.cost.has_value() && !config.explicit_cost) out.localizer.likelihood.cost = *m.cost;
+  if (m.scale.has_value() && !config.explicit_scale) out.localizer.likelihood.scale = *m.scale;
+  if (m.ray_spacing_rad.has_value() && !config.explicit_ray_spacing) {
+    out.column_bearings.spacing_rad = *m.ray_spacing_rad;
+  }
+  return out;
+}
+
+absl::StatusOr<ExperimentResult> RunExperiment(const ExperimentConfig& requested,
                                                const std::vector<const SceneInterface*>& scenes,
                                                LocalizationBackendInterface* backend,
                                                core::ThreadPool* pool, bool show_progress) {
-  if (absl::Status s = config.Validate(); !s.ok()) return s;
+  if (absl::Status s = requested.Validate(); !s.ok()) return s;
+  absl::StatusOr<ExperimentConfig> matched = WithModelMatching(requested);
+  if (!matched.ok()) return matched.status();
+  const ExperimentConfig& config = *matched;
   const double start = NowSeconds();
   ExperimentResult result;
   result.config = config;

@@ -137,11 +137,15 @@ struct ExperimentConfig {
   OracleOptions oracle;
   DepthImageSourceOptions depth;
   DepthScanOptions depth_scan;
-  BearingOptions column_bearings;
-  std::string encoder_dir;  // SourceKind::kEncoder: model directory
+  BearingOptions column_bearings;  // the depth40 and encoder sources' ray fan
+  std::string encoder_dir;         // SourceKind::kEncoder: model directory
   // SourceKind::kEncoder, mono models: per-ray weights from the predicted
   // depth spread (core::MonoEncoderOptions::weight_by_uncertainty).
   bool encoder_uncertainty_weights = false;
+  // SourceKind::kEncoder: apply the manifest's calibrated matching (see
+  // WithModelMatching) where the experiment did not set the key explicitly.
+  bool model_matching = false;
+  bool explicit_cost = false, explicit_scale = false, explicit_ray_spacing = false;
   core::RayTableOptions table;
   core::LocalizerOptions localizer;  // its likelihood options drive single-frame too
   bool run_single_frame = true;
@@ -162,6 +166,11 @@ struct ExperimentResult {
   double wall_s = 0;
   std::vector<std::string> notes;  // e.g. skipped sources
 };
+
+// 'config' with the encoder manifest's matching applied (when model_matching
+// is set and the source is the encoder): cost, scale and ray spacing, each
+// unless set explicitly. Errors: the manifest's (NotFound, InvalidArgument).
+absl::StatusOr<ExperimentConfig> WithModelMatching(const ExperimentConfig& config);
 
 // Makes the source an experiment names.
 absl::StatusOr<std::unique_ptr<RaySourceInterface>> MakeSource(const ExperimentConfig& config);

@@ -4,8 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 
+#include "core/file_util.h"
 #include "core/raymap.h"
+#include "core/testing/temp_dir.h"
+#include "eval/config.h"
 
 namespace floc::eval {
 namespace {
@@ -228,6 +232,61 @@ TEST(RunnerTest, SingleFrameInProcessFindsTheRoomPose) {
     if (f.refined_error.position_m < 1.0) ++within;
   }
   EXPECT_GE(within, 4);
+}
+
+// model_matching: the manifest's calibration fills what the experiment left
+// unset; explicit keys win; a missing manifest is an error, not a silent default.
+TEST(RunnerTest, ModelMatchingAppliesTheManifestUnlessExplicit) {
+  core::testing::ScopedTempDir dir("floc_eval_matching");
+  nlohmann::json m = {{"format", "floc-ray-encoder-v1"},
+                      {"name", "t"},
+                      {"kind", "mono"},
+                      {"version", "t-0"},
+                      {"onnx", "mono.onnx"},
+                      {"onnx_sha256", std::string(64, 'a')},
+                      {"input",
+                       {{"height", 8},
+                        {"width", 10},
+                        {"rgb_mean", {0.5, 0.5, 0.5}},
+                        {"rgb_std", {0.25, 0.25, 0.25}},
+                        {"resize", "area"},
+                        {"channels", {"r", "g", "b", "x_n", "y_n"}},
+                        {"mask", true}}},
+                      {"output", {{"name", "prob"}, {"columns", 40}, {"depths_m", {0.5, 1.0}}}},
+                      {"matching", {{"cost", "l1"}, {"scale", 3.0}, {"ray_spacing_deg", 5.0}}}};
+  ASSERT_TRUE(core::WriteFileAtomic(dir.file("manifest.json"), m.dump()).ok());
+  ExperimentConfig c;
+  const std::string base =
+      R"({"name":"m","source":"encoder","model_matching":true,"encoder_dir":")" +
+      dir.path().string() + "\"";
+  ASSERT_TRUE(ApplyExperimentJson(base + "}", &c).ok());
+  absl::StatusOr<ExperimentConfig> got = WithModelMatching(c);
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_EQ(got->localizer.likelihood.cost, core::RobustCost::kL1);
+  EXPECT_EQ(got->localizer.likelihood.scale, 3.0);
+  EXPECT_NEAR(got->column_bearings.spacing_rad, 5.0 * core::kPi / 180.0, 1e-12);
+
+  ExperimentConfig e;
+  ASSERT_TRUE(ApplyExperimentJson(base + R"(,"scale":9,"cost":"asymmetric"})", &e).ok());
+  got = WithModelMatching(e);
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_EQ(got->localizer.likelihood.cost, core::RobustCost::kAsymmetric);
+  EXPECT_EQ(got->localizer.likelihood.scale, 9.0);
+
+  ExperimentConfig off;
+  ASSERT_TRUE(
+      ApplyExperimentJson(
+          R"({"name":"m","source":"encoder","encoder_dir":")" + dir.path().string() + "\"}", &off)
+          .ok());
+  EXPECT_EQ(WithModelMatching(off)->localizer.likelihood.scale, off.localizer.likelihood.scale);
+
+  ExperimentConfig missing;
+  ASSERT_TRUE(
+      ApplyExperimentJson(
+          R"({"name":"m","source":"encoder","model_matching":true,"encoder_dir":"/nonexistent/x"})",
+          &missing)
+          .ok());
+  EXPECT_EQ(WithModelMatching(missing).status().code(), absl::StatusCode::kNotFound);
 }
 
 }  // namespace

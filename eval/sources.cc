@@ -180,6 +180,7 @@ absl::StatusOr<core::Rays> EncoderRaySource::RaysFor(const SceneInterface& /*sce
   in.rgb = frame.rgb;
   in.intrinsics = frame.intrinsics;
   in.gravity = frame.gravity;
+  in.bearings = ResolveBearings(bearings_, frame.intrinsics);
   // Multi-frame models get ground-truth relative motion, as in F3Loc's eval.
   in.relative_motion =
       has_previous_ ? core::RelativePose(previous_pose_, frame.world_pose) : core::Pose2{};

@@ -138,9 +138,11 @@ class ColumnDepthRaySource final : public RaySourceInterface {
 
 class EncoderRaySource final : public RaySourceInterface {
  public:
-  // 'encoder' must be non-null.
-  EncoderRaySource(std::string name, std::shared_ptr<core::RayEncoderInterface> encoder)
-      : name_(std::move(name)), encoder_(std::move(encoder)) {}
+  // 'encoder' must be non-null; the rays come at 'bearings' (resolved per
+  // frame against its intrinsics, as a session's matching fan is).
+  EncoderRaySource(std::string name, std::shared_ptr<core::RayEncoderInterface> encoder,
+                   BearingOptions bearings = {})
+      : name_(std::move(name)), encoder_(std::move(encoder)), bearings_(std::move(bearings)) {}
   std::string name() const override { return name_; }
   FrameRequest needs() const override { return {.depth = false, .rgb = true}; }
   absl::StatusOr<core::Rays> RaysFor(const SceneInterface& scene, const EvalFrame& frame) override;
@@ -148,6 +150,7 @@ class EncoderRaySource final : public RaySourceInterface {
  private:
   const std::string name_;
   std::shared_ptr<core::RayEncoderInterface> encoder_;
+  const BearingOptions bearings_;
   bool has_previous_ = false;
   core::Pose2 previous_pose_;
 };

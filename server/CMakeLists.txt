@@ -48,6 +48,7 @@ floc_cc_test(NAME floc_server_test
     conversions_test.cc
     worker_pool_test.cc
     session_id_test.cc
+    session_spec_test.cc
     handlers/localization_handlers_test.cc
     handlers/floorplan_admin_handlers_test.cc
   DEPS floc_server_lib opencv_imgcodecs opencv_imgproc

@@ -65,6 +65,16 @@ absl::Status CheckFrameImageSize(int width, int height, const core::PinholeIntri
 
 }  // namespace
 
+SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatching& matching) {
+  SessionSpec out = spec;
+  if (matching.cost.has_value()) out.localizer.likelihood.cost = *matching.cost;
+  if (matching.scale.has_value() && !spec.likelihood_scale_set) {
+    out.localizer.likelihood.scale = *matching.scale;
+  }
+  if (matching.ray_spacing_rad.has_value()) out.ray_spacing_rad = matching.ray_spacing_rad;
+  return out;
+}
+
 absl::StatusOr<std::unique_ptr<Session>> Session::Create(
     std::string id, const SessionSpec& spec, std::shared_ptr<const FloorplanEntry> floorplan,
     core::RayEncoderInterface* encoder, core::ThreadPool* compute, FrameLimits limits) {
@@ -73,13 +83,16 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(
         "RGB observations need the learned ray encoder, and this server has no model configured "
         "(set model_dir); use OBSERVATION_KIND_DEPTH or OBSERVATION_KIND_RAYS");
   }
+  const SessionSpec effective =
+      spec.kind == v1::OBSERVATION_KIND_RGB ? WithEncoderMatching(spec, encoder->matching()) : spec;
   auto session =
-      std::unique_ptr<Session>(new Session(std::move(id), spec, floorplan, encoder, limits));
+      std::unique_ptr<Session>(new Session(std::move(id), effective, floorplan, encoder, limits));
   absl::StatusOr<std::unique_ptr<core::Localizer>> localizer = core::Localizer::Create(
-      floorplan->floorplan, floorplan->table, spec.localizer, compute, floorplan->caster);
+      floorplan->floorplan, floorplan->table, effective.localizer, compute, floorplan->caster);
   if (!localizer.ok()) return localizer.status();
-  if (spec.hint.has_value()) {
-    (*localizer)->ResetToPose(spec.hint->pose, spec.hint->sigma_m, spec.hint->sigma_rad);
+  if (effective.hint.has_value()) {
+    (*localizer)
+        ->ResetToPose(effective.hint->pose, effective.hint->sigma_m, effective.hint->sigma_rad);
   }
   absl::MutexLock lock(&session->mu_);
   session->localizer_ = std::move(*localizer);
@@ -94,7 +107,9 @@ Session::Session(std::string id, const SessionSpec& spec,
       floorplan_(std::move(floorplan)),
       encoder_(encoder),
       limits_(limits),
-      bearings_(core::DefaultMatchingBearings(spec.intrinsics)),
+      bearings_(spec.ray_spacing_rad.has_value()
+                    ? core::DefaultMatchingBearings(spec.intrinsics, *spec.ray_spacing_rad)
+                    : core::DefaultMatchingBearings(spec.intrinsics)),
       model_version_(ModelVersionFor(spec.kind, encoder)),
       created_(absl::Now()),
       last_active_(created_) {}

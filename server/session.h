@@ -45,7 +45,16 @@ struct SessionSpec {
   v1::ObservationKind kind = v1::OBSERVATION_KIND_UNSPECIFIED;
   std::optional<PoseHintSpec> hint;
   core::LocalizerOptions localizer;
+  // Whether a client or the operator set the likelihood scale (then a model's
+  // calibrated scale does not replace it).
+  bool likelihood_scale_set = false;
+  // Matching-fan spacing, radians; unset = core::DefaultMatchingBearings' 10 deg.
+  std::optional<double> ray_spacing_rad;
 };
+
+// An RGB session's spec with the encoder's calibrated matching applied: its
+// cost, its scale unless likelihood_scale_set, its fan spacing.
+SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatching& matching);
 
 // A validated frame; the observation is still encoded (decoding is heavy and
 // runs on a worker, inside ProcessFrame).

@@ -47,14 +47,10 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
       ToCoreLocalizerOptions(options.default_filter(), request.filter());
   if (!lo.ok()) return lo.status();
   spec.localizer = *lo;
-  if (spec.kind == v1::OBSERVATION_KIND_RGB) {
-    // The learned encoder's range errors are symmetric, unlike a depth
-    // image's (whose short rays are furniture, which the default asymmetric
-    // cost discounts): plain L1 localizes them better. Measured on the
-    // benchmark suite with floc-mono-v1 (docs/results.md): single-frame
-    // SR@1m 35.7 % vs 29.4 %, tracking RMSE(All) 0.74 m vs 0.88 m.
-    spec.localizer.likelihood.cost = core::RobustCost::kL1;
-  }
+  // RGB sessions take the model's calibrated matching (Session::Create); an
+  // explicit scale from the request or the operator's defaults wins over it.
+  spec.likelihood_scale_set =
+      request.filter().likelihood_scale() > 0 || options.default_filter().likelihood_scale() > 0;
   return spec;
 }
 

@@ -1,0 +1,71 @@
+// An RGB session's matching: the model's calibration applies where nobody set
+// the value explicitly; a client's or operator's likelihood scale wins.
+#include <gtest/gtest.h>
+
+#include "core/geometry.h"
+#include "server/handlers/create_session_handler.h"
+#include "server/options.h"
+#include "server/session.h"
+
+namespace floc::server {
+namespace {
+
+v1::CreateSessionRequest RgbRequest() {
+  v1::CreateSessionRequest r;
+  r.set_floorplan_id("plan");
+  r.set_observation_kind(v1::OBSERVATION_KIND_RGB);
+  v1::CameraIntrinsics* k = r.mutable_intrinsics();
+  k->set_fx(240);
+  k->set_fy(240);
+  k->set_cx(320);
+  k->set_cy(240);
+  k->set_width(640);
+  k->set_height(480);
+  return r;
+}
+
+core::EncoderMatching Calibrated() {
+  core::EncoderMatching m;
+  m.cost = core::RobustCost::kL1;
+  m.scale = 4.0;
+  m.ray_spacing_rad = 5.0 * core::kPi / 180.0;
+  return m;
+}
+
+TEST(SessionSpecTest, ModelMatchingReplacesTheDefaults) {
+  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(RgbRequest(), DefaultServerOptions());
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_FALSE(spec->likelihood_scale_set);
+  const SessionSpec s = WithEncoderMatching(*spec, Calibrated());
+  EXPECT_EQ(s.localizer.likelihood.cost, core::RobustCost::kL1);
+  EXPECT_EQ(s.localizer.likelihood.scale, 4.0);
+  ASSERT_TRUE(s.ray_spacing_rad.has_value());
+  EXPECT_DOUBLE_EQ(*s.ray_spacing_rad, 5.0 * core::kPi / 180.0);
+}
+
+TEST(SessionSpecTest, AnExplicitScaleWinsOverTheModels) {
+  v1::CreateSessionRequest r = RgbRequest();
+  r.mutable_filter()->set_likelihood_scale(9.0);
+  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(r, DefaultServerOptions());
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_TRUE(spec->likelihood_scale_set);
+  EXPECT_EQ(WithEncoderMatching(*spec, Calibrated()).localizer.likelihood.scale, 9.0);
+
+  v1::ServerOptions operator_defaults = DefaultServerOptions();
+  operator_defaults.mutable_default_filter()->set_likelihood_scale(7.0);
+  spec = SessionSpecFromProto(RgbRequest(), operator_defaults);
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_EQ(WithEncoderMatching(*spec, Calibrated()).localizer.likelihood.scale, 7.0);
+}
+
+TEST(SessionSpecTest, AModelWithoutCalibrationChangesNothing) {
+  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(RgbRequest(), DefaultServerOptions());
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  const SessionSpec s = WithEncoderMatching(*spec, core::EncoderMatching{});
+  EXPECT_EQ(s.localizer.likelihood.cost, spec->localizer.likelihood.cost);
+  EXPECT_EQ(s.localizer.likelihood.scale, spec->localizer.likelihood.scale);
+  EXPECT_FALSE(s.ray_spacing_rad.has_value());
+}
+
+}  // namespace
+}  // namespace floc::server
