@@ -98,6 +98,8 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("--checkpoint", default="best", choices=["best", "last"])
     ap.add_argument("--model-card", help="MODEL_CARD.md to copy into the model dir")
+    ap.add_argument("--no-fixtures", action="store_true",
+                    help="skip the parity fixtures (evaluation-only models, e.g. the ablation's)")
     a = ap.parse_args()
     torch.set_num_threads(2)
     ck = torch.load(os.path.join(a.run_dir, a.checkpoint + ".pt"), map_location="cpu")
@@ -112,9 +114,10 @@ def main():
     try:
         onnx_bytes = export_onnx(net, os.path.join(tmp, "mono.onnx"))
         sha = hashlib.sha256(onnx_bytes).hexdigest()
-        fixtures = render_fixtures(tmp, net)
-        with open(os.path.join(tmp, "fixtures.json"), "w") as f:
-            json.dump({"tolerance_rel": 1e-4, "fixtures": fixtures}, f, indent=1)
+        fixtures = [] if a.no_fixtures else render_fixtures(tmp, net)
+        if fixtures:
+            with open(os.path.join(tmp, "fixtures.json"), "w") as f:
+                json.dump({"tolerance_rel": 1e-4, "fixtures": fixtures}, f, indent=1)
         result = None
         rp = os.path.join(a.run_dir, "result.json")
         if os.path.exists(rp):

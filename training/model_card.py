@@ -102,7 +102,8 @@ def main():
         w("| rays | single SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | seq SR@1m | seq RMSE(All) |\n"
           "|---|---|---|---|---|---|---|")
         for n, label in (("oracle", "oracle (upper bound)"), ("depth", "rendered depth"),
-                         ("mono-l1", "this model, L1 cost (flocd's RGB default)"),
+                         ("mono-l1", "this model as flocd runs it (L1, calibrated matching)"),
+                         ("mono-l1-uncalibrated", "this model, L1, scale 12, rays 10 deg (before calibration)"),
                          ("mono", "this model, asymmetric cost"), ("mono-weighted", "this model, uncertainty weights"),
                          ("mono-cluttered", "this model, cluttered buildings")):
             e = E.get(n)
@@ -114,6 +115,22 @@ def main():
                 label, P(s["sr_0_1m"]), P(s["sr_0_5m"]), P(s["sr_1m"]), P(s["sr_1m_30deg"]),
                 P(q["success"]["1.0m"]) if q else "-", M(q["rmse_all_m"]) if q else "-"))
         w("")
+    cal = load(f"training/results/{name}-calibration.json")
+    if man.get("matching"):
+        mt = man["matching"]
+        w("## Matching (how flocd uses the rays)\n")
+        w(f"The manifest's `matching`: cost {mt.get('cost', 'default')}, likelihood scale "
+          f"{mt.get('scale', 'default')} per metre, rays {mt.get('ray_spacing_deg', 10)} deg apart; "
+          "flocd applies it to RGB sessions\n(a client's or the operator's explicit scale wins). "
+          "Chosen by `training/calibrate_matching.py` on the\ncalibration buildings "
+          "(`eval/suites/calibration.json`, seeds 700,001+, not the benchmark suite).\n")
+        if cal:
+            w("| scale /m | rays deg | single SR@1m | tracking SR@1m | tracking RMSE(All) |\n"
+              "|---|---|---|---|---|")
+            for r in sorted(cal["rows"], key=lambda r: (r["ray_spacing_deg"], r["scale"])):
+                w(f"| {r['scale']:g} | {r['ray_spacing_deg']:g} | {P(r['single_sr_1m'])} | "
+                  f"{P(r['tracking_sr_1m'])} | {M(r['tracking_rmse_all_m'])} |")
+            w("")
     if rerr and "suite" in rerr:
         w("## Column-depth errors\n")
         w("| frames | median abs | p90 abs | median relative |\n|---|---|---|---|")

@@ -3,7 +3,7 @@
 # arguments), training (resumable: rerun after an interruption), export to
 # models/floc-mono-v1 with parity fixtures, and the run's results.
 # Usage: bash training/reproduce_mono.sh [CONFIG]   (default training/configs/mono.json)
-# Budget: ~10 min data + ~1.5-2.5 h training on 2 idle cores.
+# Budget: ~10 min data + ~1.5-2.5 h training + ~20 min calibration on 2 idle cores.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -17,6 +17,10 @@ cmake --build build -j2 --target floc-synth
 $PY training/make_data.py --config "$CONFIG"
 $PY training/train_mono.py --config "$CONFIG"
 $PY training/export_mono.py --run-dir "out/train/$NAME" --out "models/$NAME"
+# How flocd matches this model's rays (likelihood scale, ray fan), chosen on the
+# calibration buildings and written into the manifest.
+cmake --build build -j2 --target floc-eval
+$PY training/calibrate_matching.py --model "models/$NAME" --apply
 mkdir -p training/results
 cp "out/train/$NAME/result.json" "training/results/$NAME-result.json"
 cp "out/train/$NAME/metrics.jsonl" "training/results/$NAME-metrics.jsonl"

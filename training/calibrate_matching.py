@@ -1,0 +1,157 @@
+#!/usr/bin/env python3
+"""Calibrates how a learned model's rays are matched, and writes it into its manifest.
+
+The likelihood's sharpness (scale, 1/m of mean ray cost) and the matching fan's
+spacing decide how a histogram filter trusts a model's rays; the right values
+depend on the model's error distribution, so they are chosen per model, on the
+calibration buildings (eval/suites/calibration.json: seeds 700,001+, never
+trained on and not the benchmark suite), and stored in the manifest's
+"matching" object, which flocd and floc-eval's model_matching apply.
+
+Grid: cost l1 x scales x spacings, each a floc-eval experiment (single frame +
+100-frame tracking segments). Choice (see choose()): among the cells whose median
+convergence is within 1.5 x the fastest cell's, the highest tracking SR@1m, then
+the lowest tracking RMSE(All), then the highest single-frame SR@1m, then the wider
+spacing (fewer rays, cheaper matching).
+
+Usage: /usr/bin/python3 training/calibrate_matching.py --model models/floc-mono-v1
+           [--scales 2,3,4,6] [--spacings 10,5] [--apply]
+Writes training/results/<model name>-calibration.json; --apply also writes the
+choice into <model>/manifest.json (atomically; the ONNX and its hash are untouched).
+Budget: about 2 minutes per grid cell on 2 cores, plus ~1.5 min to render the
+buildings once.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(HERE)
+
+
+def grid_suite(model_dir, scales, spacings):
+    with open(os.path.join(REPO, "eval", "suites", "calibration.json")) as f:
+        suite = json.load(f)
+    exps = []
+    for sp in spacings:
+        for sc in scales:
+            exps.append({"name": f"l1-s{sc:g}-r{sp:g}", "source": "encoder", "encoder_dir": model_dir,
+                         "cost": "l1", "scale": sc, "ray_spacing_deg": sp,
+                         "description": f"plain L1, scale {sc:g}/m, rays {sp:g} deg apart"})
+    suite["experiments"] = exps
+    return suite
+
+
+def rows_from(results):
+    rows = []
+    for e in results["experiments"]:
+        sf, sq = e["single_frame"]["refined"], e["sequences"]["refined"]
+        c = e["config"]
+        rows.append({"name": e["name"], "cost": c["cost"], "scale": c["scale"],
+                     "ray_spacing_deg": float(e["name"].split("-r")[-1]),
+                     "single_sr_1m": sf["sr_1m"], "single_sr_0_5m": sf["sr_0_5m"],
+                     "tracking_sr_1m": sq["success"]["1.0m"],
+                     "tracking_sr_0_5m": sq["success"]["0.5m"],
+                     "tracking_rmse_all_m": sq["rmse_all_m"], "tracking_rmse_succ_m": sq["rmse_succ_m"],
+                     "false_tracking_rate": e["sequences"]["false_tracking_rate"],
+                     "segments": sq["segments"], "single_frames": sf["frames"],
+                     "median_frames_to_converge_1m": _median_converge(e["sequences"]["segments"])})
+    return rows
+
+
+def _median_converge(segments):
+    """Median frames until the estimate first stays within 1 m (a segment that never
+    converges counts as its length + 1)."""
+    v = sorted(g["frames_to_converge_1m"] if g["frames_to_converge_1m"] is not None
+               else len(g["errors_m"]) + 1 for g in segments)
+    return v[len(v) // 2] if v else None
+
+
+CONVERGE_SLACK = 1.5
+
+
+def choose(rows):
+    """Among the cells that converge (median frames to 1 m) within CONVERGE_SLACK x the
+    fastest cell's, the highest tracking SR@1m, then the lowest RMSE(All), then the
+    highest single-frame SR@1m, then the wider spacing. The convergence guard keeps a
+    soft likelihood from buying tail accuracy with a user waiting twice as long."""
+    fastest = min(r["median_frames_to_converge_1m"] for r in rows)
+    ok = [r for r in rows if r["median_frames_to_converge_1m"] <= CONVERGE_SLACK * fastest]
+    return max(ok, key=lambda r: (r["tracking_sr_1m"], -r["tracking_rmse_all_m"],
+                                  r["single_sr_1m"], r["ray_spacing_deg"]))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", required=True)
+    ap.add_argument("--scales", default="2,3,4,6")
+    ap.add_argument("--spacings", default="10,5")
+    ap.add_argument("--apply", action="store_true")
+    ap.add_argument("--rerun", action="store_true", help="evaluate even if results exist")
+    a = ap.parse_args()
+    model = os.path.abspath(a.model)
+    with open(os.path.join(model, "manifest.json")) as f:
+        manifest = json.load(f)
+    name = manifest["name"]
+    out = os.path.join(REPO, "out", "calibration", name)
+    os.makedirs(out, exist_ok=True)
+    suite_path = os.path.join(out, "suite.json")  # the cells that run this time
+    suite = grid_suite(model, [float(s) for s in a.scales.split(",")],
+                       [float(s) for s in a.spacings.split(",")])
+    # One cached result per grid cell (out/calibration/<name>/cells/<cell>.json, with the
+    # cell's definition and the model version): only missing or changed cells run.
+    cells_dir = os.path.join(out, "cells")
+    os.makedirs(cells_dir, exist_ok=True)
+    results, missing = {}, []
+    for e in suite["experiments"]:
+        path = os.path.join(cells_dir, e["name"] + ".json")
+        if os.path.exists(path) and not a.rerun:
+            with open(path) as f:
+                cell = json.load(f)
+            if cell["definition"] == e and cell["model"] == manifest["version"]:
+                results[e["name"]] = cell["result"]
+                continue
+        missing.append(e)
+    if missing:
+        run_suite = dict(suite, experiments=missing)
+        with open(suite_path, "w") as f:
+            json.dump(run_suite, f, indent=1)
+        subprocess.run(["bash", os.path.join(REPO, "scripts", "eval_suite.sh"), "--suite", suite_path,
+                        "--data", os.path.join(REPO, "data", "calib-suite"), "--out", out],
+                       check=True, env=dict(os.environ, BUILD_DIR=os.environ.get("BUILD_DIR", "build")))
+        with open(os.path.join(out, "results.json")) as f:
+            ran = {e["name"]: e for e in json.load(f)["experiments"]}
+        for e in missing:
+            results[e["name"]] = ran[e["name"]]
+            with open(os.path.join(cells_dir, e["name"] + ".json"), "w") as f:
+                json.dump({"definition": e, "model": manifest["version"], "result": ran[e["name"]]}, f)
+    rows = rows_from({"experiments": [results[e["name"]] for e in suite["experiments"]]})
+    best = choose(rows)
+    matching = {"cost": best["cost"], "scale": best["scale"],
+                "ray_spacing_deg": best["ray_spacing_deg"],
+                "calibrated_on": f"{suite['name']} ({os.path.relpath(__file__, REPO)})"}
+    record = {"model": manifest["version"], "suite": suite["name"],
+              "criterion": "among cells with median frames-to-converge(1 m) <= 1.5 x the "
+                           "fastest cell's: max tracking SR@1m, then min tracking RMSE(All), "
+                           "then max single-frame SR@1m, then the wider spacing",
+              "command": "training/calibrate_matching.py --model " + os.path.relpath(model, REPO) +
+                         f" --scales {a.scales} --spacings {a.spacings}",
+              "rows": rows, "chosen": matching}
+    res = os.path.join(REPO, "training", "results", f"{name}-calibration.json")
+    with open(res + ".tmp", "w") as f:
+        json.dump(record, f, indent=1)
+    os.replace(res + ".tmp", res)
+    print(json.dumps(matching))
+    if a.apply:
+        manifest["matching"] = matching
+        path = os.path.join(model, "manifest.json")
+        with open(path + ".tmp", "w") as f:
+            json.dump(manifest, f, indent=1)
+        os.replace(path + ".tmp", path)
+        print(f"calibrate: wrote matching into {path}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
