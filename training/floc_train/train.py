@@ -57,18 +57,7 @@ class Batcher:
         coords = np.stack([self.coords(self.f.cams[i]) for i in idx])  # (n, 2, H, W)
         a = self.aug
         if a:
-            b = rng.uniform(1 - a.get("brightness", 0), 1 + a.get("brightness", 0), (n, 1, 1, 1))
-            c = rng.uniform(1 - a.get("contrast", 0), 1 + a.get("contrast", 0), (n, 1, 1, 1))
-            s = rng.uniform(1 - a.get("saturation", 0), 1 + a.get("saturation", 0), (n, 1, 1, 1))
-            tint = rng.uniform(1 - a.get("tint", 0), 1 + a.get("tint", 0), (n, 1, 1, 3))
-            grey = img.mean(axis=3, keepdims=True)
-            img = grey + (img - grey) * s
-            mean = img.mean(axis=(1, 2, 3), keepdims=True)
-            img = (img - mean) * c + mean
-            img = img * b * tint
-            if a.get("noise", 0) > 0:
-                img = img + rng.normal(0, a["noise"], img.shape).astype(np.float32)
-            img = np.clip(img, 0, 1)
+            img = colour_jitter(img, a, rng)
             flip = rng.random(n) < a.get("flip", 0)
             if flip.any():
                 img[flip] = img[flip][:, :, ::-1]
@@ -83,6 +72,24 @@ class Batcher:
                 torch.from_numpy(np.ascontiguousarray(mask[:, None], dtype=np.float32)),
                 torch.from_numpy(np.clip(depth, D_MIN, D_MAX).astype(np.float32)),
                 torch.from_numpy(depth.astype(np.float32)))
+
+
+def colour_jitter(img, a, rng):
+    """Per-image brightness, contrast, saturation, tint and pixel noise (config 'augment'
+    keys) on (n, H, W, 3) floats in [0, 1]; returns the jittered copy, clipped."""
+    n = len(img)
+    b = rng.uniform(1 - a.get("brightness", 0), 1 + a.get("brightness", 0), (n, 1, 1, 1))
+    c = rng.uniform(1 - a.get("contrast", 0), 1 + a.get("contrast", 0), (n, 1, 1, 1))
+    s = rng.uniform(1 - a.get("saturation", 0), 1 + a.get("saturation", 0), (n, 1, 1, 1))
+    tint = rng.uniform(1 - a.get("tint", 0), 1 + a.get("tint", 0), (n, 1, 1, 3))
+    grey = img.mean(axis=3, keepdims=True)
+    img = grey + (img - grey) * s
+    mean = img.mean(axis=(1, 2, 3), keepdims=True)
+    img = (img - mean) * c + mean
+    img = img * b * tint
+    if a.get("noise", 0) > 0:
+        img = img + rng.normal(0, a["noise"], img.shape).astype(np.float32)
+    return np.clip(img, 0, 1)
 
 
 def normalise(img, mask):
@@ -157,14 +164,17 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
             json.dump(cfg, f, indent=1)
         os.replace(cfg_path + ".tmp", cfg_path)
 
-    torch.manual_seed(cfg["seed"])
+    # "seed" keys the data (floc_train.data); "train_seed", when given, the training RNG
+    # and the low-label subset, so runs that differ only in it share one data cache.
+    seed = cfg.get("train_seed", cfg["seed"])
+    torch.manual_seed(seed)
     train_set = FrameSet(os.path.join(cache_dir, "train"))
     val_set = FrameSet(os.path.join(cache_dir, "val"))
     if t.get("train_fraction", 1.0) < 1.0:
         # Low-label regime: a fixed subset of the training BUILDINGS.
         scenes = sorted({fr["scene"] for fr in train_set.meta["frames"]})
         keep_n = max(1, int(round(len(scenes) * t["train_fraction"])))
-        keep = set(np.random.default_rng(cfg["seed"]).permutation(scenes)[:keep_n].tolist())
+        keep = set(np.random.default_rng(seed).permutation(scenes)[:keep_n].tolist())
         train_idx = np.array([i for i, fr in enumerate(train_set.meta["frames"]) if fr["scene"] in keep])
     else:
         train_idx = np.arange(len(train_set))
@@ -176,7 +186,7 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
     if init_trunk is not None:
         net.trunk.load_state_dict(torch.load(init_trunk, map_location="cpu"), strict=True)
     opt = torch.optim.AdamW(net.parameters(), lr=t["lr"], weight_decay=t.get("weight_decay", 1e-4))
-    start_it, best, rng = 0, None, np.random.default_rng(cfg["seed"])
+    start_it, best, rng = 0, None, np.random.default_rng(seed)
     last = os.path.join(run_dir, "last.pt")
     elapsed_before = 0.0
     if os.path.exists(last):

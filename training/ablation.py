@@ -1,0 +1,158 @@
+#!/usr/bin/env python3
+"""The 3D-prior ablation (the paper's Tables 4 and 5) on floc's benchmark suite.
+
+Grid: encoder {scratch, gcvi, vsag, gcvi-vsag} x label regime {full, low} x seed.
+Every cell fine-tunes the mono network with the same budget and data
+(configs/ablation.json: configs/mono.json with the ablation's iteration budget),
+from a random trunk (scratch) or from the pretraining run's trunk.pt, exports it,
+and runs the suite's "mono-l1" experiment (what flocd runs) on the held-out
+benchmark buildings. Each finished cell writes
+training/results/ablation/<encoder>-<regime>-s<seed>.json, which is what the
+report reads and what a later session resumes from: a cell whose JSON exists is
+skipped, so commit the JSONs as they land.
+
+Usage: /usr/bin/python3 training/ablation.py [--encoders scratch,gcvi-vsag] [--regimes low]
+           [--seeds 1,2,3] [--dry-run]
+Needs: build/sim/floc-synth and build/eval/floc-eval (cmake --build build), the
+pretraining runs (training/pretrain.py --config training/configs/pretrain-<encoder>.json)
+for every pretrained encoder named.
+"""
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+from floc_train.data import REPO, make_cache
+
+ENCODERS = ("scratch", "gcvi", "vsag", "gcvi-vsag")
+REGIMES = {"full": 1.0, "low": 0.1}
+RESULTS = os.path.join(REPO, "training", "results", "ablation")
+PY = "/usr/bin/python3"
+
+
+def cell_config(base, encoder, regime, seed):
+    cfg = json.loads(json.dumps(base))
+    cfg["name"] = f"ablation-{encoder}-{regime}-s{seed}"
+    # "seed" also keys the data cache (floc_train.data): every cell keeps the base's
+    # data and varies only the training RNG and the low-label building subset.
+    cfg["train_seed"] = seed
+    cfg["train"]["train_fraction"] = REGIMES[regime]
+    return cfg
+
+
+def shipped_matching():
+    """The shipped model's calibrated matching (training/calibrate_matching.py); every
+    cell is matched with it, so cells differ only in their rays."""
+    with open(os.path.join(REPO, "models", "floc-mono-v1", "manifest.json")) as f:
+        m = json.load(f).get("matching", {})
+    return {k: m[k] for k in ("cost", "scale", "ray_spacing_deg") if k in m}
+
+
+def suite_for(model_dir, out_path):
+    """The benchmark suite with one experiment: mono-l1 on this model, matched as the
+    shipped model is."""
+    with open(os.path.join(REPO, "eval", "suites", "benchmark.json")) as f:
+        suite = json.load(f)
+    exp = next(e for e in suite["experiments"] if e["name"] == "mono-l1")
+    exp = dict(exp, encoder_dir=model_dir, **shipped_matching())
+    exp.pop("model_matching", None)
+    suite["experiments"] = [exp]
+    with open(out_path, "w") as f:
+        json.dump(suite, f, indent=1)
+
+
+def summarise(results_json):
+    with open(results_json) as f:
+        r = json.load(f)
+    e = r["experiments"][0]
+    sf = e["single_frame"]["refined"]
+    sq = e["sequences"]["refined"]
+    return {"single_frame": {k: sf[k] for k in sf if k.startswith("sr_") or k == "frames"},
+            "tracking": {"sr_1m": sq["success"]["1.0m"], "sr_0_5m": sq["success"]["0.5m"],
+                         "rmse_all_m": sq["rmse_all_m"], "rmse_succ_m": sq["rmse_succ_m"],
+                         "segments": sq["segments"]},
+            "false_tracking_rate": e["sequences"]["false_tracking_rate"]}
+
+
+def run_cell(base, encoder, regime, seed, cache, dry_run):
+    name = f"{encoder}-{regime}-s{seed}"
+    out_json = os.path.join(RESULTS, name + ".json")
+    if os.path.exists(out_json):
+        print(f"ablation: {name} done (results exist)", file=sys.stderr)
+        return
+    cfg = cell_config(base, encoder, regime, seed)
+    work = os.path.join(REPO, "out", "ablation", name)
+    os.makedirs(work, exist_ok=True)
+    cfg_path = os.path.join(work, "finetune.json")
+    with open(cfg_path, "w") as f:
+        json.dump(cfg, f, indent=1)
+    trunk = None
+    if encoder != "scratch":
+        trunk = os.path.join(REPO, "out", "pretrain", f"pretrain-{encoder}", "trunk.pt")
+        if not os.path.exists(trunk):
+            raise FileNotFoundError(f"{trunk} missing: run training/pretrain.py --config "
+                                    f"training/configs/pretrain-{encoder}.json first")
+    cmds = [[PY, os.path.join(HERE, "train_mono.py"), "--config", cfg_path, "--cache", cache,
+             "--run-dir", os.path.join(work, "run"), "--quiet"] + (["--init-trunk", trunk] if trunk else []),
+            [PY, os.path.join(HERE, "export_mono.py"), "--run-dir", os.path.join(work, "run"),
+             "--out", os.path.join(work, "model"), "--no-fixtures"]]
+    suite = os.path.join(work, "suite.json")
+    suite_for(os.path.join(work, "model"), suite)
+    cmds.append(["bash", os.path.join(REPO, "scripts", "eval_suite.sh"), "--suite", suite,
+                 "--out", os.path.join(work, "eval")])
+    t0 = time.time()
+    for c in cmds:
+        print("ablation: " + " ".join(c), file=sys.stderr)
+        if not dry_run:
+            subprocess.run(c, check=True, env=dict(os.environ, BUILD_DIR=os.environ.get("BUILD_DIR", "build")))
+    if dry_run:
+        return
+    with open(os.path.join(work, "run", "result.json")) as f:
+        train_result = json.load(f)
+    pre = None
+    if trunk:
+        with open(os.path.join(os.path.dirname(trunk), "result.json")) as f:
+            pre = json.load(f)
+    res = {"encoder": encoder, "regime": regime, "train_fraction": REGIMES[regime], "seed": seed,
+           "finetune_iterations": cfg["train"]["iterations"], "finetune": train_result,
+           "pretrain": pre, "matching": shipped_matching(),
+           "suite": summarise(os.path.join(work, "eval", "results.json")),
+           "wall_s": round(time.time() - t0, 1)}
+    os.makedirs(RESULTS, exist_ok=True)
+    tmp = out_json + ".tmp"
+    with open(tmp, "w") as f:
+        json.dump(res, f, indent=1)
+    os.replace(tmp, out_json)
+    print(f"ablation: {name}: {json.dumps(res['suite'])}", file=sys.stderr)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default=os.path.join(HERE, "configs", "ablation.json"))
+    ap.add_argument("--encoders", default=",".join(ENCODERS))
+    ap.add_argument("--regimes", default="low,full")
+    ap.add_argument("--seeds", default="1,2,3")
+    ap.add_argument("--dry-run", action="store_true")
+    a = ap.parse_args()
+    with open(a.config) as f:
+        base = json.load(f)
+    # Every cell fine-tunes on the same cached data (the data section is shared).
+    cache = os.path.join(REPO, "data", "train-cache", base["data_cache"])
+    if not a.dry_run:
+        make_cache(base, cache)
+    for seed in [int(s) for s in a.seeds.split(",")]:
+        for regime in a.regimes.split(","):
+            for encoder in a.encoders.split(","):
+                if encoder not in ENCODERS or regime not in REGIMES:
+                    raise SystemExit(f"unknown encoder {encoder!r} or regime {regime!r}")
+                run_cell(base, encoder, regime, seed, cache, a.dry_run)
+
+
+if __name__ == "__main__":
+    main()
