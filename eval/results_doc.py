@@ -22,16 +22,24 @@ def learned_section(w, E, sf, sq, a):
         w("## Learned mono model\n\nNot in this run (no model directory, or the experiment was skipped).\n")
         return
     w("## Learned mono model (RGB frames -> rays)\n")
+    mt = {}
+    if os.path.exists("models/floc-mono-v1/manifest.json"):
+        mt = json.load(open("models/floc-mono-v1/manifest.json")).get("matching", {})
     w("`models/floc-mono-v1` (docs/training.md, its MODEL_CARD.md) on the suite's RGB frames, the\n"
-      "same frames and floorplans as the oracle and depth-image rows; 11 rays 10 deg apart.\n")
+      "same frames and floorplans as the oracle and depth-image rows. `mono-l1` is matched as flocd\n"
+      "matches RGB sessions, with the manifest's calibrated matching (%s; chosen on separate\n"
+      "calibration buildings by `training/calibrate_matching.py`, docs/training.md); the other rows\n"
+      "use 11 rays 10 deg apart and the depth images' likelihood scale (12/m).\n"
+      % (", ".join("%s %s" % (k, v) for k, v in mt.items() if k != "calibrated_on") or "none"))
     w("| rays | cost | frames | SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | median error |\n"
       "|---|---|---|---|---|---|---|---|")
     rows = [("oracle", "oracle (floorplan ray casts)", "L1"), ("depth", "rendered depth image", "asymmetric"),
-            ("mono-l1", "learned mono (RGB)", "L1 (flocd's RGB default)"),
+            ("mono-l1", "learned mono (RGB)", "L1, calibrated (what flocd runs)"),
+            ("mono-l1-uncalibrated", "learned mono (RGB)", "L1, scale 12, 10 deg (before calibration)"),
             ("mono", "learned mono (RGB)", "asymmetric (the depth default)"),
             ("mono-weighted", "learned mono, uncertainty weights", "asymmetric"),
             ("oracle-cluttered", "oracle, cluttered buildings", "L1"),
-            ("mono-cluttered", "learned mono, cluttered buildings", "asymmetric")]
+            ("mono-cluttered", "learned mono, cluttered buildings", "L1, calibrated (what flocd runs)")]
     for n, label, cost in rows:
         if n not in E or not E[n].get("single_frame"):
             continue
@@ -42,16 +50,18 @@ def learned_section(w, E, sf, sq, a):
     best = "mono-l1" if "mono-l1" in E else "mono"
     ratio = sf(best)["sr_1m"] / max(1e-9, sf("oracle")["sr_1m"])
     w("\nSingle-frame SR@1m of the learned rays (`%s`, what flocd runs) is %.2f x the oracle's on the\n"
-      "same frames (goal: at least 0.75 x; not reached). For scale: the FLoc paper's Ours_s reaches\n"
+      "same frames (goal: at least 0.75 x; %s). For scale: the FLoc paper's Ours_s reaches\n"
       "43.1 %% on real Gibson(g). Per-ray weights from the predicted spread did not help (compare\n"
-      "`mono-weighted` with `mono`), so they stay off by default.\n" % (best, ratio))
+      "`mono-weighted` with `mono`), so they stay off by default.\n"
+      % (best, ratio, "reached" if ratio >= 0.75 else "not reached"))
     w("| rays | segments | SR@1m | SR@0.5m | SR@0.2m | RMSE(Succ) | RMSE(All) | false tracking |\n"
       "|---|---|---|---|---|---|---|---|")
     for n, label in (("oracle", "oracle"), ("depth", "rendered depth image"),
-                     ("mono-l1", "learned mono (RGB), L1 (flocd's RGB default)"),
+                     ("mono-l1", "learned mono (RGB), calibrated L1 (what flocd runs)"),
+                     ("mono-l1-uncalibrated", "learned mono, L1 at scale 12, 10 deg (before calibration)"),
                      ("mono", "learned mono, asymmetric cost"),
                      ("mono-weighted", "learned mono, uncertainty weights"),
-                     ("mono-cluttered", "learned mono, cluttered buildings")):
+                     ("mono-cluttered", "learned mono, cluttered buildings, calibrated L1")):
         if n not in E or not E[n].get("sequences"):
             continue
         q = sq(n)
@@ -59,9 +69,12 @@ def learned_section(w, E, sf, sq, a):
             label, q["segments"], P(q["success"]["1.0m"]), P(q["success"]["0.5m"]),
             P(q["success"]["0.2m"]), M(q["rmse_succ_m"]), M(q["rmse_all_m"]),
             P(E[n]["sequences"]["false_tracking_rate"])))
-    w("\n100-frame segments from a uniform prior (goal: SR@1m >= 95 %, RMSE(All) <= 0.35 m, not\n"
-      "reached; the paper's Ours_s on Gibson(t): 97.3 % / 0.35 m). False tracking = share of\n"
-      "frames reported as tracking while more than 1 m off.\n")
+    q = sq(best)
+    met = q["success"]["1.0m"] >= 0.95 and q["rmse_all_m"] <= 0.35
+    w("\n100-frame segments from a uniform prior (goal: SR@1m >= 95 %%, RMSE(All) <= 0.35 m; `%s`: %s\n"
+      "and %s, so %s; the paper's Ours_s on Gibson(t): 97.3 %% / 0.35 m). False tracking = share of\n"
+      "frames reported as tracking while more than 1 m off.\n"
+      % (best, P(q["success"]["1.0m"]), M(q["rmse_all_m"]), "reached" if met else "not reached"))
     if a.ray_errors and os.path.exists(a.ray_errors):
         re = json.load(open(a.ray_errors))
         w("### Column-depth errors\n")
@@ -80,6 +93,22 @@ def learned_section(w, E, sf, sq, a):
                     label % g, v["columns"], M(v["median_abs_m"]), M(v["p90_abs_m"]),
                     P(v["median_rel"]), P(v["label_beyond_15m"])))
         w("")
+    abl = "training/results/ablation-summary.json"
+    if os.path.exists(abl):
+        import importlib.util
+        spec = importlib.util.spec_from_file_location("ablation_report", "training/ablation_report.py")
+        rep = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(rep)
+        rows = json.load(open(abl))["rows"]
+        w("### 3D-prior ablation (GCVI / VSAG pretraining)\n")
+        w("`training/ablation.py` then `training/ablation_report.py` (from the committed cells in\n"
+          "`training/results/ablation/`): the mono network fine-tuned with one budget from a random\n"
+          "trunk or from a pretrained one, evaluated as `mono-l1` (calibrated matching of the shipped\n"
+          "model) on this suite. Single-frame and tracking figures in %% (mean +- std over seeds when\n"
+          "there are several). docs/training.md says how the pretraining and the cells were sized.\n")
+        w(rep.markdown(rows))
+        if os.path.exists("docs/results/ablation.png"):
+            w("![ablation](results/ablation.png)\n")
     lat = "training/results/floc-mono-v1-latency.md"
     if os.path.exists(lat):
         w("### Latency in flocd\n")
@@ -109,7 +138,8 @@ def main():
     for path in a.extra:
         for e in json.load(open(path))["experiments"]:
             E[e["name"]] = e
-            extra_names.append(e["name"])
+            if e["name"] not in extra_names:
+                extra_names.append(e["name"])
 
     def sf(n, k="refined"):
         return E[n]["single_frame"][k]
