@@ -212,6 +212,18 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
                                                    " must be greater than the session's last (",
                                                    last_sequence_, ")"));
   }
+  // Bounds that keep one bad number from ending a session: near 2^64 every
+  // later frame would be refused. Nanosecond timestamps fit both (2^48 ns is
+  // 78 hours between frames).
+  if (frame.sequence > kMaxSequence) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "sequence ", frame.sequence, " is above the maximum ", kMaxSequence, " (2^63 - 1)"));
+  }
+  if (last_sequence_ > 0 && frame.sequence - last_sequence_ > kMaxSequenceStep) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sequence ", frame.sequence, " jumps more than 2^48 past the session's last (",
+                     last_sequence_, "); the session keeps its last"));
+  }
   const v1::Frame::ObservationCase expected = ExpectedObservation(spec_.kind);
   if (frame.observation != expected) {
     return absl::InvalidArgumentError(

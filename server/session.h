@@ -105,6 +105,11 @@ struct FrameLimits {
   int max_image_dimension = 4096;
 };
 
+// Frame sequence numbers: strictly increasing, at most kMaxSequence, and no
+// more than kMaxSequenceStep past the session's last accepted one.
+inline constexpr uint64_t kMaxSequence = (uint64_t{1} << 63) - 1;
+inline constexpr uint64_t kMaxSequenceStep = uint64_t{1} << 48;
+
 class Session {
  public:
   // 'encoder' (nullable, not owned, must outlive the session) is required for

@@ -17,6 +17,7 @@ namespace {
 
 using absl::StatusCode;
 using client::FlocClient;
+using ::testing::HasSubstr;
 
 class BadInputTest : public ::testing::Test {
  protected:
@@ -280,6 +281,25 @@ TEST_F(BadInputTest, SequenceKindAndRays) {
   EXPECT_EQ(Send(rays_session->session_id(), r).code(), StatusCode::kResourceExhausted);
   // After all that the session still works.
   EXPECT_TRUE(Send(session_, GoodFrame(1)).ok());
+}
+
+// One absurd sequence number must not end a session: 2^64 - 1 would make
+// every later frame "not greater than the last".
+TEST_F(BadInputTest, SequenceBoundsKeepTheSessionUsable) {
+  ASSERT_TRUE(Send(session_, GoodFrame(0)).ok());  // sequence 1
+  v1::Frame huge = GoodFrame(1);
+  huge.set_sequence(std::numeric_limits<uint64_t>::max());
+  absl::Status s = Send(session_, huge);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(s.message()), HasSubstr("maximum"));
+  v1::Frame jump = GoodFrame(1);
+  jump.set_sequence((uint64_t{1} << 48) + 2);
+  s = Send(session_, jump);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(s.message()), HasSubstr("jumps"));
+  v1::Frame next = GoodFrame(1);
+  next.set_sequence(1000);  // a plausible gap is fine
+  EXPECT_TRUE(Send(session_, next).ok());
 }
 
 TEST_F(BadInputTest, CreateSessionValidation) {
