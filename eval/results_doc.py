@@ -104,9 +104,21 @@ def learned_section(w, E, sf, sq, a):
         w("`training/ablation.py` then `training/ablation_report.py` (from the committed cells in\n"
           "`training/results/ablation/`): the mono network fine-tuned with one budget from a random\n"
           "trunk or from a pretrained one, evaluated as `mono-l1` (calibrated matching of the shipped\n"
-          "model) on this suite. Single-frame and tracking figures in %% (mean +- std over seeds when\n"
+          "model) on this suite. Single-frame and tracking figures in % (mean +- std over seeds when\n"
           "there are several). docs/training.md says how the pretraining and the cells were sized.\n")
         w(rep.markdown(rows))
+        by = {(r["encoder"], r["regime"]): r for r in rows}
+        for regime, goal in (("low", "at least +10 points"), ("full", "more than the seed spread")):
+            s_, b_ = by.get(("scratch", regime)), by.get(("gcvi-vsag", regime))
+            if s_ and b_:
+                n = min(len(s_["seeds"]), len(b_["seeds"]))
+                w("* %s labels: GCVI + VSAG minus scratch, single-frame SR@1m %+.1f points, tracking SR@1m\n"
+                  "  %+.1f points (goal %s; %d seed%s so far, so not yet a result).\n"
+                  % (regime, b_["sr_1m"][0] - s_["sr_1m"][0],
+                     b_["tracking_sr_1m"][0] - s_["tracking_sr_1m"][0], goal, n,
+                     "" if n == 1 else "s") if n < 3 else
+                  "* %s labels: GCVI + VSAG minus scratch, single-frame SR@1m %+.1f points (goal %s).\n"
+                  % (regime, b_["sr_1m"][0] - s_["sr_1m"][0], goal))
         if os.path.exists("docs/results/ablation.png"):
             w("![ablation](results/ablation.png)\n")
     lat = "training/results/floc-mono-v1-latency.md"

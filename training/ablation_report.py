@@ -88,7 +88,9 @@ def plot(rows, path):
         ax.set_title(f"{regime} labels" + (" (10% of buildings)" if regime == "low" else ""))
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("single-frame success, % (mean ± std over seeds)")
-    axes[1].legend(fontsize=8)
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
 
