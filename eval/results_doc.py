@@ -16,6 +16,40 @@ P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
 M = lambda x: "%.3f m" % x  # noqa: E731
 
 
+def _arg(args, flag, default=None):
+    return args[args.index(flag) + 1] if flag in args else default
+
+
+def suite_data_prose(suite_path):
+    """The data paragraph, from the suite file (so it cannot go stale)."""
+    suite = json.load(open(suite_path))
+    d = suite.get("defaults", {})
+    groups, seeds, frames, cams = [], [], set(), set()
+    total = 0
+    for sc in suite["scenes"]:
+        a = sc.get("synth_args", [])
+        n = int(_arg(a, "--buildings", 1))
+        total += n
+        seeds.append(int(_arg(a, "--seed", 0)))
+        frames.add(int(_arg(a, "--frames", 0)))
+        cams.add("F3Loc's Gibson camera (640x480, f = 240, HFoV 106 deg)" if "--gibson-camera" in a
+                 else "the default camera")
+        groups.append("%d %s (%s-%s m, furniture at %s items / 8 m^2)" % (
+            n, sc["name"], _arg(a, "--min-size", "?"), _arg(a, "--max-size", "?"),
+            _arg(a, "--clutter", "?")))
+    seg = d.get("segment_length", 100)
+    per = d.get("segments_per_scene", 3)
+    return ("%d procedural buildings never used for training (floc-synth `--seed` %s to %s, from\n"
+            "`%s`; training uses seeds below 1,000,000): %s. One %s-frame Gibson(t)-style tour per\n"
+            "building (through doors between rooms, hand-held height and tilt jitter), %s. Sequences:\n"
+            "up to %d %d-frame segments per tour, each from a uniform prior, with ground-truth odometry\n"
+            "as in F3Loc's evaluation. Single frame: every %s frame of the tours.\n"
+            % (total, "{:,}".format(min(seeds)), "{:,}".format(max(seeds)), suite_path,
+               "; ".join(groups), "/".join(str(f) for f in sorted(frames)), " and ".join(sorted(cams)),
+               per, seg, {1: "", 2: "2nd", 3: "3rd"}.get(d.get("single_frame_stride", 1),
+                                                      "%dth" % d.get("single_frame_stride", 1))))
+
+
 def learned_section(w, E, sf, sq, a):
     """The learned mono model next to oracle and depth-image rays on the same frames."""
     if "mono" not in E or not E["mono"].get("single_frame"):
@@ -137,6 +171,7 @@ def main():
                     help="another floc-eval results.json (e.g. an --only rerun) whose experiments "
                          "replace the main run's of the same name; named in the document")
     ap.add_argument("--out-dir", default="out/eval")
+    ap.add_argument("--suite", default="eval/suites/benchmark.json")
     ap.add_argument("--doc", default="docs/results.md")
     ap.add_argument("--gen-s", type=float, default=0)
     ap.add_argument("--eval-s", type=float, default=0)
@@ -185,13 +220,7 @@ def main():
           % ", ".join("`%s`" % n for n in extra_names))
 
     w("## The data\n")
-    w("15 procedural buildings never used for training (floc-synth `--seed` 9,000,001 to 9,000,005;\n"
-      "training uses seeds below 1,000,000): 3 apartments, 3 offices, 3 halls, 3 malls (10-25 m,\n"
-      "furniture at 1 item / 8 m^2) and 3 cluttered buildings of mixed styles (3.5 items / 8 m^2).\n"
-      "One 300-frame Gibson(t)-style tour per building (through doors between rooms, hand-held\n"
-      "height and tilt jitter), F3Loc's Gibson camera (640x480, f = 240, HFoV 106 deg). Sequences:\n"
-      "three 100-frame segments per tour, each from a uniform prior, with ground-truth odometry as in\n"
-      "F3Loc's evaluation. Single frame: every 4th frame of the tours.\n")
+    w(suite_data_prose(a.suite))
 
     o, d = E["oracle"], E["depth"]
     w("## Headlines\n")
@@ -210,8 +239,9 @@ def main():
       % (P(sq("depth")["success"]["1.0m"]), P(sq("depth")["success"]["0.2m"]),
          M(sq("depth")["rmse_succ_m"])))
     w("* **Single frame is ambiguous even with perfect rays**: oracle SR@1m %s, because procedural\n"
-      "  buildings repeat rooms and 11 rays over 100 deg often cannot tell them apart. Within the\n"
-      "  right mode floc is precise: median error %s refined versus %s for the argmax.\n"
+      "  buildings repeat rooms and 11 rays over 100 deg often cannot tell them apart. When the right\n"
+      "  mode wins (most frames) floc is precise: the median error over all frames is %s refined\n"
+      "  versus %s for the argmax.\n"
       % (P(sf("oracle")["sr_1m"]), M(sf("oracle")["median_position_m"]),
          M(sf("oracle", "argmax")["median_position_m"])))
 
@@ -262,8 +292,9 @@ def main():
             continue
         ds = [100 * (sq(n)["success"]["1.0m"] - sq(base)["success"]["1.0m"]) for n in names]
         df = [100 * (sf(n)["sr_1m"] - sf(base)["sr_1m"]) for n in names]
-        w("* %s: against plain L1 the robust costs change sequence SR@1m by %+.1f to %+.1f points\n"
-          "  and single-frame SR@1m by %+.1f to %+.1f points." % (rays, min(ds), max(ds), min(df), max(df)))
+        rng = lambda v: ("%+.1f" % v[0]) if max(v) - min(v) < 0.05 else ("%+.1f to %+.1f" % (min(v), max(v)))  # noqa: E731
+        w("* %s: against plain L1 the robust costs change sequence SR@1m by %s points\n"
+          "  and single-frame SR@1m by %s points." % (rays, rng(ds), rng(df)))
     scan_rates = [100 * E[n]["sequences"]["false_tracking_rate"] for n in E if n.startswith("clutter-scan-")]
     scan_false = ("%.0f-%.0f %%" % (min(scan_rates), max(scan_rates))) if scan_rates else "some"
     w("\nThe depth-image rays already ignore most furniture (the 0.98 quantile finds the wall above it),\n"
