@@ -75,10 +75,8 @@ def pixel_correspondences(depth_i, k_i, pose_i, depth_j, k_j, pose_j, stride=1, 
     (bilinear, never across an edge) agrees with its z within agree_m.
     Returns (uv_i (n, 2), uv_j (n, 2)) in each view's pixel coordinates."""
     h, w = depth_i.shape
-    uv = pixel_grid(h, w)
-    if stride > 1:
-        v, u = np.mgrid[0:h:stride, 0:w:stride]
-        uv = np.stack([u.ravel(), v.ravel()], axis=1).astype(np.float64)
+    v, u = np.mgrid[0:h:stride, 0:w:stride]
+    uv = np.stack([u.ravel(), v.ravel()], axis=1).astype(np.float64)
     z = depth_i[uv[:, 1].astype(np.int64), uv[:, 0].astype(np.int64)].astype(np.float64)
     uv, z = uv[z > 0], z[z > 0]
     p_i = backproject(uv, z, k_i)

@@ -24,7 +24,8 @@ import torch
 from . import geometry, gravity
 from .pretrain_data import PretrainSet
 from .pretrain_model import PretrainNet, point_info_nce, sample_features
-from .train import _save, colour_jitter, normalise, set_threads
+from .train import (_save, colour_jitter, init_run_dir, normalise, resume_checkpoint,
+                    save_checkpoint, set_threads)
 
 
 def split_pairs(data: PretrainSet, meta, fraction, seed):
@@ -65,8 +66,7 @@ class PairBatcher:
         mask = np.ones(img.shape[:3], np.float32)
         coords = np.stack([self.coords(self.d.k[f]) for f in frames])
         x = np.concatenate([normalise(img, mask), coords], axis=1)
-        batch = {"image": torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32)),
-                 "frames": frames}
+        batch = {"image": torch.from_numpy(np.ascontiguousarray(x, dtype=np.float32))}
         depth = {f: self.d.depth_m(f) for f in set(frames.tolist())}
         if gcvi:
             batch["gcvi"] = []
@@ -169,17 +169,7 @@ def pretrain(cfg, cache_dir, run_dir, progress=True, max_iterations=None):
     from tqdm import tqdm
     p = cfg["pretrain"]
     set_threads(p.get("threads", 2))
-    os.makedirs(run_dir, exist_ok=True)
-    cfg_path = os.path.join(run_dir, "config.json")
-    if os.path.exists(cfg_path):
-        with open(cfg_path) as f:
-            same = json.load(f) == cfg
-        if not same:
-            raise ValueError(f"{run_dir} holds a run with another config; use a new run dir")
-    else:
-        with open(cfg_path + ".tmp", "w") as f:
-            json.dump(cfg, f, indent=1)
-        os.replace(cfg_path + ".tmp", cfg_path)
+    init_run_dir(run_dir, cfg)
     gcvi, vsag = p["gcvi_weight"] > 0, p["vsag_weight"] > 0
     if not (gcvi or vsag):
         raise ValueError("pretrain: gcvi_weight and vsag_weight are both 0")
@@ -198,13 +188,9 @@ def pretrain(cfg, cache_dir, run_dir, progress=True, max_iterations=None):
     tb, vb = PairBatcher(data, cfg, True), PairBatcher(data, cfg, False)
     start, rng, elapsed_before = 0, np.random.default_rng(cfg["seed"]), 0.0
     last = os.path.join(run_dir, "last.pt")
-    if os.path.exists(last):
-        ck = torch.load(last, map_location="cpu")
-        net.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["opt"])
+    ck = resume_checkpoint(last, net, opt, rng)
+    if ck is not None:
         start, elapsed_before = ck["iteration"], ck.get("elapsed_s", 0.0)
-        rng.bit_generator.state = ck["rng"]
-        torch.set_rng_state(ck["torch_rng"])
     total = p["iterations"] if max_iterations is None else min(p["iterations"], max_iterations)
     log = open(os.path.join(run_dir, "metrics.jsonl"), "a")
     t0 = time.time()
@@ -241,9 +227,7 @@ def pretrain(cfg, cache_dir, run_dir, progress=True, max_iterations=None):
             log.write(json.dumps(last_val) + "\n")
             log.flush()
         if is_eval or step % p.get("ckpt_every", 100) == 0:
-            _save({"model": net.state_dict(), "opt": opt.state_dict(), "iteration": step,
-                   "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                   "elapsed_s": elapsed}, last)
+            save_checkpoint(last, net, opt, step, rng, elapsed)
     log.close()
     done = max(start, total)
     _save(net.trunk.state_dict(), os.path.join(run_dir, "trunk.pt"))

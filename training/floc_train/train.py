@@ -148,11 +148,8 @@ def _save(obj, path):
     os.replace(tmp, path)
 
 
-def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trunk=None):
-    """Trains (or resumes) one run. Returns the result dict (also written to result.json)."""
-    from tqdm import tqdm
-    t = cfg["train"]
-    set_threads(t.get("threads", 2))
+def init_run_dir(run_dir, cfg):
+    """Creates run_dir with its config.json, or checks that a resumed run has the same config."""
     os.makedirs(run_dir, exist_ok=True)
     cfg_path = os.path.join(run_dir, "config.json")
     if os.path.exists(cfg_path):
@@ -163,6 +160,34 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
         with open(cfg_path + ".tmp", "w") as f:
             json.dump(cfg, f, indent=1)
         os.replace(cfg_path + ".tmp", cfg_path)
+
+
+def save_checkpoint(path, net, opt, step, rng, elapsed_s, **extra):
+    """The resumable state: model, optimiser, iteration, both RNGs, wall time, extras."""
+    _save(dict({"model": net.state_dict(), "opt": opt.state_dict(), "iteration": step,
+                "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
+                "elapsed_s": elapsed_s}, **extra), path)
+
+
+def resume_checkpoint(path, net, opt, rng):
+    """Restores what save_checkpoint wrote (model, optimiser, RNGs) if 'path' exists;
+    returns the checkpoint dict, or None for a fresh run."""
+    if not os.path.exists(path):
+        return None
+    ck = torch.load(path, map_location="cpu")
+    net.load_state_dict(ck["model"])
+    opt.load_state_dict(ck["opt"])
+    rng.bit_generator.state = ck["rng"]
+    torch.set_rng_state(ck["torch_rng"])
+    return ck
+
+
+def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trunk=None):
+    """Trains (or resumes) one run. Returns the result dict (also written to result.json)."""
+    from tqdm import tqdm
+    t = cfg["train"]
+    set_threads(t.get("threads", 2))
+    init_run_dir(run_dir, cfg)
 
     # "seed" keys the data (floc_train.data); "train_seed", when given, the training RNG
     # and the low-label subset, so runs that differ only in it share one data cache.
@@ -189,13 +214,9 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
     start_it, best, rng = 0, None, np.random.default_rng(seed)
     last = os.path.join(run_dir, "last.pt")
     elapsed_before = 0.0
-    if os.path.exists(last):
-        ck = torch.load(last, map_location="cpu")
-        net.load_state_dict(ck["model"])
-        opt.load_state_dict(ck["opt"])
+    ck = resume_checkpoint(last, net, opt, rng)
+    if ck is not None:
         start_it, best = ck["iteration"], ck["best"]
-        rng.bit_generator.state = ck["rng"]
-        torch.set_rng_state(ck["torch_rng"])
         elapsed_before = ck.get("elapsed_s", 0.0)
     total = t["iterations"] if max_iterations is None else min(t["iterations"], max_iterations)
     log = open(os.path.join(run_dir, "metrics.jsonl"), "a")
@@ -240,9 +261,7 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
                 _save({"model": net.state_dict(), "iteration": step, "val": v, "config": cfg},
                       os.path.join(run_dir, "best.pt"))
         if is_eval or step % t.get("ckpt_every", 250) == 0:
-            _save({"model": net.state_dict(), "opt": opt.state_dict(), "iteration": step,
-                   "best": best, "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
-                   "elapsed_s": elapsed}, last)
+            save_checkpoint(last, net, opt, step, rng, elapsed, best=best)
     log.close()
     result = {"name": cfg["name"], "iterations_done": it + 1 if total > start_it else start_it,
               "iterations_planned": t["iterations"], "best": best,
