@@ -13,7 +13,11 @@ add_library(floc_core
   gravity.cc
   ray_encoder.cc
   model_manifest.cc
+  dnn_pool.cc
+  encoder_input.cc
   mono_encoder.cc
+  plane_sweep.cc
+  multiframe_encoder.cc
   localizer.cc
   file_util.cc
   image_io.cc
@@ -31,9 +35,10 @@ floc_target_options(floc_core)
 # which the -inf log-likelihood of walls relies on.
 target_compile_options(floc_core PRIVATE -O3 -fno-math-errno -fassociative-math -fno-signed-zeros
                                          -fno-trapping-math)
-# The encoder's preprocessing reproduces the Python reference's float32
-# arithmetic operation by operation; no reassociation there.
-set_source_files_properties(mono_encoder.cc PROPERTIES COMPILE_OPTIONS -fno-associative-math)
+# The encoders' preprocessing, plane sweep and fusion reproduce the Python
+# reference's float32 arithmetic operation by operation; no reassociation there.
+set_source_files_properties(encoder_input.cc mono_encoder.cc plane_sweep.cc multiframe_encoder.cc
+                            PROPERTIES COMPILE_OPTIONS -fno-associative-math)
 
 get_target_property(_floc_core_links floc_core LINK_LIBRARIES)
 foreach(_lib IN LISTS _floc_core_links)
@@ -62,11 +67,14 @@ floc_cc_test(NAME floc_core_test
     file_util_test.cc
     robustness_test.cc
     mono_encoder_test.cc
+    plane_sweep_test.cc
+    multiframe_encoder_test.cc
   DEPS floc_core floc_core_testing opencv_imgcodecs nlohmann_json::nlohmann_json
   LABELS core)
 # The shipped model, used by mono_encoder_test when FLOC_MODEL_DIR is unset
 # (the tests skip when neither directory exists).
 if(TARGET floc_core_test)
   target_compile_definitions(floc_core_test PRIVATE
-    FLOC_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models/floc-mono-v1")
+    FLOC_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models/floc-mono-v1"
+    FLOC_DEFAULT_FUSED_MODEL_DIR="${PROJECT_SOURCE_DIR}/models/floc-fused-v1")
 endif()

@@ -130,6 +130,60 @@ absl::StatusOr<std::array<double, 3>> GetTriple(const Json& obj, const std::stri
     lhs = std::move(*_v);                      \
   } while (0)
 
+absl::Status ParseLayer(const Json& j, const std::string& field,
+                        ModelManifest::MultiView::Layer* l) {
+  if (!j.is_object()) return FieldError(field, "must be an object with weight and bias");
+  FLOC_ASSIGN_OR_RETURN_FIELD(l->bias, GetNumbers(j, field, "bias"));
+  const Json* w = nullptr;
+  FLOC_ASSIGN_OR_RETURN_FIELD(w, Member(j, field, "weight"));
+  const std::string wf = Join(field, "weight");
+  if (!w->is_array() || w->empty()) return FieldError(wf, "must be a non-empty array of rows");
+  l->rows = static_cast<int>(w->size());
+  for (size_t r = 0; r < w->size(); ++r) {
+    std::vector<double> row;
+    FLOC_ASSIGN_OR_RETURN_FIELD(row, GetNumbers(Json{{"row", (*w)[r]}}, "", "row"));
+    if (r == 0) l->cols = static_cast<int>(row.size());
+    if (static_cast<int>(row.size()) != l->cols || row.empty()) {
+      return FieldError(absl::StrCat(wf, "[", r, "]"),
+                        absl::StrCat("must have ", l->cols, " numbers, got ", row.size()));
+    }
+    l->weight.insert(l->weight.end(), row.begin(), row.end());
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ParseMultiView(const Json& j, ModelManifest::MultiView* mv) {
+  const std::string p = "multiview";
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->frame_onnx, GetString(j, p, "frame_onnx"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->frame_onnx_sha256, GetString(j, p, "frame_onnx_sha256"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->features_output, GetString(j, p, "features_output"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->feature_channels, GetInt(j, p, "feature_channels"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->cost_onnx, GetString(j, p, "cost_onnx"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->cost_onnx_sha256, GetString(j, p, "cost_onnx_sha256"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->cost_input, GetString(j, p, "cost_input"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->cost_output, GetString(j, p, "cost_output"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->columns, GetInt(j, p, "columns"));
+  FLOC_ASSIGN_OR_RETURN_FIELD(mv->sources, GetInt(j, p, "sources"));
+  if (j.contains("hard_rule_position_variance_m2")) {
+    FLOC_ASSIGN_OR_RETURN_FIELD(mv->hard_rule_position_variance_m2,
+                                GetDouble(j, p, "hard_rule_position_variance_m2"));
+  }
+  const Json* sel = nullptr;
+  FLOC_ASSIGN_OR_RETURN_FIELD(sel, Member(j, p, "selection"));
+  if (!sel->is_array() || sel->empty()) {
+    return FieldError("multiview.selection", "must be a non-empty array of layers");
+  }
+  for (size_t i = 0; i < sel->size(); ++i) {
+    ModelManifest::MultiView::Layer l;
+    if (absl::Status s = ParseLayer((*sel)[i], absl::StrCat("multiview.selection[", i, "]"), &l);
+        !s.ok()) {
+      return s;
+    }
+    mv->selection.push_back(std::move(l));
+  }
+  return absl::OkStatus();
+}
+
 absl::Status ParseManifest(const Json& j, ModelManifest* m) {
   if (!j.is_object()) return absl::InvalidArgumentError("the manifest must be a JSON object");
   // The format first: a file of another format should be reported as such,
@@ -175,6 +229,11 @@ absl::Status ParseManifest(const Json& j, ModelManifest* m) {
                                   GetDouble(*mt, "matching", "ray_spacing_deg"));
     }
   }
+  if (j.contains("multiview")) {
+    const Json* mv = nullptr;
+    FLOC_ASSIGN_OR_RETURN_FIELD(mv, GetObject(j, "", "multiview"));
+    if (absl::Status s = ParseMultiView(*mv, &m->multiview.emplace()); !s.ok()) return s;
+  }
   // "training" and any other members are informational and ignored.
   return absl::OkStatus();
 }
@@ -186,6 +245,82 @@ bool IsLowerHex(const std::string& s) {
     if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
   }
   return true;
+}
+
+absl::Status ValidateFileName(const std::string& field, const std::string& name) {
+  if (name.empty() || name.find('/') != std::string::npos || name == "." || name == "..") {
+    return FieldError(
+        field, absl::StrCat("must be a file name inside the model directory, got \"", name, "\""));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateSha(const std::string& field, const std::string& sha) {
+  if (sha.size() != 64 || !IsLowerHex(sha))
+    return FieldError(field, "must be 64 lower-case hex digits");
+  return absl::OkStatus();
+}
+
+absl::Status ValidateMultiView(const ModelManifest::MultiView& mv) {
+  using MV = ModelManifest::MultiView;
+  for (const auto& [field, name] : {std::pair{"multiview.frame_onnx", &mv.frame_onnx},
+                                    std::pair{"multiview.cost_onnx", &mv.cost_onnx}}) {
+    if (absl::Status s = ValidateFileName(field, *name); !s.ok()) return s;
+  }
+  for (const auto& [field, sha] : {std::pair{"multiview.frame_onnx_sha256", &mv.frame_onnx_sha256},
+                                   std::pair{"multiview.cost_onnx_sha256", &mv.cost_onnx_sha256}}) {
+    if (absl::Status s = ValidateSha(field, *sha); !s.ok()) return s;
+  }
+  for (const auto& [field, name] : {std::pair{"multiview.features_output", &mv.features_output},
+                                    std::pair{"multiview.cost_input", &mv.cost_input},
+                                    std::pair{"multiview.cost_output", &mv.cost_output}}) {
+    if (name->empty()) return FieldError(field, "must not be empty");
+  }
+  if (mv.feature_channels < 1 || mv.feature_channels > MV::kMaxChannels) {
+    return FieldError(
+        "multiview.feature_channels",
+        absl::StrCat("must be in [1, ", MV::kMaxChannels, "], got ", mv.feature_channels));
+  }
+  if (mv.columns < 2 || mv.columns > ModelManifest::kMaxColumns) {
+    return FieldError(
+        "multiview.columns",
+        absl::StrCat("must be in [2, ", ModelManifest::kMaxColumns, "], got ", mv.columns));
+  }
+  if (mv.sources < 1 || mv.sources > MV::kMaxSources) {
+    return FieldError("multiview.sources",
+                      absl::StrCat("must be in [1, ", MV::kMaxSources, "], got ", mv.sources));
+  }
+  if (!std::isfinite(mv.hard_rule_position_variance_m2) || mv.hard_rule_position_variance_m2 < 0) {
+    return FieldError("multiview.hard_rule_position_variance_m2", "must be finite and >= 0");
+  }
+  int expect_cols = 3 * mv.sources + 2;
+  for (size_t i = 0; i < mv.selection.size(); ++i) {
+    const MV::Layer& l = mv.selection[i];
+    const std::string f = absl::StrCat("multiview.selection[", i, "]");
+    if (l.cols != expect_cols) {
+      return FieldError(f + ".weight", absl::StrCat("must have ", expect_cols,
+                                                    " columns (the previous layer's outputs, or 3 "
+                                                    "* sources + 2 inputs), got ",
+                                                    l.cols));
+    }
+    if (l.rows < 1 || l.rows > 4096) return FieldError(f + ".weight", "must have 1..4096 rows");
+    if (static_cast<int>(l.bias.size()) != l.rows) {
+      return FieldError(f + ".bias",
+                        absl::StrCat("must have ", l.rows, " values, got ", l.bias.size()));
+    }
+    for (double v : l.weight) {
+      if (!std::isfinite(v)) return FieldError(f + ".weight", "must be finite");
+    }
+    for (double v : l.bias) {
+      if (!std::isfinite(v)) return FieldError(f + ".bias", "must be finite");
+    }
+    expect_cols = l.rows;
+  }
+  if (expect_cols != 2) {
+    return FieldError("multiview.selection",
+                      absl::StrCat("must end in 2 outputs (w_mono, w_mv), got ", expect_cols));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -200,10 +335,14 @@ absl::Status ModelManifest::Validate() const {
                       absl::StrCat("must be \"", kRayEncoderFormat, "\", got \"", format, "\""));
   }
   if (name.empty()) return FieldError("name", "must not be empty");
-  if (kind != "mono") {
-    return FieldError(
-        "kind",
-        absl::StrCat("must be \"mono\" (the only kind this build runs), got \"", kind, "\""));
+  if (kind != "mono" && kind != "fused") {
+    return FieldError("kind", absl::StrCat("must be \"mono\" or \"fused\" (the kinds this "
+                                           "build runs), got \"",
+                                           kind, "\""));
+  }
+  if ((kind == "fused") != multiview.has_value()) {
+    return FieldError("multiview", kind == "fused" ? "is required for kind \"fused\""
+                                                   : "is only allowed for kind \"fused\"");
   }
   if (version.empty()) return FieldError("version", "must not be empty");
   if (onnx.empty() || onnx.find('/') != std::string::npos || onnx == "." || onnx == "..") {
@@ -278,6 +417,9 @@ absl::Status ModelManifest::Validate() const {
     return FieldError("matching.ray_spacing_deg",
                       absl::StrCat("must be in (0, 90] degrees, got ", matching.ray_spacing_deg));
   }
+  if (multiview.has_value()) {
+    if (absl::Status st = ValidateMultiView(*multiview); !st.ok()) return st;
+  }
   return absl::OkStatus();
 }
 
@@ -313,17 +455,24 @@ absl::StatusOr<ModelManifest> ReadModelManifest(const std::string& model_dir) {
 }
 
 absl::StatusOr<std::string> ReadVerifiedModelFile(const ModelManifest& manifest) {
-  const std::string path = manifest.onnx_path();
+  return ReadVerifiedModelFile(manifest, manifest.onnx, manifest.onnx_sha256, "onnx");
+}
+
+absl::StatusOr<std::string> ReadVerifiedModelFile(const ModelManifest& manifest,
+                                                  const std::string& file,
+                                                  const std::string& sha256,
+                                                  const std::string& field) {
+  const std::string path = (std::filesystem::path(manifest.dir) / file).string();
   absl::StatusOr<std::string> bytes = ReadFile(path, kMaxOnnxBytes);
   if (!bytes.ok()) {
-    return absl::Status(bytes.status().code(), absl::StrCat("model file (manifest field 'onnx'): ",
-                                                            bytes.status().message()));
+    return absl::Status(bytes.status().code(), absl::StrCat("model file (manifest field '", field,
+                                                            "'): ", bytes.status().message()));
   }
   const std::string actual = Sha256Hex(*bytes);
-  if (actual != absl::AsciiStrToLower(manifest.onnx_sha256)) {
-    return absl::DataLossError(
-        absl::StrCat(path, ": SHA-256 is ", actual, " but the manifest's onnx_sha256 is ",
-                     manifest.onnx_sha256, " (a corrupt, truncated or mismatched file)"));
+  if (actual != absl::AsciiStrToLower(sha256)) {
+    return absl::DataLossError(absl::StrCat(path, ": SHA-256 is ", actual, " but the manifest's ",
+                                            field, "_sha256 is ", sha256,
+                                            " (a corrupt, truncated or mismatched file)"));
   }
   return bytes;
 }

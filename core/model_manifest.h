@@ -5,6 +5,8 @@
 //                               version, onnx, onnx_sha256, input, output,
 //                               optional matching
 //   <model_dir>/<onnx>          the network (ONNX), checked against onnx_sha256
+//   kind "fused" also: multiview.frame_onnx, multiview.cost_onnx (each with
+//                               its SHA-256) and the selection MLP's weights
 //
 // Units and frames: input.height / input.width are the network's input size
 // in pixels (rows / columns of the gravity-aligned, resized image);
@@ -16,6 +18,7 @@
 #define FLOC_CORE_MODEL_MANIFEST_H_
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,7 +39,7 @@ struct ModelManifest {
   std::string dir;          // the model directory it was read from (not in the file)
   std::string format;       // == kRayEncoderFormat
   std::string name;         // e.g. "floc-mono-v1"
-  std::string kind;         // "mono" (the only kind this build runs)
+  std::string kind;         // "mono" (one graph) or "fused" (mono + multi-view + selection)
   std::string version;      // identifies the weights, e.g. "floc-mono-v1-808cdf4f60b0"
   std::string onnx;         // file name inside 'dir' (no directories)
   std::string onnx_sha256;  // lower-case hex SHA-256 of that file (64 digits)
@@ -67,6 +70,37 @@ struct ModelManifest {
     double ray_spacing_deg = 0;  // matching fan spacing, degrees, (0, 90]; 0 = unset
   } matching;
 
+  // Kind "fused" only (absent for "mono"): the multi-frame graphs and the
+  // learned fusion, see multiframe_encoder.h. The mono graph above serves
+  // single frames and the mono half of the fusion; both share 'input' and
+  // output.depths_m.
+  struct MultiView {
+    static constexpr int kMaxChannels = 1024;
+    static constexpr int kMaxSources = 8;
+    std::string frame_onnx, frame_onnx_sha256;  // "image", "mask" -> features_output
+    std::string features_output;                // 1 x feature_channels x 1 x columns
+    int feature_channels = 0;
+    std::string cost_onnx, cost_onnx_sha256;  // cost_input -> cost_output
+    std::string cost_input;                   // 1 x (feature_channels + 1) x D x columns
+    std::string cost_output;                  // 1 x 1 x D x columns probabilities
+    int columns = 0;                          // multi-view columns, left to right
+    int sources = 0;                          // earlier frames swept into
+    // The selection MLP with BatchNorm folded: layer i maps cols -> rows
+    // (row-major weight, rows x cols), ReLU between layers, softmax after the
+    // last -> (w_mono, w_mv). Input: the sources' (x, y, yaw) in the newest
+    // frame's body frame, oldest first, then mean mono and mean multi-view
+    // depth (metres): 3 * sources + 2 numbers.
+    struct Layer {
+      int rows = 0, cols = 0;
+      std::vector<double> weight, bias;
+    };
+    std::vector<Layer> selection;
+    // F3Loc's hard rule: mono when the sum of the variances of the window's x
+    // and y positions is below this (m^2).
+    double hard_rule_position_variance_m2 = 0.005;
+  };
+  std::optional<MultiView> multiview;
+
   // Full path of the ONNX file (dir / onnx).
   std::string onnx_path() const;
 
@@ -86,6 +120,12 @@ absl::StatusOr<ModelManifest> ReadModelManifest(const std::string& model_dir);
 // against onnx_sha256. Returns its bytes. Errors: NotFound when missing,
 // DataLoss naming both hashes on a mismatch.
 absl::StatusOr<std::string> ReadVerifiedModelFile(const ModelManifest& manifest);
+// The same for another file of the model directory ('file' named in the
+// manifest field 'field', expected hash 'sha256').
+absl::StatusOr<std::string> ReadVerifiedModelFile(const ModelManifest& manifest,
+                                                  const std::string& file,
+                                                  const std::string& sha256,
+                                                  const std::string& field);
 
 }  // namespace floc::core
 

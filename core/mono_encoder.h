@@ -2,17 +2,9 @@
 // depth distribution per image column (an ONNX network run with OpenCV's dnn
 // module on the CPU) -> planar rays.
 //
-// Pipeline (the contract training/floc_train/gravity.py prepare/ray_channels
-// and train.py normalise implement in Python; fixtures.json in a model
-// directory pins it):
-//  1. GravityAlignImage(rgb, K, g, linear) and its valid mask (255 = seen);
-//  2. both resized to the network's input (W x H) with cv::INTER_AREA; the
-//     mask then scaled to [0, 1];
-//  3. "image" 1x5xHxW float32: channels 0..2 = ((rgb_c / 255 - mean_c) /
-//     std_c) * mask; channel 3 = x_n = (u - cx) / fx, channel 4 = y_n =
-//     (v - cy) / fy at each input pixel's centre mapped into the original
-//     image, u = (j + 0.5) * width / W, v = (i + 0.5) * height / H (floc's
-//     corner-origin pixels, original intrinsics); "mask" 1x1xHxW = mask;
+// Pipeline (fixtures.json in a model directory pins it against Python):
+//  1-3. the inputs "image" 1x5xHxW and "mask" 1x1xHxW (encoder_input.h:
+//     gravity alignment, INTER_AREA resize, normalisation, ray channels);
 //  4. "prob" 1xDx1xC: per column k (left to right) a distribution over the
 //     manifest's D depth hypotheses; depth_k = sum_d p[d,k] * depth_d and
 //     std_k = sqrt(max(0, sum_d p[d,k] * (depth_d - depth_k)^2));
@@ -24,27 +16,21 @@
 // radians CCW from the optical axis (image left positive), see
 // observation.h; gravity as in gravity.h (camera frame, pointing down).
 //
-// Thread-safety: EncodeFrame, PredictColumns and version() are safe to call
-// concurrently from any number of threads. cv::dnn::Net is not thread-safe,
-// so each call borrows a network from a pool for the duration of its forward
-// pass (creating one from the in-memory ONNX bytes while fewer than
-// MonoEncoderOptions::max_networks exist, else waiting for one to be
-// returned). Each network holds its own copy of the weights (~ONNX size) and
-// activations. OpenCV's own intra-op thread pool (cv::setNumThreads) is
-// process-wide and left as configured by the application.
+// Thread-safety: EncodeFrame, PredictColumns, Prepare, Probabilities and
+// version() are safe to call concurrently from any number of threads; each
+// forward pass borrows a network from a DnnNetPool (dnn_pool.h) of at most
+// MonoEncoderOptions::max_networks networks.
 #ifndef FLOC_CORE_MONO_ENCODER_H_
 #define FLOC_CORE_MONO_ENCODER_H_
 
-#include <map>
 #include <memory>
 #include <opencv2/core/mat.hpp>
 #include <string>
-#include <tuple>
 #include <vector>
 
-#include "absl/base/thread_annotations.h"
 #include "absl/status/statusor.h"
-#include "absl/synchronization/mutex.h"
+#include "core/dnn_pool.h"
+#include "core/encoder_input.h"
 #include "core/model_manifest.h"
 #include "core/observation.h"
 #include "core/ray_encoder.h"
@@ -104,6 +90,14 @@ class MonoRayEncoder : public RayEncoderInterface {
   // Internal if OpenCV fails.
   absl::StatusOr<MonoPrediction> PredictColumns(const EncoderFrame& frame);
 
+  // Steps 1-3 alone (the inputs every graph of a model shares). Errors as
+  // PredictColumns.
+  absl::StatusOr<EncoderInputs> Prepare(const EncoderFrame& frame) { return inputs_.Build(frame); }
+  // Step 4's raw output for prepared inputs: depths x columns probabilities,
+  // depth-major. '*wait_ms' (optional) receives the wait for a free network.
+  absl::StatusOr<std::vector<float>> Probabilities(const EncoderInputs& inputs,
+                                                   double* wait_ms = nullptr);
+
   // The manifest's version.
   std::string version() const override { return manifest_.version; }
   // From the manifest's "matching" object.
@@ -114,21 +108,13 @@ class MonoRayEncoder : public RayEncoderInterface {
   int num_networks() const;
 
  private:
-  class NetPool;  // cv::dnn::Net instances; defined in the .cc (keeps dnn out of this header)
-
-  MonoRayEncoder(ModelManifest manifest, MonoEncoderOptions options, std::unique_ptr<NetPool> pool);
-
-  // The x_n / y_n channels (2 x H x W float32, contiguous) for 'k', cached
-  // per intrinsics (a session's camera does not change).
-  std::shared_ptr<const cv::Mat> RayChannels(const PinholeIntrinsics& k);
+  MonoRayEncoder(ModelManifest manifest, MonoEncoderOptions options,
+                 std::unique_ptr<DnnNetPool> pool);
 
   const ModelManifest manifest_;
   const MonoEncoderOptions options_;
-  const std::unique_ptr<NetPool> pool_;
-
-  using IntrinsicsKey = std::tuple<double, double, double, double, int, int>;
-  absl::Mutex rays_mu_;
-  std::map<IntrinsicsKey, std::shared_ptr<const cv::Mat>> ray_channels_ ABSL_GUARDED_BY(rays_mu_);
+  const std::unique_ptr<DnnNetPool> pool_;
+  EncoderInputBuilder inputs_;
 };
 
 }  // namespace floc::core

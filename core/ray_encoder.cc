@@ -4,6 +4,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/model_manifest.h"
 #include "core/mono_encoder.h"
+#include "core/multiframe_encoder.h"
 
 namespace floc::core {
 
@@ -16,6 +17,35 @@ EncoderMatching MatchingFromManifest(const ModelManifest& manifest) {
   if (m.cost == "beam_mixture") out.cost = RobustCost::kBeamMixture;
   if (m.scale > 0) out.scale = m.scale;
   if (m.ray_spacing_deg > 0) out.ray_spacing_rad = m.ray_spacing_deg * kPi / 180.0;
+  return out;
+}
+
+std::string ObservationModelName(ObservationModel model) {
+  switch (model) {
+    case ObservationModel::kMono:
+      return "mono";
+    case ObservationModel::kMultiView:
+      return "multi";
+    case ObservationModel::kFused:
+      return "fused";
+    case ObservationModel::kHardRule:
+      return "hard_rule";
+  }
+  return "unknown";
+}
+
+absl::StatusOr<EncodedFrame> RayEncoderInterface::Encode(const EncoderFrame& frame,
+                                                         ObservationModel requested,
+                                                         EncoderSession* /*session*/) {
+  if (requested != ObservationModel::kMono) {
+    return absl::InvalidArgumentError(absl::StrCat("the model ", version(),
+                                                   " runs only the mono observation model, not ",
+                                                   ObservationModelName(requested)));
+  }
+  absl::StatusOr<Rays> rays = EncodeFrame(frame);
+  if (!rays.ok()) return rays.status();
+  EncodedFrame out;
+  out.rays = *std::move(rays);
   return out;
 }
 
@@ -32,6 +62,12 @@ absl::StatusOr<std::unique_ptr<RayEncoderInterface>> LoadRayEncoder(const std::s
     absl::StatusOr<std::unique_ptr<MonoRayEncoder>> mono = MonoRayEncoder::Load(model_dir);
     if (!mono.ok()) return mono.status();
     return std::unique_ptr<RayEncoderInterface>(std::move(*mono));
+  }
+  if (manifest->kind == "fused") {
+    absl::StatusOr<std::unique_ptr<MultiFrameRayEncoder>> mf =
+        MultiFrameRayEncoder::Load(model_dir);
+    if (!mf.ok()) return mf.status();
+    return std::unique_ptr<RayEncoderInterface>(std::move(*mf));
   }
   return absl::InvalidArgumentError(
       absl::StrCat(model_dir, "/manifest.json: kind \"", manifest->kind, "\" is not supported"));

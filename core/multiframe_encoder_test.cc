@@ -1,0 +1,320 @@
+// Tests of the multi-frame encoder: the manifest's "multiview" section, and,
+// with a fused model (FLOC_FUSED_MODEL_DIR, else the shipped
+// models/floc-fused-v1; skipped when neither exists), parity with the Python
+// reference on its fixtures and the session window's behaviour.
+#include "core/multiframe_encoder.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/file_util.h"
+#include "core/model_manifest.h"
+#include "core/testing/matchers.h"
+#include "core/testing/temp_dir.h"
+
+namespace floc::core {
+namespace {
+
+using ::floc::core::testing::IsOk;
+using ::floc::core::testing::ScopedTempDir;
+using ::floc::core::testing::StatusIs;
+using ::testing::HasSubstr;
+using Json = nlohmann::json;
+
+std::string FusedModelDir() {
+  if (const char* env = std::getenv("FLOC_FUSED_MODEL_DIR"); env != nullptr && *env != '\0') {
+    return env;
+  }
+#ifdef FLOC_DEFAULT_FUSED_MODEL_DIR
+  return FLOC_DEFAULT_FUSED_MODEL_DIR;
+#else
+  return "";
+#endif
+}
+
+#define SKIP_WITHOUT_FUSED_MODEL(dir)                                                        \
+  if (dir.empty() || !std::filesystem::exists(std::filesystem::path(dir) / "manifest.json")) \
+  GTEST_SKIP() << "no fused model at '" << dir                                               \
+               << "' (set FLOC_FUSED_MODEL_DIR to an export of training/export_multiview.py)"
+
+// ---------------------------------------------------------------------------
+// The manifest's multiview section (no model needed).
+
+Json SelectionLayer(int rows, int cols) {
+  Json w = Json::array();
+  for (int r = 0; r < rows; ++r) w.push_back(std::vector<double>(cols, 0.1));
+  return {{"weight", w}, {"bias", std::vector<double>(rows, 0.0)}};
+}
+
+Json FusedManifestJson() {
+  const std::string sha(64, 'a');
+  Json j;
+  j["format"] = "floc-ray-encoder-v1";
+  j["name"] = "test";
+  j["kind"] = "fused";
+  j["version"] = "test-000000000000";
+  j["onnx"] = "mono.onnx";
+  j["onnx_sha256"] = sha;
+  j["input"] = {{"height", 8},
+                {"width", 10},
+                {"rgb_mean", {0.5, 0.5, 0.5}},
+                {"rgb_std", {0.25, 0.25, 0.25}},
+                {"resize", "area"},
+                {"channels", {"r", "g", "b", "x_n", "y_n"}},
+                {"mask", true}};
+  j["output"] = {{"name", "prob"}, {"columns", 4}, {"depths_m", {0.5, 1.0, 2.0}}};
+  j["multiview"] = {{"frame_onnx", "frame.onnx"},
+                    {"frame_onnx_sha256", sha},
+                    {"features_output", "features"},
+                    {"feature_channels", 8},
+                    {"cost_onnx", "cost.onnx"},
+                    {"cost_onnx_sha256", sha},
+                    {"cost_input", "cost"},
+                    {"cost_output", "prob"},
+                    {"columns", 16},
+                    {"sources", 3},
+                    {"selection", {SelectionLayer(4, 11), SelectionLayer(2, 4)}}};
+  return j;
+}
+
+absl::StatusOr<ModelManifest> ReadJson(const Json& j) {
+  ScopedTempDir dir("floc_fused_manifest");
+  EXPECT_THAT(WriteFileAtomic(dir.file("manifest.json"), j.dump(1)), IsOk());
+  return ReadModelManifest(dir.path().string());
+}
+
+TEST(FusedManifestTest, ReadsTheMultiViewSection) {
+  absl::StatusOr<ModelManifest> m = ReadJson(FusedManifestJson());
+  ASSERT_THAT(m, IsOk());
+  ASSERT_TRUE(m->multiview.has_value());
+  EXPECT_EQ(m->multiview->columns, 16);
+  ASSERT_EQ(m->multiview->selection.size(), 2u);
+  EXPECT_EQ(m->multiview->selection[0].rows, 4);
+  EXPECT_EQ(m->multiview->selection[0].cols, 11);
+  EXPECT_EQ(m->multiview->selection[0].weight.size(), 44u);
+  EXPECT_EQ(m->multiview->hard_rule_position_variance_m2, 0.005);
+}
+
+TEST(FusedManifestTest, NamesTheOffendingField) {
+  struct Case {
+    std::string field;
+    std::function<void(Json&)> edit;
+  };
+  const std::vector<Case> cases = {
+      {"multiview", [](Json& j) { j.erase("multiview"); }},
+      {"multiview", [](Json& j) { j["kind"] = "mono"; }},
+      {"multiview.frame_onnx", [](Json& j) { j["multiview"]["frame_onnx"] = "../x.onnx"; }},
+      {"multiview.cost_onnx_sha256", [](Json& j) { j["multiview"]["cost_onnx_sha256"] = "z"; }},
+      {"multiview.feature_channels", [](Json& j) { j["multiview"]["feature_channels"] = 0; }},
+      {"multiview.columns", [](Json& j) { j["multiview"]["columns"] = 1; }},
+      {"multiview.sources", [](Json& j) { j["multiview"]["sources"] = 0; }},
+      {"multiview.cost_input", [](Json& j) { j["multiview"]["cost_input"] = ""; }},
+      {"multiview.hard_rule_position_variance_m2",
+       [](Json& j) { j["multiview"]["hard_rule_position_variance_m2"] = -1.0; }},
+      {"multiview.selection", [](Json& j) { j["multiview"]["selection"] = Json::array(); }},
+      {"multiview.selection[0].weight",
+       [](Json& j) { j["multiview"]["selection"][0] = SelectionLayer(4, 9); }},
+      {"multiview.selection[1].weight",
+       [](Json& j) { j["multiview"]["selection"][1] = SelectionLayer(2, 5); }},
+      {"multiview.selection[1].bias",
+       [](Json& j) { j["multiview"]["selection"][1]["bias"] = {0.0}; }},
+      {"multiview.selection[0].weight[2]",
+       [](Json& j) { j["multiview"]["selection"][0]["weight"][2] = {1.0}; }},
+      {"multiview.selection",
+       [](Json& j) { j["multiview"]["selection"][1] = SelectionLayer(3, 4); }},
+  };
+  for (const Case& c : cases) {
+    Json j = FusedManifestJson();
+    c.edit(j);
+    absl::StatusOr<ModelManifest> m = ReadJson(j);
+    EXPECT_THAT(m, StatusIs(absl::StatusCode::kInvalidArgument)) << c.field;
+    EXPECT_THAT(std::string(m.status().message()), HasSubstr("'" + c.field + "'")) << c.field;
+  }
+}
+
+// ---------------------------------------------------------------------------
+// With the fused model.
+
+struct FixtureFrame {
+  cv::Mat rgb;
+  Eigen::Vector3d gravity;
+  Pose2 motion;
+  std::vector<double> mono, multi, fused;
+  std::vector<double> weights;
+};
+struct Sequence {
+  PinholeIntrinsics k;
+  std::vector<FixtureFrame> frames;
+};
+
+std::vector<Sequence> LoadSequences(const std::string& dir, double* tol) {
+  std::vector<Sequence> out;
+  absl::StatusOr<std::string> text = ReadFile(dir + "/fixtures.json");
+  EXPECT_TRUE(text.ok()) << text.status();
+  if (!text.ok()) return out;
+  const Json j = Json::parse(*text);
+  *tol = j.at("tolerance_rel").get<double>();
+  for (const Json& s : j.at("sequences")) {
+    Sequence seq;
+    const Json& k = s.at("intrinsics");
+    seq.k = {k.at(0).get<double>(), k.at(1).get<double>(), k.at(2).get<double>(),
+             k.at(3).get<double>(), k.at(4).get<int>(),    k.at(5).get<int>()};
+    for (const Json& f : s.at("frames")) {
+      FixtureFrame x;
+      cv::Mat bgr = cv::imread(dir + "/" + f.at("rgb").get<std::string>(), cv::IMREAD_COLOR);
+      EXPECT_FALSE(bgr.empty());
+      cv::cvtColor(bgr, x.rgb, cv::COLOR_BGR2RGB);
+      const Json& g = f.at("gravity");
+      x.gravity = {g.at(0).get<double>(), g.at(1).get<double>(), g.at(2).get<double>()};
+      const Json& m = f.at("relative_motion");
+      x.motion = {m.at(0).get<double>(), m.at(1).get<double>(), m.at(2).get<double>()};
+      x.mono = f.at("mono_depths").get<std::vector<double>>();
+      if (f.contains("multi_depths")) {
+        x.multi = f.at("multi_depths").get<std::vector<double>>();
+        x.fused = f.at("fused_depths").get<std::vector<double>>();
+        x.weights = f.at("selection_weights").get<std::vector<double>>();
+      }
+      seq.frames.push_back(std::move(x));
+    }
+    out.push_back(std::move(seq));
+  }
+  EXPECT_FALSE(out.empty());
+  return out;
+}
+
+EncoderFrame FrameOf(const Sequence& s, const FixtureFrame& f) {
+  EncoderFrame e;
+  e.rgb = f.rgb;
+  e.intrinsics = s.k;
+  e.gravity = f.gravity;
+  e.relative_motion = f.motion;
+  return e;
+}
+
+MultiFrameRayEncoder* SharedEncoder() {
+  static MultiFrameRayEncoder* encoder = [] {
+    absl::StatusOr<std::unique_ptr<MultiFrameRayEncoder>> e =
+        MultiFrameRayEncoder::Load(FusedModelDir());
+    EXPECT_TRUE(e.ok()) << e.status();
+    return e.ok() ? e->release() : nullptr;
+  }();
+  return encoder;
+}
+
+void ExpectClose(const std::vector<double>& got, const std::vector<double>& want, double tol,
+                 const std::string& what) {
+  ASSERT_EQ(got.size(), want.size()) << what;
+  double worst = 0;
+  for (size_t i = 0; i < got.size(); ++i) {
+    worst = std::max(worst, std::abs(got[i] - want[i]) / std::max(std::abs(want[i]), 1e-9));
+  }
+  EXPECT_LE(worst, tol) << what << ": worst relative difference " << worst;
+}
+
+TEST(MultiFrameEncoderTest, MatchesThePythonReferenceFrameByFrame) {
+  const std::string dir = FusedModelDir();
+  SKIP_WITHOUT_FUSED_MODEL(dir);
+  MultiFrameRayEncoder* enc = SharedEncoder();
+  ASSERT_NE(enc, nullptr);
+  double tol = 0;
+  const std::vector<Sequence> seqs = LoadSequences(dir, &tol);
+  int full = 0;
+  for (ObservationModel model : {ObservationModel::kFused, ObservationModel::kMultiView}) {
+    for (const Sequence& s : seqs) {
+      std::unique_ptr<EncoderSession> session = enc->NewSession();
+      for (size_t i = 0; i < s.frames.size(); ++i) {
+        const FixtureFrame& f = s.frames[i];
+        absl::StatusOr<MultiFramePrediction> p = enc->Predict(FrameOf(s, f), model, session.get());
+        ASSERT_THAT(p, IsOk());
+        const std::string what = ObservationModelName(model) + " frame " + std::to_string(i);
+        if (p->model == ObservationModel::kMono) {
+          ExpectClose(p->column_depths, f.mono, tol, what + " mono fallback");
+        } else if (!p->mono_depths.empty()) {
+          ExpectClose(p->mono_depths, f.mono, tol, what + " mono");
+        }
+        if (f.multi.empty()) {
+          EXPECT_EQ(p->model, ObservationModel::kMono) << what;
+          EXPECT_THAT(p->fallback_reason, HasSubstr("window filling")) << what;
+          continue;
+        }
+        ++full;
+        EXPECT_EQ(p->model, model) << what;
+        ExpectClose(p->multi_depths, f.multi, tol, what + " multi");
+        if (model == ObservationModel::kFused) {
+          ASSERT_TRUE(p->selection_weights.has_value());
+          EXPECT_NEAR(p->selection_weights->first, f.weights[0], 1e-4) << what;
+          EXPECT_NEAR(p->selection_weights->second, f.weights[1], 1e-4) << what;
+          ExpectClose(p->column_depths, f.fused, tol, what + " fused");
+        }
+      }
+    }
+  }
+  EXPECT_GT(full, 0);
+}
+
+TEST(MultiFrameEncoderTest, WindowResetsOnGapsAndCameraChanges) {
+  const std::string dir = FusedModelDir();
+  SKIP_WITHOUT_FUSED_MODEL(dir);
+  MultiFrameRayEncoder* enc = SharedEncoder();
+  ASSERT_NE(enc, nullptr);
+  double tol = 0;
+  const std::vector<Sequence> seqs = LoadSequences(dir, &tol);
+  const Sequence& s = seqs.at(0);
+  ASSERT_GE(s.frames.size(), 5u);
+  std::unique_ptr<EncoderSession> session = enc->NewSession();
+  const size_t empty_bytes = session->MemoryBytes();
+  for (int i = 0; i < 4; ++i) {
+    ASSERT_THAT(enc->Predict(FrameOf(s, s.frames[i]), ObservationModel::kFused, session.get()),
+                IsOk());
+  }
+  EXPECT_EQ(session->window_frames(), 3);
+  EXPECT_GT(session->MemoryBytes(), empty_bytes);
+  // A 5 m jump: the window restarts (mono, with the reason), then refills.
+  EncoderFrame jump = FrameOf(s, s.frames[4]);
+  jump.relative_motion = {5.0, 0, 0};
+  absl::StatusOr<MultiFramePrediction> p =
+      enc->Predict(jump, ObservationModel::kFused, session.get());
+  ASSERT_THAT(p, IsOk());
+  EXPECT_EQ(p->model, ObservationModel::kMono);
+  EXPECT_THAT(p->fallback_reason, HasSubstr("motion gap"));
+  EXPECT_EQ(session->window_frames(), 1);
+  // Another camera: reset too.
+  EncoderFrame other = FrameOf(seqs.at(1), seqs.at(1).frames[0]);
+  p = enc->Predict(other, ObservationModel::kFused, session.get());
+  ASSERT_THAT(p, IsOk());
+  EXPECT_THAT(p->fallback_reason, HasSubstr("intrinsics changed"));
+  // An explicit reset (the server's sequence gap) empties it.
+  session->Reset();
+  EXPECT_EQ(session->window_frames(), 0);
+  EXPECT_EQ(session->MemoryBytes(), empty_bytes);
+}
+
+TEST(MultiFrameEncoderTest, RejectsMissingOrForeignSessions) {
+  const std::string dir = FusedModelDir();
+  SKIP_WITHOUT_FUSED_MODEL(dir);
+  MultiFrameRayEncoder* enc = SharedEncoder();
+  ASSERT_NE(enc, nullptr);
+  double tol = 0;
+  const std::vector<Sequence> seqs = LoadSequences(dir, &tol);
+  const EncoderFrame f = FrameOf(seqs[0], seqs[0].frames[0]);
+  EXPECT_THAT(enc->Predict(f, ObservationModel::kFused, nullptr),
+              StatusIs(absl::StatusCode::kInvalidArgument));
+  // Mono needs no session.
+  EXPECT_THAT(enc->Predict(f, ObservationModel::kMono, nullptr), IsOk());
+  absl::StatusOr<std::unique_ptr<RayEncoderInterface>> any = LoadRayEncoder(dir);
+  ASSERT_THAT(any, IsOk());
+  EXPECT_EQ((*any)->default_model(), ObservationModel::kFused);
+  std::unique_ptr<EncoderSession> foreign = (*any)->NewSession();
+  EXPECT_THAT(enc->Predict(f, ObservationModel::kFused, foreign.get()),
+              StatusIs(absl::StatusCode::kInvalidArgument));
+}
+
+}  // namespace
+}  // namespace floc::core

@@ -1,0 +1,43 @@
+"""ONNX export of the multi-frame model's two graphs for OpenCV 4.6's dnn module.
+
+  frame.onnx  inputs "image" (1, 5, H, W) and "mask" (1, 1, H, W) float32 (the mono
+              network's inputs, prepared the same way); output "features" (1, C, 1, 160)
+  cost.onnx   input "cost" (1, C + 1, 128, 160) float32 (core::PlaneSweepCost's
+              volume); output "prob" (1, 1, 128, 160): per column a distribution
+              over the 128 depth hypotheses (memory order = the mono output's
+              (1, 128, 1, 160))
+Batch 1 and fixed shapes (OpenCV 4.6 imports no dynamic axes); Identity nodes
+stripped (floc_train.export).
+"""
+import io
+
+import onnx
+import torch
+
+from .export import strip_identity
+
+
+def _export(module, args, names, out_name, path, opset=11):
+    buf = io.BytesIO()
+    with torch.no_grad():
+        torch.onnx.export(module, args, buf, input_names=names, output_names=[out_name],
+                          opset_version=opset, do_constant_folding=True)
+    model = strip_identity(onnx.load_from_string(buf.getvalue()))
+    onnx.checker.check_model(model)
+    data = model.SerializeToString()
+    if path is not None:
+        with open(path, "wb") as f:
+            f.write(data)
+    return data
+
+
+def export_graphs(net, frame_path, cost_path):
+    """Exports a MultiViewNet (eval mode) as the two graphs; returns their bytes."""
+    net = net.eval()
+    h, w = net.input_h, net.input_w
+    frame = _export(net.frame, (torch.zeros(1, 5, h, w), torch.ones(1, 1, h, w)),
+                    ["image", "mask"], "features", frame_path)
+    c = net.cost.inc[0].in_channels
+    cost = _export(net.cost, (torch.zeros(1, c, len(net.depths), net.frame.columns),),
+                   ["cost"], "prob", cost_path)
+    return frame, cost

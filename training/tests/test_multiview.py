@@ -1,0 +1,255 @@
+"""The multi-frame model: plane-sweep geometry against brute force, the flip
+augmentation's consistency, the folded selection MLP, a few training steps that
+lower the loss on a tiny floc-synth chunk cache, and the ONNX graphs against
+OpenCV's dnn. Bounded: well under a minute on 2 cores."""
+import json
+import math
+import os
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+import cv2
+import numpy as np
+import torch
+
+from floc_train import multiview as mv
+from floc_train.model import depth_hypotheses
+from floc_train.mv_data import ChunkSet, make_cache, relative_poses
+from floc_train.mv_train import ChunkBatcher, build_multiview, load_trunk_prefix
+
+
+def camera_point(pose, x_cam, z_cam):
+    """World point of upright-camera coordinates (x right, z forward) seen from pose."""
+    x, y, yaw = pose
+    bx, by = z_cam, -x_cam
+    return np.array([x + math.cos(yaw) * bx - math.sin(yaw) * by,
+                     y + math.sin(yaw) * bx + math.cos(yaw) * by])
+
+
+def in_camera(pose, p):
+    x, y, yaw = pose
+    dx, dy = p[0] - x, p[1] - y
+    bx = math.cos(yaw) * dx + math.sin(yaw) * dy
+    by = -math.sin(yaw) * dx + math.cos(yaw) * dy
+    return -by, bx  # x_cam, z_cam
+
+
+def tiny_config():
+    with open(os.path.join(os.path.dirname(HERE), "configs", "multiview.json")) as f:
+        cfg = json.load(f)
+    cfg["name"] = "tiny-mv"
+    cfg["data"].update({"train_shards": 1, "val_shards": 1, "buildings_per_shard": 1,
+                        "frames_per_building": 16, "min_size_m": 8, "max_size_m": 10,
+                        "aspects": [[160, 120]], "trajectories": ["g"]})
+    cfg["train"].update({"batch": 2, "lr": 1e-3, "warmup": 1, "iterations": 12, "eval_every": 12,
+                         "ckpt_every": 6, "log_every": 1, "val_chunks": 4})
+    return cfg
+
+
+class SweepGeometryTest(unittest.TestCase):
+    def setUp(self):
+        self.rng = np.random.default_rng(3)
+        self.cams = torch.tensor([[200.0, 200.0, 161.0, 120.0, 320.0, 240.0]])
+        self.xn = mv.column_xn(self.cams, 160)
+
+    def test_column_xn_matches_pixel_centres(self):
+        fx, _, cx, _, w, _ = self.cams[0].tolist()
+        for k in (0, 37, 159):
+            self.assertAlmostEqual(float(self.xn[0, k]), ((k + 0.5) * w / 160 - cx) / fx, places=6)
+
+    def test_sweep_lands_where_the_world_point_projects(self):
+        # Brute force: for random reference and source poses, the world point of
+        # reference column k at depth d projects into the source at column pos.
+        fx, _, cx, _, w, _ = self.cams[0].tolist()
+        depths = depth_hypotheses()
+        for _ in range(5):
+            ref = (self.rng.uniform(-3, 3), self.rng.uniform(-3, 3), self.rng.uniform(-3, 3))
+            srcs = [(ref[0] + self.rng.uniform(-0.6, 0.6), ref[1] + self.rng.uniform(-0.6, 0.6),
+                     ref[2] + self.rng.uniform(-0.4, 0.4)) for _ in range(3)]
+            poses = np.array([srcs + [ref]])
+            rel = torch.tensor(relative_poses(poses), dtype=torch.float32)
+            pos, valid = mv.sweep_coordinates(self.xn, rel, depths)
+            checked = 0
+            for s in range(3):
+                for di in (5, 40, 90, 127):
+                    for k in (3, 80, 150):
+                        d = float(depths[di])
+                        p = camera_point(ref, float(self.xn[0, k]) * d, d)
+                        xc, zc = in_camera(srcs[s], p)
+                        col = (fx * xc / zc + cx) * 160 / w - 0.5 if zc > 0 else -1
+                        expect_valid = zc > 0.01 and 0 <= col <= 159
+                        self.assertEqual(bool(valid[0, s, di, k]), expect_valid)
+                        if expect_valid:
+                            self.assertAlmostEqual(float(pos[0, s, di, k]), col, delta=2e-3)
+                            checked += 1
+            self.assertGreater(checked, 0)
+
+    def test_cost_volume_against_a_loop(self):
+        torch.manual_seed(0)
+        c, w = 4, 160
+        ref_f = torch.randn(1, c, 1, w)
+        src_f = torch.randn(1, 3, c, 1, w)
+        rel = torch.tensor([[[-0.3, 0.05, 0.1], [-0.2, -0.1, -0.05], [-0.1, 0.0, 0.02]]])
+        depths = depth_hypotheses()[::16].contiguous()
+        cost = mv.plane_sweep(ref_f, src_f, self.xn, rel, depths)
+        pos, valid = mv.sweep_coordinates(self.xn, rel, depths)
+        for di in range(len(depths)):
+            for k in (0, 17, 100, 159):
+                views = [ref_f[0, :, 0, k].double()]
+                for s in range(3):
+                    if valid[0, s, di, k]:
+                        p = float(pos[0, s, di, k])
+                        lo = int(math.floor(p)); hi = min(lo + 1, w - 1); t = p - lo
+                        views.append(src_f[0, s, :, 0, lo].double() * (1 - t)
+                                     + src_f[0, s, :, 0, hi].double() * t)
+                v = torch.stack(views)
+                var = v.var(dim=0, unbiased=False)
+                np.testing.assert_allclose(cost[0, :c, di, k].numpy(), var.numpy(), atol=1e-5)
+                self.assertAlmostEqual(float(cost[0, c, di, k]), (len(views) - 1) / 3, places=6)
+
+    def test_resize_columns_is_linear_between_centres(self):
+        p = torch.arange(40, dtype=torch.float32).view(1, 1, 1, 40)
+        r = mv.resize_columns(p, 160)[0, 0, 0]
+        self.assertAlmostEqual(float(r[0]), 0.0)
+        self.assertAlmostEqual(float(r[-1]), 39.0)
+        self.assertAlmostEqual(float(r[81]), (81 + 0.5) / 4 - 0.5, places=5)
+
+    def test_hard_rule(self):
+        still = torch.zeros(1, 4, 2)
+        moved = torch.tensor([[[0.0, 0], [0.1, 0], [0.2, 0], [0.3, 0]]])
+        self.assertTrue(bool(mv.hard_rule_uses_mono(still)[0]))
+        self.assertFalse(bool(mv.hard_rule_uses_mono(moved)[0]))
+
+
+class SelectionTest(unittest.TestCase):
+    def test_folded_weights_reproduce_eval_forward(self):
+        torch.manual_seed(1)
+        sel = mv.SelectionNet()
+        sel.train()
+        for _ in range(3):  # non-trivial running statistics
+            sel(torch.randn(32, 11) * 2 + 1)
+        sel.eval()
+        x = torch.randn(5, 11)
+        with torch.no_grad():
+            want = sel(x).double()
+        h = x.double()
+        layers = sel.folded()
+        for i, l in enumerate(layers):
+            h = (h @ torch.tensor(l["weight"], dtype=torch.float64).T
+                 + torch.tensor(l["bias"], dtype=torch.float64))
+            if i + 1 < len(layers):
+                h = h.clamp_min(0)
+        np.testing.assert_allclose(torch.softmax(h, 1).numpy(), want.numpy(), atol=1e-6)
+
+
+class TinyMultiViewTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        torch.set_num_threads(2)
+        cls.tmp = tempfile.TemporaryDirectory()
+        cls.cfg = tiny_config()
+        cls.cache = make_cache(cls.cfg, os.path.join(cls.tmp.name, "cache"), progress=False)
+        cls.chunks = ChunkSet(os.path.join(cls.cache, "train"))
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def test_cache_shapes_and_reference_label(self):
+        h, w = self.cfg["model"]["input"]
+        self.assertEqual(len(self.chunks), 4)
+        self.assertEqual(self.chunks.images.shape[1:], (4, h, w, 3))
+        self.assertTrue(np.all(self.chunks.depth160 > 0))
+        # The label's 40-column version agrees with depth160 at the same bearings
+        # (both are floorplan ray casts of the reference frame).
+        d160 = self.chunks.depth160[0]
+        d40 = self.chunks.depth40[0]
+        mid = 0.5 * (d160[1::4] + d160[2::4])  # columns 4m+1, 4m+2 straddle 40-column m
+        self.assertLess(np.median(np.abs(mid - d40) / d40), 0.05)
+
+    def test_tours_are_cut_into_sliding_windows(self):
+        import subprocess
+        from floc_train.data import synth_binary
+        from floc_train.mv_data import TOUR_STRIDE, read_chunks
+        raw = os.path.join(self.tmp.name, "tour")
+        subprocess.run([synth_binary(), "--out", raw, "--buildings", "1", "--frames", "10",
+                        "--trajectory", "t", "--width", "160", "--height", "120", "--seed", "501",
+                        "--format", "f3loc", "--no-depth-images", "--quiet"], check=True)
+        h, w = self.cfg["model"]["input"]
+        arr = read_chunks(os.path.join(raw, "f3loc", "synth0000_00"), w, h)
+        self.assertEqual(len(arr["cams"]), len(range(0, 10 - 3, TOUR_STRIDE)))
+        np.testing.assert_array_equal(arr["images"][1, 0], arr["images"][0, TOUR_STRIDE])
+        np.testing.assert_array_equal(arr["poses"][1, 0], arr["poses"][0, TOUR_STRIDE])
+
+    def test_flip_mirrors_the_world(self):
+        cfg = dict(self.cfg, augment={"flip": 1.0})
+        b0 = ChunkBatcher(self.chunks, self.cfg, False).make([0], None)
+        b1 = ChunkBatcher(self.chunks, cfg, True).make([0], np.random.default_rng(0))
+        np.testing.assert_allclose(b1["target"][0].numpy(), b0["target"][0].flip(0).numpy())
+        np.testing.assert_allclose(b1["rel"][0, :, 0], b0["rel"][0, :, 0])
+        np.testing.assert_allclose(b1["rel"][0, :, 1:], -b0["rel"][0, :, 1:])
+        # x_n channel of the flipped image is the mirrored, negated original.
+        np.testing.assert_allclose(b1["image"][0, 0, 3].numpy(),
+                                   -b0["image"][0, 0, 3].flip(1).numpy(), atol=1e-5)
+        xn0 = mv.column_xn(b0["cams"])[0]
+        xn1 = mv.column_xn(b1["cams"])[0]
+        np.testing.assert_allclose(xn1.numpy(), -xn0.flip(0).numpy(), atol=1e-5)
+
+    def test_a_few_steps_lower_the_loss(self):
+        torch.manual_seed(0)
+        net = build_multiview(self.cfg)
+        b = ChunkBatcher(self.chunks, self.cfg, False).make([0, 1], None)
+        opt = torch.optim.Adam(net.parameters(), 1e-3)
+        losses = []
+        for _ in range(8):
+            d, _ = net.expectation(net(b["image"], b["mask"], b["cams"], b["rel"]))
+            loss, _ = mv.mv_loss(d, b["target"])
+            opt.zero_grad(); loss.backward(); opt.step()
+            losses.append(loss.item())
+        self.assertLess(losses[-1], losses[0])
+
+    def test_mono_trunk_weights_load_strictly(self):
+        from floc_train.model import MonoNet
+        mono = MonoNet(128, 160, "layer3")
+        net = build_multiview(self.cfg)
+        load_trunk_prefix(net.frame.trunk, mono.trunk.state_dict())
+        for k, v in net.frame.trunk.state_dict().items():
+            self.assertTrue(torch.equal(v, mono.trunk.state_dict()[k]), k)
+        bad = dict(mono.trunk.state_dict())
+        bad.pop("layer1.0.conv1.weight")
+        with self.assertRaises(ValueError):
+            load_trunk_prefix(net.frame.trunk, bad)
+
+    def test_onnx_graphs_match_opencv(self):
+        from floc_train.mv_export import export_graphs
+        torch.manual_seed(0)
+        net = build_multiview(self.cfg)
+        b = ChunkBatcher(self.chunks, self.cfg, False).make([0, 1], None)
+        net.train()
+        for _ in range(2):  # move BatchNorm statistics off their defaults
+            net(b["image"], b["mask"], b["cams"], b["rel"])
+        net.eval()
+        with tempfile.TemporaryDirectory() as td:
+            frame_bytes, cost_bytes = export_graphs(net, os.path.join(td, "frame.onnx"),
+                                                    os.path.join(td, "cost.onnx"))
+            fnet = cv2.dnn.readNetFromONNX(os.path.join(td, "frame.onnx"))
+            cnet = cv2.dnn.readNetFromONNX(os.path.join(td, "cost.onnx"))
+        img, msk = b["image"][0, 3:4], b["mask"][0, 3:4]
+        with torch.no_grad():
+            want = net.frame(img, msk).numpy()
+            vol = torch.rand(1, net.cost.inc[0].in_channels, 128, 160)
+            want_p = net.cost(vol).numpy()
+        fnet.setInput(img.numpy(), "image"); fnet.setInput(msk.numpy(), "mask")
+        got = fnet.forward("features")
+        np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-4)
+        cnet.setInput(vol.numpy(), "cost")
+        got_p = cnet.forward("prob")
+        np.testing.assert_allclose(got_p, want_p, atol=1e-5)
+
+
+if __name__ == "__main__":
+    unittest.main()
