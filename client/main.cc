@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -58,6 +59,16 @@ void PrintFloorplan(const v1::FloorplanInfo& f) {
       static_cast<long long>(f.precompute().free_cells()), f.precompute().table_bytes() / 1048576.0,
       f.precompute().build_ms(), f.precompute().loaded_from_cache() ? " (cached)" : "",
       f.active_sessions(), f.display_name().c_str());
+}
+
+// "" = the server model's default.
+std::optional<v1::ObservationModel> ParseModel(const std::string& model) {
+  if (model.empty()) return v1::OBSERVATION_MODEL_UNSPECIFIED;
+  if (model == "mono") return v1::OBSERVATION_MODEL_MONO;
+  if (model == "multi") return v1::OBSERVATION_MODEL_MULTI;
+  if (model == "fused") return v1::OBSERVATION_MODEL_FUSED;
+  if (model == "hard_rule") return v1::OBSERVATION_MODEL_HARD_RULE;
+  return std::nullopt;
 }
 
 v1::ObservationKind ParseKind(const std::string& kind) {
@@ -123,9 +134,11 @@ int main(int argc, char** argv) {
   CLI::App* ss = app.add_subcommand("session", "manage sessions");
   ss->require_subcommand(1);
   CLI::App* sc = ss->add_subcommand("create", "create a session (prints its id)");
-  std::string sc_fp, sc_kind = "depth", sc_intr, sc_dataset, sc_scene;
+  std::string sc_fp, sc_kind = "depth", sc_intr, sc_dataset, sc_scene, sc_model;
   sc->add_option("--floorplan", sc_fp)->required();
   sc->add_option("--kind", sc_kind, "depth | rays | rgb");
+  sc->add_option("--model", sc_model,
+                 "rgb: mono | multi | fused | hard_rule (default: the server model's own)");
   sc->add_option("--intrinsics", sc_intr, "fx,fy,cx,cy,width,height");
   sc->add_option("--dataset", sc_dataset, "take the intrinsics from this dataset's scene");
   sc->add_option("--scene", sc_scene);
@@ -138,7 +151,8 @@ int main(int argc, char** argv) {
 
   // localize
   CLI::App* lz = app.add_subcommand("localize", "stream a dataset sequence through a session");
-  std::string lz_fp, lz_dataset, lz_scene, lz_kind = "depth", lz_png, lz_session, lz_posterior;
+  std::string lz_fp, lz_dataset, lz_scene, lz_kind = "depth", lz_png, lz_session, lz_posterior,
+                                           lz_model;
   double lz_rate = 0;
   int lz_max = 0;
   bool lz_no_odo = false, lz_quiet = false, lz_keep = false;
@@ -149,6 +163,8 @@ int main(int argc, char** argv) {
   lz->add_option("--scene", lz_scene, "scene name (default: the first test scene)");
   lz->add_option("--kind", lz_kind,
                  "depth | rays | rgb (rgb: the images go through the server's learned encoder)");
+  lz->add_option("--model", lz_model,
+                 "rgb: mono | multi | fused | hard_rule (default: the server model's own)");
   lz->add_option("--rate", lz_rate, "frames per second (0 = as fast as possible)");
   lz->add_option("--max-frames", lz_max, "stop after this many frames (0 = all)");
   lz->add_option("--png", lz_png, "write the floorplan with true and estimated trajectories here");
@@ -283,13 +299,19 @@ int main(int argc, char** argv) {
   // Both `session create` and `localize` build a CreateSessionRequest.
   auto make_request =
       [&](const std::string& floorplan, const std::string& kind_name,
-          const floc::core::PinholeIntrinsics& k) -> absl::StatusOr<v1::CreateSessionRequest> {
+          const floc::core::PinholeIntrinsics& k,
+          const std::string& model_name) -> absl::StatusOr<v1::CreateSessionRequest> {
     v1::CreateSessionRequest req;
     req.set_floorplan_id(floorplan);
     req.set_observation_kind(ParseKind(kind_name));
     if (req.observation_kind() == v1::OBSERVATION_KIND_UNSPECIFIED) {
       return absl::InvalidArgumentError("--kind must be depth, rays or rgb");
     }
+    const std::optional<v1::ObservationModel> model = ParseModel(model_name);
+    if (!model.has_value()) {
+      return absl::InvalidArgumentError("--model must be mono, multi, fused or hard_rule");
+    }
+    req.set_observation_model(*model);
     auto* in = req.mutable_intrinsics();
     in->set_fx(k.fx);
     in->set_fy(k.fy);
@@ -318,7 +340,7 @@ int main(int argc, char** argv) {
       k.fx = v[0], k.fy = v[1], k.cx = v[2], k.cy = v[3];
       k.width = static_cast<int>(v[4]), k.height = static_cast<int>(v[5]);
     }
-    absl::StatusOr<v1::CreateSessionRequest> req = make_request(sc_fp, sc_kind, k);
+    absl::StatusOr<v1::CreateSessionRequest> req = make_request(sc_fp, sc_kind, k, sc_model);
     if (!req.ok()) return Fail(req.status());
     absl::StatusOr<v1::SessionInfo> r = client.CreateSession(*req);
     if (!r.ok()) return Fail(r.status());
@@ -351,7 +373,8 @@ int main(int argc, char** argv) {
   }
   std::string session = lz_session;
   if (session.empty()) {
-    absl::StatusOr<v1::CreateSessionRequest> req = make_request(lz_fp, lz_kind, scene->intrinsics);
+    absl::StatusOr<v1::CreateSessionRequest> req =
+        make_request(lz_fp, lz_kind, scene->intrinsics, lz_model);
     if (!req.ok()) return Fail(req.status());
     absl::StatusOr<v1::SessionInfo> info = client.CreateSession(*req);
     if (!info.ok()) return Fail(info.status());

@@ -21,7 +21,13 @@ class WindowSession : public EncoderSession {
     std::vector<float> features;
     Pose2 pose;  // in the body frame of the frame encoded last
   };
-  explicit WindowSession(const MultiFrameRayEncoder* owner) : owner_(owner) {}
+  WindowSession(const MultiFrameRayEncoder* owner, std::atomic<int64_t>* live)
+      : owner_(owner), live_(live) {
+    if (live_ != nullptr) ++*live_;
+  }
+  ~WindowSession() override {
+    if (live_ != nullptr) --*live_;
+  }
 
   void Reset() override {
     window_.clear();
@@ -70,6 +76,7 @@ class WindowSession : public EncoderSession {
 
  private:
   const MultiFrameRayEncoder* const owner_;
+  std::atomic<int64_t>* const live_;  // the owner's count of live sessions (null: not counted)
   std::deque<Entry> window_;
   PinholeIntrinsics camera_;
   bool has_camera_ = false;
@@ -125,7 +132,7 @@ absl::StatusOr<std::unique_ptr<MultiFrameRayEncoder>> MultiFrameRayEncoder::Load
     return absl::InvalidArgumentError(
         absl::StrCat(model_dir, "/", mv.frame_onnx, ": ", f.status().message()));
   }
-  WindowSession probe(enc.get());
+  WindowSession probe(enc.get(), nullptr);
   for (int i = 0; i < mv.sources; ++i) probe.window().push_back({*f, Pose2{-0.2 * (i + 1), 0, 0}});
   EncoderFrame frame;
   frame.intrinsics = PinholeIntrinsics{100, 100, 80, 64, W, H};
@@ -154,7 +161,7 @@ std::vector<ObservationModel> MultiFrameRayEncoder::models() const {
 }
 
 std::unique_ptr<EncoderSession> MultiFrameRayEncoder::NewSession() const {
-  return std::make_unique<WindowSession>(this);
+  return std::make_unique<WindowSession>(this, &live_sessions_);
 }
 
 absl::StatusOr<std::vector<float>> MultiFrameRayEncoder::Features(const EncoderInputs& in) {

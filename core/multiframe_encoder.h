@@ -28,6 +28,8 @@
 #ifndef FLOC_CORE_MULTIFRAME_ENCODER_H_
 #define FLOC_CORE_MULTIFRAME_ENCODER_H_
 
+#include <atomic>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -78,6 +80,7 @@ class MultiFrameRayEncoder : public RayEncoderInterface {
   std::vector<ObservationModel> models() const override;
   ObservationModel default_model() const override { return ObservationModel::kFused; }
   std::unique_ptr<EncoderSession> NewSession() const override;
+  int64_t live_sessions() const override { return live_sessions_.load(); }
   // 'session' must come from this encoder's NewSession (InvalidArgument if
   // null or foreign for a model other than mono).
   absl::StatusOr<EncodedFrame> Encode(const EncoderFrame& frame, ObservationModel requested,
@@ -102,6 +105,7 @@ class MultiFrameRayEncoder : public RayEncoderInterface {
   const std::unique_ptr<MonoRayEncoder> mono_;
   const std::unique_ptr<DnnNetPool> frame_pool_;
   const std::unique_ptr<DnnNetPool> cost_pool_;
+  mutable std::atomic<int64_t> live_sessions_{0};
 };
 
 }  // namespace floc::core

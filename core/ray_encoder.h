@@ -12,6 +12,7 @@
 #define FLOC_CORE_RAY_ENCODER_H_
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <opencv2/core/mat.hpp>
 #include <optional>
@@ -94,8 +95,11 @@ class RayEncoderInterface {
   // one a session gets when it asks for none.
   virtual std::vector<ObservationModel> models() const { return {ObservationModel::kMono}; }
   virtual ObservationModel default_model() const { return ObservationModel::kMono; }
-  // A new per-session state; nullptr for stateless (mono-only) encoders.
+  // A new per-session state; nullptr for stateless (mono-only) encoders. The
+  // encoder must outlive its sessions.
   virtual std::unique_ptr<EncoderSession> NewSession() const { return nullptr; }
+  // Sessions of this encoder alive now (created and not yet destroyed).
+  virtual int64_t live_sessions() const { return 0; }
   // One frame of a session with the requested model, reading and updating
   // 'session' (from this encoder's NewSession; may be null for stateless
   // encoders). The default runs EncodeFrame and reports kMono; it is

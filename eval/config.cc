@@ -13,6 +13,16 @@ namespace {
 
 using nlohmann::json;
 
+absl::StatusOr<core::ObservationModel> ParseObservationModel(const std::string& name) {
+  for (core::ObservationModel m :
+       {core::ObservationModel::kMono, core::ObservationModel::kMultiView,
+        core::ObservationModel::kFused, core::ObservationModel::kHardRule}) {
+    if (name == core::ObservationModelName(m)) return m;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown observation_model '", name, "' (mono | multi | fused | hard_rule)"));
+}
+
 // Applies 'j' (an object) onto 'c'. nlohmann throws on type mismatches; the
 // caller converts those into InvalidArgument.
 absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std::string>* scenes) {
@@ -21,6 +31,7 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
                                               "description",
                                               "source",
                                               "encoder_dir",
+                                              "observation_model",
                                               "uncertainty_weights",
                                               "model_matching",
                                               "headings",
@@ -57,6 +68,12 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
     c->source = *k;
   }
   if (j.contains("encoder_dir")) c->encoder_dir = j["encoder_dir"].get<std::string>();
+  if (j.contains("observation_model")) {
+    absl::StatusOr<core::ObservationModel> m =
+        ParseObservationModel(j["observation_model"].get<std::string>());
+    if (!m.ok()) return m.status();
+    c->observation_model = *m;
+  }
   if (j.contains("uncertainty_weights")) {
     c->encoder_uncertainty_weights = j["uncertainty_weights"].get<bool>();
   }

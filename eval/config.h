@@ -8,7 +8,9 @@
 //     "defaults": { experiment fields },
 //     "experiments": [ { "name": str, experiment fields } ... ] }
 // Experiment fields (all optional except name): "description", "source"
-// (oracle | depth | depth40 | encoder), "encoder_dir", "uncertainty_weights"
+// (oracle | depth | depth40 | encoder), "encoder_dir", "observation_model"
+// (mono | multi | fused | hard_rule; encoder source; default the model's own:
+// fused for multi-frame models), "uncertainty_weights"
 // (bool: per-ray weights from the learned model's spread), "model_matching"
 // (bool: match as flocd does, with the model manifest's calibrated cost, scale
 // and ray spacing wherever this experiment does not set them), "headings" (int),

@@ -95,6 +95,14 @@ absl::Status RunSingleFrame(const core::RayTable& table, const core::RayCaster& 
     if (options.max_frames > 0 && used >= options.max_frames) break;
     ++used;
     if (progress != nullptr) progress->Tick();
+    // Multi-frame sources see the frames before this one first, as a
+    // session would have (none before the scene's first frames).
+    source.BeginSequence();
+    for (int c = std::max(0, i - source.context_frames()); c < i; ++c) {
+      absl::StatusOr<EvalFrame> before = scene.Frame(c, source.needs());
+      if (!before.ok()) return before.status();
+      (void)source.RaysFor(scene, *before);
+    }
     absl::StatusOr<EvalFrame> frame = scene.Frame(i, source.needs());
     if (!frame.ok()) return frame.status();
     SingleFrameRecord rec;
@@ -185,6 +193,7 @@ absl::Status RunSequences(LocalizationBackendInterface& backend, const SceneInte
   for (int seg = 0; seg < num_segments; ++seg) {
     const int start = seg * stride;
     if (absl::Status s = (*session)->Reset(); !s.ok()) return s;
+    source.BeginSequence();
     SegmentRecord rec;
     rec.scene = scene.name();
     rec.start_frame = start;
@@ -327,9 +336,17 @@ absl::StatusOr<std::unique_ptr<RaySourceInterface>> MakeSource(const ExperimentC
         enc = core::LoadRayEncoder(config.encoder_dir);
       }
       if (!enc.ok()) return enc.status();
+      if (config.observation_model.has_value()) {
+        const std::vector<core::ObservationModel> models = (*enc)->models();
+        if (std::find(models.begin(), models.end(), *config.observation_model) == models.end()) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("observation_model: the model in ", config.encoder_dir, " does not run ",
+                           core::ObservationModelName(*config.observation_model)));
+        }
+      }
       return std::unique_ptr<RaySourceInterface>(new EncoderRaySource(
           "encoder", std::shared_ptr<core::RayEncoderInterface>(std::move(*enc)),
-          config.column_bearings));
+          config.column_bearings, config.observation_model));
     }
   }
   return absl::InvalidArgumentError("unknown source kind");

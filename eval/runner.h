@@ -16,12 +16,14 @@
 #include <map>
 #include <memory>
 #include <opencv2/core/mat.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/likelihood.h"
 #include "core/localizer.h"
+#include "core/ray_encoder.h"
 #include "core/raymap.h"
 #include "eval/backend.h"
 #include "eval/metrics.h"
@@ -139,6 +141,8 @@ struct ExperimentConfig {
   DepthScanOptions depth_scan;
   BearingOptions column_bearings;  // the depth40 and encoder sources' ray fan
   std::string encoder_dir;         // SourceKind::kEncoder: model directory
+  // SourceKind::kEncoder: the observation model to run; unset = the model's default.
+  std::optional<core::ObservationModel> observation_model;
   // SourceKind::kEncoder, mono models: per-ray weights from the predicted
   // depth spread (core::MonoEncoderOptions::weight_by_uncertainty).
   bool encoder_uncertainty_weights = false;

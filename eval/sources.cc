@@ -173,6 +173,25 @@ absl::StatusOr<core::Rays> ColumnDepthRaySource::RaysFor(const SceneInterface& /
                                     ResolveBearings(options_, frame.intrinsics));
 }
 
+EncoderRaySource::EncoderRaySource(std::string name,
+                                   std::shared_ptr<core::RayEncoderInterface> encoder,
+                                   BearingOptions bearings,
+                                   std::optional<core::ObservationModel> model)
+    : name_(std::move(name)),
+      encoder_(std::move(encoder)),
+      bearings_(std::move(bearings)),
+      model_(model.value_or(encoder_->default_model())),
+      session_(model_ == core::ObservationModel::kMono ? nullptr : encoder_->NewSession()) {}
+
+void EncoderRaySource::BeginSequence() {
+  if (session_ != nullptr) session_->Reset();
+  has_previous_ = false;
+}
+
+int EncoderRaySource::context_frames() const {
+  return model_ == core::ObservationModel::kMono ? 0 : 3;
+}
+
 absl::StatusOr<core::Rays> EncoderRaySource::RaysFor(const SceneInterface& /*scene*/,
                                                      const EvalFrame& frame) {
   if (frame.rgb.empty()) return absl::FailedPreconditionError("frame has no RGB image");
@@ -186,7 +205,10 @@ absl::StatusOr<core::Rays> EncoderRaySource::RaysFor(const SceneInterface& /*sce
       has_previous_ ? core::RelativePose(previous_pose_, frame.world_pose) : core::Pose2{};
   previous_pose_ = frame.world_pose;
   has_previous_ = true;
-  return encoder_->EncodeFrame(in);
+  absl::StatusOr<core::EncodedFrame> out = encoder_->Encode(in, model_, session_.get());
+  if (!out.ok()) return out.status();
+  ++models_used_[core::ObservationModelName(out->model)];
+  return std::move(out->rays);
 }
 
 absl::StatusOr<SourceKind> ParseSourceKind(const std::string& name) {

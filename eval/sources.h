@@ -19,7 +19,9 @@
 #define FLOC_EVAL_SOURCES_H_
 
 #include <cstdint>
+#include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -45,6 +47,13 @@ class RaySourceInterface {
   // the frame as a failed localization and go on.
   virtual absl::StatusOr<core::Rays> RaysFor(const SceneInterface& scene,
                                              const EvalFrame& frame) = 0;
+  // Called before the first frame of every tracking segment and of every
+  // single-frame evaluation: stateful (multi-frame) sources forget earlier frames.
+  virtual void BeginSequence() {}
+  // Frames before an evaluated frame that a single-frame evaluation feeds
+  // (in order, through RaysFor, results ignored) so that a multi-frame source
+  // sees the window a session would have; 0 for single-frame sources.
+  virtual int context_frames() const { return 0; }
 };
 
 // Which bearings a source produces: explicit ones, or the camera's default
@@ -140,17 +149,29 @@ class EncoderRaySource final : public RaySourceInterface {
  public:
   // 'encoder' must be non-null; the rays come at 'bearings' (resolved per
   // frame against its intrinsics, as a session's matching fan is).
+  // 'model': the observation model to run (unset = the encoder's default);
+  // multi-frame models keep one encoder session, restarted by BeginSequence,
+  // and are fed the ground-truth relative motion between frames (as F3Loc's
+  // evaluation does).
   EncoderRaySource(std::string name, std::shared_ptr<core::RayEncoderInterface> encoder,
-                   BearingOptions bearings = {})
-      : name_(std::move(name)), encoder_(std::move(encoder)), bearings_(std::move(bearings)) {}
+                   BearingOptions bearings = {},
+                   std::optional<core::ObservationModel> model = std::nullopt);
   std::string name() const override { return name_; }
   FrameRequest needs() const override { return {.depth = false, .rgb = true}; }
   absl::StatusOr<core::Rays> RaysFor(const SceneInterface& scene, const EvalFrame& frame) override;
+  void BeginSequence() override;
+  int context_frames() const override;
+  core::ObservationModel model() const { return model_; }
+  // Frames encoded so far by the model that actually ran ("mono", "fused", ...).
+  const std::map<std::string, int>& models_used() const { return models_used_; }
 
  private:
   const std::string name_;
   std::shared_ptr<core::RayEncoderInterface> encoder_;
   const BearingOptions bearings_;
+  const core::ObservationModel model_;
+  std::unique_ptr<core::EncoderSession> session_;
+  std::map<std::string, int> models_used_;
   bool has_previous_ = false;
   core::Pose2 previous_pose_;
 };

@@ -200,4 +200,36 @@ void ToProto(const core::PoseEstimate& estimate, v1::Estimate* out) {
   out->set_fit_residual_m(estimate.fit_residual_m);
 }
 
+v1::ObservationModel ToProto(core::ObservationModel model) {
+  switch (model) {
+    case core::ObservationModel::kMono:
+      return v1::OBSERVATION_MODEL_MONO;
+    case core::ObservationModel::kMultiView:
+      return v1::OBSERVATION_MODEL_MULTI;
+    case core::ObservationModel::kFused:
+      return v1::OBSERVATION_MODEL_FUSED;
+    case core::ObservationModel::kHardRule:
+      return v1::OBSERVATION_MODEL_HARD_RULE;
+  }
+  return v1::OBSERVATION_MODEL_UNSPECIFIED;
+}
+
+absl::StatusOr<std::optional<core::ObservationModel>> ObservationModelFromProto(int value) {
+  switch (value) {
+    case v1::OBSERVATION_MODEL_UNSPECIFIED:
+      return std::nullopt;
+    case v1::OBSERVATION_MODEL_MONO:
+      return core::ObservationModel::kMono;
+    case v1::OBSERVATION_MODEL_MULTI:
+      return core::ObservationModel::kMultiView;
+    case v1::OBSERVATION_MODEL_FUSED:
+      return core::ObservationModel::kFused;
+    case v1::OBSERVATION_MODEL_HARD_RULE:
+      return core::ObservationModel::kHardRule;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("observation_model ", value, " is not a known ObservationModel"));
+  }
+}
+
 }  // namespace floc::server

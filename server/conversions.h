@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -18,6 +19,7 @@
 #include "core/geometry.h"
 #include "core/localizer.h"
 #include "core/observation.h"
+#include "core/ray_encoder.h"
 #include "floc/v1/localization.pb.h"
 #include "floc/v1/types.pb.h"
 
@@ -29,6 +31,11 @@ core::Pose2 FromProto(const v1::Pose2& pose);
 absl::StatusOr<core::Pose2> Pose2FromProto(const v1::Pose2& pose, const std::string& field);
 
 v1::TrackStatus ToProto(core::TrackStatus status);
+
+v1::ObservationModel ToProto(core::ObservationModel model);
+// UNSPECIFIED -> unset (the encoder's default); InvalidArgument naming
+// observation_model for values outside the enum.
+absl::StatusOr<std::optional<core::ObservationModel>> ObservationModelFromProto(int value);
 
 // Checks fx, fy > 0, sizes in (0, max_dimension], principal point inside.
 absl::StatusOr<core::PinholeIntrinsics> IntrinsicsFromProto(const v1::CameraIntrinsics& in,

@@ -45,6 +45,7 @@ class FlocServer {
   FloorplanRegistry* registry() { return registry_.get(); }
   SessionManager* sessions() { return sessions_.get(); }
   Metrics* metrics() { return metrics_.get(); }
+  core::RayEncoderInterface* encoder() { return encoder_.get(); }  // null without a model
 
  private:
   FlocServer() = default;

@@ -83,10 +83,27 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(
         "RGB observations need the learned ray encoder, and this server has no model configured "
         "(set model_dir); use OBSERVATION_KIND_DEPTH or OBSERVATION_KIND_RAYS");
   }
-  const SessionSpec effective =
-      spec.kind == v1::OBSERVATION_KIND_RGB ? WithEncoderMatching(spec, encoder->matching()) : spec;
-  auto session =
-      std::unique_ptr<Session>(new Session(std::move(id), effective, floorplan, encoder, limits));
+  const bool rgb = spec.kind == v1::OBSERVATION_KIND_RGB;
+  if (!rgb && spec.observation_model.has_value()) {
+    return absl::InvalidArgumentError("observation_model applies to RGB sessions only");
+  }
+  core::ObservationModel model = core::ObservationModel::kMono;
+  if (rgb) {
+    model = spec.observation_model.value_or(encoder->default_model());
+    const std::vector<core::ObservationModel> models = encoder->models();
+    if (std::find(models.begin(), models.end(), model) == models.end()) {
+      std::string names;
+      for (core::ObservationModel m : models) {
+        absl::StrAppend(&names, names.empty() ? "" : ", ", core::ObservationModelName(m));
+      }
+      return absl::InvalidArgumentError(absl::StrCat(
+          "observation_model: the server's model ", encoder->version(), " does not run ",
+          core::ObservationModelName(model), " (it runs: ", names, ")"));
+    }
+  }
+  const SessionSpec effective = rgb ? WithEncoderMatching(spec, encoder->matching()) : spec;
+  auto session = std::unique_ptr<Session>(
+      new Session(std::move(id), effective, floorplan, encoder, limits, model));
   absl::StatusOr<std::unique_ptr<core::Localizer>> localizer = core::Localizer::Create(
       floorplan->floorplan, floorplan->table, effective.localizer, compute, floorplan->caster);
   if (!localizer.ok()) return localizer.status();
@@ -96,12 +113,15 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(
   }
   absl::MutexLock lock(&session->mu_);
   session->localizer_ = std::move(*localizer);
+  if (rgb && model != core::ObservationModel::kMono)
+    session->encoder_session_ = encoder->NewSession();
   return session;
 }
 
 Session::Session(std::string id, const SessionSpec& spec,
                  std::shared_ptr<const FloorplanEntry> floorplan,
-                 core::RayEncoderInterface* encoder, FrameLimits limits)
+                 core::RayEncoderInterface* encoder, FrameLimits limits,
+                 core::ObservationModel model)
     : id_(std::move(id)),
       spec_(spec),
       floorplan_(std::move(floorplan)),
@@ -112,11 +132,24 @@ Session::Session(std::string id, const SessionSpec& spec,
                     : core::DefaultMatchingBearings(spec.intrinsics)),
       model_version_(ModelVersionFor(spec.kind, encoder)),
       created_(absl::Now()),
+      observation_model_(model),
       last_active_(created_) {}
 
+void Session::MaybeResetWindow(const FrameInput& frame, bool after_rejection) {
+  if (encoder_session_ == nullptr) return;
+  const uint64_t step = frames_ > 0 ? frame.sequence - last_sequence_ : 0;
+  const bool sequence_gap = first_step_ == 1 && step != 1;
+  if (after_rejection || sequence_gap || !frame.relative_pose.has_value()) {
+    encoder_session_->Reset();
+  }
+}
+
 absl::StatusOr<core::Rays> Session::ObservationToRays(const FrameInput& frame,
-                                                      const Eigen::Vector3d& g, double* decode_ms,
-                                                      double* rays_ms) {
+                                                      const Eigen::Vector3d& g,
+                                                      const std::optional<core::Pose2>& motion,
+                                                      bool after_rejection, FrameResult* out) {
+  double* decode_ms = &out->decode_ms;
+  double* rays_ms = &out->rays_ms;
   const core::PinholeIntrinsics& k = spec_.intrinsics;
   auto t0 = Clock::now();
   switch (frame.observation) {
@@ -190,11 +223,17 @@ absl::StatusOr<core::Rays> Session::ObservationToRays(const FrameInput& frame,
       ef.intrinsics = k;
       ef.gravity = g;
       ef.bearings = bearings_;  // the same fan as depth frames
+      if (motion.has_value()) ef.relative_motion = *motion;
       *decode_ms = MsSince(t0);
       t0 = Clock::now();
-      absl::StatusOr<core::Rays> rays = encoder_->EncodeFrame(ef);
+      MaybeResetWindow(frame, after_rejection);
+      absl::StatusOr<core::EncodedFrame> enc =
+          encoder_->Encode(ef, observation_model_, encoder_session_.get());
       *rays_ms = MsSince(t0);
-      return rays;
+      if (!enc.ok()) return enc.status();
+      out->observation_model = enc->model;
+      out->observation_fallback = std::move(enc->fallback_reason);
+      return std::move(enc->rays);
     }
     default:
       return absl::InvalidArgumentError("frame has no observation");
@@ -207,6 +246,10 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
   out.queue_ms = absl::ToDoubleMilliseconds(absl::Now() - frame.received);
   absl::MutexLock lock(&mu_);
   last_active_ = absl::Now();
+  // Until this frame is accepted it counts as rejected: its motion is lost
+  // to the next frame, so a multi-frame window restarts then.
+  const bool after_rejection = frame_rejected_;
+  frame_rejected_ = true;
   if (frame.sequence <= last_sequence_) {
     return absl::InvalidArgumentError(absl::StrCat("sequence ", frame.sequence,
                                                    " must be greater than the session's last (",
@@ -236,14 +279,16 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
         "gravity is required for depth and RGB frames and whenever relative_pose is set");
   }
   const Eigen::Vector3d g = frame.gravity.value_or(Eigen::Vector3d(0, 1, 0));
-  absl::StatusOr<core::Rays> rays = ObservationToRays(frame, g, &out.decode_ms, &out.rays_ms);
-  if (!rays.ok()) return rays.status();
   std::optional<core::Pose2> motion;
   if (frame.relative_pose.has_value() && frames_ > 0) {
     motion = ProjectMotionToFloor(*frame.relative_pose, last_gravity_, g);
   }
+  absl::StatusOr<core::Rays> rays = ObservationToRays(frame, g, motion, after_rejection, &out);
+  if (!rays.ok()) return rays.status();
   absl::StatusOr<core::LocalizationResult> result = localizer_->Step(motion, *rays);
   if (!result.ok()) return result.status();
+  frame_rejected_ = false;
+  if (frames_ == 1) first_step_ = frame.sequence - last_sequence_;
   ++frames_;
   last_sequence_ = frame.sequence;
   last_gravity_ = g;
@@ -266,7 +311,12 @@ SessionSnapshot Session::Snapshot() const {
   s.model_version = model_version_;
   s.created = created_;
   s.num_rays = spec_.kind == v1::OBSERVATION_KIND_DEPTH ? static_cast<int>(bearings_.size()) : 0;
+  if (spec_.kind == v1::OBSERVATION_KIND_RGB) s.observation_model = observation_model_;
   absl::MutexLock lock(&mu_);
+  if (encoder_session_ != nullptr) {
+    s.window_frames = encoder_session_->window_frames();
+    s.encoder_state_bytes = encoder_session_->MemoryBytes();
+  }
   s.frames = frames_;
   s.last_sequence = last_sequence_;
   s.last_active = last_active_;

@@ -50,6 +50,8 @@ struct SessionSpec {
   bool likelihood_scale_set = false;
   // Matching-fan spacing, radians; unset = core::DefaultMatchingBearings' 10 deg.
   std::optional<double> ray_spacing_rad;
+  // RGB sessions: the observation model asked for; unset = the encoder's default.
+  std::optional<core::ObservationModel> observation_model;
 };
 
 // An RGB session's spec with the encoder's calibrated matching applied: its
@@ -78,6 +80,9 @@ struct FrameResult {
   double queue_ms = 0, decode_ms = 0, rays_ms = 0, total_ms = 0;
   std::string floorplan_version;
   std::string model_version;
+  // RGB sessions: what produced the rays and why it is not the session's model.
+  std::optional<core::ObservationModel> observation_model;
+  std::string observation_fallback;
 };
 
 struct SessionSnapshot {
@@ -92,6 +97,9 @@ struct SessionSnapshot {
   std::optional<core::Pose2> last_pose;
   absl::Time created, last_active;
   int num_rays = 0;
+  std::optional<core::ObservationModel> observation_model;  // RGB sessions
+  int window_frames = 0;                                    // multi-frame window now
+  size_t encoder_state_bytes = 0;
 };
 
 struct PosteriorImage {
@@ -135,9 +143,18 @@ class Session {
 
  private:
   Session(std::string id, const SessionSpec& spec, std::shared_ptr<const FloorplanEntry> floorplan,
-          core::RayEncoderInterface* encoder, FrameLimits limits);
+          core::RayEncoderInterface* encoder, FrameLimits limits, core::ObservationModel model);
+  // 'motion': the frame's planar motion since the last accepted frame (unset
+  // on the first frame or without relative_pose); 'after_rejection': the
+  // previous frame was rejected. '*out' receives the decode / ray timings and
+  // the observation model and fallback of RGB frames.
   absl::StatusOr<core::Rays> ObservationToRays(const FrameInput& frame, const Eigen::Vector3d& g,
-                                               double* decode_ms, double* rays_ms)
+                                               const std::optional<core::Pose2>& motion,
+                                               bool after_rejection, FrameResult* out)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Restarts the multi-frame window where the frames before this one cannot
+  // be placed relative to it (see CreateSessionRequest.observation_model).
+  void MaybeResetWindow(const FrameInput& frame, bool after_rejection)
       ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   // Constant after construction.
@@ -149,6 +166,8 @@ class Session {
   const std::vector<double> bearings_;  // rays matched for depth frames
   const std::string model_version_;
   const absl::Time created_;
+  // RGB sessions: the resolved observation model (kMono for other kinds).
+  const core::ObservationModel observation_model_;
 
   mutable absl::Mutex mu_;
   std::unique_ptr<core::Localizer> localizer_ ABSL_GUARDED_BY(mu_);
@@ -157,6 +176,13 @@ class Session {
   Eigen::Vector3d last_gravity_ ABSL_GUARDED_BY(mu_){0, 1, 0};
   std::optional<core::PoseEstimate> last_estimate_ ABSL_GUARDED_BY(mu_);  // world frame
   absl::Time last_active_ ABSL_GUARDED_BY(mu_);
+  // The encoder's per-session state (multi-frame models), dropped with the session.
+  std::unique_ptr<core::EncoderSession> encoder_session_ ABSL_GUARDED_BY(mu_);
+  // A frame was rejected since the last accepted one: its motion is lost.
+  bool frame_rejected_ ABSL_GUARDED_BY(mu_) = false;
+  // The step between the first two accepted sequence numbers (0 before the
+  // second frame): 1 marks a client that numbers frames consecutively.
+  uint64_t first_step_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
 }  // namespace floc::server

@@ -67,5 +67,24 @@ TEST(SessionSpecTest, AModelWithoutCalibrationChangesNothing) {
   EXPECT_FALSE(s.ray_spacing_rad.has_value());
 }
 
+TEST(SessionSpecTest, ObservationModelIsForRgbSessionsOnly) {
+  v1::CreateSessionRequest r = RgbRequest();
+  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(r, DefaultServerOptions());
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_FALSE(spec->observation_model.has_value());  // the encoder's default
+  r.set_observation_model(v1::OBSERVATION_MODEL_MULTI);
+  spec = SessionSpecFromProto(r, DefaultServerOptions());
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_EQ(spec->observation_model, core::ObservationModel::kMultiView);
+  r.set_observation_model(static_cast<v1::ObservationModel>(9));
+  EXPECT_EQ(SessionSpecFromProto(r, DefaultServerOptions()).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  r.set_observation_model(v1::OBSERVATION_MODEL_FUSED);
+  r.set_observation_kind(v1::OBSERVATION_KIND_DEPTH);
+  absl::StatusOr<SessionSpec> depth = SessionSpecFromProto(r, DefaultServerOptions());
+  EXPECT_EQ(depth.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(depth.status().message().find("RGB sessions only"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace floc::server

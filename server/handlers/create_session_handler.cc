@@ -31,6 +31,14 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
     default:
       return absl::InvalidArgumentError("observation_kind must be DEPTH, RAYS or RGB");
   }
+  absl::StatusOr<std::optional<core::ObservationModel>> model =
+      ObservationModelFromProto(request.observation_model());
+  if (!model.ok()) return model.status();
+  if (model->has_value() && spec.kind != v1::OBSERVATION_KIND_RGB) {
+    return absl::InvalidArgumentError(
+        "observation_model applies to RGB sessions only (leave it UNSPECIFIED for DEPTH and RAYS)");
+  }
+  spec.observation_model = *model;
   if (request.has_initial_pose()) {
     const v1::PoseHint& hint = request.initial_pose();
     absl::StatusOr<core::Pose2> pose = Pose2FromProto(hint.pose(), "initial_pose.pose");

@@ -63,6 +63,9 @@ void ToProto(const SessionSnapshot& s, double idle_timeout_s, v1::SessionInfo* o
   out->set_last_active_unix_ms(absl::ToUnixMillis(s.last_active));
   out->set_idle_timeout_s(idle_timeout_s);
   out->set_num_rays(static_cast<uint32_t>(s.num_rays));
+  if (s.observation_model.has_value()) out->set_observation_model(ToProto(*s.observation_model));
+  out->set_window_frames(static_cast<uint32_t>(s.window_frames));
+  out->set_encoder_state_bytes(s.encoder_state_bytes);
 }
 
 }  // namespace floc::server

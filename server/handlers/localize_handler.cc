@@ -28,6 +28,8 @@ void EstimateToProto(const FrameResult& r, v1::Estimate* out) {
   t->set_total_ms(r.total_ms);
   out->set_floorplan_version(r.floorplan_version);
   out->set_model_version(r.model_version);
+  if (r.observation_model.has_value()) out->set_observation_model(ToProto(*r.observation_model));
+  out->set_observation_fallback(r.observation_fallback);
 }
 
 // State machine (all under mu_):

@@ -7,7 +7,8 @@
 // overhead.
 //
 // --kind depth (default): depth PNG frames. --kind rgb: RGB PNG frames through
-// the learned mono encoder (--model_dir, default the shipped model); the table
+// the learned encoder (--model_dir, default the shipped mono model; a fused
+// model runs its default, the fusion, with one window per session); the table
 // then also gives the encoder's own time per frame inside flocd (the
 // Estimate's rays_ms) at p50 / p99.
 //
@@ -33,8 +34,8 @@
 #include "core/file_util.h"
 #include "core/gravity.h"
 #include "core/localizer.h"
-#include "core/mono_encoder.h"
 #include "core/ray_caster.h"
+#include "core/ray_encoder.h"
 #include "server/conversions.h"
 #include "server/options.h"
 #include "tests/integration/test_env.h"
@@ -77,7 +78,7 @@ struct CoreFrame {
 Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorplan> fp,
                std::shared_ptr<const core::RayTable> table,
                std::shared_ptr<const core::RayCaster> caster, const std::vector<CoreFrame>& frames,
-               int sessions, core::MonoRayEncoder* encoder) {
+               int sessions, core::RayEncoderInterface* encoder) {
   const std::vector<double> bearings = core::DefaultMatchingBearings(scene.intrinsics);
   std::vector<std::vector<double>> lat(sessions);
   const auto t0 = Clock::now();
@@ -86,6 +87,10 @@ Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorpl
     threads.emplace_back([&, s] {
       auto loc = core::Localizer::Create(fp, table, core::LocalizerOptions{}, nullptr, caster);
       if (!loc.ok()) return;
+      // One encoder session per localization session (multi-frame models
+      // keep their window there), running the model's default, as flocd does.
+      std::unique_ptr<core::EncoderSession> es =
+          encoder != nullptr ? encoder->NewSession() : nullptr;
       for (const CoreFrame& f : frames) {
         const auto a = Clock::now();
         absl::StatusOr<core::Rays> rays;
@@ -95,7 +100,11 @@ Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorpl
           ef.intrinsics = scene.intrinsics;
           ef.gravity = f.gravity;
           ef.bearings = bearings;
-          rays = encoder->EncodeFrame(ef);
+          if (f.motion.has_value()) ef.relative_motion = *f.motion;
+          absl::StatusOr<core::EncodedFrame> enc =
+              encoder->Encode(ef, encoder->default_model(), es.get());
+          rays = enc.ok() ? absl::StatusOr<core::Rays>(std::move(enc->rays))
+                          : absl::StatusOr<core::Rays>(enc.status());
         } else {
           rays = core::RaysFromDepthImage(f.depth, scene.intrinsics, f.gravity, bearings);
         }
@@ -190,9 +199,9 @@ int main(int argc, char** argv) {
   }
   const bool rgb = kind_arg == "rgb";
   const v1::ObservationKind kind = rgb ? v1::OBSERVATION_KIND_RGB : v1::OBSERVATION_KIND_DEPTH;
-  std::unique_ptr<core::MonoRayEncoder> encoder;
+  std::unique_ptr<core::RayEncoderInterface> encoder;
   if (rgb) {
-    auto enc = core::MonoRayEncoder::Load(model_dir);
+    auto enc = core::LoadRayEncoder(model_dir);
     if (!enc.ok()) {
       std::fprintf(stderr, "model: %s\n", enc.status().ToString().c_str());
       return 1;

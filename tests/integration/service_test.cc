@@ -119,6 +119,15 @@ TEST_F(ServiceTest, RgbSessionsRunTheLearnedEncoder) {
   ASSERT_EQ(r.estimates.size(), 4u);
   EXPECT_EQ(r.estimates.back().model_version(), manifest->version);
   EXPECT_GT(r.estimates.back().timings().rays_ms(), 0.0);
+  EXPECT_EQ(r.estimates.back().observation_model(), v1::OBSERVATION_MODEL_MONO);
+  EXPECT_EQ(session->observation_model(), v1::OBSERVATION_MODEL_MONO);
+  // A mono-only model refuses the multi-frame models, naming what it runs.
+  v1::CreateSessionRequest multi =
+      SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_RGB);
+  multi.set_observation_model(v1::OBSERVATION_MODEL_FUSED);
+  auto refused = client_->CreateSession(multi);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(refused.status().message()), ::testing::HasSubstr("runs: mono"));
 }
 
 // A phone's stream: hand-held RGB frames with gravity and VIO relative poses
@@ -172,6 +181,93 @@ TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
   EXPECT_LT(worst, kRgbWorstErrorM);
   EXPECT_EQ(wrong_tracking, 0);
   EXPECT_EQ(r.estimates.back().model_version(), session->model_version());
+}
+
+// The multi-frame model in a real flocd: the session keeps a window of 3
+// earlier frames (mono until it fills, then fused), converges on the small
+// building, restarts the window on a sequence gap, and the window's memory
+// goes when the session closes.
+TEST_F(ServiceTest, FusedRgbSessionKeepsAWindowConvergesAndDropsItOnClose) {
+  const std::string model = TestFusedModelDir();
+  if (!fs::exists(fs::path(model) / "manifest.json")) {
+    GTEST_SKIP() << "no fused model at " << model << " (set FLOC_FUSED_MODEL_DIR)";
+  }
+  DatasetSpec spec;
+  spec.frames = 90;
+  spec.width = 320;
+  spec.height = 240;
+  spec.hfov_deg = 90;
+  const std::string root = TestDataset(spec);
+  ASSERT_FALSE(root.empty());
+  absl::StatusOr<sim::F3LocScene> scene = LoadFirstScene(root);
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  RestartWithModel(model);
+  ASSERT_NE(server_->encoder(), nullptr);
+  const int64_t live_before = server_->encoder()->live_sessions();
+  ASSERT_TRUE(UploadScene(*client_, *scene, "bldg").ok());
+  auto session =
+      client_->CreateSession(SessionRequest("bldg", scene->intrinsics, v1::OBSERVATION_KIND_RGB));
+  ASSERT_TRUE(session.ok()) << session.status();
+  EXPECT_EQ(session->observation_model(), v1::OBSERVATION_MODEL_FUSED);  // the model's default
+  EXPECT_EQ(session->window_frames(), 0u);
+  EXPECT_EQ(server_->encoder()->live_sessions(), live_before + 1);
+  StreamOutcome r = StreamScene(*client_, session->session_id(), *scene, v1::OBSERVATION_KIND_RGB);
+  ASSERT_TRUE(r.status.ok()) << r.status;
+  ASSERT_EQ(r.estimates.size(), scene->frames.size());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(r.estimates[i].observation_model(), v1::OBSERVATION_MODEL_MONO) << i;
+    EXPECT_THAT(r.estimates[i].observation_fallback(), ::testing::HasSubstr("window filling"));
+  }
+  int fused = 0;
+  for (const v1::Estimate& e : r.estimates)
+    fused += e.observation_model() == v1::OBSERVATION_MODEL_FUSED;
+  EXPECT_EQ(fused, static_cast<int>(r.estimates.size()) - 3);
+  int converged_at = -1;
+  for (size_t i = 0; i < r.estimates.size(); ++i) {
+    if (r.estimates[i].status() == v1::TRACK_STATUS_TRACKING && r.errors[i] < kConvergedErrorM) {
+      converged_at = static_cast<int>(i);
+      break;
+    }
+  }
+  ASSERT_GE(converged_at, 0) << "never converged";
+  double sum = 0;
+  int n = 0;
+  for (size_t i = converged_at; i < r.errors.size(); ++i, ++n) sum += r.errors[i];
+  std::printf("fused rgb session: converged at frame %d, then mean error %.3f m\n", converged_at,
+              sum / n);
+  EXPECT_LT(converged_at, kRgbConvergeBy);
+  EXPECT_LT(sum / n, kRgbMeanErrorM);
+
+  absl::StatusOr<v1::SessionInfo> info = client_->GetSession(session->session_id());
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->window_frames(), 3u);
+  EXPECT_GT(info->encoder_state_bytes(), 0u);
+
+  // A consecutive-numbering client skips frames: the window restarts.
+  auto stream = client_->OpenLocalize(session->session_id(), std::chrono::seconds(60));
+  ASSERT_TRUE(stream.ok()) << stream.status();
+  client::FrameBuildOptions opts;
+  opts.kind = v1::OBSERVATION_KIND_RGB;
+  absl::StatusOr<v1::Frame> frame = client::BuildFrame(*scene, 10, opts);
+  ASSERT_TRUE(frame.ok()) << frame.status();
+  frame->set_sequence(r.estimates.back().sequence() + 5);
+  absl::StatusOr<v1::Estimate> e = (*stream)->Step(*frame);
+  ASSERT_TRUE(e.ok()) << e.status();
+  EXPECT_EQ(e->observation_model(), v1::OBSERVATION_MODEL_MONO);
+  EXPECT_THAT(e->observation_fallback(), ::testing::HasSubstr("window filling: 0 of 3"));
+  EXPECT_TRUE((*stream)->Finish().ok());
+
+  ASSERT_TRUE(client_->CloseSession(session->session_id()).ok());
+  EXPECT_EQ(server_->encoder()->live_sessions(), live_before);
+  // MONO on the same model keeps no window; an unknown model value is refused.
+  v1::CreateSessionRequest mono =
+      SessionRequest("bldg", scene->intrinsics, v1::OBSERVATION_KIND_RGB);
+  mono.set_observation_model(v1::OBSERVATION_MODEL_MONO);
+  auto ms = client_->CreateSession(mono);
+  ASSERT_TRUE(ms.ok()) << ms.status();
+  EXPECT_EQ(server_->encoder()->live_sessions(), live_before);
+  mono.set_observation_model(static_cast<v1::ObservationModel>(77));
+  EXPECT_EQ(client_->CreateSession(mono).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST_F(ServiceTest, ModelDirIsAStartupErrorUnlessItLoads) {

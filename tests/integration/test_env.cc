@@ -59,6 +59,13 @@ std::string TestModelDir() {
   return std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
 }
 
+std::string TestFusedModelDir() {
+  if (const char* env = std::getenv("FLOC_FUSED_MODEL_DIR"); env != nullptr && *env != '\0') {
+    return env;
+  }
+  return std::string(FLOC_SOURCE_DIR) + "/models/floc-fused-v1";
+}
+
 v1::ServerOptions TestServerOptions(const std::string& data_dir) {
   v1::ServerOptions o = server::DefaultServerOptions();
   o.set_listen_address("127.0.0.1:0");

@@ -44,6 +44,8 @@ absl::StatusOr<sim::F3LocScene> LoadFirstScene(const std::string& root);
 // The model directory for RGB tests: $FLOC_MODEL_DIR, else the shipped
 // models/floc-mono-v1 of the source tree.
 std::string TestModelDir();
+// The multi-frame model: $FLOC_FUSED_MODEL_DIR, else models/floc-fused-v1.
+std::string TestFusedModelDir();
 
 // Options for a test server: 127.0.0.1:0, no metrics endpoint, 'data_dir'.
 v1::ServerOptions TestServerOptions(const std::string& data_dir);
