@@ -163,6 +163,63 @@ def learned_section(w, E, sf, sq, a):
         w(open(lat).read().strip() + "\n")
 
 
+def multiframe_section(w, E, sf, sq):
+    """The multi-frame models (multi-view, fused, hard rule) next to mono and oracle."""
+    chunk = [n for n in ("oracle-chunks", "mono-chunks", "multi-chunks", "fused-chunks",
+                         "hard-rule-chunks") if n in E and E[n].get("single_frame")]
+    tours = [n for n in ("mono-l1", "multi", "fused", "hard-rule") if n in E and E[n].get("sequences")]
+    if not any(n in E for n in ("multi-chunks", "fused-chunks", "multi", "fused")):
+        w("## Multi-frame model\n\nNot in this run (no fused model, or the experiments were skipped).\n")
+        return
+    mt = {}
+    if os.path.exists("models/floc-fused-v1/manifest.json"):
+        mt = json.load(open("models/floc-fused-v1/manifest.json")).get("matching", {})
+    w("## Multi-frame model (the paper's Ours_m and Ours_f)\n")
+    w("`models/floc-fused-v1` (docs/training.md, \"Multi-frame model\"): the mono network, the\n"
+      "multi-view network over each frame's 3 predecessors and the learned selection that fuses\n"
+      "them, matched with the manifest's calibration (%s). Single frames: the reference frames of\n"
+      "4-frame chunks (scenes chunks-f and chunks-g, ground-truth relative poses as in F3Loc's\n"
+      "evaluation); each model sees the chunk's 3 earlier frames first.\n"
+      % (", ".join("%s %s" % (k, v) for k, v in mt.items() if k != "calibrated_on") or "none"))
+    labels = {"oracle-chunks": "oracle", "mono-chunks": "mono", "multi-chunks": "multi-view",
+              "fused-chunks": "fused (learned selection)", "hard-rule-chunks": "hard rule (F3Loc)",
+              "mono-l1": "mono", "multi": "multi-view", "fused": "fused (learned selection)",
+              "hard-rule": "hard rule (F3Loc)"}
+    if chunk:
+        w("| rays | frames | SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | median error |\n"
+          "|---|---|---|---|---|---|---|")
+        for n in chunk:
+            r = sf(n)
+            w("| %s | %d | %s | %s | %s | %s | %s |" % (labels[n], r["frames"], P(r["sr_0_1m"]),
+                                                      P(r["sr_0_5m"]), P(r["sr_1m"]),
+                                                      P(r["sr_1m_30deg"]), M(r["median_position_m"])))
+        got = {n: sf(n)["sr_1m"] for n in chunk}
+        if all(k in got for k in ("mono-chunks", "multi-chunks", "fused-chunks")):
+            best_single = max(got["mono-chunks"], got["multi-chunks"])
+            w("\nGoal: fused >= max(mono, multi-view) in single-frame SR@1m: %s vs %s, %s.\n"
+              % (P(got["fused-chunks"]), P(best_single),
+                 "reached" if got["fused-chunks"] >= best_single else "not reached"))
+    if tours:
+        w("| rays (100-frame tracking, tours) | segments | SR@1m | SR@0.5m | SR@0.2m | RMSE(Succ) | RMSE(All) | false tracking |\n"
+          "|---|---|---|---|---|---|---|---|")
+        for n in tours:
+            q = sq(n)
+            w("| %s | %d | %s | %s | %s | %s | %s | %s |" % (
+                labels[n], q["segments"], P(q["success"]["1.0m"]), P(q["success"]["0.5m"]),
+                P(q["success"]["0.2m"]), M(q["rmse_succ_m"]), M(q["rmse_all_m"]),
+                P(E[n]["sequences"]["false_tracking_rate"])))
+        if "fused" in tours:
+            q = sq("fused")
+            met = q["success"]["1.0m"] >= 0.98 and q["rmse_all_m"] <= 0.3
+            w("\nGoal: fused tracking SR@1m >= 98 %%, RMSE(All) <= 0.3 m (the paper's Ours_f on Gibson(t):\n"
+              "98.1 %% / 0.31 m): %s and %s, %s.\n"
+              % (P(q["success"]["1.0m"]), M(q["rmse_all_m"]), "reached" if met else "not reached"))
+    lat = "training/results/floc-fused-v1-latency.md"
+    if os.path.exists(lat):
+        w("### Latency in flocd (fused model)\n")
+        w(open(lat).read().strip() + "\n")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ray-errors", default="training/results/floc-mono-v1-ray-errors.json",
@@ -307,6 +364,7 @@ def main():
     w("\nOne segment is %.0f points of sequence success here: read differences of one segment as noise.\n"
       % (100.0 / segs))
     learned_section(w, E, sf, sq, a)
+    multiframe_section(w, E, sf, sq)
 
     plot_dir = os.path.join(os.path.dirname(a.doc), "results")
     os.makedirs(plot_dir, exist_ok=True)
