@@ -24,30 +24,43 @@ def suite_data_prose(suite_path):
     """The data paragraph, from the suite file (so it cannot go stale)."""
     suite = json.load(open(suite_path))
     d = suite.get("defaults", {})
-    groups, seeds, frames, cams = [], [], set(), set()
+    groups, chunk_groups, seeds, frames, cams = [], [], [], set(), set()
     total = 0
     for sc in suite["scenes"]:
         a = sc.get("synth_args", [])
         n = int(_arg(a, "--buildings", 1))
         total += n
         seeds.append(int(_arg(a, "--seed", 0)))
-        frames.add(int(_arg(a, "--frames", 0)))
         cams.add("F3Loc's Gibson camera (640x480, f = 240, HFoV 106 deg)" if "--gibson-camera" in a
                  else "the default camera")
-        groups.append("%d %s (%s-%s m, furniture at %s items / 8 m^2)" % (
+        text = "%d %s (%s-%s m, furniture at %s items / 8 m^2)" % (
             n, sc["name"], _arg(a, "--min-size", "?"), _arg(a, "--max-size", "?"),
-            _arg(a, "--clutter", "?")))
+            _arg(a, "--clutter", "?"))
+        if _arg(a, "--trajectory", "t") in ("f", "g"):
+            chunk_groups.append("%s: %s frames = %d 4-frame chunks of style %s per building" % (
+                text, _arg(a, "--frames", "?"), int(_arg(a, "--frames", 0)) // 4,
+                _arg(a, "--trajectory")))
+        else:
+            frames.add(int(_arg(a, "--frames", 0)))
+            groups.append(text)
     seg = d.get("segment_length", 100)
     per = d.get("segments_per_scene", 3)
+    chunks = ""
+    if chunk_groups:
+        chunks = ("Chunk scenes (F3Loc's Gibson(f) and Gibson(g) layouts, for the multi-frame\n"
+                  "models): %s; single-frame results there use each chunk's reference (last) frame.\n"
+                  % "; ".join(chunk_groups))
     return ("%d procedural buildings never used for training (floc-synth `--seed` %s to %s, from\n"
-            "`%s`; training uses seeds below 1,000,000): %s. One %s-frame Gibson(t)-style tour per\n"
-            "building (through doors between rooms, hand-held height and tilt jitter), %s. Sequences:\n"
-            "up to %d %d-frame segments per tour, each from a uniform prior, with ground-truth odometry\n"
-            "as in F3Loc's evaluation. Single frame: every %s frame of the tours.\n"
+            "`%s`; training uses seeds below 1,000,000). Tour scenes: %s. One %s-frame Gibson(t)-style\n"
+            "tour per building (through doors between rooms, hand-held height and tilt jitter), %s.\n"
+            "Sequences: up to %d %d-frame segments per tour, each from a uniform prior, with ground-truth\n"
+            "odometry as in F3Loc's evaluation. Single frame: every %s frame of the tours (unless an\n"
+            "experiment sets its own stride).\n%s"
             % (total, "{:,}".format(min(seeds)), "{:,}".format(max(seeds)), suite_path,
                "; ".join(groups), "/".join(str(f) for f in sorted(frames)), " and ".join(sorted(cams)),
                per, seg, {1: "", 2: "2nd", 3: "3rd"}.get(d.get("single_frame_stride", 1),
-                                                      "%dth" % d.get("single_frame_stride", 1))))
+                                                      "%dth" % d.get("single_frame_stride", 1)),
+               chunks))
 
 
 def learned_section(w, E, sf, sq, a):
@@ -214,6 +227,19 @@ def multiframe_section(w, E, sf, sq):
             w("\nGoal: fused tracking SR@1m >= 98 %%, RMSE(All) <= 0.3 m (the paper's Ours_f on Gibson(t):\n"
               "98.1 %% / 0.31 m): %s and %s, %s.\n"
               % (P(q["success"]["1.0m"]), M(q["rmse_all_m"]), "reached" if met else "not reached"))
+    ce = "training/results/floc-fused-v1-column-errors.json"
+    if os.path.exists(ce):
+        c = json.load(open(ce))
+        m = c["models"]
+        w("Why fused is hardly better than mono here: on %d validation windows\n"
+          "(`training/mv_column_errors.py`, reference frame, 160 columns) the median column-depth\n"
+          "error is %s for mono, %s for the multi-view network, %s fused and %s with the hard rule;\n"
+          "the selection gives the multi-view network a mean weight of %.2f. At this CPU scale the\n"
+          "multi-view network is the weaker half, so the fusion leans on mono, and a lead of a few\n"
+          "frames in 240 is within noise.\n"
+          % (c["chunks"], M(m["mono"]["median_abs_m"]), M(m["multi"]["median_abs_m"]),
+             M(m["fused"]["median_abs_m"]), M(m["hard_rule"]["median_abs_m"]),
+             c["selection_weight_mv_mean"]))
     lat = "training/results/floc-fused-v1-latency.md"
     if os.path.exists(lat):
         w("### Latency in flocd (fused model)\n")

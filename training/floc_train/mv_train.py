@@ -236,8 +236,26 @@ def mono_on_reference(mono, b):
     return resize_columns(mono(b["image"][:, -1], b["mask"][:, -1]))
 
 
+def _bank(mono, mv, batcher, indices, batch=16):
+    """The frozen networks' outputs for 'indices': what the selection net trains on
+    (p_mono resized to 160 columns, p_mv, relative poses, labels)."""
+    parts = {"p_mono": [], "p_mv": [], "rel": [], "target": []}
+    with torch.no_grad():
+        for s in range(0, len(indices), batch):
+            b = batcher.make(indices[s:s + batch], None)
+            p_mono = mono_on_reference(mono, b)
+            parts["p_mono"].append(p_mono)
+            parts["p_mv"].append(mv(b["image"], b["mask"], b["cams"], b["rel"]).reshape(p_mono.shape))
+            parts["rel"].append(b["rel"])
+            parts["target"].append(b["target"])
+    return {k: torch.cat(v) for k, v in parts.items()}
+
+
 def train_selection(cfg, cache_dir, run_dir, mono_run, mv_run, progress=True, max_iterations=None):
-    """Stage 2: the selection net on frozen networks (mono_run / mv_run: run dirs)."""
+    """Stage 2: the selection net on frozen networks (mono_run / mv_run: run dirs).
+    The frozen networks run once over a bank of training windows (config
+    train.bank_windows, default 480) and the validation windows; the MLP then trains
+    on those outputs (it sees no augmentation; the networks are frozen anyway)."""
     t = cfg["train"]
     set_threads(t.get("threads", 2))
     init_run_dir(run_dir, cfg)
@@ -246,32 +264,39 @@ def train_selection(cfg, cache_dir, run_dir, mono_run, mv_run, progress=True, ma
     val_set = ChunkSet(os.path.join(cache_dir, "val"))
     train_idx, _ = split_indices(cfg, train_set, 0)
     _, val_idx = split_indices(cfg, val_set, 0)
-    tb, vb = ChunkBatcher(train_set, cfg, True), ChunkBatcher(val_set, cfg, False)
     mono = load_frozen(mono_run, build_model)
     mv = load_frozen(mv_run, build_multiview)
+    bank_idx = np.sort(np.random.default_rng(cfg["seed"]).permutation(train_idx)[:t.get("bank_windows", 480)])
+    bank = _bank(mono, mv, ChunkBatcher(train_set, cfg, False), bank_idx)
+    vbank = _bank(mono, mv, ChunkBatcher(val_set, cfg, False), val_idx)
     sel = SelectionNet()
     sel.train()
 
-    def fused_depth(b):
+    def fused_depth(bk, rows):
+        p_mono, p_mv = bk["p_mono"][rows], bk["p_mv"][rows]
         with torch.no_grad():
-            p_mono = mono_on_reference(mono, b)
-            p_mv = mv(b["image"], b["mask"], b["cams"], b["rel"]).reshape(p_mono.shape)
             m_mono, _ = mv.expectation(p_mono)
             m_mv, _ = mv.expectation(p_mv)
-        w = sel(selection_features(b["rel"], m_mono, m_mv))
+        w = sel(selection_features(bk["rel"][rows], m_mono, m_mv))
         return mv.expectation(fuse(w, p_mono, p_mv))[0]
 
     def step(rng):
-        b = tb.make(np.sort(rng.choice(train_idx, t["batch"], replace=False)), rng)
-        return mv_loss(fused_depth(b), b["target"], t.get("shape_weight", 20.0))
+        rows = torch.from_numpy(np.sort(rng.choice(len(bank_idx), t["batch"], replace=False)))
+        return mv_loss(fused_depth(bank, rows), bank["target"][rows], t.get("shape_weight", 20.0))
 
     def ev():
         sel.eval()
-        r = evaluate(fused_depth, vb, val_idx)
+        with torch.no_grad():
+            rows = torch.arange(len(val_idx))
+            e = (fused_depth(vbank, rows) - vbank["target"]).abs()
+            r = (e / vbank["target"]).numpy().ravel()
+            e = e.numpy().ravel()
         sel.train()
-        return r
+        return {"val_l1": float(e.mean()), "val_median_abs_m": float(np.median(e)),
+                "val_median_rel": float(np.median(r)), "val_chunks": int(len(val_idx))}
 
     result = _loop(cfg, run_dir, sel, list(sel.parameters()), step, ev, progress, max_iterations,
                    extra={"mono_run": mono_run, "mv_run": mv_run})
-    result.update({"stage": "selection", "mono_run": mono_run, "mv_run": mv_run})
+    result.update({"stage": "selection", "mono_run": mono_run, "mv_run": mv_run,
+                   "bank_windows": int(len(bank_idx))})
     return _finish(run_dir, cfg, result)

@@ -1,0 +1,107 @@
+#!/usr/bin/env python3
+"""Writes a fused (multi-frame) model directory's MODEL_CARD.md from the measurements.
+
+Usage: /usr/bin/python3 training/fused_model_card.py --model models/floc-fused-v1 \
+           [--eval out/eval-mv/results.json] [--latency training/results/floc-fused-v1-latency.md]
+Sources: the manifest (graphs, selection, training provenance), the two training runs'
+result.json (copied to training/results/<name>-{multiview,selection}-result.json), the
+benchmark suite's results.json and the service benchmark's table. No hand-typed figures.
+"""
+import argparse
+import json
+import os
+
+P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
+M = lambda x: "%.2f m" % x  # noqa: E731
+
+
+def load(path):
+    if path and os.path.exists(path):
+        with open(path) as f:
+            return json.load(f)
+    return None
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", required=True)
+    ap.add_argument("--eval", default="out/eval-mv/results.json")
+    ap.add_argument("--latency")
+    a = ap.parse_args()
+    man = load(os.path.join(a.model, "manifest.json"))
+    name = man["name"]
+    mv_res = load(f"training/results/{name}-multiview-result.json")
+    sel_res = load(f"training/results/{name}-selection-result.json")
+    ev = load(a.eval)
+    mvm = man["multiview"]
+    out = [f"# {name}\n",
+           f"Version `{man['version']}`. A floc ray encoder of kind `fused` (core/multiframe_encoder.h):",
+           "the mono network, F3Loc's multi-view network over a session's last 4 frames, and a learned",
+           "selection that blends their depth distributions (the FLoc paper's Ours_s, Ours_m, Ours_f),",
+           "trained from scratch on floc-synth only (docs/training.md, \"Multi-frame model\").\n",
+           "## What is in the directory\n",
+           f"* `{man['onnx']}`: the mono network (the shipped floc-mono-v1 weights), 40 columns.",
+           f"* `{mvm['frame_onnx']}`: per-frame column features, {mvm['feature_channels']} channels x "
+           f"{mvm['columns']} columns.",
+           f"* `{mvm['cost_onnx']}`: the cost network over the plane-sweep volume (built in C++), "
+           f"{len(man['output']['depths_m'])} depth hypotheses x {mvm['columns']} columns.",
+           f"* `manifest.json`: shapes, hashes, the selection MLP ({len(mvm['selection'])} layers, "
+           "BatchNorm folded) and the matching calibration carried over from the mono model: "
+           + ", ".join(f"{k} {v}" for k, v in man.get("matching", {}).items() if k != "calibrated_on") + ".",
+           "* `fixtures.json` + `fixtures/`: parity fixtures (two 6-frame tours) that"
+           " core/multiframe_encoder_test.cc replays.\n",
+           "## Training\n"]
+    if mv_res:
+        b = mv_res["best"]
+        out.append(f"* Multi-view network: {mv_res['iterations_done']} iterations in "
+                   f"{mv_res['elapsed_s'] / 60:.0f} min on 2 CPU cores, {mv_res['train_chunks']} training "
+                   f"windows, trunk from `{mv_res.get('init_trunk')}`; best validation median column "
+                   f"error {M(b['val_median_abs_m'])} ({P(b['val_median_rel'])} relative) at iteration "
+                   f"{b['iteration']}.")
+    if sel_res:
+        b = sel_res["best"]
+        out.append(f"* Selection net: {sel_res['iterations_done']} iterations in "
+                   f"{sel_res['elapsed_s'] / 60:.0f} min on the frozen networks; validation median "
+                   f"column error of the fused depth {M(b['val_median_abs_m'])} "
+                   f"({P(b['val_median_rel'])} relative).")
+    out.append("")
+    if ev:
+        E = {e["name"]: e for e in ev["experiments"]}
+        out.append("## Measured on floc's held-out benchmark suite\n")
+        out.append("`scripts/eval_suite.sh --only oracle-chunks,mono-chunks,multi-chunks,fused-chunks,"
+                   "hard-rule-chunks,multi,fused,hard-rule` (docs/results.md has the tables in context).\n")
+        rows = [(n, l) for n, l in (("oracle-chunks", "oracle rays"), ("mono-chunks", "mono"),
+                                     ("multi-chunks", "multi-view"), ("fused-chunks", "fused"),
+                                     ("hard-rule-chunks", "hard rule")) if n in E]
+        if rows:
+            out.append("| single frame (chunk reference frames) | frames | SR@0.5m | SR@1m | SR@1m30deg |")
+            out.append("|---|---|---|---|---|")
+            for n, l in rows:
+                r = E[n]["single_frame"]["refined"]
+                out.append(f"| {l} | {r['frames']} | {P(r['sr_0_5m'])} | {P(r['sr_1m'])} | {P(r['sr_1m_30deg'])} |")
+            out.append("")
+        rows = [(n, l) for n, l in (("multi", "multi-view"), ("fused", "fused"), ("hard-rule", "hard rule"))
+                if n in E and E[n].get("sequences")]
+        if rows:
+            out.append("| 100-frame tracking (tours) | segments | SR@1m | SR@0.5m | RMSE(All) |")
+            out.append("|---|---|---|---|---|")
+            for n, l in rows:
+                q = E[n]["sequences"]["refined"]
+                out.append(f"| {l} | {q['segments']} | {P(q['success']['1.0m'])} | "
+                           f"{P(q['success']['0.5m'])} | {M(q['rmse_all_m'])} |")
+            out.append("")
+    if a.latency and os.path.exists(a.latency):
+        out.append("## Latency in flocd\n")
+        out.append(open(a.latency).read().strip() + "\n")
+    out.append("## Limits\n")
+    out.append("* Trained and measured on synthetic buildings only; real phone images have not been tried.")
+    out.append("* The multi-view half needs the relative poses of the 3 previous frames (a phone's VIO);"
+               " without them, or until the window fills, the session runs mono.")
+    out.append("* The matching calibration is the mono model's; it was not re-calibrated for the fused rays.")
+    with open(os.path.join(a.model, "MODEL_CARD.md"), "w") as f:
+        f.write("\n".join(out) + "\n")
+    print(f"wrote {os.path.join(a.model, 'MODEL_CARD.md')}")
+
+
+if __name__ == "__main__":
+    main()
