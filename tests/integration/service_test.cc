@@ -242,6 +242,8 @@ TEST_F(ServiceTest, FusedRgbSessionKeepsAWindowConvergesAndDropsItOnClose) {
   ASSERT_TRUE(info.ok()) << info.status();
   EXPECT_EQ(info->window_frames(), 3u);
   EXPECT_GT(info->encoder_state_bytes(), 0u);
+  std::printf("fused rgb session: window of %u frames holds %llu bytes\n", info->window_frames(),
+              static_cast<unsigned long long>(info->encoder_state_bytes()));
 
   // A consecutive-numbering client skips frames: the window restarts.
   auto stream = client_->OpenLocalize(session->session_id(), std::chrono::seconds(60));
@@ -258,6 +260,13 @@ TEST_F(ServiceTest, FusedRgbSessionKeepsAWindowConvergesAndDropsItOnClose) {
   EXPECT_TRUE((*stream)->Finish().ok());
 
   ASSERT_TRUE(client_->CloseSession(session->session_id()).ok());
+  EXPECT_EQ(server_->encoder()->live_sessions(), live_before);
+  // Idle expiry drops the window too.
+  auto idle =
+      client_->CreateSession(SessionRequest("bldg", scene->intrinsics, v1::OBSERVATION_KIND_RGB));
+  ASSERT_TRUE(idle.ok()) << idle.status();
+  EXPECT_EQ(server_->encoder()->live_sessions(), live_before + 1);
+  EXPECT_EQ(server_->sessions()->ExpireIdle(absl::Now() + absl::Hours(24)), 1);
   EXPECT_EQ(server_->encoder()->live_sessions(), live_before);
   // MONO on the same model keeps no window; an unknown model value is refused.
   v1::CreateSessionRequest mono =
