@@ -30,7 +30,7 @@ import torch
 
 from floc_train import gravity
 from floc_train.data import REPO, synth_binary, _read_table
-from floc_train.export import export_onnx
+from floc_train.export import export_onnx, replace_dir
 from floc_train.train import RGB_MEAN, RGB_STD, build_model, normalise
 
 FORMAT = "floc-ray-encoder-v1"
@@ -146,14 +146,7 @@ def main():
             shutil.copy(a.model_card, os.path.join(tmp, "MODEL_CARD.md"))
         elif os.path.exists(os.path.join(a.out, "MODEL_CARD.md")):
             shutil.copy(os.path.join(a.out, "MODEL_CARD.md"), os.path.join(tmp, "MODEL_CARD.md"))
-        old = None
-        if os.path.exists(a.out):
-            old = a.out + ".old"
-            shutil.rmtree(old, ignore_errors=True)
-            os.rename(a.out, old)
-        os.rename(tmp, a.out)
-        if old:
-            shutil.rmtree(old, ignore_errors=True)
+        replace_dir(tmp, a.out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

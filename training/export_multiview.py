@@ -34,7 +34,7 @@ import torch
 
 from export_mono import preprocess
 from floc_train.data import _read_table, synth_binary
-from floc_train.export import export_onnx
+from floc_train.export import export_onnx, replace_dir
 from floc_train.multiview import fuse, resize_columns, selection_features
 from floc_train.mv_data import f3loc_to_world, relative_poses
 from floc_train.mv_export import export_graphs
@@ -167,14 +167,7 @@ def main():
             raise SystemExit("the mono model and the multi-view network take different input sizes")
         with open(os.path.join(tmp, "manifest.json"), "w") as f:
             json.dump(manifest, f, indent=1)
-        old = None
-        if os.path.exists(a.out):
-            old = a.out + ".old"
-            shutil.rmtree(old, ignore_errors=True)
-            os.rename(a.out, old)
-        os.rename(tmp, a.out)
-        if old:
-            shutil.rmtree(old, ignore_errors=True)
+        replace_dir(tmp, a.out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

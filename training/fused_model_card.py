@@ -8,18 +8,11 @@ result.json (copied to training/results/<name>-{multiview,selection}-result.json
 benchmark suite's results.json and the service benchmark's table. No hand-typed figures.
 """
 import argparse
-import json
 import os
+import sys
 
-P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
-M = lambda x: "%.2f m" % x  # noqa: E731
-
-
-def load(path):
-    if path and os.path.exists(path):
-        with open(path) as f:
-            return json.load(f)
-    return None
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from model_card import M, P, load  # noqa: E402
 
 
 def main():

@@ -72,6 +72,16 @@ StreamOutcome StreamScene(FlocClient& client, const std::string& session,
   return out;
 }
 
+// The first frame reported as tracking within kConvergedErrorM of the truth; -1 if none.
+int ConvergedAt(const StreamOutcome& r) {
+  for (size_t i = 0; i < r.estimates.size(); ++i) {
+    if (r.estimates[i].status() == v1::TRACK_STATUS_TRACKING && r.errors[i] < kConvergedErrorM) {
+      return static_cast<int>(i);
+    }
+  }
+  return -1;
+}
+
 class ServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -156,13 +166,7 @@ TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
   StreamOutcome r = StreamScene(*client_, session->session_id(), *scene, v1::OBSERVATION_KIND_RGB);
   ASSERT_TRUE(r.status.ok()) << r.status;
   ASSERT_EQ(r.estimates.size(), scene->frames.size());
-  int converged_at = -1;
-  for (size_t i = 0; i < r.estimates.size(); ++i) {
-    if (r.estimates[i].status() == v1::TRACK_STATUS_TRACKING && r.errors[i] < kConvergedErrorM) {
-      converged_at = static_cast<int>(i);
-      break;
-    }
-  }
+  const int converged_at = ConvergedAt(r);
   ASSERT_GE(converged_at, 0) << "never converged";
   double sum = 0, worst = 0;
   int n = 0, wrong_tracking = 0;
@@ -222,13 +226,7 @@ TEST_F(ServiceTest, FusedRgbSessionKeepsAWindowConvergesAndDropsItOnClose) {
   for (const v1::Estimate& e : r.estimates)
     fused += e.observation_model() == v1::OBSERVATION_MODEL_FUSED;
   EXPECT_EQ(fused, static_cast<int>(r.estimates.size()) - 3);
-  int converged_at = -1;
-  for (size_t i = 0; i < r.estimates.size(); ++i) {
-    if (r.estimates[i].status() == v1::TRACK_STATUS_TRACKING && r.errors[i] < kConvergedErrorM) {
-      converged_at = static_cast<int>(i);
-      break;
-    }
-  }
+  const int converged_at = ConvergedAt(r);
   ASSERT_GE(converged_at, 0) << "never converged";
   double sum = 0;
   int n = 0;

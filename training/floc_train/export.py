@@ -7,6 +7,8 @@ import dynamic batch). Identity nodes that torch 1.13 emits are removed
 because OpenCV's importer rejects them.
 """
 import io
+import os
+import shutil
 
 import onnx
 import torch
@@ -43,15 +45,13 @@ def strip_identity(model):
     return model
 
 
-def export_onnx(net, path, opset=11):
-    """Exports 'net' (a MonoNet in eval mode) to 'path'; returns the ONNX bytes."""
-    net = net.eval()
-    image = torch.zeros(1, 5, net.input_h, net.input_w)
-    mask = torch.ones(1, 1, net.input_h, net.input_w)
+def export_module(module, args, input_names, output_name, path=None, opset=11):
+    """Exports 'module' (eval mode) called on 'args' with fixed shapes; strips Identity
+    nodes, checks the graph, writes it to 'path' (if given) and returns the bytes."""
     buf = io.BytesIO()
     with torch.no_grad():
-        torch.onnx.export(net, (image, mask), buf, input_names=["image", "mask"],
-                          output_names=["prob"], opset_version=opset, do_constant_folding=True)
+        torch.onnx.export(module.eval(), args, buf, input_names=input_names,
+                          output_names=[output_name], opset_version=opset, do_constant_folding=True)
     model = strip_identity(onnx.load_from_string(buf.getvalue()))
     onnx.checker.check_model(model)
     data = model.SerializeToString()
@@ -59,3 +59,23 @@ def export_onnx(net, path, opset=11):
         with open(path, "wb") as f:
             f.write(data)
     return data
+
+
+def export_onnx(net, path, opset=11):
+    """Exports 'net' (a MonoNet) to 'path'; returns the ONNX bytes."""
+    image = torch.zeros(1, 5, net.input_h, net.input_w)
+    mask = torch.ones(1, 1, net.input_h, net.input_w)
+    return export_module(net, (image, mask), ["image", "mask"], "prob", path, opset)
+
+
+def replace_dir(tmp, out):
+    """Moves the finished directory 'tmp' to 'out', replacing any old 'out' (renamed
+    aside first, so a reader never sees a half-written model)."""
+    old = None
+    if os.path.exists(out):
+        old = out + ".old"
+        shutil.rmtree(old, ignore_errors=True)
+        os.rename(out, old)
+    os.rename(tmp, out)
+    if old:
+        shutil.rmtree(old, ignore_errors=True)

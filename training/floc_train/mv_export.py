@@ -9,35 +9,18 @@
 Batch 1 and fixed shapes (OpenCV 4.6 imports no dynamic axes); Identity nodes
 stripped (floc_train.export).
 """
-import io
-
-import onnx
 import torch
 
-from .export import strip_identity
-
-
-def _export(module, args, names, out_name, path, opset=11):
-    buf = io.BytesIO()
-    with torch.no_grad():
-        torch.onnx.export(module, args, buf, input_names=names, output_names=[out_name],
-                          opset_version=opset, do_constant_folding=True)
-    model = strip_identity(onnx.load_from_string(buf.getvalue()))
-    onnx.checker.check_model(model)
-    data = model.SerializeToString()
-    if path is not None:
-        with open(path, "wb") as f:
-            f.write(data)
-    return data
+from .export import export_module
 
 
 def export_graphs(net, frame_path, cost_path):
     """Exports a MultiViewNet (eval mode) as the two graphs; returns their bytes."""
     net = net.eval()
     h, w = net.input_h, net.input_w
-    frame = _export(net.frame, (torch.zeros(1, 5, h, w), torch.ones(1, 1, h, w)),
-                    ["image", "mask"], "features", frame_path)
+    frame = export_module(net.frame, (torch.zeros(1, 5, h, w), torch.ones(1, 1, h, w)),
+                          ["image", "mask"], "features", frame_path)
     c = net.cost.inc[0].in_channels
-    cost = _export(net.cost, (torch.zeros(1, c, len(net.depths), net.frame.columns),),
-                   ["cost"], "prob", cost_path)
+    cost = export_module(net.cost, (torch.zeros(1, c, len(net.depths), net.frame.columns),),
+                         ["cost"], "prob", cost_path)
     return frame, cost

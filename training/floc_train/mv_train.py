@@ -16,12 +16,11 @@ import time
 import numpy as np
 import torch
 
-from . import gravity
 from .model import D_MAX, D_MIN
 from .multiview import (MultiViewNet, SelectionNet, fuse, mv_loss, resize_columns,
                         selection_features)
 from .mv_data import ChunkSet, relative_poses
-from .train import (_save, build_model, colour_jitter, init_run_dir, lr_at, normalise,
+from .train import (Batcher, _save, build_model, colour_jitter, init_run_dir, lr_at, normalise,
                     resume_checkpoint, save_checkpoint, set_threads)
 
 
@@ -52,21 +51,13 @@ def trunk_state_from(path):
     return ck
 
 
-class ChunkBatcher:
-    """Cached chunks -> network inputs, with augmentation for training."""
+class ChunkBatcher(Batcher):
+    """Cached chunks -> network inputs, with augmentation for training (the ray-channel
+    cache and augmentation settings are the mono Batcher's)."""
 
     def __init__(self, chunks: ChunkSet, cfg, augment: bool):
+        super().__init__(chunks, cfg, augment)
         self.c = chunks
-        self.h, self.w = cfg["model"]["input"]
-        self.aug = cfg.get("augment", {}) if augment else {}
-        self._coords = {}
-
-    def coords(self, cam):
-        key = tuple(float(v) for v in cam)
-        if key not in self._coords:
-            fx, fy, cx, cy, w, h = key
-            self._coords[key] = gravity.ray_channels(fx, fy, cx, cy, w, h, self.w, self.h)
-        return self._coords[key]
 
     def make(self, idx, rng):
         n = len(idx)
