@@ -455,11 +455,21 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
 }
 
 absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodOptions& options) {
+  // The fused pass multiplies the belief in place, so everything that can
+  // reject the observation is checked first: a rejected update must leave the
+  // filter exactly as it was (no copy of the belief is kept to restore it).
+  if (auto s = options.Validate(); !s.ok()) return s;
+  if (auto s = rays.Validate(); !s.ok()) return s;
   relocalized_ = false;
   auto stats = MultiplyByLikelihood(table_, rays, options, &belief_, pool_);
   if (!stats.ok()) return stats.status();
   if (!std::isfinite(stats->max_log_likelihood)) {
-    return absl::InvalidArgumentError("observation has no finite likelihood anywhere");
+    // Unreachable with validated inputs: every free cell's cost is finite and
+    // Create() refuses a table without free cells.
+    // The belief was already multiplied, so start over instead of keeping a
+    // zeroed belief.
+    ResetUniform();
+    return absl::InternalError("observation has no finite likelihood anywhere; belief reset");
   }
   // mass_after used exp(log L - bound); relative to the max it is larger by
   // exp(bound - max).

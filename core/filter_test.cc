@@ -164,6 +164,25 @@ TEST_F(FilterTest, RejectsBadInput) {
   EXPECT_THAT(HistogramFilter::Create(*table_, bad), StatusIs(absl::StatusCode::kInvalidArgument));
 }
 
+TEST_F(FilterTest, RejectedRayUpdateLeavesTheBeliefUntouched) {
+  auto f = HistogramFilter::Create(*table_, NoNoise(), &pool_);
+  ASSERT_THAT(f, IsOk());
+  Rays good;
+  for (int k = 0; k < 8; ++k) {
+    good.bearings.push_back(k * 0.3);
+    good.ranges.push_back(2.0 + 0.1 * k);
+  }
+  ASSERT_THAT((*f)->UpdateWithRays(good, {}), IsOk());
+  const std::vector<float> before = (*f)->belief();
+  Rays mismatched = good;
+  mismatched.ranges.pop_back();  // bearings and ranges differ in length
+  EXPECT_THAT((*f)->UpdateWithRays(mismatched, {}), StatusIs(absl::StatusCode::kInvalidArgument));
+  LikelihoodOptions bad;
+  bad.scale = -1;
+  EXPECT_THAT((*f)->UpdateWithRays(good, bad), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_EQ((*f)->belief(), before);
+}
+
 TEST_F(FilterTest, TwoEqualHypothesesAreAmbiguous) {
   auto f = HistogramFilter::Create(*table_, {}, &pool_);
   ASSERT_THAT(f, IsOk());

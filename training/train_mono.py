@@ -3,6 +3,8 @@
 Usage: OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 training/train_mono.py --config training/configs/mono.json
        [--run-dir out/train/<name>] [--cache data/train-cache/<name>] [--max-iterations N]
        [--init-trunk trunk.pt]
+A config's "init_trunk" (a path relative to the repository, e.g. a pretraining run's
+trunk.pt) starts the trunk from those weights; --init-trunk overrides it.
 Builds the data cache first if it is missing (training/make_data.py).
 """
 import argparse, json, os, sys
@@ -23,9 +25,14 @@ def main():
     cfg = json.load(open(a.config))
     cache = a.cache or os.path.join(REPO, "data", "train-cache", cfg["name"])
     run = a.run_dir or os.path.join(REPO, "out", "train", cfg["name"])
+    init_trunk = a.init_trunk
+    if init_trunk is None and cfg.get("init_trunk"):
+        init_trunk = os.path.join(REPO, cfg["init_trunk"])
+    if init_trunk is not None and not os.path.exists(init_trunk):
+        sys.exit(f"train_mono: init trunk {init_trunk} missing (run training/pretrain.py first)")
     make_cache(cfg, cache, progress=not a.quiet)
     r = train(cfg, cache, run, progress=not a.quiet, max_iterations=a.max_iterations,
-              init_trunk=a.init_trunk)
+              init_trunk=init_trunk)
     print(json.dumps(r))
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ run_dir layout:
   best.pt            the checkpoint with the lowest validation median column error
   result.json        the final summary (written when the run finishes)
 """
+import hashlib
 import json
 import math
 import os
@@ -16,7 +17,7 @@ import numpy as np
 import torch
 
 from . import gravity
-from .data import FrameSet
+from .data import REPO, FrameSet
 from .model import D_MAX, D_MIN, MonoNet, depth_loss
 
 RGB_MEAN = [0.5, 0.5, 0.5]
@@ -267,6 +268,11 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
               "iterations_planned": t["iterations"], "best": best,
               "train_frames": int(len(train_idx)), "val_frames_total": int(len(val_set)),
               "elapsed_s": round(elapsed_before + time.time() - t0, 1)}
+    if init_trunk is not None:
+        # Provenance of a fine-tune: which pretrained trunk it started from.
+        with open(init_trunk, "rb") as f:
+            result["init_trunk"] = {"path": os.path.relpath(init_trunk, REPO),
+                                    "sha256": hashlib.sha256(f.read()).hexdigest()}
     if result["iterations_done"] >= t["iterations"]:
         with open(os.path.join(run_dir, "result.json"), "w") as f:
             json.dump(result, f, indent=1)
