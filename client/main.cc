@@ -392,6 +392,7 @@ int main(int argc, char** argv) {
   floc::client::TrajectoryPlot plot;
   std::vector<double> errors;
   int converged_at = -1;
+  size_t dropped = 0;  // frames the server answered DROPPED_BUSY
   const auto period =
       lz_rate > 0 ? std::chrono::duration<double>(1.0 / lz_rate) : std::chrono::duration<double>(0);
   auto next = std::chrono::steady_clock::now();
@@ -400,6 +401,16 @@ int main(int argc, char** argv) {
     if (!frame.ok()) return Fail(frame.status());
     absl::StatusOr<v1::Estimate> est = (*stream)->Step(*frame);
     if (!est.ok()) return Fail(est.status());
+    if (est->disposition() != v1::FRAME_DISPOSITION_PROCESSED) {
+      // The server skipped the frame under overload (its motion is carried
+      // into the next one): nothing to score, keep streaming.
+      ++dropped;
+      if (!lz_quiet) {
+        std::printf("seq %4llu  %s\n", static_cast<unsigned long long>(est->sequence()),
+                    est->disposition_detail().c_str());
+      }
+      continue;
+    }
     const floc::core::Pose2 p{est->pose().x_m(), est->pose().y_m(), est->pose().yaw_rad()};
     const floc::core::Pose2& truth = scene->frames[i].pose;
     const double err = std::hypot(p.x - truth.x, p.y - truth.y);
@@ -456,6 +467,9 @@ int main(int argc, char** argv) {
         converged_at + 1, n, mean, sorted[sorted.size() / 2], sorted.back(), final_err);
   } else {
     std::printf("did not converge in %zu frames; final error %.2f m\n", n, final_err);
+  }
+  if (dropped > 0) {
+    std::printf("%zu of %zu frames dropped by a busy server (not scored)\n", dropped, n);
   }
   if (!lz_png.empty()) std::printf("trajectory PNG: %s\n", lz_png.c_str());
   return converged_at >= 0 ? 0 : 3;

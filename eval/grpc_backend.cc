@@ -69,6 +69,12 @@ class GrpcSession final : public BackendSessionInterface {
     }
     absl::StatusOr<v1::Estimate> e = stream_->Step(frame);
     if (!e.ok()) return e.status();
+    if (e->disposition() != v1::FRAME_DISPOSITION_PROCESSED) {
+      // A benchmark scores every frame: a frame the server skipped under
+      // overload is a failed run (give the server more workers or queue).
+      return absl::ResourceExhaustedError(
+          absl::StrCat("frame ", e->sequence(), ": ", e->disposition_detail()));
+    }
     StepOutput out;
     out.estimate.pose = FromProto(e->pose());
     out.estimate.argmax_pose =

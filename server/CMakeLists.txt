@@ -8,6 +8,7 @@ add_library(floc_server_lib
   conversions.cc
   floorplan_registry.cc
   metrics.cc
+  motion_carry.cc
   options.cc
   server.cc
   services.cc
@@ -46,6 +47,7 @@ floc_cc_test(NAME floc_server_test
   SRCS
     options_test.cc
     conversions_test.cc
+    motion_carry_test.cc
     worker_pool_test.cc
     session_id_test.cc
     session_spec_test.cc

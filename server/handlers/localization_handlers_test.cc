@@ -9,6 +9,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "floc/v1/localization.grpc.pb.h"
@@ -229,9 +230,11 @@ TEST_F(LocalizationHandlersTest, LocalizeEndsWithTheManagersError) {
   EXPECT_EQ(out.size(), 1u);
 }
 
-TEST_F(LocalizationHandlersTest, SaturatedPoolGivesResourceExhausted) {
+// Overload costs a frame, not the stream: with the only worker busy a frame
+// is answered DROPPED_BUSY at once, the stream stays open, and the dropped
+// frame's motion reaches the session composed into the next frame's.
+TEST_F(LocalizationHandlersTest, SaturatedPoolDropsTheFrameAndKeepsTheStream) {
   Start(/*workers=*/1, /*queue=*/0);
-  // Occupy the only worker until released.
   std::mutex mu;
   std::condition_variable cv;
   bool release = false, started = false;
@@ -245,8 +248,22 @@ TEST_F(LocalizationHandlersTest, SaturatedPoolGivesResourceExhausted) {
     std::unique_lock<std::mutex> l(mu);
     cv.wait(l, [&] { return started; });
   }
-  std::vector<v1::Estimate> out;
-  EXPECT_EQ(Stream({RaysFrame(1)}, &out).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  auto with_motion = [](v1::Frame f, double forward_m) {
+    f.mutable_gravity()->set_y(1.0);
+    f.mutable_relative_pose()->mutable_translation_m()->set_z(forward_m);
+    f.mutable_relative_pose()->mutable_rotation()->set_w(1.0);
+    return f;
+  };
+  grpc::ClientContext c;
+  c.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  auto stream = stub_->Localize(&c);
+  ASSERT_TRUE(stream->Write(with_motion(RaysFrame(1), 0.5)));
+  v1::Estimate dropped;
+  ASSERT_TRUE(stream->Read(&dropped));
+  EXPECT_EQ(dropped.sequence(), 1u);
+  EXPECT_EQ(dropped.disposition(), v1::FRAME_DISPOSITION_DROPPED_BUSY);
+  EXPECT_THAT(dropped.disposition_detail(), ::testing::HasSubstr("busy"));
+  // Unary calls have no stream to keep: they still answer RESOURCE_EXHAUSTED.
   v1::SessionInfo info;
   EXPECT_EQ(Create(GoodCreate(), &info).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
   {
@@ -254,9 +271,25 @@ TEST_F(LocalizationHandlersTest, SaturatedPoolGivesResourceExhausted) {
     release = true;
   }
   cv.notify_all();
-  // The task refers to this test's locals: wait for it to finish before they
-  // go out of scope (TearDown's shutdown would come too late).
-  pool_->Shutdown();
+  while (pool_->running() > 0 || pool_->queued() > 0) std::this_thread::yield();
+
+  std::optional<Eigen::Isometry3d> seen;
+  EXPECT_CALL(mock_, ProcessFrame("s-1", Field(&FrameInput::sequence, 2u)))
+      .WillOnce(Invoke([&](const std::string&, const FrameInput& in) {
+        seen = in.relative_pose;
+        FrameResult r;
+        r.sequence = in.sequence;
+        return r;
+      }));
+  ASSERT_TRUE(stream->Write(with_motion(RaysFrame(2), 0.25)));
+  v1::Estimate processed;
+  ASSERT_TRUE(stream->Read(&processed));
+  EXPECT_EQ(processed.sequence(), 2u);
+  EXPECT_EQ(processed.disposition(), v1::FRAME_DISPOSITION_PROCESSED);
+  stream->WritesDone();
+  EXPECT_TRUE(stream->Finish().ok());
+  ASSERT_TRUE(seen.has_value());
+  EXPECT_NEAR(seen->translation().z(), 0.75, 1e-12);  // 0.5 dropped + 0.25 own
 }
 
 TEST_F(LocalizationHandlersTest, SessionRpcs) {

@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/synchronization/mutex.h"
 #include "server/conversions.h"
+#include "server/motion_carry.h"
 #include "server/status_util.h"
 
 namespace floc::server {
@@ -30,6 +31,18 @@ void EstimateToProto(const FrameResult& r, v1::Estimate* out) {
   out->set_model_version(r.model_version);
   if (r.observation_model.has_value()) out->set_observation_model(ToProto(*r.observation_model));
   out->set_observation_fallback(r.observation_fallback);
+}
+
+// The answer to a frame skipped because the worker queue was full.
+void DroppedToProto(uint64_t sequence, double timestamp_s, int dropped, v1::Estimate* out) {
+  out->Clear();
+  out->set_sequence(sequence);
+  out->set_timestamp_s(timestamp_s);
+  out->set_disposition(v1::FRAME_DISPOSITION_DROPPED_BUSY);
+  out->set_disposition_detail(absl::StrCat(
+      "dropped: server busy (the worker queue is full, workers.queue_capacity); the session did "
+      "not see this frame and its relative_pose is carried into the next processed frame (",
+      dropped, " dropped in a row)"));
 }
 
 // State machine (all under mu_):
@@ -75,7 +88,7 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
         } else {
           session_id_ = id;
           if (!processing_ && !writing_ && !pending_.has_value()) {
-            Dispatch(std::move(*input));
+            a.write = Dispatch(std::move(*input));
           } else {
             pending_ = std::move(*input);
           }
@@ -98,7 +111,7 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
       } else if (pending_.has_value() && !done_) {
         FrameInput next = std::move(*pending_);
         pending_.reset();
-        Dispatch(std::move(next));
+        a.write = Dispatch(std::move(next));
         a.read = StartReadLocked();
       }
       a.finish = DecideFinishLocked();
@@ -164,16 +177,29 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
     if (finish.has_value()) Finish(*finish);
   }
 
-  void Dispatch(FrameInput input) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+  // Hands the frame to the worker pool. When the queue is full the frame is
+  // answered DROPPED_BUSY instead (overload costs that frame, not the
+  // stream): returns true when that answer must be written.
+  bool Dispatch(FrameInput input) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    const MotionCarry::Motion own = input.relative_pose;
+    const uint64_t sequence = input.sequence;
+    const double timestamp_s = input.timestamp_s;
+    input.relative_pose = carry_.Apply(own);
     processing_ = true;
     const std::string id = session_id_;
     const bool accepted = ctx_.pool->TrySchedule(
         [this, id, input = std::move(input)]() mutable { Work(id, std::move(input)); });
-    if (!accepted) {
-      processing_ = false;
-      if (ctx_.metrics != nullptr) ctx_.metrics->WorkerRejected();
-      Fail(PoolFullStatus());
+    if (accepted) {
+      carry_.Clear();
+      return false;
     }
+    processing_ = false;
+    if (ctx_.metrics != nullptr) ctx_.metrics->WorkerRejected();
+    carry_.Drop(own);
+    DroppedToProto(sequence, timestamp_s, carry_.dropped(), &write_buf_);
+    writing_ = true;
+    ++starting_;
+    return true;
   }
 
   void Work(const std::string& id, FrameInput input) {
@@ -204,6 +230,7 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
   v1::Frame read_buf_;      // owned by the outstanding read
   v1::Estimate write_buf_;  // owned by the outstanding write
   std::optional<FrameInput> pending_ ABSL_GUARDED_BY(mu_);
+  MotionCarry carry_ ABSL_GUARDED_BY(mu_);  // odometry of frames dropped since the last dispatched
   bool reading_ ABSL_GUARDED_BY(mu_) = false;
   bool processing_ ABSL_GUARDED_BY(mu_) = false;
   bool writing_ ABSL_GUARDED_BY(mu_) = false;
