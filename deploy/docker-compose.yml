@@ -15,7 +15,8 @@ services:
       - "127.0.0.1:9464:9464"
     volumes:
       - floc-data:/var/lib/floc
-    # flocd finishes in-flight frames within shutdown_grace_s (10 s) on SIGTERM.
+    # On SIGTERM flocd drains for shutdown_grace_s (10 s: health NOT_SERVING, open
+    # streams end UNAVAILABLE saying how to resume), then exits.
     stop_signal: SIGTERM
     stop_grace_period: 15s
     restart: unless-stopped

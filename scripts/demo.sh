@@ -48,7 +48,7 @@ SCENE="$(ls "$DATASET" | grep -v split.yaml | head -n1)"
 
 echo "== start flocd (data dir $DATA)"
 "$FLOCD" --config deploy/config/flocd.textproto --listen 127.0.0.1:0 --data_dir "$DATA" \
-  --metrics 127.0.0.1:0 --port_file "$PORT_FILE" >"$OUT/flocd.log" 2>&1 &
+  --metrics 127.0.0.1:0 --port_file "$PORT_FILE" --shutdown_grace_s 1 >"$OUT/flocd.log" 2>&1 &
 FLOCD_PID=$!
 cleanup() {
   if kill -0 "$FLOCD_PID" 2>/dev/null; then
@@ -74,7 +74,7 @@ echo "== localize the $KIND sequence"
   --kind "$KIND" --rate "$RATE" --png "$OUT/trajectory.png" --posterior "$OUT/posterior.png" \
   | tee "$OUT/localize.txt" | awk 'NR <= 3 || /converged|did not converge|PNG|posterior/ || NR % 10 == 0'
 
-echo "== stop flocd (SIGTERM: NOT_SERVING, then a graceful shutdown)"
+echo "== stop flocd (SIGTERM: a 1 s drain with health NOT_SERVING, then exit)"
 cleanup
 trap - EXIT
 echo "server log: $OUT/flocd.log"

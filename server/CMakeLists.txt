@@ -7,6 +7,7 @@ find_package(CLI11 CONFIG REQUIRED)
 add_library(floc_server_lib
   conversions.cc
   floorplan_registry.cc
+  malformed_request.cc
   metrics.cc
   motion_carry.cc
   options.cc
@@ -15,6 +16,7 @@ add_library(floc_server_lib
   session.cc
   session_manager.cc
   status_util.cc
+  stream_registry.cc
   worker_pool.cc
   handlers/close_session_handler.cc
   handlers/create_session_handler.cc

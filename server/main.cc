@@ -1,7 +1,8 @@
 // flocd: the floc localization server.
 //   flocd --config deploy/config/flocd.textproto [--listen 127.0.0.1:0] [--data_dir DIR] ...
 // Flags override the config file; everything is validated before binding.
-// SIGTERM / SIGINT: health NOT_SERVING, then a graceful shutdown.
+// SIGTERM / SIGINT: a drain of shutdown_grace_s (health NOT_SERVING, port
+// open, new sessions refused, open streams told how to resume), then exit.
 // --model_dir: unset = the model shipped in the source tree
 // (FLOC_DEFAULT_MODEL_DIR) when it exists, else RGB sessions are refused with
 // a warning; "none" = no model; a given directory that fails to load stops
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
   CLI::App app{"flocd: visual floorplan localization server (gRPC)"};
   std::string config, listen, data_dir, metrics, log_level, port_file, model_dir;
   int max_sessions = 0, workers = 0;
+  double shutdown_grace_s = -1;
   app.add_option("--config", config, "ServerOptions file (.textproto or .json)");
   app.add_option("--listen", listen, "gRPC host:port (port 0 = any free port)");
   app.add_option("--data_dir", data_dir, "registry directory");
@@ -45,6 +47,9 @@ int main(int argc, char** argv) {
                      std::string(FLOC_DEFAULT_MODEL_DIR) + " when it exists; 'none' disables");
   app.add_option("--max_sessions", max_sessions, "session cap")->check(CLI::PositiveNumber);
   app.add_option("--workers", workers, "request worker threads")->check(CLI::PositiveNumber);
+  app.add_option("--shutdown_grace_s", shutdown_grace_s,
+                 "drain time on SIGTERM/SIGINT, seconds (port open, health NOT_SERVING)")
+      ->check(CLI::Range(0.0, 3600.0));
   CLI11_PARSE(app, argc, argv);
 
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e%z level=%l %v");
@@ -65,6 +70,7 @@ int main(int argc, char** argv) {
   if (!model_dir.empty()) options.set_model_dir(model_dir);
   if (max_sessions > 0) options.mutable_sessions()->set_max_sessions(max_sessions);
   if (workers > 0) options.mutable_workers()->set_num_workers(workers);
+  if (shutdown_grace_s >= 0) options.set_shutdown_grace_s(shutdown_grace_s);
   if (absl::Status s = floc::server::ValidateServerOptions(options); !s.ok()) {
     std::fprintf(stderr, "flocd: %s\n", std::string(s.message()).c_str());
     return 2;

@@ -4,7 +4,10 @@
 #include <grpcpp/health_check_service_interface.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+
 #include "absl/strings/str_cat.h"
+#include "server/malformed_request.h"
 #include "server/options.h"
 
 namespace floc::server {
@@ -61,6 +64,7 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   f.ctx_.registry = f.registry_.get();
   f.ctx_.pool = f.pool_.get();
   f.ctx_.metrics = f.metrics_.get();
+  f.ctx_.streams = &f.streams_;
   f.ctx_.options = options;
   f.admin_service_ = std::make_unique<FloorplanAdminService>(&f.ctx_);
   f.localization_service_ = std::make_unique<LocalizationService>(&f.ctx_);
@@ -70,6 +74,7 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options.listen_address(), grpc::InsecureServerCredentials(), &f.port_);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.limits().max_message_bytes()));
+  builder.experimental().SetInterceptorCreators(FlocInterceptors());
   builder.RegisterService(f.admin_service_.get());
   builder.RegisterService(f.localization_service_.get());
   f.server_ = builder.BuildAndStart();
@@ -105,11 +110,17 @@ void FlocServer::Shutdown(absl::Duration grace) {
   spdlog::info("event=shutdown_begin grace_s={}", absl::ToDoubleSeconds(grace));
   if (server_ != nullptr) {
     if (grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService()) {
-      health->SetServingStatus(false);
+      health->SetServingStatus(false);  // every service name, "" included
     }
-    // Waits for in-flight RPCs up to the deadline, then cancels them; the
-    // Localize reactors finish only after their frame on the pool is done.
-    server_->Shutdown(absl::ToChronoTime(absl::Now() + grace));
+    streams_.Drain(DrainingStatus());
+    spdlog::info("event=drain_begin open_streams={}", streams_.open());
+    // The port stays open through the drain: a health Check answers
+    // NOT_SERVING, and clients get the drain message rather than a refused
+    // connection.
+    if (grace > absl::ZeroDuration()) absl::SleepFor(grace);
+    // Then in-flight calls get a last second; the Localize reactors finish
+    // only after their frame on the pool is done.
+    server_->Shutdown(absl::ToChronoTime(absl::Now() + std::min(grace, absl::Seconds(1))));
   }
   if (pool_ != nullptr) pool_->Shutdown();  // runs what was accepted
   server_.reset();

@@ -39,8 +39,13 @@ class FlocServer {
   int port() const { return port_; }  // bound gRPC port
   std::string address() const;        // host:port actually bound
 
-  void Shutdown(absl::Duration grace);  // idempotent
-  void Wait();                          // blocks until Shutdown() has completed
+  // Drains, then stops (idempotent): health turns NOT_SERVING, new sessions
+  // and streams are refused and open streams end UNAVAILABLE with a message
+  // on how to resume (each after answering its frame in work), while the
+  // port stays open for 'grace' so health checks and clients see it; then
+  // whatever is left gets up to 1 s more and is cancelled.
+  void Shutdown(absl::Duration grace);
+  void Wait();  // blocks until Shutdown() has completed
 
   FloorplanRegistry* registry() { return registry_.get(); }
   SessionManager* sessions() { return sessions_.get(); }
@@ -57,6 +62,7 @@ class FlocServer {
   std::unique_ptr<core::RayEncoderInterface> encoder_;
   std::unique_ptr<SessionManager> sessions_;
   std::unique_ptr<WorkerPool> pool_;
+  StreamRegistry streams_;  // open Localize streams, drained by Shutdown()
   HandlerContext ctx_;
   std::unique_ptr<FloorplanAdminService> admin_service_;
   std::unique_ptr<LocalizationService> localization_service_;

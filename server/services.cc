@@ -37,7 +37,7 @@ grpc::ServerUnaryReactor* LocalizationService::CreateSession(
     v1::SessionInfo* response) {
   return HandleCreateSession(ctx_, context, request, response);
 }
-grpc::ServerBidiReactor<v1::Frame, v1::Estimate>* LocalizationService::Localize(
+grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* LocalizationService::Localize(
     grpc::CallbackServerContext* context) {
   return HandleLocalize(ctx_, context);
 }

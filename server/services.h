@@ -30,13 +30,22 @@ class FloorplanAdminService final : public v1::FloorplanAdmin::CallbackService {
   const HandlerContext& ctx_;
 };
 
-class LocalizationService final : public v1::Localization::CallbackService {
+// Localize is a raw (byte) callback method so that its handler can answer a
+// malformed Frame with INVALID_ARGUMENT (localize_handler.cc); the wire
+// format is the generated one, so clients use the generated stubs.
+using LocalizationServiceBase = v1::Localization::WithCallbackMethod_CreateSession<
+    v1::Localization::WithRawCallbackMethod_Localize<
+        v1::Localization::WithCallbackMethod_GetSession<
+            v1::Localization::WithCallbackMethod_CloseSession<
+                v1::Localization::WithCallbackMethod_GetPosterior<v1::Localization::Service>>>>>;
+
+class LocalizationService final : public LocalizationServiceBase {
  public:
   explicit LocalizationService(const HandlerContext* ctx) : ctx_(*ctx) {}
   grpc::ServerUnaryReactor* CreateSession(grpc::CallbackServerContext* context,
                                           const v1::CreateSessionRequest* request,
                                           v1::SessionInfo* response) override;
-  grpc::ServerBidiReactor<v1::Frame, v1::Estimate>* Localize(
+  grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* Localize(
       grpc::CallbackServerContext* context) override;
   grpc::ServerUnaryReactor* GetSession(grpc::CallbackServerContext* context,
                                        const v1::GetSessionRequest* request,

@@ -68,6 +68,10 @@ grpc::ServerUnaryReactor* HandleCreateSession(const HandlerContext& ctx,
                                               v1::SessionInfo* response) {
   static constexpr char kMethod[] = "CreateSession";
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  if (ctx.streams != nullptr && ctx.streams->draining()) {
+    FinishUnary(ctx, reactor, kMethod, DrainingStatus());
+    return reactor;
+  }
   absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(*request, ctx.options);
   if (!spec.ok()) {
     FinishUnary(ctx, reactor, kMethod, ToGrpcStatus(spec.status()));

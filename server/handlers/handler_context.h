@@ -16,6 +16,7 @@
 #include "server/floorplan_registry.h"
 #include "server/metrics.h"
 #include "server/session_manager.h"
+#include "server/stream_registry.h"
 #include "server/worker_pool.h"
 
 namespace floc::server {
@@ -24,7 +25,8 @@ struct HandlerContext {
   SessionManagerInterface* sessions = nullptr;
   FloorplanRegistry* registry = nullptr;  // null in localization-only tests
   WorkerPool* pool = nullptr;
-  Metrics* metrics = nullptr;  // optional
+  Metrics* metrics = nullptr;         // optional
+  StreamRegistry* streams = nullptr;  // open Localize streams, for draining; optional
   v1::ServerOptions options;
 };
 

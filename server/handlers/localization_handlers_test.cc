@@ -4,6 +4,7 @@
 // their gRPC codes, and estimates carry what the session returned.
 #include <gmock/gmock.h>
 #include <grpcpp/grpcpp.h>
+#include <grpcpp/impl/client_unary_call.h>
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -38,6 +39,7 @@ class LocalizationHandlersTest : public ::testing::Test {
     LoopbackServer started = StartLoopbackServer(service_.get());
     ASSERT_NE(started.server, nullptr);
     server_ = std::move(started.server);
+    channel_ = started.channel;
     stub_ = v1::Localization::NewStub(started.channel);
   }
   void TearDown() override {
@@ -91,6 +93,7 @@ class LocalizationHandlersTest : public ::testing::Test {
   HandlerContext ctx_;
   std::unique_ptr<LocalizationService> service_;
   std::unique_ptr<grpc::Server> server_;
+  std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::Localization::Stub> stub_;
 };
 
@@ -290,6 +293,47 @@ TEST_F(LocalizationHandlersTest, SaturatedPoolDropsTheFrameAndKeepsTheStream) {
   EXPECT_TRUE(stream->Finish().ok());
   ASSERT_TRUE(seen.has_value());
   EXPECT_NEAR(seen->translation().z(), 0.75, 1e-12);  // 0.5 dropped + 0.25 own
+}
+
+// Bytes that are no protobuf, sent where a message is expected.
+grpc::ByteBuffer Garbage() {
+  // Field 1 with wire type 7 (undefined), then a truncated varint.
+  static const char kBytes[] = "\x0f\xff\xff\xff";
+  grpc::Slice slice(kBytes, sizeof(kBytes) - 1);
+  return grpc::ByteBuffer(&slice, 1);
+}
+
+// A malformed message is INVALID_ARGUMENT with a message on every RPC, never
+// UNIMPLEMENTED or a silent OK (StrictMock: no manager call happens).
+TEST_F(LocalizationHandlersTest, GarbageBytesAreInvalidArgumentOnEveryRpc) {
+  Start();
+  for (const char* method :
+       {"/floc.v1.Localization/CreateSession", "/floc.v1.Localization/GetSession",
+        "/floc.v1.Localization/CloseSession", "/floc.v1.Localization/GetPosterior"}) {
+    grpc::ClientContext c;
+    c.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    grpc::ByteBuffer response;
+    const grpc::Status s = grpc::internal::BlockingUnaryCall<grpc::ByteBuffer, grpc::ByteBuffer>(
+        channel_.get(),
+        grpc::internal::RpcMethod(method, grpc::internal::RpcMethod::NORMAL_RPC, channel_), &c,
+        Garbage(), &response);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << method;
+    EXPECT_THAT(s.error_message(), ::testing::HasSubstr("not a valid protobuf")) << method;
+  }
+  grpc::ClientContext c;
+  c.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  std::unique_ptr<grpc::ClientReaderWriter<grpc::ByteBuffer, grpc::ByteBuffer>> stream(
+      grpc::internal::ClientReaderWriterFactory<grpc::ByteBuffer, grpc::ByteBuffer>::Create(
+          channel_.get(),
+          grpc::internal::RpcMethod("/floc.v1.Localization/Localize",
+                                    grpc::internal::RpcMethod::BIDI_STREAMING, channel_),
+          &c));
+  ASSERT_TRUE(stream->Write(Garbage()));
+  grpc::ByteBuffer estimate;
+  EXPECT_FALSE(stream->Read(&estimate));
+  const grpc::Status s = stream->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(s.error_message(), ::testing::HasSubstr("message 1 of the stream is not a valid"));
 }
 
 TEST_F(LocalizationHandlersTest, SessionRpcs) {

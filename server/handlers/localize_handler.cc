@@ -1,5 +1,6 @@
 #include "server/handlers/localize_handler.h"
 
+#include <grpcpp/impl/codegen/proto_utils.h>
 #include <spdlog/spdlog.h>
 
 #include <optional>
@@ -10,6 +11,7 @@
 #include "server/conversions.h"
 #include "server/motion_carry.h"
 #include "server/status_util.h"
+#include "server/stream_registry.h"
 
 namespace floc::server {
 namespace {
@@ -51,18 +53,37 @@ void DroppedToProto(uint64_t sequence, double timestamp_s, int dropped, v1::Esti
 //   writing_     a StartWrite is outstanding
 //   pending_     a validated frame waiting for the worker (read-ahead)
 //   starting_    Start* calls decided under the lock but not yet returned
+//                (and the constructor, while it registers the stream)
+//   drain_status_ the server is draining: no more frames are read; the
+//                frame in work is still answered, then the stream finishes
+//                with this status
 // Finish is called exactly once, only when nothing is processing or being
 // written or started, so the worker never touches a finished reactor.
-class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> {
+//
+// The stream is raw bytes (the service's Localize is a raw callback method)
+// so that a message that is not a valid Frame ends the stream with
+// INVALID_ARGUMENT; with typed reads gRPC reports it as a plain end of
+// stream, and the client would see OK and no estimate.
+class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>,
+                        public StreamRegistry::Stream {
  public:
   LocalizeReactor(const HandlerContext& ctx, grpc::CallbackServerContext* context) : ctx_(ctx) {
     const auto& md = context->client_metadata();
     auto it = md.find(kSessionMetadataKey);
-    if (it != md.end()) session_id_ = std::string(it->second.data(), it->second.size());
+    {
+      absl::MutexLock lock(&mu_);
+      if (it != md.end()) session_id_ = std::string(it->second.data(), it->second.size());
+      ++starting_;  // a Drain() during registration must not finish us yet
+    }
+    // Outside mu_: the registry's lock comes first (stream_registry.h).
+    registered_ = ctx_.streams != nullptr && ctx_.streams->Add(this);
     Actions a;
     {
       absl::MutexLock lock(&mu_);
-      if (ctx_.sessions == nullptr) {
+      --starting_;
+      if (ctx_.streams != nullptr && !registered_) {
+        Fail(DrainingStatus());
+      } else if (ctx_.sessions == nullptr) {
         Fail(grpc::Status(grpc::StatusCode::INTERNAL, "no session manager"));
       } else {
         a.read = StartReadLocked();
@@ -79,10 +100,10 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
       reading_ = false;
       if (!ok) {
         read_closed_ = true;  // client half-close, or cancellation
-      } else if (!done_) {
+      } else if (!done_ && !drain_status_.has_value()) {
+        ++frames_read_;
         std::string id;
-        absl::StatusOr<FrameInput> input =
-            FrameFromProto(&read_buf_, session_id_, ctx_.options, &id);
+        absl::StatusOr<FrameInput> input = ParseFrame(&id);
         if (!input.ok()) {
           Fail(ToGrpcStatus(input.status()));
         } else {
@@ -131,7 +152,28 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
 
   void OnDone() override {
     RecordRpc(ctx_, kMethod, final_status_);
+    if (registered_) ctx_.streams->Remove(this);
     delete this;
+  }
+
+  bool BeginDrain(const grpc::Status& status) override {
+    absl::MutexLock lock(&mu_);
+    if (finished_ || done_) return false;
+    drain_status_ = status;
+    pending_.reset();  // read ahead, never shown to the session
+    std::optional<grpc::Status> finish = DecideFinishLocked();
+    if (!finish.has_value()) return false;  // the frame in work finishes it
+    drain_finish_ = *finish;
+    return true;
+  }
+
+  void FinishDrained() override {
+    grpc::Status status;
+    {
+      absl::MutexLock lock(&mu_);
+      status = drain_finish_;
+    }
+    Finish(status);
   }
 
  private:
@@ -141,8 +183,20 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
     std::optional<grpc::Status> finish;
   };
 
+  // Parses the raw message just read and converts it (FrameFromProto).
+  absl::StatusOr<FrameInput> ParseFrame(std::string* id) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    v1::Frame frame;
+    if (!grpc::SerializationTraits<v1::Frame>::Deserialize(&read_buf_, &frame).ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("message ", frames_read_,
+                       " of the stream is not a valid floc.v1.Frame protobuf (malformed or "
+                       "truncated bytes)"));
+    }
+    return FrameFromProto(&frame, session_id_, ctx_.options, id);
+  }
+
   bool StartReadLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
-    if (done_ || read_closed_ || reading_) return false;
+    if (done_ || read_closed_ || reading_ || drain_status_.has_value()) return false;
     reading_ = true;
     ++starting_;
     return true;
@@ -158,6 +212,7 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
   std::optional<grpc::Status> DecideFinishLocked() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
     if (finished_ || processing_ || writing_ || starting_ > 0) return std::nullopt;
     const bool drained = read_closed_ && !pending_.has_value();
+    if (!done_ && !drained && drain_status_.has_value()) Fail(*drain_status_);
     if (!done_ && !drained) return std::nullopt;
     finished_ = true;
     return final_status_;
@@ -196,7 +251,9 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
     processing_ = false;
     if (ctx_.metrics != nullptr) ctx_.metrics->WorkerRejected();
     carry_.Drop(own);
-    DroppedToProto(sequence, timestamp_s, carry_.dropped(), &write_buf_);
+    v1::Estimate dropped;
+    DroppedToProto(sequence, timestamp_s, carry_.dropped(), &dropped);
+    SerializeEstimate(dropped);
     writing_ = true;
     ++starting_;
     return true;
@@ -214,7 +271,9 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
       if (!result.ok()) {
         Fail(ToGrpcStatus(result.status()));
       } else if (!done_) {
-        EstimateToProto(*result, &write_buf_);
+        v1::Estimate estimate;
+        EstimateToProto(*result, &estimate);
+        SerializeEstimate(estimate);
         writing_ = true;
         ++starting_;
         a.write = true;
@@ -224,11 +283,19 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
     Act(a);
   }
 
+  void SerializeEstimate(const v1::Estimate& estimate) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    write_buf_.Clear();  // the previous write is done; the writer needs an empty buffer
+    bool own_buffer = false;
+    // Serializing a message we built cannot fail short of memory exhaustion.
+    (void)grpc::SerializationTraits<v1::Estimate>::Serialize(estimate, &write_buf_, &own_buffer);
+  }
+
   const HandlerContext& ctx_;
   absl::Mutex mu_;
   std::string session_id_ ABSL_GUARDED_BY(mu_);
-  v1::Frame read_buf_;      // owned by the outstanding read
-  v1::Estimate write_buf_;  // owned by the outstanding write
+  grpc::ByteBuffer read_buf_;   // owned by the outstanding read
+  grpc::ByteBuffer write_buf_;  // owned by the outstanding write
+  uint64_t frames_read_ ABSL_GUARDED_BY(mu_) = 0;
   std::optional<FrameInput> pending_ ABSL_GUARDED_BY(mu_);
   MotionCarry carry_ ABSL_GUARDED_BY(mu_);  // odometry of frames dropped since the last dispatched
   bool reading_ ABSL_GUARDED_BY(mu_) = false;
@@ -238,6 +305,9 @@ class LocalizeReactor : public grpc::ServerBidiReactor<v1::Frame, v1::Estimate> 
   bool done_ ABSL_GUARDED_BY(mu_) = false;      // failed or cancelled
   bool finished_ ABSL_GUARDED_BY(mu_) = false;  // Finish decided
   int starting_ ABSL_GUARDED_BY(mu_) = 0;
+  std::optional<grpc::Status> drain_status_ ABSL_GUARDED_BY(mu_);
+  grpc::Status drain_finish_ ABSL_GUARDED_BY(mu_);
+  bool registered_ = false;    // in ctx_.streams; written by the constructor only
   grpc::Status final_status_;  // written before finished_, read in OnDone
 };
 
@@ -318,7 +388,7 @@ absl::StatusOr<FrameInput> FrameFromProto(v1::Frame* frame, const std::string& b
   return in;
 }
 
-grpc::ServerBidiReactor<v1::Frame, v1::Estimate>* HandleLocalize(
+grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* HandleLocalize(
     const HandlerContext& ctx, grpc::CallbackServerContext* context) {
   return new LocalizeReactor(ctx, context);
 }

@@ -26,7 +26,7 @@ absl::StatusOr<FrameInput> FrameFromProto(v1::Frame* frame, const std::string& b
                                           const v1::ServerOptions& options,
                                           std::string* session_id);
 
-grpc::ServerBidiReactor<v1::Frame, v1::Estimate>* HandleLocalize(
+grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>* HandleLocalize(
     const HandlerContext& ctx, grpc::CallbackServerContext* context);
 
 }  // namespace floc::server

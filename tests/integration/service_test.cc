@@ -469,7 +469,7 @@ pid_t StartFlocdProcess(const std::string& data_dir, const std::string& port_fil
   if (pid == 0) {
     execl(FLOCD_BIN, FLOCD_BIN, "--listen", "127.0.0.1:0", "--data_dir", data_dir.c_str(),
           "--metrics", "off", "--port_file", port_file.c_str(), "--log_level", "warn",
-          "--model_dir", "none", static_cast<char*>(nullptr));
+          "--model_dir", "none", "--shutdown_grace_s", "1", static_cast<char*>(nullptr));
     _exit(127);
   }
   port->clear();
@@ -516,7 +516,7 @@ TEST_F(ServiceTest, ServerKilledMidUploadLeavesNoEntryAfterRestart) {
   EXPECT_EQ(list->floorplans_size(), 1);
 }
 
-TEST_F(ServiceTest, SigtermFinishesTheFrameInFlightAndExitsCleanly) {
+TEST_F(ServiceTest, SigtermDrainsTheStreamAndExitsCleanly) {
   server_.reset();
   const std::string data_dir = data_.path() + "/data";
   const std::string port_file = data_.path() + "/port";
@@ -538,11 +538,13 @@ TEST_F(ServiceTest, SigtermFinishesTheFrameInFlightAndExitsCleanly) {
   ASSERT_TRUE((*stream)->Step(*first).ok());  // the stream is established
   ASSERT_TRUE((*stream)->Send(*frame).ok());
   kill(pid, SIGTERM);
+  // A frame the server had read when the drain began is answered; one still
+  // in transit is not (the drain reads no more frames). Either way the stream
+  // then ends with the drain's status, which says how to resume.
   auto estimate = (*stream)->Receive();
-  EXPECT_TRUE(estimate.ok()) << estimate.status();
-  // The stream stays usable during the grace period; closing it lets the
-  // server finish before the deadline.
-  EXPECT_TRUE((*stream)->Finish().ok());
+  absl::Status end = estimate.ok() ? (*stream)->Receive().status() : estimate.status();
+  EXPECT_EQ(end.code(), absl::StatusCode::kUnavailable) << end;
+  EXPECT_THAT(std::string(end.message()), ::testing::HasSubstr("draining"));
   int wstatus = 0;
   ASSERT_EQ(waitpid(pid, &wstatus, 0), pid);
   EXPECT_TRUE(WIFEXITED(wstatus));
@@ -607,6 +609,41 @@ TEST_F(ServiceTest, HealthAndIdleExpiry) {
   EXPECT_EQ(server_->sessions()->ExpireIdle(absl::Now() + absl::Hours(1)), 1);
   EXPECT_EQ(client_->GetSession(session->session_id()).status().code(),
             absl::StatusCode::kNotFound);
+}
+
+// During the drain the port stays open: health answers NOT_SERVING, an open
+// stream ends UNAVAILABLE saying how to resume, new sessions are refused.
+TEST_F(ServiceTest, ShutdownDrainsWithThePortOpen) {
+  ASSERT_TRUE(UploadScene(*client_, scene_, "bldg").ok());
+  auto session =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+  ASSERT_TRUE(session.ok());
+  auto stream = client_->OpenLocalize(session->session_id(), std::chrono::seconds(30));
+  ASSERT_TRUE(stream.ok());
+  client::FrameBuildOptions opts;
+  auto first = client::BuildFrame(scene_, 0, opts);
+  ASSERT_TRUE(first.ok());
+  auto estimate = (*stream)->Step(*first);
+  ASSERT_TRUE(estimate.ok()) << estimate.status();
+  std::thread shutdown([this] { server_->Shutdown(absl::Seconds(3)); });
+  // The open, idle stream is ended by the drain itself, without another frame.
+  absl::Status end = (*stream)->Receive().status();
+  EXPECT_EQ(end.code(), absl::StatusCode::kUnavailable) << end;
+  EXPECT_THAT(std::string(end.message()), ::testing::HasSubstr("CreateSession with initial_pose"));
+  auto serving = client_->CheckHealth();
+  ASSERT_TRUE(serving.ok()) << serving.status();  // the port is still open
+  EXPECT_FALSE(*serving);
+  auto serving_loc = client_->CheckHealth("floc.v1.Localization");
+  ASSERT_TRUE(serving_loc.ok()) << serving_loc.status();
+  EXPECT_FALSE(*serving_loc);
+  auto refused =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH));
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kUnavailable) << refused.status();
+  auto late_stream = client_->OpenLocalize(session->session_id(), std::chrono::seconds(5));
+  ASSERT_TRUE(late_stream.ok());
+  auto late = (*late_stream)->Step(*first);
+  EXPECT_EQ(late.status().code(), absl::StatusCode::kUnavailable) << late.status();
+  shutdown.join();
 }
 
 TEST_F(ServiceTest, ShutdownReportsNotServingAndRefusesNewCalls) {

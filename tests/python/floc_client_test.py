@@ -96,7 +96,8 @@ def main():
         sdir = os.path.join(root, scene)
         port_file = tmp + "/port"
         server = subprocess.Popen([args.flocd, "--listen", "127.0.0.1:0", "--data_dir", tmp + "/data",
-                                   "--metrics", "off", "--port_file", port_file, "--log_level", "warn"])
+                                   "--metrics", "off", "--port_file", port_file, "--log_level", "warn",
+                                   "--shutdown_grace_s", "1"])
         for _ in range(200):
             if os.path.exists(port_file) and open(port_file).read().strip():
                 break
