@@ -43,6 +43,30 @@ PinholeIntrinsics PinholeIntrinsics::FromHorizontalFov(int width, int height, do
   return k;
 }
 
+Rays SubsampleRays(const Rays& rays, size_t max_rays) {
+  std::vector<size_t> usable;
+  usable.reserve(rays.size());
+  for (size_t k = 0; k < rays.size(); ++k) {
+    if (rays.is_valid(k) && rays.weight(k) > 0) usable.push_back(k);
+  }
+  if (usable.size() > max_rays) {
+    std::stable_sort(usable.begin(), usable.end(),
+                     [&](size_t a, size_t b) { return rays.bearings[a] < rays.bearings[b]; });
+    std::vector<size_t> kept(max_rays);
+    for (size_t i = 0; i < max_rays; ++i) {
+      kept[i] = usable[static_cast<size_t>((i + 0.5) * usable.size() / max_rays)];
+    }
+    usable = std::move(kept);
+  }
+  Rays out;
+  for (size_t k : usable) {
+    out.bearings.push_back(rays.bearings[k]);
+    out.ranges.push_back(rays.ranges[k]);
+    if (!rays.weights.empty()) out.weights.push_back(rays.weights[k]);
+  }
+  return out;
+}
+
 absl::Status Rays::Validate() const {
   const size_t n = bearings.size();
   if (n == 0) return absl::InvalidArgumentError("rays: no rays");

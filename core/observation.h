@@ -43,6 +43,13 @@ struct Rays {
   absl::Status Validate() const;
 };
 
+// At most 'max_rays' of the rays that count (valid, weight > 0), evenly
+// spread over them in bearing order, so that a frame's matching cost is
+// bounded whatever a client sends (matching is linear in the rays). Returns
+// the usable rays unchanged in order when there are at most 'max_rays'.
+// Precondition: rays.Validate() is OK and max_rays >= 1.
+Rays SubsampleRays(const Rays& rays, size_t max_rays);
+
 // 'n' bearings 'spacing' radians apart, centred on the optical axis, in
 // increasing (CCW, right-to-left) order.
 std::vector<double> EquiangularBearings(int n, double spacing_rad);

@@ -21,6 +21,40 @@ PinholeIntrinsics Gibson() {
   return k;
 }
 
+TEST(ObservationTest, SubsampleRaysBoundsTheCountAndSpreadsOverBearings) {
+  Rays many;
+  for (int k = 0; k < 1000; ++k) {
+    many.bearings.push_back(-1.0 + 2.0 * ((k * 7919) % 1000) / 1000.0);  // shuffled order
+    many.ranges.push_back(1.0 + k);
+    many.valid.push_back(k % 10 != 3);  // 900 usable
+  }
+  ASSERT_TRUE(many.Validate().ok());
+  const Rays few = SubsampleRays(many, 64);
+  ASSERT_EQ(few.size(), 64u);
+  EXPECT_TRUE(few.Validate().ok());
+  for (size_t i = 1; i < few.size(); ++i) {
+    const double gap = few.bearings[i] - few.bearings[i - 1];
+    EXPECT_GT(gap, 0.02);  // increasing and evenly spread: 2 rad / 64 = 0.031
+    EXPECT_LT(gap, 0.045);
+  }
+  EXPECT_LT(few.bearings.front(), -0.97);
+  EXPECT_GT(few.bearings.back(), 0.96);
+  // Each kept ray is one of the usable input rays, range and all.
+  for (size_t i = 0; i < few.size(); ++i) {
+    const int k = static_cast<int>(few.ranges[i] - 1.0);
+    EXPECT_NE(k % 10, 3);
+    EXPECT_DOUBLE_EQ(many.bearings[k], few.bearings[i]);
+  }
+  // Under the cap: the usable rays, in their order.
+  Rays small;
+  small.bearings = {0.3, -0.2, 0.1};
+  small.ranges = {1, 2, 3};
+  small.weights = {1.0f, 0.0f, 2.0f};
+  const Rays kept = SubsampleRays(small, 64);
+  EXPECT_EQ(kept.bearings, (std::vector<double>{0.3, 0.1}));
+  EXPECT_EQ(kept.weights, (std::vector<float>{1.0f, 2.0f}));
+}
+
 TEST(ObservationTest, ColumnBearingsMatchF3LocFormula) {
   const auto b = ColumnBearings(Gibson(), 40);
   ASSERT_EQ(b.size(), 40u);

@@ -55,6 +55,7 @@ v1::ServerOptions DefaultServerOptions() {
   limits->set_max_floorplan_pixels(100'000'000);
   limits->set_max_floorplan_extent_m(1000.0);
   limits->set_max_rays(4096);
+  limits->set_max_matched_rays(64);
   auto* sessions = o.mutable_sessions();
   sessions->set_max_sessions(64);
   sessions->set_idle_timeout_s(600.0);
@@ -171,6 +172,8 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& o) {
                  "limits.max_floorplan_extent_m", "must be > 0 metres"),
            Field(l.max_rays() >= 3 && l.max_rays() <= 100000, "limits.max_rays",
                  "must be in [3, 100000]"),
+           Field(l.max_matched_rays() >= 3 && l.max_matched_rays() <= l.max_rays(),
+                 "limits.max_matched_rays", "must be in [3, limits.max_rays]"),
            Field(o.sessions().max_sessions() >= 1, "sessions.max_sessions", "must be >= 1"),
            Field(Finite(o.sessions().idle_timeout_s()) && o.sessions().idle_timeout_s() > 0,
                  "sessions.idle_timeout_s", "must be > 0 seconds"),

@@ -59,6 +59,7 @@ TEST(OptionsTest, ValidationNamesTheField) {
       {"sessions { idle_timeout_s: -1 }", "sessions.idle_timeout_s"},
       {"limits { max_image_dimension: 3 }", "limits.max_image_dimension"},
       {"limits { max_message_bytes: 10 }", "limits.max_message_bytes"},
+      {"limits { max_rays: 100 max_matched_rays: 200 }", "limits.max_matched_rays"},
       {"log_level: \"loud\"", "log_level"},
       {"listen_address: \"nowhere\"", "listen_address"},
       {"ray_table { num_headings: 2 }", "ray_table"},

@@ -56,6 +56,7 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   so.idle_timeout = absl::Seconds(options.sessions().idle_timeout_s());
   so.sweep_interval = absl::Seconds(options.sessions().sweep_interval_s());
   so.frame_limits.max_image_dimension = options.limits().max_image_dimension();
+  so.frame_limits.max_matched_rays = options.limits().max_matched_rays();
   f.sessions_ = std::make_unique<SessionManager>(so, f.registry_.get(), f.encoder_.get(),
                                                  f.compute_.get(), f.metrics_.get());
   f.pool_ = std::make_unique<WorkerPool>(options.workers().num_workers(),

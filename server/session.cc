@@ -154,7 +154,8 @@ absl::StatusOr<core::Rays> Session::ObservationToRays(const FrameInput& frame,
   auto t0 = Clock::now();
   switch (frame.observation) {
     case v1::Frame::kRays:
-      return frame.rays;  // validated by the handler
+      // Validated by the handler; the cap bounds the frame's matching cost.
+      return core::SubsampleRays(frame.rays, static_cast<size_t>(limits_.max_matched_rays));
     case v1::Frame::kDepth: {
       cv::Mat depth;
       if (frame.depth_encoding == v1::DepthImage::ENCODING_PNG16_MM) {

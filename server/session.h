@@ -111,6 +111,7 @@ struct PosteriorImage {
 
 struct FrameLimits {
   int max_image_dimension = 4096;
+  int max_matched_rays = 64;  // RAYS frames are subsampled to this many (core::SubsampleRays)
 };
 
 // Frame sequence numbers: strictly increasing, at most kMaxSequence, and no
