@@ -274,6 +274,23 @@ absl::StatusOr<Floorplan> LoadRosMap(const std::string& yaml_path, const Floorpl
                       limits);
 }
 
+absl::StatusOr<double> RosMapResolution(const std::string& yaml_text) {
+  try {
+    const YAML::Node root = YAML::Load(yaml_text);
+    if (!root.IsMap() || !root["resolution"]) {
+      return absl::InvalidArgumentError("map YAML lacks required key 'resolution'");
+    }
+    const double resolution = root["resolution"].as<double>();
+    if (!(resolution > 0) || !std::isfinite(resolution)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("map YAML 'resolution' must be > 0 metres per pixel, got ", resolution));
+    }
+    return resolution;
+  } catch (const YAML::Exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat("malformed map YAML: ", e.what()));
+  }
+}
+
 absl::StatusOr<Floorplan> ParseRosMap(const std::string& yaml_text, const std::string& image_bytes,
                                       const FloorplanLimits& limits) {
   return ParseRosYaml(yaml_text, "", &image_bytes, limits);

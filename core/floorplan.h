@@ -113,6 +113,12 @@ absl::StatusOr<Floorplan> LoadRosMap(const std::string& yaml_path,
 absl::StatusOr<Floorplan> ParseRosMap(const std::string& yaml_text, const std::string& image_bytes,
                                       const FloorplanLimits& limits = {});
 
+// The 'resolution' (metres per pixel) a ROS map YAML declares, without
+// touching its image: lets a server bound the work a map will cost before
+// decoding it. InvalidArgument for malformed YAML or a missing or
+// non-positive resolution.
+absl::StatusOr<double> RosMapResolution(const std::string& yaml_text);
+
 // F3Loc's map.png: 0.01 m per pixel, 255 = free (everything else occupied),
 // world origin at the image centre.
 //

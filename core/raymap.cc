@@ -18,6 +18,28 @@
 #include "core/ray_caster.h"
 
 namespace floc::core {
+
+int64_t RayTableCostBound(int width_px, int height_px, double resolution_m,
+                          const RayTableOptions& options) {
+  const auto cells = [&](int px) {
+    return static_cast<int64_t>(std::ceil(px * resolution_m / options.cell_size_m));
+  };
+  return cells(width_px) * cells(height_px) * options.num_headings;
+}
+
+absl::Status CheckRayTableCost(int width_px, int height_px, double resolution_m,
+                               const RayTableOptions& options, int64_t max_cell_headings,
+                               const char* limit_name) {
+  const int64_t cost = RayTableCostBound(width_px, height_px, resolution_m, options);
+  if (cost <= max_cell_headings) return absl::OkStatus();
+  return absl::ResourceExhaustedError(
+      absl::StrCat("floorplan of ", width_px, "x", height_px, " px at ", resolution_m, " m/px (",
+                   width_px * resolution_m, " m x ", height_px * resolution_m,
+                   " m) needs a ray table of up to ", cost, " cell-headings (", options.cell_size_m,
+                   " m cells x ", options.num_headings, " headings), over ", limit_name, " = ",
+                   max_cell_headings, "; crop the map to the building or raise the limit"));
+}
+
 namespace {
 
 constexpr char kMagic[8] = {'F', 'L', 'O', 'C', 'R', 'A', 'Y', 'T'};

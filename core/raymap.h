@@ -33,6 +33,18 @@ struct RayTableOptions {
   absl::Status Validate() const;
 };
 
+// The most (cell, heading) entries a ray table over a floorplan of
+// 'width_px' x 'height_px' pixels at 'resolution_m' can hold: grid cells x
+// headings, an upper bound on the precompute's work and memory (free cells
+// are a subset). Known from an image header, before any decoding.
+int64_t RayTableCostBound(int width_px, int height_px, double resolution_m,
+                          const RayTableOptions& options);
+// ResourceExhausted naming 'limit_name' when RayTableCostBound exceeds
+// 'max_cell_headings'.
+absl::Status CheckRayTableCost(int width_px, int height_px, double resolution_m,
+                               const RayTableOptions& options, int64_t max_cell_headings,
+                               const char* limit_name);
+
 class RayTable {
  public:
   static constexpr double kMetresPerUnit = 0.001;  // storage unit: millimetres

@@ -1,5 +1,6 @@
 #include "core/raymap.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -83,6 +84,18 @@ INSTANTIATE_TEST_SUITE_P(Resolutions, RayTableBruteForceTest,
                                            BruteForceCase{0.02, 0.1, 36},
                                            BruteForceCase{0.05, 0.2, 7},
                                            BruteForceCase{0.05, 0.1, 72}));
+
+TEST(RayTableTest, CostBoundComesFromTheExtentAtTheCellSize) {
+  RayTableOptions o;  // 0.1 m cells, 36 headings
+  // 200 m x 200 m at 0.05 m/px: 2000 x 2000 cells x 36.
+  EXPECT_EQ(RayTableCostBound(4000, 4000, 0.05, o), int64_t{2000} * 2000 * 36);
+  EXPECT_EQ(RayTableCostBound(1001, 10, 0.1, o), int64_t{1001} * 10 * 36);
+  EXPECT_EQ(RayTableCostBound(3, 3, 0.05, o), 2 * 2 * 36);  // partial cells count
+  EXPECT_TRUE(CheckRayTableCost(4000, 4000, 0.05, o, 200'000'000, "lim").ok());
+  const absl::Status s = CheckRayTableCost(10000, 10000, 0.05, o, 200'000'000, "lim");
+  EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(std::string(s.message()), ::testing::HasSubstr("lim = 200000000"));
+}
 
 TEST(RayTableTest, KnownDistancesInARoom) {
   // 6 x 4 m free inside 0.1 m walls; the cell at (1.05, 2.05) sees the left

@@ -54,7 +54,8 @@ void RemoveAllQuietly(const fs::path& p) {
 }
 
 // Probes an image header and checks the pixel limit before any decoding.
-absl::Status CheckImageSize(const std::string& bytes, const core::FloorplanLimits& limits) {
+absl::StatusOr<core::ImageHeader> CheckImageSize(const std::string& bytes,
+                                                 const core::FloorplanLimits& limits) {
   absl::StatusOr<core::ImageHeader> header = core::ProbeImage(bytes);
   if (!header.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("floorplan image: ", header.status().message()));
@@ -65,7 +66,25 @@ absl::Status CheckImageSize(const std::string& bytes, const core::FloorplanLimit
         absl::StrCat("floorplan image is ", header->width, "x", header->height, " = ", pixels,
                      " pixels, over limits.max_floorplan_pixels = ", limits.max_pixels));
   }
-  return absl::OkStatus();
+  return header;
+}
+
+// Metres per pixel as the upload declares it (ROS: its YAML; F3Loc: fixed).
+absl::StatusOr<double> DeclaredResolution(const v1::UploadMetadata& meta,
+                                          const std::string& yaml_text) {
+  switch (meta.format()) {
+    case v1::FLOORPLAN_FORMAT_ROS_YAML:
+      return core::RosMapResolution(yaml_text);
+    case v1::FLOORPLAN_FORMAT_F3LOC_PNG:
+      return core::kF3LocMapResolution;
+    case v1::FLOORPLAN_FORMAT_RAW_IMAGE:
+      if (!(meta.resolution_m() > 0) || !std::isfinite(meta.resolution_m())) {
+        return absl::InvalidArgumentError("metadata.resolution_m must be > 0 metres per pixel");
+      }
+      return meta.resolution_m();
+    default:
+      return absl::InvalidArgumentError("unknown floorplan format");
+  }
 }
 
 absl::Status WithContext(const absl::Status& s, const std::string& context) {
@@ -290,14 +309,29 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   absl::StatusOr<std::string> image =
       core::ReadFile((fs::path(dir) / kImageFile).string(), options_.max_upload_bytes);
   if (!image.ok()) return WithContext(image.status(), "floorplan image");
-  if (absl::Status s = CheckImageSize(*image, options_.limits); !s.ok()) return s;
+  absl::StatusOr<core::ImageHeader> header = CheckImageSize(*image, options_.limits);
+  if (!header.ok()) return header.status();
+  std::string yaml_text;
+  if (meta.format() == v1::FLOORPLAN_FORMAT_ROS_YAML) {
+    absl::StatusOr<std::string> yaml =
+        core::ReadFile((fs::path(dir) / kYamlFile).string(), options_.max_upload_bytes);
+    if (!yaml.ok()) return WithContext(yaml.status(), "floorplan yaml");
+    yaml_text = std::move(*yaml);
+  }
+  // The precompute's cost is bounded from the header and the declared
+  // resolution, before decoding: a small PNG of a huge free area must not
+  // keep a worker busy for minutes.
+  absl::StatusOr<double> resolution = DeclaredResolution(meta, yaml_text);
+  if (!resolution.ok()) return resolution.status();
+  if (absl::Status s =
+          core::CheckRayTableCost(header->width, header->height, *resolution, options_.ray_table,
+                                  options_.max_ray_table_cells, "limits.max_ray_table_cells");
+      !s.ok())
+    return s;
   absl::StatusOr<core::Floorplan> fp = absl::InternalError("unreachable");
   switch (meta.format()) {
     case v1::FLOORPLAN_FORMAT_ROS_YAML: {
-      absl::StatusOr<std::string> yaml =
-          core::ReadFile((fs::path(dir) / kYamlFile).string(), options_.max_upload_bytes);
-      if (!yaml.ok()) return WithContext(yaml.status(), "floorplan yaml");
-      fp = core::ParseRosMap(*yaml, *image, options_.limits);
+      fp = core::ParseRosMap(yaml_text, *image, options_.limits);
       break;
     }
     case v1::FLOORPLAN_FORMAT_F3LOC_PNG:

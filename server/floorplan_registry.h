@@ -61,6 +61,9 @@ class FloorplanRegistry {
     core::RayTableOptions ray_table;
     core::FloorplanLimits limits;
     int64_t max_upload_bytes = 256ll << 20;
+    // Grid cells x headings a floorplan's ray table may need, checked from
+    // the image header before decoding (core::CheckRayTableCost).
+    int64_t max_ray_table_cells = 200'000'000;
   };
 
   // An upload in progress: bytes go to a temporary directory; destroying an

@@ -54,6 +54,7 @@ v1::ServerOptions DefaultServerOptions() {
   limits->set_max_upload_bytes(256ll << 20);
   limits->set_max_floorplan_pixels(100'000'000);
   limits->set_max_floorplan_extent_m(1000.0);
+  limits->set_max_ray_table_cells(200'000'000);
   limits->set_max_rays(4096);
   limits->set_max_matched_rays(64);
   auto* sessions = o.mutable_sessions();
@@ -64,6 +65,8 @@ v1::ServerOptions DefaultServerOptions() {
   workers->set_num_workers(4);
   workers->set_queue_capacity(64);
   workers->set_compute_threads(0);
+  workers->set_precompute_workers(1);
+  workers->set_precompute_queue(2);
   auto* rt = o.mutable_ray_table();
   const core::RayTableOptions core_rt;
   ToProto(core_rt, rt);
@@ -170,6 +173,7 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& o) {
            Field(l.max_floorplan_pixels() >= 16, "limits.max_floorplan_pixels", "must be >= 16"),
            Field(Finite(l.max_floorplan_extent_m()) && l.max_floorplan_extent_m() > 0,
                  "limits.max_floorplan_extent_m", "must be > 0 metres"),
+           Field(l.max_ray_table_cells() >= 1000, "limits.max_ray_table_cells", "must be >= 1000"),
            Field(l.max_rays() >= 3 && l.max_rays() <= 100000, "limits.max_rays",
                  "must be in [3, 100000]"),
            Field(l.max_matched_rays() >= 3 && l.max_matched_rays() <= l.max_rays(),
@@ -185,6 +189,10 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& o) {
                  "workers.queue_capacity", "must be in [0, 100000]"),
            Field(o.workers().compute_threads() >= 0 && o.workers().compute_threads() <= 256,
                  "workers.compute_threads", "must be in [0, 256]"),
+           Field(o.workers().precompute_workers() >= 1 && o.workers().precompute_workers() <= 64,
+                 "workers.precompute_workers", "must be in [1, 64]"),
+           Field(o.workers().precompute_queue() >= 0 && o.workers().precompute_queue() <= 1000,
+                 "workers.precompute_queue", "must be in [0, 1000]"),
        }) {
     if (!s.ok()) return s;
   }

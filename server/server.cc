@@ -31,6 +31,7 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   ro.limits.max_pixels = options.limits().max_floorplan_pixels();
   ro.limits.max_extent_m = options.limits().max_floorplan_extent_m();
   ro.max_upload_bytes = options.limits().max_upload_bytes();
+  ro.max_ray_table_cells = options.limits().max_ray_table_cells();
   absl::StatusOr<std::unique_ptr<FloorplanRegistry>> registry =
       FloorplanRegistry::Open(ro, f.compute_.get());
   if (!registry.ok()) return registry.status();
@@ -64,6 +65,9 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   f.ctx_.sessions = f.sessions_.get();
   f.ctx_.registry = f.registry_.get();
   f.ctx_.pool = f.pool_.get();
+  f.precompute_pool_ = std::make_unique<WorkerPool>(options.workers().precompute_workers(),
+                                                    options.workers().precompute_queue());
+  f.ctx_.precompute_pool = f.precompute_pool_.get();
   f.ctx_.metrics = f.metrics_.get();
   f.ctx_.streams = &f.streams_;
   f.ctx_.options = options;
@@ -124,6 +128,7 @@ void FlocServer::Shutdown(absl::Duration grace) {
     server_->Shutdown(absl::ToChronoTime(absl::Now() + std::min(grace, absl::Seconds(1))));
   }
   if (pool_ != nullptr) pool_->Shutdown();  // runs what was accepted
+  if (precompute_pool_ != nullptr) precompute_pool_->Shutdown();
   server_.reset();
   sessions_.reset();
   spdlog::info("event=shutdown_done");

@@ -62,7 +62,8 @@ class FlocServer {
   std::unique_ptr<core::RayEncoderInterface> encoder_;
   std::unique_ptr<SessionManager> sessions_;
   std::unique_ptr<WorkerPool> pool_;
-  StreamRegistry streams_;  // open Localize streams, drained by Shutdown()
+  std::unique_ptr<WorkerPool> precompute_pool_;  // floorplan commits only
+  StreamRegistry streams_;                       // open Localize streams, drained by Shutdown()
   HandlerContext ctx_;
   std::unique_ptr<FloorplanAdminService> admin_service_;
   std::unique_ptr<LocalizationService> localization_service_;

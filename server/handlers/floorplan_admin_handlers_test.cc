@@ -130,6 +130,27 @@ TEST_F(FloorplanAdminHandlersTest, DeleteRefusedWhileInUseUnlessForced) {
   EXPECT_EQ(stub_->GetFloorplan(&c3, g, &info).error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
+// A PNG header of 10000 x 10000 pixels (inside max_floorplan_pixels) at
+// 0.05 m/px, followed by bytes that do not decode: 25 M cells x 36 headings.
+std::string HugeMapHeaderOnly() {
+  std::string b("\x89PNG\r\n\x1a\n", 8);
+  b += std::string("\x00\x00\x00\x0d", 4) + "IHDR";
+  b += std::string("\x00\x00\x27\x10", 4) + std::string("\x00\x00\x27\x10", 4);  // 10000
+  b += std::string("\x08\x00\x00\x00\x00", 5) + std::string(4, '\0');            // gray8, CRC
+  b += std::string(2000, '\x55');
+  return b;
+}
+
+// The precompute bomb is refused from the header, before decoding: the
+// answer names the cost limit, not the undecodable body.
+TEST_F(FloorplanAdminHandlersTest, PrecomputeCostIsRefusedBeforeDecoding) {
+  v1::UploadFloorplanResponse resp;
+  const grpc::Status s = Upload("huge", HugeMapHeaderOnly(), &resp, 1000);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_THAT(s.error_message(), ::testing::HasSubstr("limits.max_ray_table_cells"));
+  EXPECT_THAT(s.error_message(), ::testing::HasSubstr("900000000 cell-headings"));
+}
+
 TEST_F(FloorplanAdminHandlersTest, UndecodableUploadIsInvalidAndLeavesNothing) {
   v1::UploadFloorplanResponse up;
   EXPECT_EQ(Upload("junk", std::string(300, 'x'), &up).error_code(),

@@ -25,6 +25,8 @@ struct HandlerContext {
   SessionManagerInterface* sessions = nullptr;
   FloorplanRegistry* registry = nullptr;  // null in localization-only tests
   WorkerPool* pool = nullptr;
+  // Floorplan commits (decode + ray-table precompute); null = 'pool'.
+  WorkerPool* precompute_pool = nullptr;
   Metrics* metrics = nullptr;         // optional
   StreamRegistry* streams = nullptr;  // open Localize streams, for draining; optional
   v1::ServerOptions options;

@@ -71,8 +71,10 @@ class UploadReactor : public grpc::ServerReadReactor<v1::UploadFloorplanRequest>
   void OnDone() override { delete this; }
 
  private:
+  // On the precompute pool: a big ray table must not hold a request worker.
   void Commit() {
-    const bool accepted = ctx_.pool->TrySchedule([this] {
+    WorkerPool* pool = ctx_.precompute_pool != nullptr ? ctx_.precompute_pool : ctx_.pool;
+    const bool accepted = pool->TrySchedule([this] {
       bool unchanged = false;
       const std::string id = upload_->metadata().id();
       absl::StatusOr<std::shared_ptr<const FloorplanEntry>> entry =
@@ -97,7 +99,11 @@ class UploadReactor : public grpc::ServerReadReactor<v1::UploadFloorplanRequest>
     if (!accepted) {
       upload_.reset();
       if (ctx_.metrics != nullptr) ctx_.metrics->WorkerRejected();
-      Done(PoolFullStatus());
+      Done(ctx_.precompute_pool != nullptr
+               ? grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                              "server busy: other floorplan commits are being precomputed "
+                              "(workers.precompute_queue is full); retry later")
+               : PoolFullStatus());
     }
   }
 
