@@ -1,5 +1,6 @@
 #include "server/session_manager.h"
 
+#include <malloc.h>
 #include <openssl/rand.h>
 #include <spdlog/spdlog.h>
 
@@ -11,6 +12,17 @@
 #include "absl/strings/str_cat.h"
 
 namespace floc::server {
+namespace {
+
+// Returns the pages of freed sessions (beliefs are megabytes each) to the OS.
+// glibc keeps freed heap memory, and its dynamic mmap threshold means large
+// blocks freed once come from the heap afterwards: without this, flocd's RSS
+// stays near its peak after sessions close (floc_service_bench
+// --memory_sessions 64: 536-642 MiB after closing, from 112 MiB before). Call
+// with no lock held.
+void ReleaseFreedMemory() { malloc_trim(0); }
+
+}  // namespace
 
 SessionManager::SessionManager(const Options& options, FloorplanRegistry* registry,
                                core::RayEncoderInterface* encoder, core::ThreadPool* compute,
@@ -144,8 +156,12 @@ absl::StatusOr<SessionSnapshot> SessionManager::CloseSession(const std::string& 
     }
   }
   spdlog::info("event=session_closed session={} reason=client", session_id);
-  // A frame still running holds its own reference; it finishes normally.
-  return session->Snapshot();
+  // A frame still running holds its own reference; it finishes normally (and
+  // the session's memory goes when it does).
+  SessionSnapshot snapshot = session->Snapshot();
+  session.reset();
+  ReleaseFreedMemory();
+  return snapshot;
 }
 
 absl::StatusOr<PosteriorImage> SessionManager::RenderPosterior(const std::string& session_id,
@@ -163,11 +179,13 @@ int SessionManager::CountSessionsUsing(const std::string& floorplan_id) {
 }
 
 int SessionManager::CloseSessionsUsing(const std::string& floorplan_id) {
-  absl::MutexLock lock(&mu_);
+  std::vector<std::shared_ptr<Session>> closed;  // destroyed outside the lock
+  absl::ReleasableMutexLock lock(&mu_);
   int n = 0;
   for (auto it = sessions_.begin(); it != sessions_.end();) {
     if (it->second->floorplan_id() == floorplan_id) {
       spdlog::info("event=session_closed session={} reason=floorplan_deleted", it->first);
+      closed.push_back(std::move(it->second));
       sessions_.erase(it++);
       ++n;
       if (metrics_ != nullptr) metrics_->SessionClosed("floorplan_deleted");
@@ -176,6 +194,9 @@ int SessionManager::CloseSessionsUsing(const std::string& floorplan_id) {
     }
   }
   if (metrics_ != nullptr) metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
+  lock.Release();
+  closed.clear();
+  if (n > 0) ReleaseFreedMemory();
   return n;
 }
 
@@ -196,16 +217,20 @@ int SessionManager::ExpireIdle(absl::Time now) {
     if (now - s->last_active() > options_.idle_timeout) expired.push_back(s->id());
   }
   if (expired.empty()) return 0;
-  absl::MutexLock lock(&mu_);
   int n = 0;
-  for (const std::string& id : expired) {
-    if (sessions_.erase(id) > 0) {
-      ++n;
-      spdlog::info("event=session_closed session={} reason=idle", id);
-      if (metrics_ != nullptr) metrics_->SessionClosed("idle");
+  {
+    absl::MutexLock lock(&mu_);
+    for (const std::string& id : expired) {
+      if (sessions_.erase(id) > 0) {
+        ++n;
+        spdlog::info("event=session_closed session={} reason=idle", id);
+        if (metrics_ != nullptr) metrics_->SessionClosed("idle");
+      }
     }
+    if (metrics_ != nullptr) metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
   }
-  if (metrics_ != nullptr) metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
+  candidates.clear();  // the last references of the expired sessions
+  if (n > 0) ReleaseFreedMemory();
   return n;
 }
 

@@ -12,23 +12,32 @@
 // then also gives the encoder's own time per frame inside flocd (the
 // Estimate's rays_ms) at p50 / p99.
 //
+// --memory_sessions N: instead, the server's memory: resident set size before,
+// with N sessions open (each has localized 3 frames) and after all of them
+// closed (the process holds client and server; the client's share is small).
+//
 //   floc_service_bench [--kind depth|rgb] [--sessions 1,4,8] [--frames 60] [--size 30]
 //                      [--width 320 --height 240] [--model_dir DIR] [--out results.md]
+//                      [--memory_sessions 64]
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 #include "client/dataset_frames.h"
 #include "client/floc_client.h"
 #include "core/file_util.h"
@@ -175,12 +184,52 @@ Result RunService(client::FlocClient& client, const sim::F3LocScene& scene,
   return r;
 }
 
+// Resident set size of this process, MiB (/proc/self/status VmRSS).
+double RssMiB() {
+  std::ifstream status("/proc/self/status");  // procfs: no size to read by
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;  // "N kB"
+  }
+  return -1;
+}
+
+// Opens 'n' sessions, localizes 3 frames in each, closes them all; prints RSS
+// at each stage. Returns false on an RPC failure.
+bool RunMemory(client::FlocClient& client, const sim::F3LocScene& scene,
+               const std::vector<v1::Frame>& frames, int n, v1::ObservationKind kind) {
+  const double before = RssMiB();
+  std::vector<std::string> ids;
+  for (int s = 0; s < n; ++s) {
+    auto info = client.CreateSession(testing::SessionRequest("bench", scene.intrinsics, kind));
+    if (!info.ok()) {
+      std::fprintf(stderr, "CreateSession %d: %s\n", s, info.status().ToString().c_str());
+      return false;
+    }
+    ids.push_back(info->session_id());
+    auto stream = client.OpenLocalize(ids.back(), std::chrono::minutes(2));
+    if (!stream.ok()) return false;
+    for (size_t i = 0; i < std::min<size_t>(3, frames.size()); ++i) {
+      if (!(*stream)->Step(frames[i]).ok()) return false;
+    }
+    (void)(*stream)->Finish();
+  }
+  const double open = RssMiB();
+  for (const auto& id : ids) (void)client.CloseSession(id);
+  const double closed = RssMiB();
+  std::printf(
+      "memory: RSS %.1f MiB before, %.1f MiB with %d sessions open (%.2f MiB per session), "
+      "%.1f MiB after closing them (%.1f MiB above before)\n",
+      before, open, n, (open - before) / n, closed, closed - before);
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"floc service benchmark: gRPC server vs in-process core"};
   std::string sessions_arg = "1,4,8", out, kind_arg = "depth", model_dir = testing::TestModelDir();
-  int frames = 60, workers = 8, width = 160, height = 120;
+  int frames = 60, workers = 8, width = 160, height = 120, memory_sessions = 0;
   double size = 30;
   app.add_option("--kind", kind_arg, "depth | rgb (rgb: the learned encoder)");
   app.add_option("--model_dir", model_dir, "model for --kind rgb");
@@ -191,6 +240,9 @@ int main(int argc, char** argv) {
   app.add_option("--size", size, "building size, metres");
   app.add_option("--workers", workers, "server request workers");
   app.add_option("--out", out, "also write a Markdown table here");
+  app.add_option("--memory_sessions", memory_sessions,
+                 "measure RSS with this many sessions open and after closing them, then exit")
+      ->check(CLI::Range(1, 100000));
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::warn);
   if (kind_arg != "depth" && kind_arg != "rgb") {
@@ -259,6 +311,8 @@ int main(int argc, char** argv) {
   testing::TempDir dir;
   v1::ServerOptions options = testing::TestServerOptions(dir.path());
   options.mutable_workers()->set_num_workers(workers);
+  if (memory_sessions > options.sessions().max_sessions())
+    options.mutable_sessions()->set_max_sessions(memory_sessions);
   if (rgb) options.set_model_dir(model_dir);
   auto server = testing::StartServer(options);
   if (server == nullptr) return 1;
@@ -269,6 +323,11 @@ int main(int argc, char** argv) {
     return 1;
   }
 
+  if (memory_sessions > 0) {
+    const bool ok = RunMemory(client, *scene, wire_frames, memory_sessions, kind);
+    server->Shutdown(absl::ZeroDuration());
+    return ok ? 0 : 1;
+  }
   std::string table_md = absl::StrCat(
       "Building ", up->floorplan().width_m(), " x ", up->floorplan().height_m(), " m, ",
       up->floorplan().precompute().free_cells(), " free cells x ",
