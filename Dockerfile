@@ -47,5 +47,8 @@ EXPOSE 50051 9464
 HEALTHCHECK --interval=10s --timeout=5s --start-period=20s --retries=3 \
   CMD ["/usr/local/bin/floc", "--server", "127.0.0.1:50051", "--timeout", "3", "health"]
 ENTRYPOINT ["/usr/local/bin/flocd", "--config", "/etc/floc/flocd.textproto"]
-CMD ["--listen", "0.0.0.0:50051", "--metrics", "0.0.0.0:9464", "--data_dir", "/var/lib/floc", \
-     "--model_dir", "/usr/share/floc/models/floc-mono-v1"]
+# Plaintext inside the container network (publish the port on loopback or put a
+# TLS-terminating proxy in front); for TLS on the port itself mount PEM files
+# and pass --tls_cert/--tls_key (and --tls_client_ca for mTLS) instead.
+CMD ["--listen", "0.0.0.0:50051", "--allow_plaintext", "--metrics", "0.0.0.0:9464", \
+     "--data_dir", "/var/lib/floc", "--model_dir", "/usr/share/floc/models/floc-mono-v1"]

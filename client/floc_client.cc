@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_util.h"
 
 namespace floc::client {
 
@@ -27,10 +28,36 @@ grpc::ChannelArguments ClientArgs() {
 }  // namespace
 
 FlocClient::FlocClient(const std::string& address, std::chrono::milliseconds timeout)
-    : FlocClient(
-          grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), ClientArgs()),
-          timeout) {
+    : FlocClient(address, timeout, grpc::InsecureChannelCredentials()) {}
+
+FlocClient::FlocClient(const std::string& address, std::chrono::milliseconds timeout,
+                       std::shared_ptr<grpc::ChannelCredentials> credentials)
+    : FlocClient(grpc::CreateCustomChannel(address, std::move(credentials), ClientArgs()),
+                 timeout) {
   address_ = address;
+}
+
+absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> ChannelCredentialsFor(
+    const TlsFiles& tls) {
+  if (!tls.enabled()) return grpc::InsecureChannelCredentials();
+  if (tls.cert_file.empty() != tls.key_file.empty()) {
+    return absl::InvalidArgumentError("--tls-cert and --tls-key go together (mutual TLS)");
+  }
+  grpc::SslCredentialsOptions ssl;
+  auto read = [](const std::string& path, const char* flag, std::string* out) -> absl::Status {
+    if (path.empty()) return absl::OkStatus();
+    absl::StatusOr<std::string> pem = core::ReadFile(path, 1 << 20);
+    if (!pem.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(flag, " '", path, "' cannot be read: ", pem.status().message()));
+    }
+    *out = std::move(*pem);
+    return absl::OkStatus();
+  };
+  if (absl::Status s = read(tls.ca_file, "--tls-ca", &ssl.pem_root_certs); !s.ok()) return s;
+  if (absl::Status s = read(tls.cert_file, "--tls-cert", &ssl.pem_cert_chain); !s.ok()) return s;
+  if (absl::Status s = read(tls.key_file, "--tls-key", &ssl.pem_private_key); !s.ok()) return s;
+  return grpc::SslCredentials(ssl);
 }
 
 FlocClient::FlocClient(std::shared_ptr<grpc::Channel> channel, std::chrono::milliseconds timeout)

@@ -21,11 +21,28 @@
 
 namespace floc::client {
 
+// PEM files for a TLS connection. All empty = plaintext. ca_file: the CA
+// that signed the server's certificate (empty with TLS = the system roots);
+// cert_file + key_file: this client's certificate, for servers that require
+// mutual TLS.
+struct TlsFiles {
+  std::string ca_file, cert_file, key_file;
+  bool enabled() const { return !ca_file.empty() || !cert_file.empty() || !key_file.empty(); }
+};
+
+// Channel credentials for 'tls': InvalidArgument naming a file that cannot be
+// read, or a certificate without its key (or the reverse).
+absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> ChannelCredentialsFor(
+    const TlsFiles& tls);
+
 class FlocClient {
  public:
   // 'address' host:port; 'timeout' applies to every unary call (and, times
   // the number of chunks, to uploads).
   FlocClient(const std::string& address, std::chrono::milliseconds timeout);
+  // The same over 'credentials' (ChannelCredentialsFor).
+  FlocClient(const std::string& address, std::chrono::milliseconds timeout,
+             std::shared_ptr<grpc::ChannelCredentials> credentials);
   explicit FlocClient(std::shared_ptr<grpc::Channel> channel,
                       std::chrono::milliseconds timeout = std::chrono::seconds(30));
 

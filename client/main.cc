@@ -1,5 +1,6 @@
 // floc: command-line client for flocd.
-//   floc [--server host:port] [--timeout s] floorplan upload|list|get|delete ...
+//   floc [--server host:port] [--timeout s] [--tls-ca ca.pem [--tls-cert c.pem --tls-key c.key]]
+//        floorplan upload|list|get|delete ...
 //   floc session create|get|close ...
 //   floc localize --floorplan ID --dataset DIR [--scene S] [--rate HZ] [--png out.png]
 //   floc posterior --session ID --out file.png
@@ -101,6 +102,12 @@ int main(int argc, char** argv) {
   app.add_option("--server", server, "flocd address host:port")->envname("FLOC_SERVER");
   app.add_option("--timeout", timeout_s, "deadline of every call, seconds")
       ->check(CLI::PositiveNumber);
+  floc::client::TlsFiles tls;
+  app.add_option("--tls-ca", tls.ca_file, "PEM CA of the server's certificate (enables TLS)")
+      ->envname("FLOC_TLS_CA");
+  app.add_option("--tls-cert", tls.cert_file, "PEM client certificate, for mTLS servers")
+      ->envname("FLOC_TLS_CERT");
+  app.add_option("--tls-key", tls.key_file, "PEM key of --tls-cert")->envname("FLOC_TLS_KEY");
 
   // floorplan ...
   CLI::App* fp = app.add_subcommand("floorplan", "manage floorplans");
@@ -197,7 +204,14 @@ int main(int argc, char** argv) {
     return floc::eval::RunEvalCli(eval_args, "floc eval",
                                   floc::eval::QuoteCommand(argc, argv, 1, "floc"));
   }
-  FlocClient client(server, std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)));
+  absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials =
+      floc::client::ChannelCredentialsFor(tls);
+  if (!credentials.ok()) {
+    std::fprintf(stderr, "floc: %s\n", std::string(credentials.status().message()).c_str());
+    return 2;
+  }
+  FlocClient client(server, std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)),
+                    *credentials);
 
   if (*hc) {
     absl::StatusOr<bool> serving = client.CheckHealth(hc_service);

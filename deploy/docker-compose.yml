@@ -8,7 +8,8 @@ services:
       context: ..
       dockerfile: Dockerfile
     image: floc:latest
-    command: ["--listen", "0.0.0.0:50051", "--metrics", "0.0.0.0:9464",
+    # Plaintext, published on the host's loopback only; see Dockerfile for TLS.
+    command: ["--listen", "0.0.0.0:50051", "--allow_plaintext", "--metrics", "0.0.0.0:9464",
               "--data_dir", "/var/lib/floc", "--log_level", "info"]
     ports:
       - "127.0.0.1:50051:50051"

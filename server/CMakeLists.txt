@@ -6,6 +6,7 @@ find_package(CLI11 CONFIG REQUIRED)
 
 add_library(floc_server_lib
   conversions.cc
+  credentials.cc
   floorplan_registry.cc
   malformed_request.cc
   metrics.cc

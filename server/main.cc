@@ -36,6 +36,8 @@ int main(int argc, char** argv) {
   std::string config, listen, data_dir, metrics, log_level, port_file, model_dir;
   int max_sessions = 0, workers = 0;
   double shutdown_grace_s = -1;
+  std::string tls_cert, tls_key, tls_client_ca;
+  bool allow_plaintext = false;
   app.add_option("--config", config, "ServerOptions file (.textproto or .json)");
   app.add_option("--listen", listen, "gRPC host:port (port 0 = any free port)");
   app.add_option("--data_dir", data_dir, "registry directory");
@@ -50,6 +52,12 @@ int main(int argc, char** argv) {
   app.add_option("--shutdown_grace_s", shutdown_grace_s,
                  "drain time on SIGTERM/SIGINT, seconds (port open, health NOT_SERVING)")
       ->check(CLI::Range(0.0, 3600.0));
+  app.add_option("--tls_cert", tls_cert, "PEM server certificate chain (enables TLS)");
+  app.add_option("--tls_key", tls_key, "PEM private key of --tls_cert");
+  app.add_option("--tls_client_ca", tls_client_ca,
+                 "PEM CA bundle: require client certificates signed by it (mTLS)");
+  app.add_flag("--allow_plaintext", allow_plaintext,
+               "serve plaintext on a non-loopback address (behind a TLS-terminating proxy)");
   CLI11_PARSE(app, argc, argv);
 
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e%z level=%l %v");
@@ -71,6 +79,10 @@ int main(int argc, char** argv) {
   if (max_sessions > 0) options.mutable_sessions()->set_max_sessions(max_sessions);
   if (workers > 0) options.mutable_workers()->set_num_workers(workers);
   if (shutdown_grace_s >= 0) options.set_shutdown_grace_s(shutdown_grace_s);
+  if (!tls_cert.empty()) options.mutable_tls()->set_cert_file(tls_cert);
+  if (!tls_key.empty()) options.mutable_tls()->set_key_file(tls_key);
+  if (!tls_client_ca.empty()) options.mutable_tls()->set_client_ca_file(tls_client_ca);
+  if (allow_plaintext) options.set_allow_plaintext(true);
   if (absl::Status s = floc::server::ValidateServerOptions(options); !s.ok()) {
     std::fprintf(stderr, "flocd: %s\n", std::string(s.message()).c_str());
     return 2;

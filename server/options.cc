@@ -11,6 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
+#include "server/credentials.h"
 
 namespace floc::server {
 namespace {
@@ -145,6 +146,7 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& o) {
                 "listen_address", "must be host:port");
       !s.ok())
     return s;
+  if (absl::Status s = ValidateTransport(o); !s.ok()) return s;
   if (absl::Status s = Field(!o.data_dir().empty(), "data_dir", "must not be empty"); !s.ok())
     return s;
   if (absl::Status s =

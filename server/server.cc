@@ -7,6 +7,7 @@
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
+#include "server/credentials.h"
 #include "server/malformed_request.h"
 #include "server/options.h"
 
@@ -76,16 +77,22 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
+      ServerCredentialsFor(options);
+  if (!credentials.ok()) return credentials.status();
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.listen_address(), grpc::InsecureServerCredentials(), &f.port_);
+  builder.AddListeningPort(options.listen_address(), *credentials, &f.port_);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.limits().max_message_bytes()));
   builder.experimental().SetInterceptorCreators(FlocInterceptors());
   builder.RegisterService(f.admin_service_.get());
   builder.RegisterService(f.localization_service_.get());
   f.server_ = builder.BuildAndStart();
   if (f.server_ == nullptr || f.port_ == 0) {
-    return absl::UnavailableError(absl::StrCat("cannot listen on ", options.listen_address(),
-                                               " (in use or not an address?)"));
+    return absl::UnavailableError(
+        absl::StrCat("cannot listen on ", options.listen_address(),
+                     options.has_tls() ? " (in use, not an address, or the TLS key does not match "
+                                         "the certificate?)"
+                                       : " (in use or not an address?)"));
   }
   grpc::HealthCheckServiceInterface* health = f.server_->GetHealthCheckService();
   if (health != nullptr) {

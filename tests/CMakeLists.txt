@@ -10,6 +10,7 @@ floc_cc_test(NAME floc_integration_test
     integration/service_test.cc
     integration/bad_input_test.cc
     integration/synth_determinism_test.cc
+    integration/tls_test.cc
     integration/test_env.cc
   DEPS floc_server_lib floc_client_lib floc_sim
   LABELS integration)
