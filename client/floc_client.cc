@@ -79,7 +79,12 @@ absl::StatusOr<bool> FlocClient::CheckHealth(const std::string& service) {
   return response.status() == grpc::health::v1::HealthCheckResponse::SERVING;
 }
 
+void FlocClient::AddToken(grpc::ClientContext* context) const {
+  if (!token_.empty()) context->AddMetadata("authorization", absl::StrCat("Bearer ", token_));
+}
+
 void FlocClient::SetDeadline(grpc::ClientContext* context) const {
+  AddToken(context);
   context->set_deadline(std::chrono::system_clock::now() + timeout_);
 }
 
@@ -97,6 +102,7 @@ absl::StatusOr<v1::UploadFloorplanResponse> FlocClient::UploadFloorplan(
   const size_t chunks = 2 + (image_bytes.size() + yaml_bytes.size()) / chunk_bytes;
   context.set_deadline(std::chrono::system_clock::now() +
                        timeout_ * static_cast<int>(std::min<size_t>(chunks, 100)));
+  AddToken(&context);
   v1::UploadFloorplanResponse response;
   std::unique_ptr<grpc::ClientWriter<v1::UploadFloorplanRequest>> writer =
       admin_->UploadFloorplan(&context, &response);
@@ -203,6 +209,7 @@ absl::StatusOr<std::unique_ptr<FlocClient::LocalizeStream>> FlocClient::OpenLoca
   auto stream = std::unique_ptr<LocalizeStream>(new LocalizeStream());
   stream->address_ = address_;
   stream->context_.AddMetadata("x-floc-session", session_id);
+  AddToken(&stream->context_);
   stream->context_.set_deadline(std::chrono::system_clock::now() + stream_timeout);
   stream->stream_ = localization_->Localize(&stream->context_);
   if (stream->stream_ == nullptr) return absl::InternalError("cannot open the Localize stream");

@@ -93,12 +93,18 @@ class FlocClient {
 
   const std::string& address() const { return address_; }
   std::shared_ptr<grpc::Channel> channel() const { return channel_; }
+  // Sends "authorization: Bearer <token>" on every call from now on ("" =
+  // none). Not thread-safe against calls in flight: set it before use.
+  void set_token(std::string token) { token_ = std::move(token); }
 
  private:
+  // The per-call deadline and the bearer token.
   void SetDeadline(grpc::ClientContext* context) const;
+  void AddToken(grpc::ClientContext* context) const;
   absl::Status Convert(const grpc::Status& status) const;
 
   std::string address_;
+  std::string token_;
   std::chrono::milliseconds timeout_;
   std::shared_ptr<grpc::Channel> channel_;
   std::unique_ptr<v1::FloorplanAdmin::Stub> admin_;

@@ -108,6 +108,9 @@ int main(int argc, char** argv) {
   app.add_option("--tls-cert", tls.cert_file, "PEM client certificate, for mTLS servers")
       ->envname("FLOC_TLS_CERT");
   app.add_option("--tls-key", tls.key_file, "PEM key of --tls-cert")->envname("FLOC_TLS_KEY");
+  std::string token;
+  app.add_option("--token", token, "bearer token for servers with auth (prefer FLOC_TOKEN)")
+      ->envname("FLOC_TOKEN");
 
   // floorplan ...
   CLI::App* fp = app.add_subcommand("floorplan", "manage floorplans");
@@ -212,6 +215,7 @@ int main(int argc, char** argv) {
   }
   FlocClient client(server, std::chrono::milliseconds(static_cast<int64_t>(timeout_s * 1000)),
                     *credentials);
+  client.set_token(token);
 
   if (*hc) {
     absl::StatusOr<bool> serving = client.CheckHealth(hc_service);

@@ -5,6 +5,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 
 add_library(floc_server_lib
+  auth.cc
   conversions.cc
   credentials.cc
   floorplan_registry.cc

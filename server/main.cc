@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
   std::string config, listen, data_dir, metrics, log_level, port_file, model_dir;
   int max_sessions = 0, workers = 0;
   double shutdown_grace_s = -1;
-  std::string tls_cert, tls_key, tls_client_ca;
+  std::string tls_cert, tls_key, tls_client_ca, token_file;
   bool allow_plaintext = false;
   app.add_option("--config", config, "ServerOptions file (.textproto or .json)");
   app.add_option("--listen", listen, "gRPC host:port (port 0 = any free port)");
@@ -58,6 +58,8 @@ int main(int argc, char** argv) {
                  "PEM CA bundle: require client certificates signed by it (mTLS)");
   app.add_flag("--allow_plaintext", allow_plaintext,
                "serve plaintext on a non-loopback address (behind a TLS-terminating proxy)");
+  app.add_option("--token_file", token_file,
+                 "bearer tokens: '<sha256 hex> <principal> <role>[,<role>]' per line (auth on)");
   CLI11_PARSE(app, argc, argv);
 
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e%z level=%l %v");
@@ -83,6 +85,7 @@ int main(int argc, char** argv) {
   if (!tls_key.empty()) options.mutable_tls()->set_key_file(tls_key);
   if (!tls_client_ca.empty()) options.mutable_tls()->set_client_ca_file(tls_client_ca);
   if (allow_plaintext) options.set_allow_plaintext(true);
+  if (!token_file.empty()) options.mutable_auth()->set_token_file(token_file);
   if (absl::Status s = floc::server::ValidateServerOptions(options); !s.ok()) {
     std::fprintf(stderr, "flocd: %s\n", std::string(s.message()).c_str());
     return 2;

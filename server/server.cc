@@ -71,6 +71,19 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   f.ctx_.precompute_pool = f.precompute_pool_.get();
   f.ctx_.metrics = f.metrics_.get();
   f.ctx_.streams = &f.streams_;
+  if (!options.auth().token_file().empty()) {
+    absl::StatusOr<std::unique_ptr<TokenAuthenticator>> auth =
+        TokenAuthenticator::Load(options.auth().token_file());
+    if (!auth.ok()) return auth.status();
+    f.auth_ = std::move(*auth);
+    f.ctx_.auth = f.auth_.get();
+    spdlog::info("event=auth_enabled tokens={}", f.auth_->size());
+  } else if (!IsLoopbackAddress(options.listen_address())) {
+    spdlog::warn(
+        "event=auth_disabled listen={} reason=\"no auth.token_file: every caller may "
+        "upload, delete and read every session\"",
+        options.listen_address());
+  }
   f.ctx_.options = options;
   f.admin_service_ = std::make_unique<FloorplanAdminService>(&f.ctx_);
   f.localization_service_ = std::make_unique<LocalizationService>(&f.ctx_);

@@ -63,6 +63,7 @@ class FlocServer {
   std::unique_ptr<SessionManager> sessions_;
   std::unique_ptr<WorkerPool> pool_;
   std::unique_ptr<WorkerPool> precompute_pool_;  // floorplan commits only
+  std::unique_ptr<TokenAuthenticator> auth_;     // null = auth off
   StreamRegistry streams_;                       // open Localize streams, drained by Shutdown()
   HandlerContext ctx_;
   std::unique_ptr<FloorplanAdminService> admin_service_;

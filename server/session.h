@@ -52,6 +52,8 @@ struct SessionSpec {
   std::optional<double> ray_spacing_rad;
   // RGB sessions: the observation model asked for; unset = the encoder's default.
   std::optional<core::ObservationModel> observation_model;
+  // The principal that created the session (server/auth.h); "" with auth off.
+  std::string owner;
 };
 
 // An RGB session's spec with the encoder's calibrated matching applied: its
@@ -140,6 +142,7 @@ class Session {
 
   const std::string& id() const { return id_; }
   const std::string& floorplan_id() const { return floorplan_->id; }
+  const std::string& owner() const { return spec_.owner; }
   absl::Time last_active() const ABSL_LOCKS_EXCLUDED(mu_);
 
  private:

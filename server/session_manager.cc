@@ -171,6 +171,17 @@ absl::StatusOr<PosteriorImage> SessionManager::RenderPosterior(const std::string
   return (*s)->RenderPosterior(max_side_px);
 }
 
+absl::Status SessionManager::CheckOwner(const std::string& session_id,
+                                        const std::string& principal) {
+  absl::StatusOr<std::shared_ptr<Session>> s = Find(session_id);
+  if (!s.ok()) return s.status();
+  if ((*s)->owner() != principal) {
+    // Worded as Find's: another principal cannot tell a session exists.
+    return absl::NotFoundError(absl::StrCat("session '", session_id.substr(0, 80), "' not found"));
+  }
+  return absl::OkStatus();
+}
+
 int SessionManager::CountSessionsUsing(const std::string& floorplan_id) {
   absl::MutexLock lock(&mu_);
   int n = 0;

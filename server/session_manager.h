@@ -41,6 +41,8 @@ class SessionManagerInterface {
   virtual absl::StatusOr<SessionSnapshot> CloseSession(const std::string& session_id) = 0;
   virtual absl::StatusOr<PosteriorImage> RenderPosterior(const std::string& session_id,
                                                          int max_side_px) = 0;
+  // NotFound (worded as for an unknown id) unless 'principal' owns the session.
+  virtual absl::Status CheckOwner(const std::string& session_id, const std::string& principal) = 0;
   virtual int CountSessionsUsing(const std::string& floorplan_id) = 0;
   // Closes every session on 'floorplan_id'; returns how many.
   virtual int CloseSessionsUsing(const std::string& floorplan_id) = 0;
@@ -70,6 +72,7 @@ class SessionManager : public SessionManagerInterface {
   absl::StatusOr<SessionSnapshot> CloseSession(const std::string& session_id) override;
   absl::StatusOr<PosteriorImage> RenderPosterior(const std::string& session_id,
                                                  int max_side_px) override;
+  absl::Status CheckOwner(const std::string& session_id, const std::string& principal) override;
   int CountSessionsUsing(const std::string& floorplan_id) override;
   int CloseSessionsUsing(const std::string& floorplan_id) override;
   int num_sessions() override;

@@ -11,6 +11,7 @@ floc_cc_test(NAME floc_integration_test
     integration/bad_input_test.cc
     integration/synth_determinism_test.cc
     integration/tls_test.cc
+    integration/auth_test.cc
     integration/test_env.cc
   DEPS floc_server_lib floc_client_lib floc_sim
   LABELS integration)

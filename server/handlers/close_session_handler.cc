@@ -10,6 +10,7 @@ grpc::ServerUnaryReactor* HandleCloseSession(const HandlerContext& ctx,
                                              v1::CloseSessionResponse* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   grpc::Status status = RequireSessionId(request->session_id());
+  if (status.ok()) status = RequireOwner(ctx, context, request->session_id());
   if (status.ok()) {
     absl::StatusOr<SessionSnapshot> s = ctx.sessions->CloseSession(request->session_id());
     status = ToGrpcStatus(s.status());

@@ -77,6 +77,7 @@ grpc::ServerUnaryReactor* HandleCreateSession(const HandlerContext& ctx,
     FinishUnary(ctx, reactor, kMethod, ToGrpcStatus(spec.status()));
     return reactor;
   }
+  spec->owner = PrincipalOf(ctx, context);
   const HandlerContext* c = &ctx;
   RunOnPool(ctx, reactor, kMethod, [c, spec = std::move(*spec), response] {
     absl::StatusOr<SessionSnapshot> snapshot = c->sessions->CreateSession(spec);

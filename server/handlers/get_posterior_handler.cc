@@ -12,6 +12,7 @@ grpc::ServerUnaryReactor* HandleGetPosterior(const HandlerContext& ctx,
   static constexpr char kMethod[] = "GetPosterior";
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   grpc::Status status = RequireSessionId(request->session_id());
+  if (status.ok()) status = RequireOwner(ctx, context, request->session_id());
   const uint32_t side = request->max_side_px();
   if (status.ok() && side != 0 && (side < 16 || side > 4096)) {
     status =

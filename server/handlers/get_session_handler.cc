@@ -11,6 +11,7 @@ grpc::ServerUnaryReactor* HandleGetSession(const HandlerContext& ctx,
                                            v1::SessionInfo* response) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   grpc::Status status = RequireSessionId(request->session_id());
+  if (status.ok()) status = RequireOwner(ctx, context, request->session_id());
   if (status.ok()) {
     absl::StatusOr<SessionSnapshot> s = ctx.sessions->GetSession(request->session_id());
     status = ToGrpcStatus(s.status());

@@ -27,6 +27,16 @@ grpc::Status PoolFullStatus() {
       "server busy: the worker queue is full (workers.queue_capacity); retry later");
 }
 
+std::string PrincipalOf(const HandlerContext& ctx, const grpc::CallbackServerContext* context) {
+  return ctx.auth == nullptr ? "" : ctx.auth->PrincipalName(context->client_metadata());
+}
+
+grpc::Status RequireOwner(const HandlerContext& ctx, const grpc::CallbackServerContext* context,
+                          const std::string& session_id) {
+  if (ctx.auth == nullptr) return grpc::Status::OK;
+  return ToGrpcStatus(ctx.sessions->CheckOwner(session_id, PrincipalOf(ctx, context)));
+}
+
 grpc::Status RequireSessionId(const std::string& session_id) {
   if (session_id.empty()) {
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "session_id is required");

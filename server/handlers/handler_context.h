@@ -13,6 +13,7 @@
 
 #include "floc/v1/localization.pb.h"
 #include "floc/v1/options.pb.h"
+#include "server/auth.h"
 #include "server/floorplan_registry.h"
 #include "server/metrics.h"
 #include "server/session_manager.h"
@@ -29,6 +30,9 @@ struct HandlerContext {
   WorkerPool* precompute_pool = nullptr;
   Metrics* metrics = nullptr;         // optional
   StreamRegistry* streams = nullptr;  // open Localize streams, for draining; optional
+  // Bearer-token auth (server/auth.h); null = off (every caller allowed, and
+  // sessions have no owner).
+  const TokenAuthenticator* auth = nullptr;
   v1::ServerOptions options;
 };
 
@@ -43,6 +47,13 @@ void RunOnPool(const HandlerContext& ctx, grpc::ServerUnaryReactor* reactor, con
                std::function<grpc::Status()> work);
 
 grpc::Status PoolFullStatus();
+
+// The caller's principal ("" with auth off); services.cc has authorized it.
+std::string PrincipalOf(const HandlerContext& ctx, const grpc::CallbackServerContext* context);
+// With auth on: NOT_FOUND (as for an unknown id) unless the caller created
+// 'session_id'. OK with auth off.
+grpc::Status RequireOwner(const HandlerContext& ctx, const grpc::CallbackServerContext* context,
+                          const std::string& session_id);
 
 // INVALID_ARGUMENT when 'session_id' is empty.
 grpc::Status RequireSessionId(const std::string& session_id);

@@ -70,6 +70,7 @@ class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::B
   LocalizeReactor(const HandlerContext& ctx, grpc::CallbackServerContext* context) : ctx_(ctx) {
     const auto& md = context->client_metadata();
     auto it = md.find(kSessionMetadataKey);
+    principal_ = PrincipalOf(ctx_, context);
     {
       absl::MutexLock lock(&mu_);
       if (it != md.end()) session_id_ = std::string(it->second.data(), it->second.size());
@@ -104,6 +105,15 @@ class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::B
         ++frames_read_;
         std::string id;
         absl::StatusOr<FrameInput> input = ParseFrame(&id);
+        if (input.ok() && ctx_.auth != nullptr && id != owner_checked_) {
+          // Once per stream (a stream serves one session): another
+          // principal's session is NOT_FOUND, as an unknown one.
+          if (absl::Status s = ctx_.sessions->CheckOwner(id, principal_); !s.ok()) {
+            input = s;
+          } else {
+            owner_checked_ = id;
+          }
+        }
         if (!input.ok()) {
           Fail(ToGrpcStatus(input.status()));
         } else {
@@ -307,8 +317,10 @@ class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::B
   int starting_ ABSL_GUARDED_BY(mu_) = 0;
   std::optional<grpc::Status> drain_status_ ABSL_GUARDED_BY(mu_);
   grpc::Status drain_finish_ ABSL_GUARDED_BY(mu_);
-  bool registered_ = false;    // in ctx_.streams; written by the constructor only
-  grpc::Status final_status_;  // written before finished_, read in OnDone
+  bool registered_ = false;  // in ctx_.streams; written by the constructor only
+  std::string principal_;    // the caller (auth on); written by the constructor only
+  std::string owner_checked_ ABSL_GUARDED_BY(mu_);  // session whose owner was checked
+  grpc::Status final_status_;                       // written before finished_, read in OnDone
 };
 
 }  // namespace

@@ -21,6 +21,8 @@ class MockSessionManager : public SessionManagerInterface {
               (override));
   MOCK_METHOD(absl::StatusOr<PosteriorImage>, RenderPosterior,
               (const std::string& session_id, int max_side_px), (override));
+  MOCK_METHOD(absl::Status, CheckOwner,
+              (const std::string& session_id, const std::string& principal), (override));
   MOCK_METHOD(int, CountSessionsUsing, (const std::string& floorplan_id), (override));
   MOCK_METHOD(int, CloseSessionsUsing, (const std::string& floorplan_id), (override));
   MOCK_METHOD(int, num_sessions, (), (override));

@@ -1,0 +1,157 @@
+// Bearer tokens and roles against a real in-process flocd: every RPC with no
+// token, an unknown token and a token of too small a role; sessions belong
+// to the principal that created them.
+#include "server/auth.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "absl/strings/str_cat.h"
+#include "client/dataset_frames.h"
+#include "client/floc_client.h"
+#include "core/file_util.h"
+#include "tests/integration/test_env.h"
+
+namespace floc::testing {
+namespace {
+
+using client::FlocClient;
+constexpr auto kTimeout = std::chrono::seconds(20);
+
+class AuthTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = TestDataset();
+    ASSERT_FALSE(root_.empty());
+    auto scene = LoadFirstScene(root_);
+    ASSERT_TRUE(scene.ok()) << scene.status();
+    scene_ = std::move(*scene);
+    const std::string tokens = absl::StrCat(
+        "# test principals\n", server::TokenHash("alice-secret"), " alice admin\n",
+        server::TokenHash("bob-secret"), " bob localize\n", server::TokenHash("carol-secret"),
+        "   carol   localize,read\n", server::TokenHash("dave-secret"), " dave read\n");
+    const std::string file = data_.path() + "/tokens";
+    ASSERT_TRUE(core::WriteFileAtomic(file, tokens).ok());
+    v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
+    o.mutable_auth()->set_token_file(file);
+    server_ = StartServer(o);
+    ASSERT_NE(server_, nullptr);
+  }
+  std::unique_ptr<FlocClient> As(const std::string& token) {
+    auto c = std::make_unique<FlocClient>(server_->address(), kTimeout);
+    c->set_token(token);
+    return c;
+  }
+  v1::CreateSessionRequest Request() const {
+    return SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH);
+  }
+  // The status of a Localize stream's first frame for 'session'.
+  absl::Status FirstFrame(FlocClient& c, const std::string& session) {
+    auto stream = c.OpenLocalize(session, std::chrono::seconds(20));
+    if (!stream.ok()) return stream.status();
+    auto frame = client::BuildFrame(scene_, 0, client::FrameBuildOptions{});
+    if (!frame.ok()) return frame.status();
+    return (*stream)->Step(*frame).status();
+  }
+
+  TempDir data_;
+  std::string root_;
+  sim::F3LocScene scene_;
+  std::unique_ptr<server::FlocServer> server_;
+};
+
+TEST_F(AuthTest, EveryRpcNeedsAKnownTokenWithItsRole) {
+  auto alice = As("alice-secret");
+  ASSERT_TRUE(UploadScene(*alice, scene_, "bldg").ok());
+  auto bob = As("bob-secret");
+  auto bob_session = bob->CreateSession(Request());
+  ASSERT_TRUE(bob_session.ok()) << bob_session.status();
+  const std::string sid = bob_session->session_id();
+
+  for (const std::string& token : {std::string(), std::string("not-a-token")}) {
+    SCOPED_TRACE(token.empty() ? "no token" : "unknown token");
+    auto c = As(token);
+    const auto kUnauth = absl::StatusCode::kUnauthenticated;
+    EXPECT_EQ(UploadScene(*c, scene_, "other").status().code(), kUnauth);
+    EXPECT_EQ(c->GetFloorplan("bldg").status().code(), kUnauth);
+    EXPECT_EQ(c->ListFloorplans().status().code(), kUnauth);
+    EXPECT_EQ(c->DeleteFloorplan("bldg", true).status().code(), kUnauth);
+    EXPECT_EQ(c->CreateSession(Request()).status().code(), kUnauth);
+    EXPECT_EQ(FirstFrame(*c, sid).code(), kUnauth);
+    EXPECT_EQ(c->GetSession(sid).status().code(), kUnauth);
+    EXPECT_EQ(c->GetPosterior(sid).status().code(), kUnauth);
+    EXPECT_EQ(c->CloseSession(sid).status().code(), kUnauth);
+    auto health = c->CheckHealth();  // exempt
+    ASSERT_TRUE(health.ok()) << health.status();
+    EXPECT_TRUE(*health);
+  }
+  // read: floorplans only.
+  auto dave = As("dave-secret");
+  const auto kDenied = absl::StatusCode::kPermissionDenied;
+  EXPECT_TRUE(dave->ListFloorplans().ok());
+  EXPECT_TRUE(dave->GetFloorplan("bldg").ok());
+  EXPECT_EQ(UploadScene(*dave, scene_, "other").status().code(), kDenied);
+  EXPECT_EQ(dave->DeleteFloorplan("bldg", true).status().code(), kDenied);
+  EXPECT_EQ(dave->CreateSession(Request()).status().code(), kDenied);
+  EXPECT_EQ(FirstFrame(*dave, sid).code(), kDenied);
+  EXPECT_EQ(dave->GetSession(sid).status().code(), kDenied);
+  EXPECT_EQ(dave->GetPosterior(sid).status().code(), kDenied);
+  EXPECT_EQ(dave->CloseSession(sid).status().code(), kDenied);
+  // localize: sessions, not floorplan admin.
+  absl::Status upload = UploadScene(*bob, scene_, "other").status();
+  EXPECT_EQ(upload.code(), kDenied);
+  EXPECT_THAT(std::string(upload.message()), ::testing::HasSubstr("'admin'"));
+  EXPECT_EQ(bob->DeleteFloorplan("bldg", true).status().code(), kDenied);
+  EXPECT_TRUE(bob->ListFloorplans().ok());
+  EXPECT_TRUE(FirstFrame(*bob, sid).ok());
+  EXPECT_TRUE(bob->GetSession(sid).ok());
+  EXPECT_TRUE(bob->CloseSession(sid).ok());
+  // admin: everything.
+  EXPECT_TRUE(alice->DeleteFloorplan("bldg", true).ok());
+}
+
+TEST_F(AuthTest, AnotherPrincipalCannotSeeOrUseASession) {
+  auto alice = As("alice-secret");
+  ASSERT_TRUE(UploadScene(*alice, scene_, "bldg").ok());
+  auto bob = As("bob-secret");
+  auto carol = As("carol-secret");
+  auto session = bob->CreateSession(Request());
+  ASSERT_TRUE(session.ok());
+  const std::string sid = session->session_id();
+  ASSERT_TRUE(FirstFrame(*bob, sid).ok());
+  const auto kNotFound = absl::StatusCode::kNotFound;
+  EXPECT_EQ(carol->GetSession(sid).status().code(), kNotFound);
+  EXPECT_EQ(carol->GetPosterior(sid).status().code(), kNotFound);
+  EXPECT_EQ(FirstFrame(*carol, sid).code(), kNotFound);
+  EXPECT_EQ(carol->CloseSession(sid).status().code(), kNotFound);
+  // Even an admin is another principal here.
+  EXPECT_EQ(alice->GetSession(sid).status().code(), kNotFound);
+  // Bob's session is untouched by all that.
+  auto info = bob->GetSession(sid);
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->frames(), 1u);
+}
+
+TEST(TokenFileTest, BadLinesAreNamedAndRolesImplyTheWeakerOnes) {
+  auto bad = server::TokenAuthenticator::Parse("abc alice admin\n", "tokens");
+  EXPECT_THAT(std::string(bad.status().message()), ::testing::HasSubstr("tokens:1:"));
+  const std::string h = server::TokenHash("t");
+  auto role = server::TokenAuthenticator::Parse("\n# c\n" + h + " alice root\n", "tokens");
+  EXPECT_THAT(std::string(role.status().message()), ::testing::HasSubstr("tokens:3: unknown role"));
+  auto dup = server::TokenAuthenticator::Parse(h + " a read\n" + h + " b read\n", "f");
+  EXPECT_THAT(std::string(dup.status().message()), ::testing::HasSubstr("twice"));
+  auto ok = server::TokenAuthenticator::Parse(h + " alice admin\n", "f");
+  ASSERT_TRUE(ok.ok());
+  std::multimap<grpc::string_ref, grpc::string_ref> md;
+  const std::string value = "Bearer t";
+  md.emplace("authorization", value);
+  server::Principal p;
+  EXPECT_TRUE((*ok)->Authorize(md, server::Role::kRead, "M", &p).ok());
+  EXPECT_TRUE(p.Has(server::Role::kLocalize));
+  EXPECT_EQ(p.name, "alice");
+}
+
+}  // namespace
+}  // namespace floc::testing
