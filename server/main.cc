@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
   int max_sessions = 0, workers = 0;
   double shutdown_grace_s = -1;
   std::string tls_cert, tls_key, tls_client_ca, token_file;
-  bool allow_plaintext = false;
+  bool allow_plaintext = false, no_reflection = false;
   app.add_option("--config", config, "ServerOptions file (.textproto or .json)");
   app.add_option("--listen", listen, "gRPC host:port (port 0 = any free port)");
   app.add_option("--data_dir", data_dir, "registry directory");
@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
                "serve plaintext on a non-loopback address (behind a TLS-terminating proxy)");
   app.add_option("--token_file", token_file,
                  "bearer tokens: '<sha256 hex> <principal> <role>[,<role>]' per line (auth on)");
+  app.add_flag("--no_reflection", no_reflection, "turn gRPC server reflection off");
   CLI11_PARSE(app, argc, argv);
 
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%e%z level=%l %v");
@@ -86,6 +87,7 @@ int main(int argc, char** argv) {
   if (!tls_client_ca.empty()) options.mutable_tls()->set_client_ca_file(tls_client_ca);
   if (allow_plaintext) options.set_allow_plaintext(true);
   if (!token_file.empty()) options.mutable_auth()->set_token_file(token_file);
+  if (no_reflection) options.set_reflection(false);
   if (absl::Status s = floc::server::ValidateServerOptions(options); !s.ok()) {
     std::fprintf(stderr, "flocd: %s\n", std::string(s.message()).c_str());
     return 2;

@@ -43,6 +43,7 @@ bool Finite(double v) { return std::isfinite(v); }
 v1::ServerOptions DefaultServerOptions() {
   v1::ServerOptions o;
   o.set_listen_address("127.0.0.1:50051");
+  o.set_reflection(true);
   o.set_data_dir("./floc-data");
   o.set_metrics_address("127.0.0.1:9464");
   o.set_log_level("info");

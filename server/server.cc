@@ -2,9 +2,12 @@
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/impl/server_builder_option.h>
+#include <grpcpp/impl/server_builder_plugin.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "server/credentials.h"
@@ -12,6 +15,22 @@
 #include "server/options.h"
 
 namespace floc::server {
+namespace {
+
+// Removes server reflection from one builder. Linking grpc++_reflection
+// registers its plugin for every server of the process (a static
+// initializer), so turning it off is taking the plugin out again.
+class NoReflectionOption : public grpc::ServerBuilderOption {
+ public:
+  void UpdateArguments(grpc::ChannelArguments* /*args*/) override {}
+  void UpdatePlugins(std::vector<std::unique_ptr<grpc::ServerBuilderPlugin>>* plugins) override {
+    std::erase_if(*plugins, [](const std::unique_ptr<grpc::ServerBuilderPlugin>& p) {
+      return p->name() == "proto_server_reflection";
+    });
+  }
+};
+
+}  // namespace
 
 absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOptions& options) {
   if (absl::Status s = ValidateServerOptions(options); !s.ok()) return s;
@@ -89,7 +108,7 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   f.localization_service_ = std::make_unique<LocalizationService>(&f.ctx_);
 
   grpc::EnableDefaultHealthCheckService(true);
-  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();  // also done by linking it
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials =
       ServerCredentialsFor(options);
   if (!credentials.ok()) return credentials.status();
@@ -97,6 +116,7 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   builder.AddListeningPort(options.listen_address(), *credentials, &f.port_);
   builder.SetMaxReceiveMessageSize(static_cast<int>(options.limits().max_message_bytes()));
   builder.experimental().SetInterceptorCreators(FlocInterceptors());
+  if (!options.reflection()) builder.SetOption(std::make_unique<NoReflectionOption>());
   builder.RegisterService(f.admin_service_.get());
   builder.RegisterService(f.localization_service_.get());
   f.server_ = builder.BuildAndStart();

@@ -2,6 +2,7 @@
 // converge, persistence across restarts, crash safety of uploads, versions,
 // concurrent sessions, health and idle expiry.
 #include <gmock/gmock.h>
+#include <grpcpp/grpcpp.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -644,6 +645,40 @@ TEST_F(ServiceTest, ShutdownDrainsWithThePortOpen) {
   auto late = (*late_stream)->Step(*first);
   EXPECT_EQ(late.status().code(), absl::StatusCode::kUnavailable) << late.status();
   shutdown.join();
+}
+
+// grpc.reflection.v1alpha list_services over a raw stream: the status.
+grpc::Status ListServicesByReflection(const std::string& address) {
+  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  grpc::ClientContext c;
+  c.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  std::unique_ptr<grpc::ClientReaderWriter<grpc::ByteBuffer, grpc::ByteBuffer>> stream(
+      grpc::internal::ClientReaderWriterFactory<grpc::ByteBuffer, grpc::ByteBuffer>::Create(
+          channel.get(),
+          grpc::internal::RpcMethod("/grpc.reflection.v1alpha.ServerReflection/"
+                                    "ServerReflectionInfo",
+                                    grpc::internal::RpcMethod::BIDI_STREAMING, channel),
+          &c));
+  static const char kListServices[] = "\x3a\x00";  // field 7 (list_services) = ""
+  grpc::Slice slice(kListServices, 2);
+  grpc::ByteBuffer request(&slice, 1);
+  stream->Write(request);
+  stream->WritesDone();
+  grpc::ByteBuffer response;
+  while (stream->Read(&response)) {
+  }
+  return stream->Finish();
+}
+
+TEST_F(ServiceTest, ReflectionCanBeTurnedOff) {
+  EXPECT_TRUE(ListServicesByReflection(server_->address()).ok());  // on by default
+  server_.reset();
+  v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
+  o.set_reflection(false);
+  server_ = StartServer(o);
+  ASSERT_NE(server_, nullptr);
+  EXPECT_EQ(ListServicesByReflection(server_->address()).error_code(),
+            grpc::StatusCode::UNIMPLEMENTED);
 }
 
 TEST_F(ServiceTest, ShutdownReportsNotServingAndRefusesNewCalls) {
