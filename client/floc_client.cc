@@ -46,11 +46,8 @@ absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> ChannelCredentialsFor(
   grpc::SslCredentialsOptions ssl;
   auto read = [](const std::string& path, const char* flag, std::string* out) -> absl::Status {
     if (path.empty()) return absl::OkStatus();
-    absl::StatusOr<std::string> pem = core::ReadFile(path, 1 << 20);
-    if (!pem.ok()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(flag, " '", path, "' cannot be read: ", pem.status().message()));
-    }
+    absl::StatusOr<std::string> pem = core::ReadPemFile(path, flag);
+    if (!pem.ok()) return pem.status();
     *out = std::move(*pem);
     return absl::OkStatus();
   };

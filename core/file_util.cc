@@ -81,4 +81,16 @@ std::string Sha256Hex(std::string_view data) {
   return out;
 }
 
+absl::StatusOr<std::string> ReadPemFile(const std::string& path, const std::string& what) {
+  absl::StatusOr<std::string> pem = ReadFile(path, int64_t{1} << 20);
+  if (!pem.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, " '", path, "' cannot be read: ", pem.status().message()));
+  }
+  if (pem->find("-----BEGIN ") == std::string::npos) {
+    return absl::InvalidArgumentError(absl::StrCat(what, " '", path, "' holds no PEM block"));
+  }
+  return pem;
+}
+
 }  // namespace floc::core

@@ -15,6 +15,10 @@ namespace floc::core {
 
 // NotFound when missing, InvalidArgument when larger than 'max_bytes'.
 absl::StatusOr<std::string> ReadFile(const std::string& path, int64_t max_bytes = int64_t{1} << 32);
+// A PEM file (certificate, key, CA bundle) of at most 1 MiB holding at least
+// one PEM block. InvalidArgument "<what> '<path>' ..." otherwise, so the
+// message names the setting that pointed at it.
+absl::StatusOr<std::string> ReadPemFile(const std::string& path, const std::string& what);
 
 // Writes to a temporary file beside 'path', fsyncs it and renames it over
 // 'path'. The temporary is removed on failure.

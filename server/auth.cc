@@ -110,39 +110,48 @@ absl::StatusOr<std::unique_ptr<TokenAuthenticator>> TokenAuthenticator::Parse(
   return auth;
 }
 
+const Principal* TokenAuthenticator::Find(
+    const std::multimap<grpc::string_ref, grpc::string_ref>& metadata, const char* method,
+    grpc::Status* why) const {
+  auto it = metadata.find(kAuthorization);
+  if (it == metadata.end()) {
+    *why = grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                        absl::StrCat(method, " needs an 'authorization: Bearer <token>' header"));
+    return nullptr;
+  }
+  const absl::string_view value(it->second.data(), it->second.size());
+  if (!absl::StartsWith(value, kBearer)) {
+    *why = grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                        "the authorization header must be 'Bearer <token>'");
+    return nullptr;
+  }
+  auto found = by_hash_.find(TokenHash(std::string(value.substr(kBearer.size()))));
+  if (found == by_hash_.end()) {
+    *why = grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "unknown or revoked token");
+    return nullptr;
+  }
+  return &found->second;
+}
+
 std::string TokenAuthenticator::PrincipalName(
     const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const {
-  auto it = metadata.find(kAuthorization);
-  if (it == metadata.end()) return "";
-  const absl::string_view value(it->second.data(), it->second.size());
-  if (!absl::StartsWith(value, kBearer)) return "";
-  auto found = by_hash_.find(TokenHash(std::string(value.substr(kBearer.size()))));
-  return found == by_hash_.end() ? "" : found->second.name;
+  grpc::Status ignored;
+  const Principal* p = Find(metadata, "", &ignored);
+  return p == nullptr ? "" : p->name;
 }
 
 grpc::Status TokenAuthenticator::Authorize(
     const std::multimap<grpc::string_ref, grpc::string_ref>& metadata, Role needed,
     const char* method, Principal* out) const {
-  auto it = metadata.find(kAuthorization);
-  if (it == metadata.end()) {
-    return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
-                        absl::StrCat(method, " needs an 'authorization: Bearer <token>' header"));
-  }
-  const absl::string_view value(it->second.data(), it->second.size());
-  if (!absl::StartsWith(value, kBearer)) {
-    return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
-                        "the authorization header must be 'Bearer <token>'");
-  }
-  auto found = by_hash_.find(TokenHash(std::string(value.substr(kBearer.size()))));
-  if (found == by_hash_.end()) {
-    return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "unknown or revoked token");
-  }
-  if (!found->second.Has(needed)) {
+  grpc::Status why;
+  const Principal* p = Find(metadata, method, &why);
+  if (p == nullptr) return why;
+  if (!p->Has(needed)) {
     return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
-                        absl::StrCat("principal '", found->second.name, "' lacks the role '",
-                                     RoleName(needed), "' that ", method, " needs"));
+                        absl::StrCat("principal '", p->name, "' lacks the role '", RoleName(needed),
+                                     "' that ", method, " needs"));
   }
-  *out = found->second;
+  *out = *p;
   return grpc::Status::OK;
 }
 

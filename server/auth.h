@@ -57,6 +57,11 @@ class TokenAuthenticator {
   size_t size() const { return by_hash_.size(); }
 
  private:
+  // The principal of the metadata's bearer token, or null with '*why' set to
+  // the UNAUTHENTICATED status.
+  const Principal* Find(const std::multimap<grpc::string_ref, grpc::string_ref>& metadata,
+                        const char* method, grpc::Status* why) const;
+
   absl::flat_hash_map<std::string, Principal> by_hash_;  // lower-case hex SHA-256
 };
 

@@ -7,23 +7,6 @@
 #include "core/file_util.h"
 
 namespace floc::server {
-namespace {
-
-constexpr int64_t kMaxPemBytes = 1 << 20;
-
-absl::StatusOr<std::string> ReadPem(const std::string& path, const char* field) {
-  absl::StatusOr<std::string> pem = core::ReadFile(path, kMaxPemBytes);
-  if (!pem.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, " '", path, "' cannot be read: ", pem.status().message()));
-  }
-  if (!absl::StrContains(*pem, "-----BEGIN ")) {
-    return absl::InvalidArgumentError(absl::StrCat(field, " '", path, "' holds no PEM block"));
-  }
-  return pem;
-}
-
-}  // namespace
 
 bool IsLoopbackAddress(const std::string& host_port) {
   const size_t colon = host_port.rfind(':');
@@ -55,16 +38,17 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> ServerCredentialsFor(
     const v1::ServerOptions& o) {
   if (absl::Status s = ValidateTransport(o); !s.ok()) return s;
   if (!o.has_tls()) return grpc::InsecureServerCredentials();
-  absl::StatusOr<std::string> cert = ReadPem(o.tls().cert_file(), "tls.cert_file");
+  absl::StatusOr<std::string> cert = core::ReadPemFile(o.tls().cert_file(), "tls.cert_file");
   if (!cert.ok()) return cert.status();
-  absl::StatusOr<std::string> key = ReadPem(o.tls().key_file(), "tls.key_file");
+  absl::StatusOr<std::string> key = core::ReadPemFile(o.tls().key_file(), "tls.key_file");
   if (!key.ok()) return key.status();
   const bool mutual = !o.tls().client_ca_file().empty();
   grpc::SslServerCredentialsOptions ssl(
       mutual ? GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY
              : GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE);
   if (mutual) {
-    absl::StatusOr<std::string> ca = ReadPem(o.tls().client_ca_file(), "tls.client_ca_file");
+    absl::StatusOr<std::string> ca =
+        core::ReadPemFile(o.tls().client_ca_file(), "tls.client_ca_file");
     if (!ca.ok()) return ca.status();
     ssl.pem_root_certs = *ca;
   }
