@@ -96,7 +96,8 @@ void Generator::MakeFootprint(int W, int H) {
     const int lw = Snap(rng_.Uniform(0.35, 0.65) * (W - nw), 10);
     zones_ = {{0, 0, W, H - nh}, {0, H - nh, lw, H}, {lw + nw, H - nh, W, H}};
   } else {  // T: both top corners notched
-    const int c1 = Snap(rng_.Uniform(0.15, 0.3) * W, 10), c2 = Snap(rng_.Uniform(0.15, 0.3) * W, 10);
+    const int c1 = Snap(rng_.Uniform(0.15, 0.3) * W, 10),
+              c2 = Snap(rng_.Uniform(0.15, 0.3) * W, 10);
     const int nh = Snap(rng_.Uniform(0.3, 0.5) * H, 10);
     zones_ = {{0, 0, W, H - nh}, {c1, H - nh, W - c2, H}};
   }
@@ -211,7 +212,8 @@ void Generator::LayoutOffice(const IRect& z) {
   std::vector<int> cross;  // start offsets along the long axis
   if (L > 2400) {
     const int k = L / 1800;
-    for (int i = 1; i <= k; ++i) cross.push_back(Snap(L * i / (k + 1.0) + rng_.Uniform(-150, 150), 5));
+    for (int i = 1; i <= k; ++i)
+      cross.push_back(Snap(L * i / (k + 1.0) + rng_.Uniform(-150, 150), 5));
   }
   for (const IRect& s : strips) {
     std::vector<std::pair<int, int>> segs;  // along-axis pieces between cross corridors
@@ -313,7 +315,8 @@ void Generator::LayoutMall(const IRect& z) {
   }
   for (const IRect& s : strips) {
     const int depth = along_x ? s.h() : s.w();
-    const bool front_first = (along_x ? s.y1 == p1.y0 : s.x1 == p1.x0);  // strip below/left of concourse
+    const bool front_first =
+        (along_x ? s.y1 == p1.y0 : s.x1 == p1.x0);  // strip below/left of concourse
     if (depth > 1600) {
       const int front = Snap(depth * rng_.Uniform(0.6, 0.75), 5);
       IRect q0, q1, q2;
@@ -328,10 +331,18 @@ void Generator::LayoutMall(const IRect& z) {
 
 void Generator::LayoutZone(const IRect& z) {
   switch (style_) {
-    case BuildingStyle::kApartment: LayoutApartment(z); break;
-    case BuildingStyle::kOffice: LayoutOffice(z); break;
-    case BuildingStyle::kHall: LayoutHall(z); break;
-    case BuildingStyle::kMall: LayoutMall(z); break;
+    case BuildingStyle::kApartment:
+      LayoutApartment(z);
+      break;
+    case BuildingStyle::kOffice:
+      LayoutOffice(z);
+      break;
+    case BuildingStyle::kHall:
+      LayoutHall(z);
+      break;
+    case BuildingStyle::kMall:
+      LayoutMall(z);
+      break;
   }
 }
 
@@ -348,7 +359,8 @@ void Generator::Transform() {
   for (IRect& p : pillars_) p = tf(p);
   int x0 = INT32_MAX, y0 = INT32_MAX, x1 = INT32_MIN, y1 = INT32_MIN;
   for (const IRect& z : zones_) {
-    x0 = std::min(x0, z.x0), y0 = std::min(y0, z.y0), x1 = std::max(x1, z.x1), y1 = std::max(y1, z.y1);
+    x0 = std::min(x0, z.x0), y0 = std::min(y0, z.y0), x1 = std::max(x1, z.x1),
+    y1 = std::max(y1, z.y1);
   }
   // Sizes are multiples of 10 cm, so the centre is a whole centimetre.
   const int cx = (x0 + x1) / 2, cy = (y0 + y1) / 2;
@@ -488,7 +500,8 @@ void Generator::MakeWalls(std::vector<WallBox>* walls) const {
         bool ext_a = true;
         auto emit = [&](int b, bool ext_b) {
           if (b <= a) return;
-          const double lo = (a - (ext_a ? t / 2 : 0)) / 100.0, hi = (b + (ext_b ? t / 2 : 0)) / 100.0;
+          const double lo = (a - (ext_a ? t / 2 : 0)) / 100.0,
+                       hi = (b + (ext_b ? t / 2 : 0)) / 100.0;
           const double c0 = (c - t / 2) / 100.0, c1 = (c + t / 2) / 100.0;
           WallBox w;
           w.exterior = p.ext;
@@ -517,10 +530,17 @@ absl::Status Generator::Run(Building* out) {
   double lo = options_.min_size_m, hi = options_.max_size_m;
   double slo = 8, shi = 18, clo = 2.4, chi = 2.8;
   switch (style_) {
-    case BuildingStyle::kApartment: break;
-    case BuildingStyle::kOffice: slo = 18, shi = 45, clo = 2.6, chi = 3.2; break;
-    case BuildingStyle::kHall: slo = 15, shi = 60, clo = 3.0, chi = 3.5; break;
-    case BuildingStyle::kMall: slo = 30, shi = 60, clo = 3.0, chi = 3.5; break;
+    case BuildingStyle::kApartment:
+      break;
+    case BuildingStyle::kOffice:
+      slo = 18, shi = 45, clo = 2.6, chi = 3.2;
+      break;
+    case BuildingStyle::kHall:
+      slo = 15, shi = 60, clo = 3.0, chi = 3.5;
+      break;
+    case BuildingStyle::kMall:
+      slo = 30, shi = 60, clo = 3.0, chi = 3.5;
+      break;
   }
   if (std::max(lo, slo) <= std::min(hi, shi)) lo = std::max(lo, slo), hi = std::min(hi, shi);
   clo = std::clamp(clo, options_.min_ceiling_m, options_.max_ceiling_m);
@@ -544,7 +564,8 @@ absl::Status Generator::Run(Building* out) {
     b.ceiling_height = ceiling;
     b.interior_wall_thickness = ti_ / 100.0;
     b.exterior_wall_thickness = te_ / 100.0;
-    for (const IRect& z : zones_) b.footprint.push_back({z.x0 / 100.0, z.y0 / 100.0, z.x1 / 100.0, z.y1 / 100.0});
+    for (const IRect& z : zones_)
+      b.footprint.push_back({z.x0 / 100.0, z.y0 / 100.0, z.x1 / 100.0, z.y1 / 100.0});
     for (size_t i = 0; i < rooms_.size(); ++i) {
       const IRect& r = rooms_[i].r;
       Room room;
@@ -573,8 +594,10 @@ absl::Status Generator::Run(Building* out) {
     MakeWalls(&b.walls);
     b.bounds = b.walls.front().rect;
     for (const WallBox& w : b.walls) {
-      b.bounds.x0 = std::min(b.bounds.x0, w.rect.x0), b.bounds.y0 = std::min(b.bounds.y0, w.rect.y0);
-      b.bounds.x1 = std::max(b.bounds.x1, w.rect.x1), b.bounds.y1 = std::max(b.bounds.y1, w.rect.y1);
+      b.bounds.x0 = std::min(b.bounds.x0, w.rect.x0),
+      b.bounds.y0 = std::min(b.bounds.y0, w.rect.y0);
+      b.bounds.x1 = std::max(b.bounds.x1, w.rect.x1),
+      b.bounds.y1 = std::max(b.bounds.y1, w.rect.y1);
     }
     // Reachability on a 5 cm raster (doors are >= 80 cm wide).
     auto raster = RasterizeBuilding(b, 0.05, 0.2, true);
@@ -590,10 +613,14 @@ absl::Status Generator::Run(Building* out) {
 
 const char* BuildingStyleName(BuildingStyle style) {
   switch (style) {
-    case BuildingStyle::kApartment: return "apartment";
-    case BuildingStyle::kOffice: return "office";
-    case BuildingStyle::kHall: return "hall";
-    case BuildingStyle::kMall: return "mall";
+    case BuildingStyle::kApartment:
+      return "apartment";
+    case BuildingStyle::kOffice:
+      return "office";
+    case BuildingStyle::kHall:
+      return "hall";
+    case BuildingStyle::kMall:
+      return "mall";
   }
   return "?";
 }
@@ -656,7 +683,8 @@ absl::StatusOr<core::Floorplan> RasterizeBuilding(const Building& building, doub
   const int W = 2 * static_cast<int>(std::ceil(hx / res - 1e-9));
   const int H = 2 * static_cast<int>(std::ceil(hy / res - 1e-9));
   const double ox = -W / 2 * res, oy = -H / 2 * res;
-  const core::Occupancy outside = outside_unknown ? core::Occupancy::kUnknown : core::Occupancy::kOccupied;
+  const core::Occupancy outside =
+      outside_unknown ? core::Occupancy::kUnknown : core::Occupancy::kOccupied;
   std::vector<core::Occupancy> cells(static_cast<size_t>(W) * H, outside);
   auto px_range = [&](double lo, double hi, double o, int n, int* a, int* b) {
     *a = static_cast<int>(std::lround((lo - o) / res));
@@ -669,7 +697,8 @@ absl::StatusOr<core::Floorplan> RasterizeBuilding(const Building& building, doub
     px_range(r.x0, r.x1, ox, W, &x0, &x1);
     px_range(r.y0, r.y1, oy, H, &y0, &y1);
     for (int y = y0; y < y1; ++y)
-      std::fill(cells.begin() + static_cast<size_t>(y) * W + x0, cells.begin() + static_cast<size_t>(y) * W + x1, v);
+      std::fill(cells.begin() + static_cast<size_t>(y) * W + x0,
+                cells.begin() + static_cast<size_t>(y) * W + x1, v);
   };
   for (const Rect& r : building.footprint) fill(r, core::Occupancy::kFree);
   for (const WallBox& w : building.walls) fill(w.rect, core::Occupancy::kOccupied);
@@ -722,7 +751,8 @@ absl::Status CheckAllRoomsReachable(const Building& building, const core::Floorp
         ++seen;
       }
     }
-    if (seen == 0) return absl::FailedPreconditionError(absl::StrCat("room ", r.id, " has no free floor"));
+    if (seen == 0)
+      return absl::FailedPreconditionError(absl::StrCat("room ", r.id, " has no free floor"));
   }
   for (size_t c = 0; c < sizes.size(); ++c) {
     if (static_cast<int>(c) != main && sizes[c] > 0)

@@ -11,11 +11,10 @@
 #ifndef FLOC_SIM_BUILDING_H_
 #define FLOC_SIM_BUILDING_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "core/floorplan.h"
@@ -51,13 +50,13 @@ struct Room {
 
 struct Door {
   int room_a = 0, room_b = 0;
-  Rect opening;          // the gap cut through the wall (spans its thickness)
+  Rect opening;                     // the gap cut through the wall (spans its thickness)
   bool in_horizontal_wall = false;  // wall runs along x (door passes along y)
-  double width = 0;      // clear width, metres
+  double width = 0;                 // clear width, metres
 };
 
 struct WallBox {
-  Rect rect;               // footprint; extruded from the floor to the ceiling
+  Rect rect;  // footprint; extruded from the floor to the ceiling
   bool exterior = false;
   bool pillar = false;
 };
@@ -68,8 +67,9 @@ struct Building {
   double ceiling_height = 2.7;
   double interior_wall_thickness = 0.12;
   double exterior_wall_thickness = 0.25;
-  std::vector<Rect> footprint;  // disjoint rectangles whose union is the outline (wall centre lines)
-  Rect bounds;                  // outer bounds of all walls
+  std::vector<Rect>
+      footprint;  // disjoint rectangles whose union is the outline (wall centre lines)
+  Rect bounds;    // outer bounds of all walls
   std::vector<Room> rooms;
   std::vector<Door> doors;
   std::vector<WallBox> walls;

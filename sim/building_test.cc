@@ -8,8 +8,8 @@
 namespace floc::sim {
 namespace {
 
-constexpr BuildingStyle kStyles[] = {BuildingStyle::kApartment, BuildingStyle::kOffice, BuildingStyle::kHall,
-                                     BuildingStyle::kMall};
+constexpr BuildingStyle kStyles[] = {BuildingStyle::kApartment, BuildingStyle::kOffice,
+                                     BuildingStyle::kHall, BuildingStyle::kMall};
 
 TEST(SimBuildingTest, EveryStyleAndSeedIsConnectedAndInRange) {
   int non_rectangular = 0;
@@ -60,7 +60,8 @@ TEST(SimBuildingTest, DeterministicAndSeedDependent) {
   auto b = GenerateBuilding(42, BuildingStyle::kOffice);
   auto c = GenerateBuilding(43, BuildingStyle::kOffice);
   ASSERT_TRUE(a.ok() && b.ok() && c.ok());
-  auto ra = RasterizeBuilding(*a, 0.05), rb = RasterizeBuilding(*b, 0.05), rc = RasterizeBuilding(*c, 0.05);
+  auto ra = RasterizeBuilding(*a, 0.05), rb = RasterizeBuilding(*b, 0.05),
+       rc = RasterizeBuilding(*c, 0.05);
   EXPECT_EQ(ra->content_hash(), rb->content_hash());
   EXPECT_NE(ra->content_hash(), rc->content_hash());
 }
@@ -101,7 +102,8 @@ TEST(SimSceneTest, FurnitureKeepsEveryDoorReachable) {
     // Every door's sides are connected to the first door's by a walkable path.
     std::vector<Eigen::Vector2d> anchors;
     for (const Door& d : b->doors) {
-      const Eigen::Vector2d n = d.in_horizontal_wall ? Eigen::Vector2d(0, 1) : Eigen::Vector2d(1, 0);
+      const Eigen::Vector2d n =
+          d.in_horizontal_wall ? Eigen::Vector2d(0, 1) : Eigen::Vector2d(1, 0);
       for (double sg : {-1.0, 1.0}) {
         const Eigen::Vector2d p = d.opening.centre() + sg * 0.6 * n;
         if (g->Walkable(p)) anchors.push_back(p);
@@ -109,7 +111,8 @@ TEST(SimSceneTest, FurnitureKeepsEveryDoorReachable) {
     }
     ASSERT_GT(anchors.size(), 1u);
     for (size_t i = 1; i < anchors.size(); ++i)
-      EXPECT_FALSE(PlanPath(*g, anchors[0], anchors[i]).empty()) << BuildingStyleName(style) << " anchor " << i;
+      EXPECT_FALSE(PlanPath(*g, anchors[0], anchors[i]).empty())
+          << BuildingStyleName(style) << " anchor " << i;
     // Furniture is not in walls and spans knee to full height.
     for (const FurnitureItem& it : s->items) {
       EXPECT_FALSE(b->InWall(it.footprint.centre()));
@@ -126,7 +129,8 @@ TEST(SimTrajectoryTest, KindsStayWalkableAndMoveAsSpecified) {
   ASSERT_TRUE(s.ok());
   auto g = ComputeWalkGrid(*s);
   ASSERT_TRUE(g.ok());
-  for (TrajectoryKind kind : {TrajectoryKind::kForward, TrajectoryKind::kGeneral, TrajectoryKind::kTour}) {
+  for (TrajectoryKind kind :
+       {TrajectoryKind::kForward, TrajectoryKind::kGeneral, TrajectoryKind::kTour}) {
     TrajectoryOptions o;
     o.kind = kind;
     o.frames = 200;
@@ -138,7 +142,8 @@ TEST(SimTrajectoryTest, KindsStayWalkableAndMoveAsSpecified) {
     std::vector<char> seen(b->rooms.size(), 0);
     for (size_t i = 0; i < t->size(); ++i) {
       const TrajectoryFrame& f = (*t)[i];
-      EXPECT_TRUE(g->Walkable(f.camera.pose.translation())) << TrajectoryKindName(kind) << " frame " << i;
+      EXPECT_TRUE(g->Walkable(f.camera.pose.translation()))
+          << TrajectoryKindName(kind) << " frame " << i;
       EXPECT_LE(std::abs(f.camera.roll), o.jitter.max_tilt_rad + 1e-9);
       EXPECT_GT(f.camera.height, 0.5);
       const int r = b->RoomAt(f.camera.pose.translation());
@@ -179,7 +184,8 @@ TEST(SimTrajectoryTest, DriftAccumulates) {
   // Compare the odometry's end pose with the ground truth's, both relative to frame 0.
   const core::Pose2 gt = core::RelativePose(t->front().camera.pose, t->back().camera.pose);
   const core::Pose2 od = core::RelativePose(t->front().odometry, t->back().odometry);
-  EXPECT_GT(std::hypot(gt.x - od.x, gt.y - od.y) + std::abs(core::WrapAngle(gt.yaw - od.yaw)), 0.01);
+  EXPECT_GT(std::hypot(gt.x - od.x, gt.y - od.y) + std::abs(core::WrapAngle(gt.yaw - od.yaw)),
+            0.01);
 }
 
 }  // namespace

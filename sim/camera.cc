@@ -1,8 +1,7 @@
 #include "sim/camera.h"
 
-#include <cmath>
-
 #include <Eigen/Geometry>
+#include <cmath>
 
 namespace floc::sim {
 

@@ -1,12 +1,12 @@
 #include "sim/dataset_f3loc.h"
 
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <set>
-
 #include <opencv2/imgcodecs.hpp>
-#include <yaml-cpp/yaml.h>
+#include <set>
 
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
@@ -16,14 +16,15 @@
 namespace floc::sim {
 namespace fs = std::filesystem;
 
-
 std::vector<double> FloorplanColumnDepths(const core::Floorplan& map, const core::Pose2& world_pose,
-                                          const core::PinholeIntrinsics& k, int n, double max_range) {
+                                          const core::PinholeIntrinsics& k, int n,
+                                          double max_range) {
   const std::vector<double> bearings = core::ColumnBearings(k, n);
   const core::Pose2 p = map.WorldToMap(world_pose);
   std::vector<double> out(bearings.size());
   for (size_t i = 0; i < bearings.size(); ++i) {
-    out[i] = core::CastRay(map, p.translation(), p.yaw + bearings[i], max_range) * std::cos(bearings[i]);
+    out[i] =
+        core::CastRay(map, p.translation(), p.yaw + bearings[i], max_range) * std::cos(bearings[i]);
   }
   return out;
 }
@@ -33,7 +34,8 @@ std::vector<double> FloorplanColumnDepths(const core::Floorplan& map, const core
 absl::Status F3LocWriterOptions::Validate() const {
   if (png_compression < 0 || png_compression > 9)
     return absl::InvalidArgumentError("F3LocWriterOptions.png_compression must be in [0, 9]");
-  if (!(ray_max_range_m > 0)) return absl::InvalidArgumentError("F3LocWriterOptions.ray_max_range_m must be > 0");
+  if (!(ray_max_range_m > 0))
+    return absl::InvalidArgumentError("F3LocWriterOptions.ray_max_range_m must be > 0");
   return absl::OkStatus();
 }
 
@@ -44,8 +46,10 @@ absl::StatusOr<std::unique_ptr<F3LocSceneWriter>> F3LocSceneWriter::Create(
   if (auto s = k.Validate(); !s.ok()) return s;
   if (!map || std::abs(map->resolution() - core::kF3LocMapResolution) > 1e-12 ||
       std::abs(map->world_from_map().x + 0.5 * map->width_m()) > 1e-9 ||
-      std::abs(map->world_from_map().y + 0.5 * map->height_m()) > 1e-9 || map->world_from_map().yaw != 0) {
-    return absl::InvalidArgumentError("F3LocSceneWriter: the map must be 0.01 m/px and centred on the world origin");
+      std::abs(map->world_from_map().y + 0.5 * map->height_m()) > 1e-9 ||
+      map->world_from_map().yaw != 0) {
+    return absl::InvalidArgumentError(
+        "F3LocSceneWriter: the map must be 0.01 m/px and centred on the world origin");
   }
   for (const char* sub : {"", "rgb", "depth", "surface"}) {
     if (std::string(sub) == "depth" && !options.write_depth_images) continue;
@@ -62,14 +66,20 @@ absl::StatusOr<std::unique_ptr<F3LocSceneWriter>> F3LocSceneWriter::Create(
 }
 
 absl::Status F3LocSceneWriter::WriteFrame(size_t index, const FrameRecord& f) {
-  if (index >= lines_.size()) return absl::OutOfRangeError("F3LocSceneWriter::WriteFrame: index out of range");
-  if (f.rgb.empty() || f.rgb.type() != CV_8UC3 || f.rgb.cols != intrinsics_.width || f.rgb.rows != intrinsics_.height)
-    return absl::InvalidArgumentError("F3LocSceneWriter::WriteFrame: rgb must be 8UC3 of the intrinsics' size");
+  if (index >= lines_.size())
+    return absl::OutOfRangeError("F3LocSceneWriter::WriteFrame: index out of range");
+  if (f.rgb.empty() || f.rgb.type() != CV_8UC3 || f.rgb.cols != intrinsics_.width ||
+      f.rgb.rows != intrinsics_.height)
+    return absl::InvalidArgumentError(
+        "F3LocSceneWriter::WriteFrame: rgb must be 8UC3 of the intrinsics' size");
   const fs::path dir(dir_);
   const int lvl = options_.png_compression;
-  if (auto s = WriteImageAtomic((dir / "rgb" / (f.name + ".png")).string(), f.rgb, lvl); !s.ok()) return s;
+  if (auto s = WriteImageAtomic((dir / "rgb" / (f.name + ".png")).string(), f.rgb, lvl); !s.ok())
+    return s;
   if (options_.write_depth_images && !f.depth_mm.empty()) {
-    if (auto s = WriteImageAtomic((dir / "depth" / (f.name + ".png")).string(), f.depth_mm, lvl); !s.ok()) return s;
+    if (auto s = WriteImageAtomic((dir / "depth" / (f.name + ".png")).string(), f.depth_mm, lvl);
+        !s.ok())
+      return s;
   }
   if (options_.write_surface_ids && !f.surface_ids.empty()) {
     double mx = 0;
@@ -77,15 +87,19 @@ absl::Status F3LocSceneWriter::WriteFrame(size_t index, const FrameRecord& f) {
     if (mx > 65535) return absl::OutOfRangeError("surface ids exceed 16 bits");
     cv::Mat ids16;
     f.surface_ids.convertTo(ids16, CV_16U);
-    if (auto s = WriteImageAtomic((dir / "surface" / (f.name + ".png")).string(), ids16, lvl); !s.ok()) return s;
+    if (auto s = WriteImageAtomic((dir / "surface" / (f.name + ".png")).string(), ids16, lvl);
+        !s.ok())
+      return s;
   }
   Lines l;
   l.done = true;
   l.name = f.name;
   const core::Pose2 p = F3LocFromWorldPose(f.camera.pose);
   l.pose = FormatNumbers({p.x, p.y, p.yaw}, 6);
-  l.depth40 = FormatNumbers(FloorplanColumnDepths(*map_, f.camera.pose, intrinsics_, 40, options_.ray_max_range_m), 4);
-  l.depth160 = FormatNumbers(FloorplanColumnDepths(*map_, f.camera.pose, intrinsics_, 160, options_.ray_max_range_m), 4);
+  l.depth40 = FormatNumbers(
+      FloorplanColumnDepths(*map_, f.camera.pose, intrinsics_, 40, options_.ray_max_range_m), 4);
+  l.depth160 = FormatNumbers(
+      FloorplanColumnDepths(*map_, f.camera.pose, intrinsics_, 160, options_.ray_max_range_m), 4);
   const Eigen::Vector3d g = GravityInCamera(f.camera);
   l.gravity = FormatNumbers({g.x(), g.y(), g.z()}, 8);
   l.camera = FormatNumbers({f.camera.height, f.camera.roll, f.camera.pitch}, 6);
@@ -104,7 +118,8 @@ absl::Status F3LocSceneWriter::Finish() {
     if (!l.done) return absl::FailedPreconditionError("F3LocSceneWriter::Finish: frames missing");
     order.push_back(&l);
   }
-  std::sort(order.begin(), order.end(), [](const Lines* a, const Lines* b) { return a->name < b->name; });
+  std::sort(order.begin(), order.end(),
+            [](const Lines* a, const Lines* b) { return a->name < b->name; });
   std::string poses, d40, d160, grav, cam, odo;
   for (const Lines* l : order) {
     absl::StrAppend(&poses, l->pose, "\n");
@@ -116,16 +131,17 @@ absl::Status F3LocSceneWriter::Finish() {
   }
   const fs::path dir(dir_);
   const std::pair<const char*, const std::string*> files[] = {
-      {"poses.txt", &poses}, {"depth40.txt", &d40}, {"depth160.txt", &d160},
-      {"gravity.txt", &grav}, {"camera.txt", &cam}, {"odometry.txt", &odo}};
+      {"poses.txt", &poses},  {"depth40.txt", &d40}, {"depth160.txt", &d160},
+      {"gravity.txt", &grav}, {"camera.txt", &cam},  {"odometry.txt", &odo}};
   for (const auto& [name, text] : files) {
     if (auto s = core::WriteFileAtomic((dir / name).string(), *text); !s.ok()) return s;
   }
   const core::PinholeIntrinsics& k = intrinsics_;
   if (auto s = core::WriteFileAtomic(
           (dir / "intrinsics.txt").string(),
-          absl::StrCat("# fx fy cx cy width height (pixels; pixel (0,0)'s outer corner is the origin)\n",
-                       FormatNumbers({k.fx, k.fy, k.cx, k.cy}, 6), " ", k.width, " ", k.height, "\n"));
+          absl::StrCat(
+              "# fx fy cx cy width height (pixels; pixel (0,0)'s outer corner is the origin)\n",
+              FormatNumbers({k.fx, k.fy, k.cx, k.cy}, 6), " ", k.width, " ", k.height, "\n"));
       !s.ok()) {
     return s;
   }
@@ -134,9 +150,11 @@ absl::Status F3LocSceneWriter::Finish() {
 }
 
 absl::Status WriteF3LocSplit(const std::string& root, const std::vector<std::string>& train,
-                             const std::vector<std::string>& val, const std::vector<std::string>& test) {
+                             const std::vector<std::string>& val,
+                             const std::vector<std::string>& test) {
   std::string y;
-  for (const auto& [key, list] : {std::pair{"train", &train}, std::pair{"val", &val}, std::pair{"test", &test}}) {
+  for (const auto& [key, list] :
+       {std::pair{"train", &train}, std::pair{"val", &val}, std::pair{"test", &test}}) {
     absl::StrAppend(&y, key, ":", list->empty() ? " []\n" : "\n");
     for (const std::string& s : *list) absl::StrAppend(&y, "  - ", s, "\n");
   }
@@ -152,14 +170,17 @@ absl::StatusOr<F3LocDatasetReader> F3LocDatasetReader::Open(const std::string& r
   F3LocDatasetReader r;
   r.root_ = root;
   std::error_code ec;
-  if (!fs::is_directory(root, ec)) return absl::NotFoundError(absl::StrCat("F3Loc dataset root not found: ", root));
+  if (!fs::is_directory(root, ec))
+    return absl::NotFoundError(absl::StrCat("F3Loc dataset root not found: ", root));
   const fs::path split = fs::path(root) / "split.yaml";
   if (fs::exists(split, ec)) {
     try {
       const YAML::Node y = YAML::LoadFile(split.string());
-      for (const auto& [key, out] : {std::pair{"train", &r.train_}, std::pair{"val", &r.val_}, std::pair{"test", &r.test_}}) {
+      for (const auto& [key, out] : {std::pair{"train", &r.train_}, std::pair{"val", &r.val_},
+                                     std::pair{"test", &r.test_}}) {
         if (!y[key]) continue;
-        if (!y[key].IsSequence()) return absl::DataLossError(absl::StrCat(split.string(), ": '", key, "' is not a list"));
+        if (!y[key].IsSequence())
+          return absl::DataLossError(absl::StrCat(split.string(), ": '", key, "' is not a list"));
         for (const auto& n : y[key]) out->push_back(n.as<std::string>());
       }
     } catch (const YAML::Exception& e) {
@@ -167,7 +188,8 @@ absl::StatusOr<F3LocDatasetReader> F3LocDatasetReader::Open(const std::string& r
     }
   } else {
     for (const auto& e : fs::directory_iterator(root, ec)) {
-      if (e.is_directory() && fs::exists(e.path() / "poses.txt")) r.test_.push_back(e.path().filename().string());
+      if (e.is_directory() && fs::exists(e.path() / "poses.txt"))
+        r.test_.push_back(e.path().filename().string());
     }
     std::sort(r.test_.begin(), r.test_.end());
   }
@@ -195,23 +217,30 @@ absl::StatusOr<F3LocScene> F3LocDatasetReader::LoadScene(const std::string& name
   const fs::path dir = fs::path(root_) / name;
   scene.path = dir.string();
   std::error_code ec;
-  if (!fs::is_directory(dir / "rgb", ec)) return absl::NotFoundError(absl::StrCat(scene.path, ": no rgb/ folder"));
+  if (!fs::is_directory(dir / "rgb", ec))
+    return absl::NotFoundError(absl::StrCat(scene.path, ": no rgb/ folder"));
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(dir / "rgb", ec)) {
-    if (e.path().extension() == ".png" || e.path().extension() == ".jpg") names.push_back(e.path().filename().string());
+    if (e.path().extension() == ".png" || e.path().extension() == ".jpg")
+      names.push_back(e.path().filename().string());
   }
   std::sort(names.begin(), names.end());
   auto poses = ReadNumberTable((dir / "poses.txt").string());
   if (!poses.ok()) return poses.status();
   if (poses->size() != names.size())
-    return absl::DataLossError(absl::StrCat(scene.path, ": ", poses->size(), " poses but ", names.size(), " images"));
-  auto optional_table = [&](const char* file, size_t cols, std::vector<std::vector<double>>* out) -> absl::Status {
+    return absl::DataLossError(
+        absl::StrCat(scene.path, ": ", poses->size(), " poses but ", names.size(), " images"));
+  auto optional_table = [&](const char* file, size_t cols,
+                            std::vector<std::vector<double>>* out) -> absl::Status {
     if (!fs::exists(dir / file, ec)) return absl::OkStatus();
     auto t = ReadNumberTable((dir / file).string());
     if (!t.ok()) return t.status();
-    if (t->size() != names.size()) return absl::DataLossError(absl::StrCat(scene.path, "/", file, ": wrong number of lines"));
+    if (t->size() != names.size())
+      return absl::DataLossError(absl::StrCat(scene.path, "/", file, ": wrong number of lines"));
     for (const auto& row : *t)
-      if (cols && row.size() != cols) return absl::DataLossError(absl::StrCat(scene.path, "/", file, ": expected ", cols, " numbers per line"));
+      if (cols && row.size() != cols)
+        return absl::DataLossError(
+            absl::StrCat(scene.path, "/", file, ": expected ", cols, " numbers per line"));
     *out = std::move(*t);
     return absl::OkStatus();
   };
@@ -227,7 +256,9 @@ absl::StatusOr<F3LocScene> F3LocDatasetReader::LoadScene(const std::string& name
   if (fs::exists(dir / "intrinsics.txt", ec)) {
     auto t = ReadNumberTable((dir / "intrinsics.txt").string());
     if (!t.ok()) return t.status();
-    if (t->size() != 1 || (*t)[0].size() != 6) return absl::DataLossError(absl::StrCat(scene.path, "/intrinsics.txt: expected one line of 6 numbers"));
+    if (t->size() != 1 || (*t)[0].size() != 6)
+      return absl::DataLossError(
+          absl::StrCat(scene.path, "/intrinsics.txt: expected one line of 6 numbers"));
     const auto& v = (*t)[0];
     scene.intrinsics = {v[0], v[1], v[2], v[3], static_cast<int>(v[4]), static_cast<int>(v[5])};
     if (auto s = scene.intrinsics.Validate(); !s.ok()) return s;
@@ -246,9 +277,12 @@ absl::StatusOr<F3LocScene> F3LocDatasetReader::LoadScene(const std::string& name
       f.chunk = static_cast<int>(i);
     }
     f.rgb_path = (dir / "rgb" / names[i]).string();
-    if (has_depth && fs::exists(dir / "depth" / (stem + ".png"), ec)) f.depth_path = (dir / "depth" / (stem + ".png")).string();
+    if (has_depth && fs::exists(dir / "depth" / (stem + ".png"), ec))
+      f.depth_path = (dir / "depth" / (stem + ".png")).string();
     const auto& p = (*poses)[i];
-    if (p.size() < 3) return absl::DataLossError(absl::StrCat(scene.path, "/poses.txt: line ", i + 1, " needs x y yaw"));
+    if (p.size() < 3)
+      return absl::DataLossError(
+          absl::StrCat(scene.path, "/poses.txt: line ", i + 1, " needs x y yaw"));
     f.pose = WorldFromF3LocPose({p[0], p[1], p[2]});
     if (!d40.empty()) f.depth40 = d40[i];
     if (!d160.empty()) f.depth160 = d160[i];
@@ -266,15 +300,19 @@ absl::StatusOr<F3LocScene> F3LocDatasetReader::LoadScene(const std::string& name
 }
 
 absl::StatusOr<cv::Mat> F3LocScene::ReadRgb(size_t i) const {
-  if (i >= frames.size()) return absl::OutOfRangeError("F3LocScene::ReadRgb: frame index out of range");
+  if (i >= frames.size())
+    return absl::OutOfRangeError("F3LocScene::ReadRgb: frame index out of range");
   return ReadImage(frames[i].rgb_path, cv::IMREAD_COLOR);
 }
 
 absl::StatusOr<cv::Mat> F3LocScene::ReadDepth(size_t i) const {
-  if (i >= frames.size()) return absl::OutOfRangeError("F3LocScene::ReadDepth: frame index out of range");
-  if (frames[i].depth_path.empty()) return absl::NotFoundError(absl::StrCat(name, ": no depth image for ", frames[i].name));
+  if (i >= frames.size())
+    return absl::OutOfRangeError("F3LocScene::ReadDepth: frame index out of range");
+  if (frames[i].depth_path.empty())
+    return absl::NotFoundError(absl::StrCat(name, ": no depth image for ", frames[i].name));
   auto d = ReadImage(frames[i].depth_path, cv::IMREAD_UNCHANGED);
-  if (d.ok() && d->type() != CV_16UC1) return absl::DataLossError(absl::StrCat(frames[i].depth_path, ": not 16-bit"));
+  if (d.ok() && d->type() != CV_16UC1)
+    return absl::DataLossError(absl::StrCat(frames[i].depth_path, ": not 16-bit"));
   return d;
 }
 

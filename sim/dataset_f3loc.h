@@ -6,7 +6,8 @@
 //   <root>/<scene>/poses.txt          "x y yaw" per image, F3Loc frame, name order
 //   <root>/<scene>/depth40.txt        40 camera z-depths per image (floorplan ray casts)
 //   <root>/<scene>/depth160.txt       160 of them
-//   <root>/<scene>/rgb/<name>.png     8-bit colour; <chunk 05d>-<view>.png (f, g) or <step 05d>.png (t)
+//   <root>/<scene>/rgb/<name>.png     8-bit colour; <chunk 05d>-<view>.png (f, g) or <step 05d>.png
+//   (t)
 // floc extras (F3Loc's tools ignore them):
 //   depth/<name>.png (16-bit mm z-depth, 0 = none), surface/<name>.png (16-bit surface ids),
 //   gravity.txt ("gx gy gz", unit, camera frame, pointing down), camera.txt ("height roll pitch"),
@@ -32,14 +33,13 @@
 #ifndef FLOC_SIM_DATASET_F3LOC_H_
 #define FLOC_SIM_DATASET_F3LOC_H_
 
+#include <Eigen/Core>
 #include <memory>
 #include <mutex>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core/mat.hpp>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -56,14 +56,14 @@ using core::WorldFromF3LocPose;
 
 // One image of a scene. Images are read lazily (F3LocScene::ReadRgb).
 struct F3LocFrame {
-  std::string name;       // "00012-3" (f, g) or "00012" (t)
-  int chunk = -1;         // f, g: chunk index; t: step index
-  int view = -1;          // f, g: 0..3 (3 = reference frame); t: -1
-  std::string rgb_path;   // absolute or root-relative path as found
-  std::string depth_path; // floc extra; empty when the file is absent
-  core::Pose2 pose;       // ground truth, floc WORLD frame
-  std::vector<double> depth40;   // camera z-depths, left to right; empty if absent
-  std::vector<double> depth160;  // idem
+  std::string name;                        // "00012-3" (f, g) or "00012" (t)
+  int chunk = -1;                          // f, g: chunk index; t: step index
+  int view = -1;                           // f, g: 0..3 (3 = reference frame); t: -1
+  std::string rgb_path;                    // absolute or root-relative path as found
+  std::string depth_path;                  // floc extra; empty when the file is absent
+  core::Pose2 pose;                        // ground truth, floc WORLD frame
+  std::vector<double> depth40;             // camera z-depths, left to right; empty if absent
+  std::vector<double> depth160;            // idem
   std::optional<Eigen::Vector3d> gravity;  // camera frame, unit, down (gravity.txt)
   std::optional<double> camera_height;     // metres (camera.txt)
   std::optional<double> roll, pitch;       // radians (camera.txt)
@@ -87,7 +87,7 @@ struct F3LocScene {
 };
 
 struct F3LocReadOptions {
-  bool load_map = true;            // decode map.png (the slowest part of LoadScene)
+  bool load_map = true;                // decode map.png (the slowest part of LoadScene)
   bool require_depth_columns = false;  // fail when depth40.txt is missing
   core::FloorplanLimits limits;
   absl::Status Validate() const;
@@ -116,12 +116,12 @@ class F3LocDatasetReader {
 
 // Everything known about one rendered frame.
 struct FrameRecord {
-  std::string name;        // "00012-3" or "00012"
-  CameraPose camera;       // ground truth, world frame
-  core::Pose2 odometry;    // VIO-drifted pose, odometry frame (world conventions)
-  cv::Mat rgb;             // 8UC3 BGR
-  cv::Mat depth_mm;        // 16UC1, optional (empty = not written)
-  cv::Mat surface_ids;     // 32SC1, optional
+  std::string name;      // "00012-3" or "00012"
+  CameraPose camera;     // ground truth, world frame
+  core::Pose2 odometry;  // VIO-drifted pose, odometry frame (world conventions)
+  cv::Mat rgb;           // 8UC3 BGR
+  cv::Mat depth_mm;      // 16UC1, optional (empty = not written)
+  cv::Mat surface_ids;   // 32SC1, optional
 };
 
 struct F3LocWriterOptions {

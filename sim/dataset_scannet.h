@@ -19,12 +19,11 @@
 #ifndef FLOC_SIM_DATASET_SCANNET_H_
 #define FLOC_SIM_DATASET_SCANNET_H_
 
+#include <Eigen/Core>
 #include <memory>
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core/mat.hpp>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -60,8 +59,8 @@ class ScanNetScanWriter {
 };
 
 struct ScanNetFrame {
-  cv::Mat color;            // 8UC3 BGR
-  cv::Mat depth_mm;         // 16UC1
+  cv::Mat color;     // 8UC3 BGR
+  cv::Mat depth_mm;  // 16UC1
   Eigen::Matrix4d camera_to_world = Eigen::Matrix4d::Identity();
   Eigen::Vector3d gravity{0, 1, 0};  // camera frame (from gravity/ or from the pose)
 };

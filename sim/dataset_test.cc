@@ -1,9 +1,9 @@
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/raymap.h"
 #include "sim/dataset_f3loc.h"
@@ -60,7 +60,8 @@ TEST(SimF3LocDatasetTest, WriteReadRoundTripInCoreFrames) {
   const std::string root = TempDir("f3loc");
   auto w = F3LocSceneWriter::Create(root + "/s0", f.map, f.k, f.traj.size(), {});
   ASSERT_TRUE(w.ok()) << w.status();
-  for (size_t i = f.traj.size(); i-- > 0;) ASSERT_TRUE((*w)->WriteFrame(i, Record(f, i)).ok());  // any order
+  for (size_t i = f.traj.size(); i-- > 0;)
+    ASSERT_TRUE((*w)->WriteFrame(i, Record(f, i)).ok());  // any order
   ASSERT_TRUE((*w)->Finish().ok());
   ASSERT_TRUE(WriteF3LocSplit(root, {}, {}, {"s0"}).ok());
 
@@ -194,8 +195,10 @@ TEST(SimScanNetDatasetTest, PointCloudCoversSurfacesAndRoundTrips) {
       // Wall samples face free space.
       const Eigen::Vector3f q = p.position + 0.012f * p.normal;
       bool inside = false;  // strictly inside a wall (samples may lie on another wall's edge line)
-      for (const WallBox& wb : f.building.walls) inside |= wb.rect.Expanded(-1e-4).Contains({q.x(), q.y()});
-      EXPECT_FALSE(inside) << p.position.transpose() << " n " << p.normal.transpose() << " id " << p.surface_id;
+      for (const WallBox& wb : f.building.walls)
+        inside |= wb.rect.Expanded(-1e-4).Contains({q.x(), q.y()});
+      EXPECT_FALSE(inside) << p.position.transpose() << " n " << p.normal.transpose() << " id "
+                           << p.surface_id;
     }
   }
   EXPECT_GT(floor, 100);

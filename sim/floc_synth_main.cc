@@ -8,6 +8,7 @@
 //     --trajectory t --frames 300 --width 320 --height 240 --hfov 90 --format f3loc,scannet
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -16,8 +17,6 @@
 #include <mutex>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
@@ -57,7 +56,8 @@ struct Args {
 
 class Progress {
  public:
-  Progress(int64_t total, bool quiet) : total_(total), quiet_(quiet), tty_(isatty(STDERR_FILENO) != 0) {
+  Progress(int64_t total, bool quiet)
+      : total_(total), quiet_(quiet), tty_(isatty(STDERR_FILENO) != 0) {
     start_ = std::chrono::steady_clock::now();
   }
   void Add(int64_t n) {
@@ -69,13 +69,14 @@ class Progress {
       if (pct == last_ && done != total_) return;
       last_ = pct;
       const int bar = pct * 30 / 100;
-      std::fprintf(stderr, "\r[%.*s%*s] %3d%% %lld/%lld frames, %.1f fps ", bar, "##############################",
-                   30 - bar, "", pct, static_cast<long long>(done), static_cast<long long>(total_), Fps(done));
+      std::fprintf(stderr, "\r[%.*s%*s] %3d%% %lld/%lld frames, %.1f fps ", bar,
+                   "##############################", 30 - bar, "", pct,
+                   static_cast<long long>(done), static_cast<long long>(total_), Fps(done));
       if (done == total_) std::fprintf(stderr, "\n");
     } else if (pct / 10 != last_ / 10 || done == total_) {
       last_ = pct;
-      std::fprintf(stderr, "floc-synth: %3d%% (%lld/%lld frames, %.1f fps)\n", pct, static_cast<long long>(done),
-                   static_cast<long long>(total_), Fps(done));
+      std::fprintf(stderr, "floc-synth: %3d%% (%lld/%lld frames, %.1f fps)\n", pct,
+                   static_cast<long long>(done), static_cast<long long>(total_), Fps(done));
     }
   }
   double Seconds() const {
@@ -103,38 +104,51 @@ std::string Num(double v) { return sim::FormatNumbers({v}, 6); }
 
 int main(int argc, char** argv) {
   Args a;
-  CLI::App app{"floc-synth: synthetic buildings, renders and datasets (F3Loc Gibson layout, ScanNet layout)"};
-  app.add_option("--out", a.out, "Output folder (created); f3loc/ and scannet/ go inside")->required();
+  CLI::App app{
+      "floc-synth: synthetic buildings, renders and datasets (F3Loc Gibson layout, ScanNet "
+      "layout)"};
+  app.add_option("--out", a.out, "Output folder (created); f3loc/ and scannet/ go inside")
+      ->required();
   app.add_option("--buildings", a.buildings, "Number of buildings")->check(CLI::Range(1, 10000));
   app.add_option("--sequences", a.sequences, "Sequences per building")->check(CLI::Range(1, 1000));
-  app.add_option("--frames", a.frames, "Frames per sequence (multiple of 4 for f/g)")->check(CLI::Range(4, 200000));
+  app.add_option("--frames", a.frames, "Frames per sequence (multiple of 4 for f/g)")
+      ->check(CLI::Range(4, 200000));
   app.add_option("--style", a.style, "mix, or a comma list of apartment, office, hall, mall");
   app.add_option("--seed", a.seed, "Seed; the same seed gives byte-identical output");
-  app.add_option("--trajectory", a.trajectory, "f (forward 4-frame chunks), g (general chunks), t (long tours)")
+  app.add_option("--trajectory", a.trajectory,
+                 "f (forward 4-frame chunks), g (general chunks), t (long tours)")
       ->check(CLI::IsMember({"f", "g", "t"}));
   app.add_option("--format", a.format, "Comma list of f3loc, scannet");
   app.add_option("--width", a.width, "Image width, pixels")->check(CLI::Range(16, 4096));
   app.add_option("--height", a.height, "Image height, pixels")->check(CLI::Range(16, 4096));
-  app.add_option("--hfov", a.hfov_deg, "Horizontal field of view, degrees (default: Gibson's F_W = 3/8, 106.26)")
+  app.add_option("--hfov", a.hfov_deg,
+                 "Horizontal field of view, degrees (default: Gibson's F_W = 3/8, 106.26)")
       ->check(CLI::Range(10.0, 170.0));
-  app.add_option("--fx", a.fx, "Focal length x, pixels (overrides --hfov)")->check(CLI::PositiveNumber);
+  app.add_option("--fx", a.fx, "Focal length x, pixels (overrides --hfov)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--fy", a.fy, "Focal length y, pixels (default fx)")->check(CLI::PositiveNumber);
   app.add_option("--cx", a.cx, "Principal point x, pixels (default width/2)");
   app.add_option("--cy", a.cy, "Principal point y, pixels (default height/2)");
   app.add_flag("--gibson-camera", a.gibson_camera, "F3Loc's Gibson camera: 640x480, f = 240");
-  app.add_option("--clutter", a.clutter, "Furniture density (items per 8 m^2), 0 = none")->check(CLI::Range(0.0, 4.0));
-  app.add_option("--camera-height", a.camera_height, "Mean camera height, metres")->check(CLI::Range(0.3, 3.0));
+  app.add_option("--clutter", a.clutter, "Furniture density (items per 8 m^2), 0 = none")
+      ->check(CLI::Range(0.0, 4.0));
+  app.add_option("--camera-height", a.camera_height, "Mean camera height, metres")
+      ->check(CLI::Range(0.3, 3.0));
   app.add_option("--tilt-sigma", a.tilt_sigma_deg, "Roll/pitch wobble sigma, degrees (0 = upright)")
       ->check(CLI::Range(0.0, 20.0));
   app.add_option("--step", a.step, "Tour step per frame, metres")->check(CLI::Range(0.01, 1.0));
-  app.add_option("--min-size", a.min_size, "Smallest building size, metres")->check(CLI::Range(6.0, 120.0));
-  app.add_option("--max-size", a.max_size, "Largest building size, metres")->check(CLI::Range(6.0, 120.0));
+  app.add_option("--min-size", a.min_size, "Smallest building size, metres")
+      ->check(CLI::Range(6.0, 120.0));
+  app.add_option("--max-size", a.max_size, "Largest building size, metres")
+      ->check(CLI::Range(6.0, 120.0));
   app.add_flag("--no-drift", a.no_drift, "Odometry without VIO drift");
   app.add_flag("--no-posters", a.no_posters, "No posters on walls");
-  app.add_flag("--surface-ids", a.surface_ids, "Also write per-pixel surface ids (16-bit PNG, f3loc surface/)");
+  app.add_flag("--surface-ids", a.surface_ids,
+               "Also write per-pixel surface ids (16-bit PNG, f3loc surface/)");
   app.add_flag("--no-depth-images", a.no_depth_images, "F3Loc layout without the depth/ extra");
   app.add_flag("--no-ply", a.no_ply, "ScanNet layout without the surface point cloud");
-  app.add_option("--ply-spacing", a.ply_spacing, "Point cloud sample spacing, metres")->check(CLI::Range(0.005, 0.5));
+  app.add_option("--ply-spacing", a.ply_spacing, "Point cloud sample spacing, metres")
+      ->check(CLI::Range(0.005, 0.5));
   app.add_flag("--png-color", a.png_color, "ScanNet colour as PNG instead of JPEG");
   app.add_option("--split", a.split, "train,val,test fractions of buildings (F3Loc split.yaml)");
   app.add_option("--threads", a.threads, "Render threads")->check(CLI::Range(1, 64));
@@ -144,8 +158,8 @@ int main(int argc, char** argv) {
   // ---- semantic validation
   std::vector<sim::BuildingStyle> styles;
   if (a.style == "mix") {
-    styles = {sim::BuildingStyle::kApartment, sim::BuildingStyle::kOffice, sim::BuildingStyle::kHall,
-              sim::BuildingStyle::kMall};
+    styles = {sim::BuildingStyle::kApartment, sim::BuildingStyle::kOffice,
+              sim::BuildingStyle::kHall, sim::BuildingStyle::kMall};
   } else {
     for (absl::string_view s : absl::StrSplit(a.style, ',')) {
       auto st = sim::ParseBuildingStyle(std::string(s));
@@ -155,19 +169,24 @@ int main(int argc, char** argv) {
   }
   bool want_f3loc = false, want_scannet = false;
   for (absl::string_view f : absl::StrSplit(a.format, ',')) {
-    if (f == "f3loc") want_f3loc = true;
-    else if (f == "scannet") want_scannet = true;
-    else return Fail(absl::StrCat("--format: unknown format '", f, "' (f3loc, scannet)"));
+    if (f == "f3loc")
+      want_f3loc = true;
+    else if (f == "scannet")
+      want_scannet = true;
+    else
+      return Fail(absl::StrCat("--format: unknown format '", f, "' (f3loc, scannet)"));
   }
   auto kind = sim::ParseTrajectoryKind(a.trajectory);
   if (!kind.ok()) return Fail(std::string(kind.status().message()));
   if (*kind != sim::TrajectoryKind::kTour && a.frames % 4 != 0)
-    return Fail(absl::StrCat("--frames must be a multiple of 4 for --trajectory ", a.trajectory, " (4-frame chunks)"));
+    return Fail(absl::StrCat("--frames must be a multiple of 4 for --trajectory ", a.trajectory,
+                             " (4-frame chunks)"));
   if (a.min_size > a.max_size) return Fail("--min-size must not exceed --max-size");
   std::vector<double> split;
   for (absl::string_view s : absl::StrSplit(a.split, ',')) {
     double v = 0;
-    if (!absl::SimpleAtod(s, &v) || v < 0) return Fail("--split needs three non-negative numbers, e.g. 0.8,0.1,0.1");
+    if (!absl::SimpleAtod(s, &v) || v < 0)
+      return Fail("--split needs three non-negative numbers, e.g. 0.8,0.1,0.1");
     split.push_back(v);
   }
   if (split.size() != 3 || split[0] + split[1] + split[2] <= 0)
@@ -210,18 +229,25 @@ int main(int argc, char** argv) {
   Progress progress(int64_t{a.buildings} * a.sequences * a.frames, a.quiet);
   std::vector<std::string> train, val, test;
   const double total_split = split[0] + split[1] + split[2];
-  const int n_test = a.buildings == 1 ? 1 : std::max(split[2] > 0 ? 1 : 0, static_cast<int>(std::lround(a.buildings * split[2] / total_split)));
-  const int n_val = std::min(a.buildings - n_test, static_cast<int>(std::lround(a.buildings * split[1] / total_split)));
+  const int n_test =
+      a.buildings == 1
+          ? 1
+          : std::max(split[2] > 0 ? 1 : 0,
+                     static_cast<int>(std::lround(a.buildings * split[2] / total_split)));
+  const int n_val = std::min(a.buildings - n_test,
+                             static_cast<int>(std::lround(a.buildings * split[1] / total_split)));
   int style_counts[4] = {0, 0, 0, 0};
   int64_t total_frames = 0, total_points = 0;
 
   for (int b = 0; b < a.buildings; ++b) {
     sim::Rng pick(sim::DeriveSeed(a.seed, {static_cast<uint64_t>(b), 0x57}));
-    const sim::BuildingStyle style = styles[pick.UniformInt(0, static_cast<int64_t>(styles.size()) - 1)];
+    const sim::BuildingStyle style =
+        styles[pick.UniformInt(0, static_cast<int64_t>(styles.size()) - 1)];
     ++style_counts[static_cast<int>(style)];
     const uint64_t bseed = sim::DeriveSeed(a.seed, {static_cast<uint64_t>(b)});
     auto building = sim::GenerateBuilding(bseed, style, bopt);
-    if (!building.ok()) return Fail(absl::StrCat("building ", b, ": ", building.status().message()));
+    if (!building.ok())
+      return Fail(absl::StrCat("building ", b, ": ", building.status().message()));
     auto scene = sim::BuildScene(*building, bseed, sopt);
     if (!scene.ok()) return Fail(absl::StrCat("building ", b, ": ", scene.status().message()));
     auto grid = sim::ComputeWalkGrid(*scene);
@@ -235,21 +261,27 @@ int main(int argc, char** argv) {
       char f3name[64], snname[64];
       std::snprintf(f3name, sizeof(f3name), "synth%04d_%02d", b, s);
       std::snprintf(snname, sizeof(snname), "scene%04d_%02d", b, s);
-      const bool is_test = b >= a.buildings - n_test, is_val = !is_test && b >= a.buildings - n_test - n_val;
+      const bool is_test = b >= a.buildings - n_test,
+                 is_val = !is_test && b >= a.buildings - n_test - n_val;
       (is_test ? test : is_val ? val : train).push_back(f3name);
-      auto traj = sim::GenerateTrajectory(*scene, *grid, sim::DeriveSeed(bseed, {static_cast<uint64_t>(s), 0x7}), topt);
+      auto traj = sim::GenerateTrajectory(
+          *scene, *grid, sim::DeriveSeed(bseed, {static_cast<uint64_t>(s), 0x7}), topt);
       if (!traj.ok()) return Fail(absl::StrCat(f3name, ": ", traj.status().message()));
       std::unique_ptr<sim::F3LocSceneWriter> f3w;
       std::unique_ptr<sim::ScanNetScanWriter> snw;
       const std::string f3dir = (f3root / f3name).string(), sndir = (snroot / snname).string();
       const std::string meta = absl::StrCat(
           "{\n  \"generator\": \"floc-synth 1\",\n  \"seed\": ", a.seed, ",\n  \"building\": ", b,
-          ",\n  \"sequence\": ", s, ",\n  \"style\": \"", sim::BuildingStyleName(style), "\",\n  \"ceiling_height_m\": ",
-          Num(building->ceiling_height), ",\n  \"rooms\": ", building->rooms.size(), ",\n  \"doors\": ",
-          building->doors.size(), ",\n  \"furniture_items\": ", scene->items.size(), ",\n  \"trajectory\": \"",
-          a.trajectory, "\",\n  \"frames\": ", a.frames, ",\n  \"intrinsics\": {\"fx\": ", Num(K.fx), ", \"fy\": ",
-          Num(K.fy), ", \"cx\": ", Num(K.cx), ", \"cy\": ", Num(K.cy), ", \"width\": ", K.width, ", \"height\": ",
-          K.height, "},\n  \"frames_note\": \"F3Loc files: x_f3loc = x_world, y_f3loc = -y_world, yaw_f3loc = -yaw_world\"\n}\n");
+          ",\n  \"sequence\": ", s, ",\n  \"style\": \"", sim::BuildingStyleName(style),
+          "\",\n  \"ceiling_height_m\": ", Num(building->ceiling_height),
+          ",\n  \"rooms\": ", building->rooms.size(), ",\n  \"doors\": ", building->doors.size(),
+          ",\n  \"furniture_items\": ", scene->items.size(), ",\n  \"trajectory\": \"",
+          a.trajectory, "\",\n  \"frames\": ", a.frames,
+          ",\n  \"intrinsics\": {\"fx\": ", Num(K.fx), ", \"fy\": ", Num(K.fy),
+          ", \"cx\": ", Num(K.cx), ", \"cy\": ", Num(K.cy), ", \"width\": ", K.width,
+          ", \"height\": ", K.height,
+          "},\n  \"frames_note\": \"F3Loc files: x_f3loc = x_world, y_f3loc = -y_world, yaw_f3loc "
+          "= -yaw_world\"\n}\n");
       if (want_f3loc) {
         sim::F3LocWriterOptions wo;
         wo.write_depth_images = !a.no_depth_images;
@@ -257,9 +289,12 @@ int main(int argc, char** argv) {
         auto w = sim::F3LocSceneWriter::Create(f3dir, map, K, traj->size(), wo);
         if (!w.ok()) return Fail(std::string(w.status().message()));
         f3w = std::move(*w);
-        if (auto st = core::WriteRosMap(*map05, (fs::path(f3dir) / "map_ros.yaml").string(), "map_ros.png"); !st.ok())
+        if (auto st = core::WriteRosMap(*map05, (fs::path(f3dir) / "map_ros.yaml").string(),
+                                        "map_ros.png");
+            !st.ok())
           return Fail(std::string(st.message()));
-        if (auto st = core::WriteFileAtomic((fs::path(f3dir) / "scene.json").string(), meta); !st.ok())
+        if (auto st = core::WriteFileAtomic((fs::path(f3dir) / "scene.json").string(), meta);
+            !st.ok())
           return Fail(std::string(st.message()));
       }
       if (want_scannet) {
@@ -268,9 +303,12 @@ int main(int argc, char** argv) {
         auto w = sim::ScanNetScanWriter::Create(sndir, K, traj->size(), so);
         if (!w.ok()) return Fail(std::string(w.status().message()));
         snw = std::move(*w);
-        if (auto st = core::WriteRosMap(*map05, (fs::path(sndir) / "map_ros.yaml").string(), "map_ros.png"); !st.ok())
+        if (auto st = core::WriteRosMap(*map05, (fs::path(sndir) / "map_ros.yaml").string(),
+                                        "map_ros.png");
+            !st.ok())
           return Fail(std::string(st.message()));
-        if (auto st = core::WriteFileAtomic((fs::path(sndir) / "scene.json").string(), meta); !st.ok())
+        if (auto st = core::WriteFileAtomic((fs::path(sndir) / "scene.json").string(), meta);
+            !st.ok())
           return Fail(std::string(st.message()));
         if (s == 0 && !a.no_ply) {
           sim::PointCloudOptions po;
@@ -278,7 +316,9 @@ int main(int argc, char** argv) {
           auto pts = sim::SampleSurfacePoints(*scene, *map, po);
           if (!pts.ok()) return Fail(std::string(pts.status().message()));
           total_points += static_cast<int64_t>(pts->size());
-          if (auto st = sim::WritePly((fs::path(sndir) / (std::string(snname) + "_points.ply")).string(), *pts); !st.ok())
+          if (auto st = sim::WritePly(
+                  (fs::path(sndir) / (std::string(snname) + "_points.ply")).string(), *pts);
+              !st.ok())
             return Fail(std::string(st.message()));
         }
       }
@@ -320,7 +360,8 @@ int main(int argc, char** argv) {
     }
   }
   if (want_f3loc) {
-    if (auto st = sim::WriteF3LocSplit(f3root.string(), train, val, test); !st.ok()) return Fail(std::string(st.message()));
+    if (auto st = sim::WriteF3LocSplit(f3root.string(), train, val, test); !st.ok())
+      return Fail(std::string(st.message()));
   }
   const double secs = progress.Seconds();
   uint64_t bytes = 0;
@@ -330,12 +371,17 @@ int main(int argc, char** argv) {
     for (const auto& e : fs::recursive_directory_iterator(root, ec))
       if (e.is_regular_file(ec)) bytes += e.file_size(ec);
   }
-  std::fprintf(stderr,
-               "floc-synth: %d buildings (apartment %d, office %d, hall %d, mall %d), %d sequences each, "
-               "%lld frames %dx%d (fx %.1f), %.1f s, %.1f frames/s, %.1f MB%s%s\n",
-               a.buildings, style_counts[0], style_counts[1], style_counts[2], style_counts[3], a.sequences,
-               static_cast<long long>(total_frames), K.width, K.height, K.fx, secs, total_frames / std::max(secs, 1e-9),
-               bytes / 1e6, want_f3loc ? absl::StrCat(", F3Loc layout in ", f3root.string()).c_str() : "",
-               want_scannet ? absl::StrCat(", ScanNet layout in ", snroot.string(), " (", total_points, " surface points)").c_str() : "");
+  std::fprintf(
+      stderr,
+      "floc-synth: %d buildings (apartment %d, office %d, hall %d, mall %d), %d sequences each, "
+      "%lld frames %dx%d (fx %.1f), %.1f s, %.1f frames/s, %.1f MB%s%s\n",
+      a.buildings, style_counts[0], style_counts[1], style_counts[2], style_counts[3], a.sequences,
+      static_cast<long long>(total_frames), K.width, K.height, K.fx, secs,
+      total_frames / std::max(secs, 1e-9), bytes / 1e6,
+      want_f3loc ? absl::StrCat(", F3Loc layout in ", f3root.string()).c_str() : "",
+      want_scannet ? absl::StrCat(", ScanNet layout in ", snroot.string(), " (", total_points,
+                                  " surface points)")
+                         .c_str()
+                   : "");
   return 0;
 }

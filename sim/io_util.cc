@@ -3,9 +3,8 @@
 #include <charconv>
 #include <cstdio>
 #include <filesystem>
-#include <system_error>
-
 #include <opencv2/imgcodecs.hpp>
+#include <system_error>
 
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
@@ -26,11 +25,13 @@ absl::Status WriteImageAtomic(const std::string& path, const cv::Mat& image, int
   }
   std::vector<uchar> buf;
   try {
-    if (!cv::imencode(ext, image, buf, params)) return absl::InternalError(absl::StrCat("encoding failed: ", path));
+    if (!cv::imencode(ext, image, buf, params))
+      return absl::InternalError(absl::StrCat("encoding failed: ", path));
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("encoding ", path, ": ", e.what()));
   }
-  return WriteFileFast(path, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
+  return WriteFileFast(path,
+                       std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
 }
 
 absl::Status WriteFileFast(const std::string& path, std::string_view contents) {
@@ -55,7 +56,8 @@ absl::StatusOr<cv::Mat> ReadImage(const std::string& path, int flags, int64_t ma
   auto bytes = core::ReadFile(path, int64_t{1} << 30);
   if (!bytes.ok()) return bytes.status();
   auto img = core::DecodeImage(*bytes, max_pixels, flags);
-  if (!img.ok()) return absl::InvalidArgumentError(absl::StrCat(path, ": ", img.status().message()));
+  if (!img.ok())
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", img.status().message()));
   return img;
 }
 
@@ -81,7 +83,9 @@ absl::StatusOr<std::vector<std::vector<double>>> ReadNumberTable(const std::stri
     std::vector<double> row;
     size_t i = 0;
     while (i < line.size()) {
-      while (i < line.size() && (line[i] == ' ' || line[i] == '\t' || line[i] == '\r' || line[i] == ',')) ++i;
+      while (i < line.size() &&
+             (line[i] == ' ' || line[i] == '\t' || line[i] == '\r' || line[i] == ','))
+        ++i;
       if (i >= line.size()) break;
       double v = 0;
       const char* b = line.data() + i;

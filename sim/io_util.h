@@ -4,11 +4,10 @@
 #ifndef FLOC_SIM_IO_UTIL_H_
 #define FLOC_SIM_IO_UTIL_H_
 
+#include <opencv2/core/mat.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <opencv2/core/mat.hpp>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"

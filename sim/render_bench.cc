@@ -35,9 +35,11 @@ int main(int argc, char** argv) {
           auto img = r.Render(k, f.camera, {}, threads > 1 ? &pool : nullptr);
           if (!img.ok()) return 1;
         }
-        fps[threads - 1] = frames / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        fps[threads - 1] =
+            frames / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       }
-      std::printf("%-10s %4dx%-4d %8.1f %8.1f\n", sim::BuildingStyleName(style), wh[0], wh[1], fps[0], fps[1]);
+      std::printf("%-10s %4dx%-4d %8.1f %8.1f\n", sim::BuildingStyleName(style), wh[0], wh[1],
+                  fps[0], fps[1]);
     }
   }
   return 0;

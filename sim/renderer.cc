@@ -31,7 +31,8 @@ Renderer::Renderer(const Scene& scene, double cell_size_m) : scene_(scene) {
   for (int pass = 0; pass < 2; ++pass) {
     if (pass == 1) {
       cell_start_.assign(counts.size(), 0);
-      for (size_t i = 1; i < counts.size(); ++i) cell_start_[i] = cell_start_[i - 1] + counts[i - 1];
+      for (size_t i = 1; i < counts.size(); ++i)
+        cell_start_[i] = cell_start_[i - 1] + counts[i - 1];
       refs_.assign(cell_start_.back(), 0);
       std::fill(counts.begin(), counts.end(), 0);
     }
@@ -69,10 +70,12 @@ Renderer::Hit Renderer::Trace(const Eigen::Vector3f& o, const Eigen::Vector3f& d
   const int sx = d.x() > 0 ? 1 : -1, sy = d.y() > 0 ? 1 : -1;
   const float tdx = d.x() != 0 ? std::abs(cell_ * inv.x()) : kInf;
   const float tdy = d.y() != 0 ? std::abs(cell_ * inv.y()) : kInf;
-  float tmx = d.x() > 0 ? ((ix + 1) * cell_ + gx0_ - o.x()) * inv.x()
-              : d.x() < 0 ? (ix * cell_ + gx0_ - o.x()) * inv.x() : kInf;
-  float tmy = d.y() > 0 ? ((iy + 1) * cell_ + gy0_ - o.y()) * inv.y()
-              : d.y() < 0 ? (iy * cell_ + gy0_ - o.y()) * inv.y() : kInf;
+  float tmx = d.x() > 0   ? ((ix + 1) * cell_ + gx0_ - o.x()) * inv.x()
+              : d.x() < 0 ? (ix * cell_ + gx0_ - o.x()) * inv.x()
+                          : kInf;
+  float tmy = d.y() > 0   ? ((iy + 1) * cell_ + gy0_ - o.y()) * inv.y()
+              : d.y() < 0 ? (iy * cell_ + gy0_ - o.y()) * inv.y()
+                          : kInf;
   const int32_t num_boxes = static_cast<int32_t>(scene_.boxes.size());
   while (true) {
     const size_t c = static_cast<size_t>(iy) * gw_ + ix;
@@ -114,7 +117,8 @@ Renderer::Hit Renderer::Trace(const Eigen::Vector3f& o, const Eigen::Vector3f& d
         }
         if (d.z() < 0 && o.z() > cy.z1) {  // top cap
           const float tc = (cy.z1 - o.z()) * inv.z();
-          if (tc >= t0 && tc <= t1 && tc > kEps && tc < best.t) best = {tc, 3 + num_boxes + ci, 2, 1};
+          if (tc >= t0 && tc <= t1 && tc > kEps && tc < best.t)
+            best = {tc, 3 + num_boxes + ci, 2, 1};
         }
       }
     }
@@ -190,7 +194,8 @@ absl::StatusOr<RenderedFrame> Renderer::Render(const core::PinholeIntrinsics& k,
       const Eigen::Vector3f base = R.col(1) * bv + R.col(2);
       uint8_t* rgb = options.rgb ? out.rgb.ptr<uint8_t>(static_cast<int>(y)) : nullptr;
       uint16_t* dep = options.depth ? out.depth_mm.ptr<uint16_t>(static_cast<int>(y)) : nullptr;
-      int32_t* ids = options.surface_ids ? out.surface_ids.ptr<int32_t>(static_cast<int>(y)) : nullptr;
+      int32_t* ids =
+          options.surface_ids ? out.surface_ids.ptr<int32_t>(static_cast<int>(y)) : nullptr;
       for (int x = 0; x < k.width; ++x) {
         const Eigen::Vector3f d = R.col(0) * au[x] + base;
         const Hit h = Trace(o, d);
@@ -214,8 +219,8 @@ absl::StatusOr<RenderedFrame> Renderer::Render(const core::PinholeIntrinsics& k,
   return out;
 }
 
-std::optional<RayHit> Renderer::CastPixel(const core::PinholeIntrinsics& k, const CameraPose& camera,
-                                          double u, double v) const {
+std::optional<RayHit> Renderer::CastPixel(const core::PinholeIntrinsics& k,
+                                          const CameraPose& camera, double u, double v) const {
   const Eigen::Matrix3d R = WorldFromCameraRotation(camera);
   const Eigen::Vector3d dc((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
   const Eigen::Vector3d d = R * dc;

@@ -15,12 +15,11 @@
 #ifndef FLOC_SIM_RENDERER_H_
 #define FLOC_SIM_RENDERER_H_
 
+#include <Eigen/Core>
 #include <cstdint>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <vector>
-
-#include <Eigen/Core>
-#include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
 #include "core/observation.h"
@@ -44,8 +43,8 @@ struct RenderedFrame {
 };
 
 struct RayHit {
-  double depth = 0;          // camera z-depth, metres
-  double distance = 0;       // Euclidean distance from the camera centre, metres
+  double depth = 0;     // camera z-depth, metres
+  double distance = 0;  // Euclidean distance from the camera centre, metres
   int32_t surface_id = 0;
   Eigen::Vector3d point{0, 0, 0};
   Eigen::Vector3d normal{0, 0, 0};

@@ -1,6 +1,7 @@
 #include "sim/renderer.h"
 
 #include <gtest/gtest.h>
+
 #include <opencv2/core.hpp>
 
 #include "core/gravity.h"
@@ -56,7 +57,8 @@ TEST(SimRendererTest, WallPixelDepthMatchesAnalyticValue) {
     // Nearest wall face crossed by the line y = c.y beyond the camera.
     double face = 1e9;
     for (const WallBox& wb : w.building.walls)
-      if (wb.rect.y0 < c.y() && wb.rect.y1 > c.y() && wb.rect.x0 > c.x()) face = std::min(face, wb.rect.x0);
+      if (wb.rect.y0 < c.y() && wb.rect.y1 > c.y() && wb.rect.x0 > c.x())
+        face = std::min(face, wb.rect.x0);
     const int u = k.width / 2, v = k.height / 2;  // a pixel close to the optical axis
     const int32_t id = f->surface_ids.at<int32_t>(v, u);
     if (w.scene->KindOfSurface(id) != SurfaceKind::kWall) continue;
@@ -73,7 +75,8 @@ TEST(SimRendererTest, WallPixelDepthMatchesAnalyticValue) {
 
 TEST(SimRendererTest, Depth40FromRenderedDepthEqualsFloorplanRays) {
   World w = MakeWorld(6, BuildingStyle::kOffice, 1.0);
-  const core::PinholeIntrinsics k = core::PinholeIntrinsics::FromHorizontalFov(160, 120, 2 * std::atan(4.0 / 3.0));
+  const core::PinholeIntrinsics k =
+      core::PinholeIntrinsics::FromHorizontalFov(160, 120, 2 * std::atan(4.0 / 3.0));
   int compared = 0, skipped_furniture = 0;
   for (const CameraPose& cam : Cameras(w, 12, 5)) {
     auto f = w.renderer->Render(k, cam, {false, true, true});
@@ -97,7 +100,9 @@ TEST(SimRendererTest, Depth40FromRenderedDepthEqualsFloorplanRays) {
         inv[q] = 1.0 / (f->depth_mm.at<uint16_t>(row, j - 1 + q) * 1e-3);
       }
       if (!one_plane) continue;
-      if (std::abs(inv[0] - 2 * inv[1] + inv[2]) > 2e-3 || std::abs(inv[1] - 2 * inv[2] + inv[3]) > 2e-3) continue;
+      if (std::abs(inv[0] - 2 * inv[1] + inv[2]) > 2e-3 ||
+          std::abs(inv[1] - 2 * inv[2] + inv[3]) > 2e-3)
+        continue;
       const double z = 1.0 / ((1 - t) * inv[1] + t * inv[2]);
       EXPECT_NEAR(z, truth[c], 0.012 + 0.002 * truth[c]) << "column " << c;
       ++compared;
@@ -126,7 +131,8 @@ TEST(SimRendererTest, GravityAlignedTiltedRenderMatchesUprightRender) {
       for (int v = 0; v < k.height; ++v)
         for (int u = 0; u < k.width; ++u) {
           const double x = (u + 0.5 - k.cx) / k.fx, y = (v + 0.5 - k.cy) / k.fy;
-          r.at<float>(v, u) = static_cast<float>(depth.at<uint16_t>(v, u) * 1e-3 * std::sqrt(1 + x * x + y * y));
+          r.at<float>(v, u) =
+              static_cast<float>(depth.at<uint16_t>(v, u) * 1e-3 * std::sqrt(1 + x * x + y * y));
         }
       return r;
     };

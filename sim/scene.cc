@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
-
 #include <opencv2/imgproc.hpp>
 
 #include "absl/status/status.h"
@@ -42,7 +41,8 @@ WalkGrid WallWalkGrid(const Building& b, double clearance) {
   g.cells.assign(static_cast<size_t>(g.width) * g.height, 0);
   for (int y = 0; y < g.height; ++y)
     for (int x = 0; x < g.width; ++x)
-      g.cells[static_cast<size_t>(y) * g.width + x] = dist.at<float>(y, x) * g.res > clearance ? 1 : 0;
+      g.cells[static_cast<size_t>(y) * g.width + x] =
+          dist.at<float>(y, x) * g.res > clearance ? 1 : 0;
   return g;
 }
 
@@ -50,9 +50,11 @@ WalkGrid WallWalkGrid(const Building& b, double clearance) {
 template <typename Fn>
 void ForCells(const WalkGrid& g, const Rect& r, double clearance, Fn fn) {
   const int x0 = std::max(0, static_cast<int>(std::ceil((r.x0 - clearance - g.x0) / g.res - 0.5)));
-  const int x1 = std::min(g.width - 1, static_cast<int>(std::floor((r.x1 + clearance - g.x0) / g.res - 0.5)));
+  const int x1 =
+      std::min(g.width - 1, static_cast<int>(std::floor((r.x1 + clearance - g.x0) / g.res - 0.5)));
   const int y0 = std::max(0, static_cast<int>(std::ceil((r.y0 - clearance - g.y0) / g.res - 0.5)));
-  const int y1 = std::min(g.height - 1, static_cast<int>(std::floor((r.y1 + clearance - g.y0) / g.res - 0.5)));
+  const int y1 =
+      std::min(g.height - 1, static_cast<int>(std::floor((r.y1 + clearance - g.y0) / g.res - 0.5)));
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x) fn(static_cast<size_t>(y) * g.width + x);
 }
@@ -134,7 +136,8 @@ void AddItemPrimitives(Scene& s, const FurnitureItem& it, int wall_side, int mat
       const double t = 0.04, l = 0.05, in = 0.03;
       box(f.x0, f.y0, h - t, f.x1, f.y1, h);
       for (int k = 0; k < 4; ++k) {
-        const double x = (k & 1) ? f.x1 - in - l : f.x0 + in, y = (k & 2) ? f.y1 - in - l : f.y0 + in;
+        const double x = (k & 1) ? f.x1 - in - l : f.x0 + in,
+                     y = (k & 2) ? f.y1 - in - l : f.y0 + in;
         box(x, y, 0, x + l, y + l, h - t);
       }
       break;
@@ -143,10 +146,18 @@ void AddItemPrimitives(Scene& s, const FurnitureItem& it, int wall_side, int mat
       const double p = 0.02;
       // Back panel against the wall side (0: -x, 1: +x, 2: -y, 3: +y).
       switch (wall_side) {
-        case 0: box(f.x0, f.y0, 0, f.x0 + p, f.y1, h); break;
-        case 1: box(f.x1 - p, f.y0, 0, f.x1, f.y1, h); break;
-        case 2: box(f.x0, f.y0, 0, f.x1, f.y0 + p, h); break;
-        default: box(f.x0, f.y1 - p, 0, f.x1, f.y1, h); break;
+        case 0:
+          box(f.x0, f.y0, 0, f.x0 + p, f.y1, h);
+          break;
+        case 1:
+          box(f.x1 - p, f.y0, 0, f.x1, f.y1, h);
+          break;
+        case 2:
+          box(f.x0, f.y0, 0, f.x1, f.y0 + p, h);
+          break;
+        default:
+          box(f.x0, f.y1 - p, 0, f.x1, f.y1, h);
+          break;
       }
       if (wall_side < 2) {  // side panels at the y ends
         box(f.x0, f.y0, 0, f.x1, f.y0 + p, h);
@@ -188,9 +199,10 @@ void PlaceFurniture(const Building& b, Scene& s, Rng& rng) {
       if (pl.grid.Walkable(cell.x(), cell.y()))
         pl.anchors.push_back(static_cast<size_t>(cell.y()) * pl.grid.width + cell.x());
     }
-    pl.keepout.push_back(d.in_horizontal_wall
-                             ? Rect{d.opening.x0 - 0.25, d.opening.y0 - 1.0, d.opening.x1 + 0.25, d.opening.y1 + 1.0}
-                             : Rect{d.opening.x0 - 1.0, d.opening.y0 - 0.25, d.opening.x1 + 1.0, d.opening.y1 + 0.25});
+    pl.keepout.push_back(d.in_horizontal_wall ? Rect{d.opening.x0 - 0.25, d.opening.y0 - 1.0,
+                                                     d.opening.x1 + 0.25, d.opening.y1 + 1.0}
+                                              : Rect{d.opening.x0 - 1.0, d.opening.y0 - 0.25,
+                                                     d.opening.x1 + 1.0, d.opening.y1 + 0.25});
   }
   if (s.options.clutter_density <= 0) return;
   for (const Room& room : b.rooms) {
@@ -211,21 +223,43 @@ void PlaceFurniture(const Building& b, Scene& s, Rng& rng) {
       it.room = room.id;
       double width = 0, depth = 0;
       switch (it.kind) {
-        case FurnitureKind::kBox: width = rng.Uniform(0.4, 1.6), depth = rng.Uniform(0.4, 1.0), it.height = rng.Uniform(0.45, 1.2); break;
-        case FurnitureKind::kTable: width = rng.Uniform(0.8, 2.0), depth = rng.Uniform(0.6, 1.1), it.height = rng.Uniform(0.7, 0.78); break;
-        case FurnitureKind::kShelf: width = rng.Uniform(0.8, 2.0), depth = rng.Uniform(0.3, 0.45), it.height = rng.Uniform(1.6, s.ceiling); break;
-        case FurnitureKind::kCabinet: width = rng.Uniform(0.6, 1.6), depth = rng.Uniform(0.4, 0.6), it.height = rng.Uniform(0.8, 2.1); break;
-        case FurnitureKind::kCounter: width = rng.Uniform(1.2, 3.0), depth = rng.Uniform(0.5, 0.7), it.height = rng.Uniform(0.9, 1.1); break;
-        case FurnitureKind::kCylinder: width = depth = 2 * rng.Uniform(0.15, 0.45), it.height = rng.Uniform(0.4, 1.2); break;
-        case FurnitureKind::kColumn: width = depth = 2 * rng.Uniform(0.15, 0.3), it.height = s.ceiling; break;
+        case FurnitureKind::kBox:
+          width = rng.Uniform(0.4, 1.6), depth = rng.Uniform(0.4, 1.0),
+          it.height = rng.Uniform(0.45, 1.2);
+          break;
+        case FurnitureKind::kTable:
+          width = rng.Uniform(0.8, 2.0), depth = rng.Uniform(0.6, 1.1),
+          it.height = rng.Uniform(0.7, 0.78);
+          break;
+        case FurnitureKind::kShelf:
+          width = rng.Uniform(0.8, 2.0), depth = rng.Uniform(0.3, 0.45),
+          it.height = rng.Uniform(1.6, s.ceiling);
+          break;
+        case FurnitureKind::kCabinet:
+          width = rng.Uniform(0.6, 1.6), depth = rng.Uniform(0.4, 0.6),
+          it.height = rng.Uniform(0.8, 2.1);
+          break;
+        case FurnitureKind::kCounter:
+          width = rng.Uniform(1.2, 3.0), depth = rng.Uniform(0.5, 0.7),
+          it.height = rng.Uniform(0.9, 1.1);
+          break;
+        case FurnitureKind::kCylinder:
+          width = depth = 2 * rng.Uniform(0.15, 0.45), it.height = rng.Uniform(0.4, 1.2);
+          break;
+        case FurnitureKind::kColumn:
+          width = depth = 2 * rng.Uniform(0.15, 0.3), it.height = s.ceiling;
+          break;
       }
       it.height = std::min<double>(it.height, s.ceiling);
-      const bool wall_kind = it.kind == FurnitureKind::kShelf || it.kind == FurnitureKind::kCabinet ||
+      const bool wall_kind = it.kind == FurnitureKind::kShelf ||
+                             it.kind == FurnitureKind::kCabinet ||
                              it.kind == FurnitureKind::kCounter;
-      it.against_wall = wall_kind || corridor || (it.kind == FurnitureKind::kBox && rng.Bernoulli(0.5));
+      it.against_wall =
+          wall_kind || corridor || (it.kind == FurnitureKind::kBox && rng.Bernoulli(0.5));
       int side = -1;
       if (it.against_wall) {
-        side = static_cast<int>(rng.Choose(std::array<double, 4>{in.height(), in.height(), in.width(), in.width()}));
+        side = static_cast<int>(
+            rng.Choose(std::array<double, 4>{in.height(), in.height(), in.width(), in.width()}));
         const double g = 0.01;
         if (side < 2) {  // against an x wall: depth along x, width along y
           if (width > in.height() - 0.2) continue;
@@ -259,7 +293,9 @@ void PlacePosters(const Building& b, Scene& s, Rng& rng) {
   s.room_decals.assign(b.rooms.size(), {});
   if (!s.options.posters) return;
   for (const Room& room : b.rooms) {
-    const double p = room.kind == RoomKind::kCorridor ? 0.4 : room.kind == RoomKind::kRoom ? 0.5 : 0.8;
+    const double p = room.kind == RoomKind::kCorridor ? 0.4
+                     : room.kind == RoomKind::kRoom   ? 0.5
+                                                      : 0.8;
     if (!rng.Bernoulli(p)) continue;
     const int n = static_cast<int>(rng.UniformInt(1, room.kind == RoomKind::kRoom ? 2 : 4));
     const Rect& in = room.interior;
@@ -279,7 +315,8 @@ void PlacePosters(const Building& b, Scene& s, Rng& rng) {
       d.u0 = static_cast<float>(u0), d.u1 = static_cast<float>(u0 + w);
       d.z0 = static_cast<float>(z0), d.z1 = static_cast<float>(z0 + h);
       // Not across a door.
-      const Rect span = d.axis == 0 ? Rect{d.c - 0.3, u0, d.c + 0.3, u0 + w} : Rect{u0, d.c - 0.3, u0 + w, d.c + 0.3};
+      const Rect span = d.axis == 0 ? Rect{d.c - 0.3, u0, d.c + 0.3, u0 + w}
+                                    : Rect{u0, d.c - 0.3, u0 + w, d.c + 0.3};
       bool blocked = false;
       for (const Door& door : b.doors) blocked |= door.opening.Overlaps(span);
       if (blocked) continue;
@@ -294,7 +331,8 @@ void PlacePosters(const Building& b, Scene& s, Rng& rng) {
 void PlaceLights(const Building& b, Scene& s, Rng& rng) {
   // Building-wide colour temperature and brightness, small per-light jitter.
   const float warm = static_cast<float>(rng.Uniform());
-  const Eigen::Vector3f tint = Eigen::Vector3f(1.0f, 0.83f, 0.65f) * (1 - warm) + Eigen::Vector3f(0.85f, 0.92f, 1.0f) * warm;
+  const Eigen::Vector3f tint =
+      Eigen::Vector3f(1.0f, 0.83f, 0.65f) * (1 - warm) + Eigen::Vector3f(0.85f, 0.92f, 1.0f) * warm;
   const float power = static_cast<float>(rng.Uniform(0.6, 1.6));
   s.ambient = tint * static_cast<float>(rng.Uniform(0.12, 0.35));
   s.light_falloff_m = static_cast<float>(rng.Uniform(2.0, 4.0));
@@ -381,13 +419,20 @@ void BuildLookup(const Building& b, Scene& s) {
 
 const char* FurnitureKindName(FurnitureKind kind) {
   switch (kind) {
-    case FurnitureKind::kBox: return "box";
-    case FurnitureKind::kTable: return "table";
-    case FurnitureKind::kShelf: return "shelf";
-    case FurnitureKind::kCabinet: return "cabinet";
-    case FurnitureKind::kCounter: return "counter";
-    case FurnitureKind::kCylinder: return "cylinder";
-    case FurnitureKind::kColumn: return "column";
+    case FurnitureKind::kBox:
+      return "box";
+    case FurnitureKind::kTable:
+      return "table";
+    case FurnitureKind::kShelf:
+      return "shelf";
+    case FurnitureKind::kCabinet:
+      return "cabinet";
+    case FurnitureKind::kCounter:
+      return "counter";
+    case FurnitureKind::kCylinder:
+      return "cylinder";
+    case FurnitureKind::kColumn:
+      return "column";
   }
   return "?";
 }
@@ -414,11 +459,13 @@ SurfaceKind Scene::KindOfSurface(int32_t id) const {
   return SurfaceKind::kNone;
 }
 
-absl::StatusOr<Scene> BuildScene(const Building& building, uint64_t seed, const SceneOptions& options) {
+absl::StatusOr<Scene> BuildScene(const Building& building, uint64_t seed,
+                                 const SceneOptions& options) {
   if (absl::Status st = options.Validate(); !st.ok()) return st;
   if (building.walls.empty() || building.rooms.empty())
     return absl::InvalidArgumentError("BuildScene: building has no walls or rooms");
-  if (building.rooms.size() > 30000) return absl::InvalidArgumentError("BuildScene: too many rooms");
+  if (building.rooms.size() > 30000)
+    return absl::InvalidArgumentError("BuildScene: too many rooms");
   Scene s;
   s.building = building;
   s.seed = seed;
@@ -467,17 +514,28 @@ Eigen::Vector3f SurfaceAlbedo(const Scene& s, int32_t id, const Eigen::Vector3f&
   const RoomLook& look = room >= 0 ? s.room_looks[room] : s.default_look;
   // Texture coordinates from the dominant normal axis.
   int axis = 2;
-  if (std::abs(n.x()) > 0.9f) axis = 0;
-  else if (std::abs(n.y()) > 0.9f) axis = 1;
-  else if (std::abs(n.z()) < 0.5f) axis = 3;  // cylinder side
+  if (std::abs(n.x()) > 0.9f)
+    axis = 0;
+  else if (std::abs(n.y()) > 0.9f)
+    axis = 1;
+  else if (std::abs(n.z()) < 0.5f)
+    axis = 3;  // cylinder side
   float u = 0, v = 0;
   int mat = 0;
   const Cylinder* cyl = id >= 3 + num_boxes ? &s.cylinders[id - 3 - num_boxes] : nullptr;
   switch (axis) {
-    case 0: u = p.y(), v = p.z(); break;
-    case 1: u = p.x(), v = p.z(); break;
-    case 2: u = p.x(), v = p.y(); break;
-    default: u = std::atan2(n.y(), n.x()) * (cyl ? cyl->r : 1.0f), v = p.z(); break;
+    case 0:
+      u = p.y(), v = p.z();
+      break;
+    case 1:
+      u = p.x(), v = p.z();
+      break;
+    case 2:
+      u = p.x(), v = p.y();
+      break;
+    default:
+      u = std::atan2(n.y(), n.x()) * (cyl ? cyl->r : 1.0f), v = p.z();
+      break;
   }
   if (id == 1) {
     mat = look.floor_material;
@@ -493,7 +551,8 @@ Eigen::Vector3f SurfaceAlbedo(const Scene& s, int32_t id, const Eigen::Vector3f&
         const int sign = n[axis] > 0 ? 1 : -1;
         for (int di : s.room_decals[room]) {
           const Decal& dc = s.decals[di];
-          if (dc.axis != axis || dc.normal_sign != sign || std::abs(p[axis] - dc.c) > 0.003f) continue;
+          if (dc.axis != axis || dc.normal_sign != sign || std::abs(p[axis] - dc.c) > 0.003f)
+            continue;
           if (u < dc.u0 || u > dc.u1 || v < dc.z0 || v > dc.z1) continue;
           mat = dc.material;
           u = (u - dc.u0) / (dc.u1 - dc.u0);
@@ -517,7 +576,8 @@ bool WalkGrid::SegmentWalkable(const Eigen::Vector2d& a, const Eigen::Vector2d& 
 }
 
 absl::StatusOr<WalkGrid> ComputeWalkGrid(const Scene& scene, double extra) {
-  if (!(extra >= 0 && extra < 2)) return absl::InvalidArgumentError("extra_clearance_m must be in [0, 2)");
+  if (!(extra >= 0 && extra < 2))
+    return absl::InvalidArgumentError("extra_clearance_m must be in [0, 2)");
   const double clearance = scene.options.clearance_m + extra;
   WalkGrid g = WallWalkGrid(scene.building, clearance);
   for (const FurnitureItem& it : scene.items)

@@ -13,11 +13,10 @@
 #ifndef FLOC_SIM_SCENE_H_
 #define FLOC_SIM_SCENE_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "sim/building.h"
@@ -72,7 +71,7 @@ struct SceneOptions {
   // Furniture items per 8 m^2 of room floor (corridors get a third of it); 0 = empty rooms.
   double clutter_density = 1.0;  // [0, 4]
   bool posters = true;
-  double clearance_m = 0.25;     // body radius kept walkable; [0.1, 0.6]
+  double clearance_m = 0.25;  // body radius kept walkable; [0.1, 0.6]
   absl::Status Validate() const;
 };
 
@@ -131,12 +130,20 @@ struct WalkGrid {
   std::vector<uint8_t> cells;  // 1 = walkable, row-major, row 0 at y0
 
   bool InBounds(int ix, int iy) const { return ix >= 0 && iy >= 0 && ix < width && iy < height; }
-  bool Walkable(int ix, int iy) const { return InBounds(ix, iy) && cells[static_cast<size_t>(iy) * width + ix]; }
-  bool Walkable(const Eigen::Vector2d& p) const { const auto c = Cell(p); return Walkable(c.x(), c.y()); }
-  Eigen::Vector2i Cell(const Eigen::Vector2d& p) const {
-    return {static_cast<int>(std::floor((p.x() - x0) / res)), static_cast<int>(std::floor((p.y() - y0) / res))};
+  bool Walkable(int ix, int iy) const {
+    return InBounds(ix, iy) && cells[static_cast<size_t>(iy) * width + ix];
   }
-  Eigen::Vector2d Centre(int ix, int iy) const { return {x0 + (ix + 0.5) * res, y0 + (iy + 0.5) * res}; }
+  bool Walkable(const Eigen::Vector2d& p) const {
+    const auto c = Cell(p);
+    return Walkable(c.x(), c.y());
+  }
+  Eigen::Vector2i Cell(const Eigen::Vector2d& p) const {
+    return {static_cast<int>(std::floor((p.x() - x0) / res)),
+            static_cast<int>(std::floor((p.y() - y0) / res))};
+  }
+  Eigen::Vector2d Centre(int ix, int iy) const {
+    return {x0 + (ix + 0.5) * res, y0 + (iy + 0.5) * res};
+  }
   // Every cell on the straight segment a-b is walkable (sampled at res / 2).
   bool SegmentWalkable(const Eigen::Vector2d& a, const Eigen::Vector2d& b) const;
 };

@@ -33,7 +33,8 @@ float ValueNoise(float x, float y, uint32_t seed) {
 }
 
 float Fractal(float x, float y, uint32_t seed) {
-  return 0.6f * ValueNoise(x, y, seed) + 0.4f * ValueNoise(2.7f * x + 5.3f, 2.7f * y + 1.7f, seed + 1);
+  return 0.6f * ValueNoise(x, y, seed) +
+         0.4f * ValueNoise(2.7f * x + 5.3f, 2.7f * y + 1.7f, seed + 1);
 }
 
 // Weight of detail of size 'feature' seen with pixels of size 'footprint'.
@@ -41,19 +42,33 @@ inline float DetailWeight(float feature, float footprint) {
   return std::clamp((feature / std::max(footprint, 1e-6f) - 1.5f) / 3.0f, 0.0f, 1.0f);
 }
 
-Eigen::Vector3f Mix(const Eigen::Vector3f& a, const Eigen::Vector3f& b, float t) { return a + (b - a) * t; }
+Eigen::Vector3f Mix(const Eigen::Vector3f& a, const Eigen::Vector3f& b, float t) {
+  return a + (b - a) * t;
+}
 
 Eigen::Vector3f Hsv(float h, float s, float v) {
   h = h - std::floor(h);
   const float c = v * s, x = c * (1 - std::abs(std::fmod(h * 6, 2.0f) - 1)), m = v - c;
   Eigen::Vector3f rgb;
   switch (static_cast<int>(h * 6) % 6) {
-    case 0: rgb = {c, x, 0}; break;
-    case 1: rgb = {x, c, 0}; break;
-    case 2: rgb = {0, c, x}; break;
-    case 3: rgb = {0, x, c}; break;
-    case 4: rgb = {x, 0, c}; break;
-    default: rgb = {c, 0, x}; break;
+    case 0:
+      rgb = {c, x, 0};
+      break;
+    case 1:
+      rgb = {x, c, 0};
+      break;
+    case 2:
+      rgb = {0, c, x};
+      break;
+    case 3:
+      rgb = {0, x, c};
+      break;
+    case 4:
+      rgb = {x, 0, c};
+      break;
+    default:
+      rgb = {c, 0, x};
+      break;
   }
   // sRGB-ish palette -> linear.
   rgb = (rgb.array() + m).matrix();
@@ -70,7 +85,8 @@ Eigen::Vector3f Poster(const Material& m, float u, float v) {
     const Eigen::Vector3f col = Hsv(Hash01(k, 5, m.seed), 0.5f + 0.5f * Hash01(k, 6, m.seed),
                                     0.3f + 0.7f * Hash01(k, 7, m.seed));
     const float dx = fu - cx, dy = fv - cy;
-    const bool in = circle ? dx * dx + dy * dy < sz * sz : std::abs(dx) < sz && std::abs(dy) < 0.6f * sz;
+    const bool in =
+        circle ? dx * dx + dy * dy < sz * sz : std::abs(dx) < sz && std::abs(dy) < 0.6f * sz;
     if (in) c = col;
   }
   // A frame.
@@ -103,7 +119,8 @@ Eigen::Vector3f EvalTexture(const Material& m, float u, float v, float fp) {
     case TextureKind::kTiles: {
       const float s = m.scale, g = m.aux;
       const float fu = u / s, fv = v / s;
-      const int32_t tu = static_cast<int32_t>(std::floor(fu)), tv = static_cast<int32_t>(std::floor(fv));
+      const int32_t tu = static_cast<int32_t>(std::floor(fu)),
+                    tv = static_cast<int32_t>(std::floor(fv));
       const float ru = (fu - tu) * s, rv = (fv - tv) * s;
       const Eigen::Vector3f tile = m.a * (0.9f + 0.2f * Hash01(tu, tv, m.seed));
       const bool grout = ru < g || rv < g;
@@ -122,7 +139,8 @@ Eigen::Vector3f EvalTexture(const Material& m, float u, float v, float fp) {
       return Mix(Mix(m.a, m.b, 0.5f), on ? m.a : m.b, w);
     }
     case TextureKind::kChecker: {
-      const int32_t cu = static_cast<int32_t>(std::floor(u / m.scale)), cv = static_cast<int32_t>(std::floor(v / m.scale));
+      const int32_t cu = static_cast<int32_t>(std::floor(u / m.scale)),
+                    cv = static_cast<int32_t>(std::floor(v / m.scale));
       const float w = DetailWeight(m.scale, fp);
       const Eigen::Vector3f base = ((cu + cv) & 1) ? m.a : m.b;
       const float n = ValueNoise(u * 20.0f, v * 20.0f, m.seed) - 0.5f;
@@ -140,7 +158,8 @@ Material RandomWallMaterial(Rng& rng) {
   const double r = rng.Uniform();
   const float h = static_cast<float>(rng.Uniform()), s = static_cast<float>(rng.Uniform(0.0, 0.35));
   m.a = Hsv(h, s, static_cast<float>(rng.Uniform(0.55, 0.95)));
-  m.b = Hsv(h + 0.5f * static_cast<float>(rng.Uniform()), s, static_cast<float>(rng.Uniform(0.3, 0.9)));
+  m.b = Hsv(h + 0.5f * static_cast<float>(rng.Uniform()), s,
+            static_cast<float>(rng.Uniform(0.3, 0.9)));
   if (r < 0.5) {
     m.kind = TextureKind::kPaint;
   } else if (r < 0.65) {
@@ -156,8 +175,9 @@ Material RandomWallMaterial(Rng& rng) {
     m.aux = static_cast<float>(rng.Uniform(0.003, 0.01));
   } else {
     m.kind = TextureKind::kWood;
-    m.a = Hsv(static_cast<float>(rng.Uniform(0.04, 0.11)), static_cast<float>(rng.Uniform(0.4, 0.8)),
-              static_cast<float>(rng.Uniform(0.35, 0.8)));
+    m.a =
+        Hsv(static_cast<float>(rng.Uniform(0.04, 0.11)), static_cast<float>(rng.Uniform(0.4, 0.8)),
+            static_cast<float>(rng.Uniform(0.35, 0.8)));
     m.b = m.a * 0.6f;
     m.scale = static_cast<float>(rng.Uniform(0.08, 0.25));
   }
@@ -170,27 +190,31 @@ Material RandomFloorMaterial(Rng& rng) {
   const double r = rng.Uniform();
   if (r < 0.4) {
     m.kind = TextureKind::kWood;
-    m.a = Hsv(static_cast<float>(rng.Uniform(0.03, 0.12)), static_cast<float>(rng.Uniform(0.3, 0.8)),
-              static_cast<float>(rng.Uniform(0.3, 0.85)));
+    m.a =
+        Hsv(static_cast<float>(rng.Uniform(0.03, 0.12)), static_cast<float>(rng.Uniform(0.3, 0.8)),
+            static_cast<float>(rng.Uniform(0.3, 0.85)));
     m.b = m.a * static_cast<float>(rng.Uniform(0.4, 0.8));
     m.scale = static_cast<float>(rng.Uniform(0.08, 0.25));
   } else if (r < 0.75) {
     m.kind = TextureKind::kTiles;
     const float h = static_cast<float>(rng.Uniform());
-    m.a = Hsv(h, static_cast<float>(rng.Uniform(0.0, 0.4)), static_cast<float>(rng.Uniform(0.4, 0.95)));
+    m.a = Hsv(h, static_cast<float>(rng.Uniform(0.0, 0.4)),
+              static_cast<float>(rng.Uniform(0.4, 0.95)));
     m.b = Hsv(h, 0.1f, static_cast<float>(rng.Uniform(0.2, 0.6)));
     m.scale = static_cast<float>(rng.Uniform(0.2, 0.8));
     m.aux = static_cast<float>(rng.Uniform(0.003, 0.012));
   } else if (r < 0.9) {
     m.kind = TextureKind::kChecker;
     const float h = static_cast<float>(rng.Uniform());
-    m.a = Hsv(h, static_cast<float>(rng.Uniform(0.1, 0.6)), static_cast<float>(rng.Uniform(0.2, 0.7)));
+    m.a = Hsv(h, static_cast<float>(rng.Uniform(0.1, 0.6)),
+              static_cast<float>(rng.Uniform(0.2, 0.7)));
     m.b = m.a * static_cast<float>(rng.Uniform(0.7, 0.95));
     m.scale = static_cast<float>(rng.Uniform(0.3, 1.0));
   } else {
     m.kind = TextureKind::kNoise;
     const float h = static_cast<float>(rng.Uniform());
-    m.a = Hsv(h, static_cast<float>(rng.Uniform(0.0, 0.3)), static_cast<float>(rng.Uniform(0.3, 0.8)));
+    m.a = Hsv(h, static_cast<float>(rng.Uniform(0.0, 0.3)),
+              static_cast<float>(rng.Uniform(0.3, 0.8)));
     m.b = m.a * 0.7f;
     m.scale = static_cast<float>(rng.Uniform(0.05, 0.5));
   }
@@ -216,12 +240,14 @@ Material RandomFurnitureMaterial(Rng& rng) {
   m.seed = static_cast<uint32_t>(rng.Bits());
   const double r = rng.Uniform();
   const float h = static_cast<float>(rng.Uniform());
-  m.a = Hsv(h, static_cast<float>(rng.Uniform(0.0, 0.9)), static_cast<float>(rng.Uniform(0.1, 0.95)));
-  m.b = Hsv(h + 0.3f, static_cast<float>(rng.Uniform(0.0, 0.8)), static_cast<float>(rng.Uniform(0.1, 0.9)));
+  m.a =
+      Hsv(h, static_cast<float>(rng.Uniform(0.0, 0.9)), static_cast<float>(rng.Uniform(0.1, 0.95)));
+  m.b = Hsv(h + 0.3f, static_cast<float>(rng.Uniform(0.0, 0.8)),
+            static_cast<float>(rng.Uniform(0.1, 0.9)));
   if (r < 0.35) {
     m.kind = TextureKind::kWood;
-    m.a = Hsv(static_cast<float>(rng.Uniform(0.03, 0.12)), static_cast<float>(rng.Uniform(0.3, 0.9)),
-              static_cast<float>(rng.Uniform(0.2, 0.8)));
+    m.a = Hsv(static_cast<float>(rng.Uniform(0.03, 0.12)),
+              static_cast<float>(rng.Uniform(0.3, 0.9)), static_cast<float>(rng.Uniform(0.2, 0.8)));
     m.b = m.a * 0.6f;
     m.scale = static_cast<float>(rng.Uniform(0.05, 0.2));
   } else if (r < 0.6) {

@@ -10,9 +10,8 @@
 #ifndef FLOC_SIM_TEXTURE_H_
 #define FLOC_SIM_TEXTURE_H_
 
-#include <cstdint>
-
 #include <Eigen/Core>
+#include <cstdint>
 
 #include "sim/random.h"
 

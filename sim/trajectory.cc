@@ -101,9 +101,12 @@ std::string Name(int chunk, int view) {
 
 const char* TrajectoryKindName(TrajectoryKind kind) {
   switch (kind) {
-    case TrajectoryKind::kForward: return "f";
-    case TrajectoryKind::kGeneral: return "g";
-    case TrajectoryKind::kTour: return "t";
+    case TrajectoryKind::kForward:
+      return "f";
+    case TrajectoryKind::kGeneral:
+      return "g";
+    case TrajectoryKind::kTour:
+      return "t";
   }
   return "?";
 }
@@ -113,25 +116,30 @@ absl::StatusOr<TrajectoryKind> ParseTrajectoryKind(const std::string& name) {
   if (name == "g") return TrajectoryKind::kGeneral;
   if (name == "t") return TrajectoryKind::kTour;
   return absl::InvalidArgumentError(
-      absl::StrCat("unknown trajectory kind '", name, "' (f: forward chunks, g: general chunks, t: long tours)"));
+      absl::StrCat("unknown trajectory kind '", name,
+                   "' (f: forward chunks, g: general chunks, t: long tours)"));
 }
 
 absl::Status JitterOptions::Validate() const {
   if (!(height_mean_m >= 0.3 && height_mean_m <= 3.0))
     return absl::InvalidArgumentError("JitterOptions.height_mean_m must be in [0.3, 3]");
-  if (!(height_sequence_sigma_m >= 0 && height_sequence_sigma_m <= 0.5) || !(height_sigma_m >= 0 && height_sigma_m <= 0.2))
-    return absl::InvalidArgumentError("JitterOptions height sigmas must be in [0, 0.5] / [0, 0.2] m");
+  if (!(height_sequence_sigma_m >= 0 && height_sequence_sigma_m <= 0.5) ||
+      !(height_sigma_m >= 0 && height_sigma_m <= 0.2))
+    return absl::InvalidArgumentError(
+        "JitterOptions height sigmas must be in [0, 0.5] / [0, 0.2] m");
   if (!(max_tilt_rad >= 0 && max_tilt_rad <= 1.0))
     return absl::InvalidArgumentError("JitterOptions.max_tilt_rad must be in [0, 1]");
-  if (!(tilt_sigma_rad >= 0 && tilt_sigma_rad <= 0.5) || !(tilt_bias_sigma_rad >= 0 && tilt_bias_sigma_rad <= 0.5))
+  if (!(tilt_sigma_rad >= 0 && tilt_sigma_rad <= 0.5) ||
+      !(tilt_bias_sigma_rad >= 0 && tilt_bias_sigma_rad <= 0.5))
     return absl::InvalidArgumentError("JitterOptions tilt sigmas must be in [0, 0.5] rad");
   return absl::OkStatus();
 }
 
 absl::Status DriftOptions::Validate() const {
-  for (double v : {scale_bias_sigma, scale_walk_sigma, yaw_bias_per_m_sigma, yaw_bias_per_frame_sigma,
-                   yaw_noise_sigma, translation_noise}) {
-    if (!(v >= 0 && v <= 1)) return absl::InvalidArgumentError("DriftOptions sigmas must be in [0, 1]");
+  for (double v : {scale_bias_sigma, scale_walk_sigma, yaw_bias_per_m_sigma,
+                   yaw_bias_per_frame_sigma, yaw_noise_sigma, translation_noise}) {
+    if (!(v >= 0 && v <= 1))
+      return absl::InvalidArgumentError("DriftOptions sigmas must be in [0, 1]");
   }
   return absl::OkStatus();
 }
@@ -140,16 +148,18 @@ absl::Status TrajectoryOptions::Validate() const {
   if (frames < 4 || frames > 200000)
     return absl::InvalidArgumentError("TrajectoryOptions.frames must be in [4, 200000]");
   if (kind != TrajectoryKind::kTour && frames % 4 != 0)
-    return absl::InvalidArgumentError(
-        absl::StrCat("TrajectoryOptions.frames must be a multiple of 4 for 4-frame chunks (got ", frames, ")"));
-  if (!(step_m > 0 && step_m <= 1)) return absl::InvalidArgumentError("TrajectoryOptions.step_m must be in (0, 1]");
+    return absl::InvalidArgumentError(absl::StrCat(
+        "TrajectoryOptions.frames must be a multiple of 4 for 4-frame chunks (got ", frames, ")"));
+  if (!(step_m > 0 && step_m <= 1))
+    return absl::InvalidArgumentError("TrajectoryOptions.step_m must be in (0, 1]");
   if (!(max_turn_rad > 0 && max_turn_rad <= 1.6))
     return absl::InvalidArgumentError("TrajectoryOptions.max_turn_rad must be in (0, 1.6]");
   if (auto s = jitter.Validate(); !s.ok()) return s;
   return drift.Validate();
 }
 
-std::vector<Eigen::Vector2d> PlanPath(const WalkGrid& g, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+std::vector<Eigen::Vector2d> PlanPath(const WalkGrid& g, const Eigen::Vector2d& a,
+                                      const Eigen::Vector2d& b) {
   const Eigen::Vector2i ca = g.Cell(a), cb = g.Cell(b);
   if (!g.Walkable(ca.x(), ca.y()) || !g.Walkable(cb.x(), cb.y())) return {};
   const int W = g.width;
@@ -174,7 +184,8 @@ std::vector<Eigen::Vector2d> PlanPath(const WalkGrid& g, const Eigen::Vector2d& 
       for (int dx = -1; dx <= 1; ++dx) {
         if (!dx && !dy) continue;
         if (!g.Walkable(x + dx, y + dy)) continue;
-        if (dx && dy && (!g.Walkable(x + dx, y) || !g.Walkable(x, y + dy))) continue;  // no corner cutting
+        if (dx && dy && (!g.Walkable(x + dx, y) || !g.Walkable(x, y + dy)))
+          continue;  // no corner cutting
         const int j = (y + dy) * W + x + dx;
         const float c = cost[i] + ((dx && dy) ? 1.41421356f : 1.0f);
         if (c < cost[j]) cost[j] = c, parent[j] = i, open.push({c + h(j), j});
@@ -202,18 +213,20 @@ std::vector<Eigen::Vector2d> PlanPath(const WalkGrid& g, const Eigen::Vector2d& 
   return path;
 }
 
-absl::StatusOr<std::vector<TrajectoryFrame>> GenerateTrajectory(const Scene& scene, const WalkGrid& grid,
-                                                                uint64_t seed,
+absl::StatusOr<std::vector<TrajectoryFrame>> GenerateTrajectory(const Scene& scene,
+                                                                const WalkGrid& grid, uint64_t seed,
                                                                 const TrajectoryOptions& o) {
   if (auto s = o.Validate(); !s.ok()) return s;
   const std::vector<int> main = MainComponent(grid);
-  if (main.size() < 20) return absl::FailedPreconditionError("GenerateTrajectory: no walkable space");
+  if (main.size() < 20)
+    return absl::FailedPreconditionError("GenerateTrajectory: no walkable space");
   Rng rng(DeriveSeed(seed, {0x7A1, static_cast<uint64_t>(o.kind)}));
   auto random_cell = [&]() {
     const int i = main[rng.UniformInt(0, static_cast<int64_t>(main.size()) - 1)];
     // Jitter within the cell so positions are not on a lattice.
     return Eigen::Vector2d(grid.Centre(i % grid.width, i / grid.width) +
-                           Eigen::Vector2d(rng.Uniform(-0.4, 0.4), rng.Uniform(-0.4, 0.4)) * grid.res);
+                           Eigen::Vector2d(rng.Uniform(-0.4, 0.4), rng.Uniform(-0.4, 0.4)) *
+                               grid.res);
   };
   Jitter jitter(o.jitter, scene.ceiling, rng);
   std::vector<TrajectoryFrame> frames;
@@ -247,7 +260,8 @@ absl::StatusOr<std::vector<TrajectoryFrame>> GenerateTrajectory(const Scene& sce
           poses.push_back(next);
         }
       }
-      if (poses.size() < 4) return absl::FailedPreconditionError("GenerateTrajectory: cannot place a chunk");
+      if (poses.size() < 4)
+        return absl::FailedPreconditionError("GenerateTrajectory: cannot place a chunk");
       for (int v = 0; v < 4; ++v) {
         TrajectoryFrame f;
         f.chunk = c, f.view = v, f.name = Name(c, v);
@@ -279,7 +293,8 @@ absl::StatusOr<std::vector<TrajectoryFrame>> GenerateTrajectory(const Scene& sce
         path = PlanPath(grid, pos, goal);
         next = 1;
         if (path.size() < 2) {
-          if (++failures > 100) return absl::InternalError("GenerateTrajectory: path planning keeps failing");
+          if (++failures > 100)
+            return absl::InternalError("GenerateTrajectory: path planning keeps failing");
           path.clear();
           continue;
         }

@@ -3,12 +3,11 @@
 #ifndef FLOC_CORE_TESTING_TEMP_DIR_H_
 #define FLOC_CORE_TESTING_TEMP_DIR_H_
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace floc::core::testing {
 
