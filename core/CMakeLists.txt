@@ -21,12 +21,14 @@ add_library(floc_core
   localizer.cc
   file_util.cc
   image_io.cc
+  drawing_import.cc
+  floorplan_checks.cc
 )
 target_include_directories(floc_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(floc_core
   PUBLIC Eigen3::Eigen opencv_core opencv_imgproc absl::status absl::statusor absl::strings
          absl::synchronization
-  PRIVATE opencv_imgcodecs opencv_dnn yaml-cpp spdlog::spdlog Threads::Threads OpenSSL::Crypto
+  PRIVATE absl::str_format opencv_imgcodecs opencv_dnn yaml-cpp spdlog::spdlog Threads::Threads OpenSSL::Crypto
           nlohmann_json::nlohmann_json)
 floc_target_options(floc_core)
 # Hot kernels: target_clones (see simd.h) adds AVX2/FMA and AVX-512 versions.
@@ -69,6 +71,7 @@ floc_cc_test(NAME floc_core_test
     mono_encoder_test.cc
     plane_sweep_test.cc
     multiframe_encoder_test.cc
+    drawing_import_test.cc
   DEPS floc_core floc_core_testing opencv_imgcodecs nlohmann_json::nlohmann_json
   LABELS core)
 # The shipped model, used by mono_encoder_test when FLOC_MODEL_DIR is unset

@@ -39,8 +39,9 @@ absl::Status CheckSize(int width, int height, double resolution, const Floorplan
   return absl::OkStatus();
 }
 
-// Grey level (0..255, colour averaged) of every pixel as double.
-absl::StatusOr<cv::Mat> ToGrey(const cv::Mat& image) {
+}  // namespace
+
+absl::StatusOr<cv::Mat> GreyLevels(const cv::Mat& image) {
   cv::Mat img = image;
   if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 257.0);
   if (img.depth() != CV_8U) {
@@ -70,6 +71,8 @@ absl::StatusOr<cv::Mat> ToGrey(const cv::Mat& image) {
   return grey;
 }
 
+namespace {
+
 absl::StatusOr<Floorplan> FromImageWithMode(const cv::Mat& image, double resolution,
                                             const Pose2& world_from_map, bool row0_is_top,
                                             const OccupancyThresholds& t, RosMode mode,
@@ -77,7 +80,7 @@ absl::StatusOr<Floorplan> FromImageWithMode(const cv::Mat& image, double resolut
   if (image.empty()) return absl::InvalidArgumentError("floorplan image is empty");
   if (auto s = t.Validate(); !s.ok()) return s;
   if (auto s = CheckSize(image.cols, image.rows, resolution, limits); !s.ok()) return s;
-  auto grey = ToGrey(image);
+  auto grey = GreyLevels(image);
   if (!grey.ok()) return grey.status();
   cv::Mat alpha;
   if (image.channels() == 4 && mode == RosMode::kScale) {
@@ -297,12 +300,12 @@ absl::StatusOr<Floorplan> ParseRosMap(const std::string& yaml_text, const std::s
 }
 
 absl::StatusOr<Floorplan> DecodeF3LocMap(const std::string& png_bytes,
-                                         const FloorplanLimits& limits) {
+                                         const FloorplanLimits& limits, double resolution_m) {
   auto image = DecodeImage(png_bytes, limits.max_pixels, cv::IMREAD_GRAYSCALE);
   if (!image.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("F3Loc map: ", image.status().message()));
   }
-  if (auto s = CheckSize(image->cols, image->rows, kF3LocMapResolution, limits); !s.ok()) return s;
+  if (auto s = CheckSize(image->cols, image->rows, resolution_m, limits); !s.ok()) return s;
   const int w = image->cols, h = image->rows;
   std::vector<Occupancy> cells(static_cast<size_t>(w) * h);
   for (int r = 0; r < h; ++r) {
@@ -313,14 +316,15 @@ absl::StatusOr<Floorplan> DecodeF3LocMap(const std::string& png_bytes,
           row[c] == 255 ? Occupancy::kFree : Occupancy::kOccupied;
     }
   }
-  const Pose2 origin{-0.5 * w * kF3LocMapResolution, -0.5 * h * kF3LocMapResolution, 0.0};
-  return Floorplan::FromOccupancy(w, h, kF3LocMapResolution, origin, std::move(cells), limits);
+  const Pose2 origin{-0.5 * w * resolution_m, -0.5 * h * resolution_m, 0.0};
+  return Floorplan::FromOccupancy(w, h, resolution_m, origin, std::move(cells), limits);
 }
 
-absl::StatusOr<Floorplan> LoadF3LocMap(const std::string& png_path, const FloorplanLimits& limits) {
+absl::StatusOr<Floorplan> LoadF3LocMap(const std::string& png_path, const FloorplanLimits& limits,
+                                       double resolution_m) {
   auto bytes = ReadFile(png_path, int64_t{1} << 31);
   if (!bytes.ok()) return bytes.status();
-  return DecodeF3LocMap(*bytes, limits);
+  return DecodeF3LocMap(*bytes, limits, resolution_m);
 }
 
 absl::Status WriteRosMap(const Floorplan& floorplan, const std::string& yaml_path,

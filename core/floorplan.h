@@ -45,6 +45,11 @@ struct OccupancyThresholds {
   absl::Status Validate() const;
 };
 
+// The 8-bit grey level of every pixel of an 8/16-bit, 1/3/4-channel image
+// (16-bit scaled to 8, colour channels averaged as ROS map_server does; alpha
+// ignored). InvalidArgument for other depths or channel counts.
+absl::StatusOr<cv::Mat> GreyLevels(const cv::Mat& image);
+
 class Floorplan {
  public:
   // Builds a floorplan from an 8-bit single-channel image (or a 3/4-channel
@@ -120,7 +125,8 @@ absl::StatusOr<Floorplan> ParseRosMap(const std::string& yaml_text, const std::s
 absl::StatusOr<double> RosMapResolution(const std::string& yaml_text);
 
 // F3Loc's map.png: 0.01 m per pixel, 255 = free (everything else occupied),
-// world origin at the image centre.
+// world origin at the image centre. Other resolutions (the same polarity
+// drawn at another scale) are read with 'resolution_m'.
 //
 // F3Loc's frame is a MIRROR IMAGE of floc's: its poses (x, y, yaw) and the
 // map's rows run along its +y (row = y / 0.01 + H / 2), and its cameras put
@@ -132,9 +138,11 @@ absl::StatusOr<double> RosMapResolution(const std::string& yaml_text);
 // own formulas hold on its files and floc's bearings hold on floc's frames.
 inline constexpr double kF3LocMapResolution = 0.01;
 absl::StatusOr<Floorplan> LoadF3LocMap(const std::string& png_path,
-                                       const FloorplanLimits& limits = {});
+                                       const FloorplanLimits& limits = {},
+                                       double resolution_m = kF3LocMapResolution);
 absl::StatusOr<Floorplan> DecodeF3LocMap(const std::string& png_bytes,
-                                         const FloorplanLimits& limits = {});
+                                         const FloorplanLimits& limits = {},
+                                         double resolution_m = kF3LocMapResolution);
 inline Pose2 WorldFromF3LocPose(const Pose2& f3loc) {
   return {f3loc.x, -f3loc.y, WrapAngle(-f3loc.yaw)};
 }

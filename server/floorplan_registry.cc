@@ -12,7 +12,9 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "core/drawing_import.h"
 #include "core/file_util.h"
+#include "core/floorplan_checks.h"
 #include "core/image_io.h"
 #include "server/conversions.h"
 #include "server/options.h"
@@ -69,15 +71,61 @@ absl::StatusOr<core::ImageHeader> CheckImageSize(const std::string& bytes,
   return header;
 }
 
-// Metres per pixel as the upload declares it (ROS: its YAML; F3Loc: fixed).
+double F3LocResolution(const v1::UploadMetadata& meta) {
+  return meta.resolution_m() > 0 ? meta.resolution_m() : core::kF3LocMapResolution;
+}
+
+core::DrawingImportOptions DrawingOptionsFromProto(const v1::DrawingImportOptions& p) {
+  core::DrawingImportOptions o;
+  o.ink_threshold = p.ink_threshold();
+  o.wall_stroke_px = p.wall_stroke_px();
+  if (p.min_wall_extent_m() != 0) o.min_wall_extent_m = p.min_wall_extent_m();
+  if (p.max_gap_m() != 0) o.max_gap_m = p.max_gap_m();
+  o.crop = !p.no_crop();
+  if (p.margin_m() != 0) o.margin_m = p.margin_m();
+  return o;
+}
+
+void ToProto(const core::DrawingImportReport& r, v1::DrawingImportReport* out) {
+  out->set_sheet_width_px(r.sheet_width);
+  out->set_sheet_height_px(r.sheet_height);
+  out->set_paper_level(r.paper_level);
+  out->set_ink_threshold(r.ink_threshold);
+  out->set_wall_stroke_px(r.wall_stroke_px);
+  out->set_wall_stroke_rule(r.wall_stroke_rule);
+  out->set_removed_ink_fraction(r.ink_pixels > 0 ? static_cast<double>(r.removed_ink_pixels) /
+                                                       static_cast<double>(r.ink_pixels)
+                                                 : 0.0);
+  out->set_crop_x_px(r.crop_x);
+  out->set_crop_y_px(r.crop_y);
+  out->set_crop_width_px(r.crop_width);
+  out->set_crop_height_px(r.crop_height);
+  out->set_outside_fraction(r.outside_fraction);
+}
+
+void ToProto(const core::PlausibilityReport& r, v1::FloorplanCheck* out) {
+  for (const core::FloorplanWarning& w : r.warnings) {
+    v1::FloorplanWarning* p = out->add_warnings();
+    p->set_code(w.code);
+    p->set_message(w.message);
+  }
+  out->set_free_fraction(r.free_fraction);
+  out->set_door_openings(r.openings);
+  out->set_median_opening_m(r.median_opening_m);
+  out->set_estimated_resolution_m(r.estimated_resolution_m);
+}
+
+// Metres per pixel as the upload declares it (ROS: its YAML; F3Loc: 0.01
+// unless the metadata says otherwise).
 absl::StatusOr<double> DeclaredResolution(const v1::UploadMetadata& meta,
                                           const std::string& yaml_text) {
   switch (meta.format()) {
     case v1::FLOORPLAN_FORMAT_ROS_YAML:
       return core::RosMapResolution(yaml_text);
     case v1::FLOORPLAN_FORMAT_F3LOC_PNG:
-      return core::kF3LocMapResolution;
+      return F3LocResolution(meta);
     case v1::FLOORPLAN_FORMAT_RAW_IMAGE:
+    case v1::FLOORPLAN_FORMAT_DRAWING:
       if (!(meta.resolution_m() > 0) || !std::isfinite(meta.resolution_m())) {
         return absl::InvalidArgumentError("metadata.resolution_m must be > 0 metres per pixel");
       }
@@ -119,6 +167,8 @@ void ToProto(const FloorplanEntry& e, v1::FloorplanInfo* out) {
   out->set_height_px(static_cast<uint32_t>(e.floorplan->height()));
   ToProto(e.floorplan->world_from_map(), out->mutable_world_from_map());
   *out->mutable_precompute() = e.precompute;
+  *out->mutable_check() = e.check;
+  if (e.format == v1::FLOORPLAN_FORMAT_DRAWING) *out->mutable_drawing_import() = e.drawing_import;
   out->set_created_unix_ms(e.created_unix_ms);
 }
 
@@ -266,18 +316,27 @@ absl::StatusOr<std::unique_ptr<FloorplanRegistry::Upload>> FloorplanRegistry::Be
       }
       break;
     case v1::FLOORPLAN_FORMAT_F3LOC_PNG:
+      if (!std::isfinite(meta.resolution_m()) || meta.resolution_m() < 0) {
+        return absl::InvalidArgumentError(
+            "metadata.resolution_m must be 0 (F3Loc's 0.01) or > 0 for F3LOC_PNG");
+      }
       break;
+    case v1::FLOORPLAN_FORMAT_DRAWING:
+      if (absl::Status s = DrawingOptionsFromProto(meta.drawing()).Validate(); !s.ok())
+        return absl::InvalidArgumentError(absl::StrCat("metadata.", s.message()));
+      [[fallthrough]];
     case v1::FLOORPLAN_FORMAT_RAW_IMAGE: {
       if (!std::isfinite(meta.resolution_m()) || meta.resolution_m() <= 0) {
         return absl::InvalidArgumentError(
-            "metadata.resolution_m must be finite and > 0 for RAW_IMAGE");
+            "metadata.resolution_m must be finite and > 0 for RAW_IMAGE and DRAWING");
       }
       if (absl::StatusOr<core::Pose2> p = Pose2FromProto(meta.origin(), "metadata.origin"); !p.ok())
         return p.status();
       break;
     }
     default:
-      return absl::InvalidArgumentError("metadata.format must be ROS_YAML, F3LOC_PNG or RAW_IMAGE");
+      return absl::InvalidArgumentError(
+          "metadata.format must be ROS_YAML, F3LOC_PNG, RAW_IMAGE or DRAWING");
   }
   if (meta.format() != v1::FLOORPLAN_FORMAT_ROS_YAML && meta.yaml_bytes() != 0) {
     return absl::InvalidArgumentError("metadata.yaml_bytes is only allowed with ROS_YAML");
@@ -323,20 +382,46 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   // keep a worker busy for minutes.
   absl::StatusOr<double> resolution = DeclaredResolution(meta, yaml_text);
   if (!resolution.ok()) return resolution.status();
-  if (absl::Status s =
-          core::CheckRayTableCost(header->width, header->height, *resolution, options_.ray_table,
-                                  options_.max_ray_table_cells, "limits.max_ray_table_cells");
-      !s.ok())
-    return s;
+  // A drawing is cropped to its building first (the import is linear in the
+  // sheet, which the pixel limit bounds), so its table cost is checked on
+  // the result.
+  const bool drawing = meta.format() == v1::FLOORPLAN_FORMAT_DRAWING;
+  if (!drawing) {
+    if (absl::Status s = core::CheckRayTableCost(header->width, header->height, *resolution,
+                                                 options_.ray_table, options_.max_ray_table_cells,
+                                                 "limits.max_ray_table_cells");
+        !s.ok())
+      return s;
+  }
   absl::StatusOr<core::Floorplan> fp = absl::InternalError("unreachable");
+  v1::DrawingImportReport drawing_report;
   switch (meta.format()) {
     case v1::FLOORPLAN_FORMAT_ROS_YAML: {
       fp = core::ParseRosMap(yaml_text, *image, options_.limits);
       break;
     }
     case v1::FLOORPLAN_FORMAT_F3LOC_PNG:
-      fp = core::DecodeF3LocMap(*image, options_.limits);
+      fp = core::DecodeF3LocMap(*image, options_.limits, F3LocResolution(meta));
       break;
+    case v1::FLOORPLAN_FORMAT_DRAWING: {
+      absl::StatusOr<cv::Mat> img =
+          core::DecodeImage(*image, options_.limits.max_pixels, cv::IMREAD_GRAYSCALE);
+      if (!img.ok()) return WithContext(img.status(), "floorplan image");
+      absl::StatusOr<core::ImportedDrawing> imported =
+          core::ImportDrawing(*img, meta.resolution_m(), FromProto(meta.origin()),
+                              DrawingOptionsFromProto(meta.drawing()), options_.limits);
+      if (!imported.ok()) return WithContext(imported.status(), "drawing import");
+      ToProto(imported->report, &drawing_report);
+      const core::Floorplan& f = imported->floorplan;
+      if (absl::Status s = core::CheckRayTableCost(f.width(), f.height(), f.resolution(),
+                                                   options_.ray_table,
+                                                   options_.max_ray_table_cells,
+                                                   "limits.max_ray_table_cells");
+          !s.ok())
+        return s;
+      fp = std::move(imported->floorplan);
+      break;
+    }
     case v1::FLOORPLAN_FORMAT_RAW_IMAGE: {
       absl::StatusOr<cv::Mat> img =
           core::DecodeImage(*image, options_.limits.max_pixels, cv::IMREAD_GRAYSCALE);
@@ -358,6 +443,8 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   entry->display_name = meta.display_name();
   entry->format = meta.format();
   entry->version = fp->content_hash();
+  entry->drawing_import = std::move(drawing_report);
+  ToProto(core::CheckPlausibility(*fp), &entry->check);
   auto floorplan = std::make_shared<const core::Floorplan>(std::move(*fp));
   const auto t0 = std::chrono::steady_clock::now();
   bool rebuilt = false;

@@ -6,6 +6,7 @@ add_library(floc_sim
   dataset_f3loc.cc
   dataset_scannet.cc
   io_util.cc
+  plan_variants.cc
   renderer.cc
   scene.cc
   texture.cc
@@ -14,7 +15,7 @@ add_library(floc_sim
 target_include_directories(floc_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(floc_sim
   PUBLIC floc_core opencv_core absl::status absl::statusor
-  PRIVATE opencv_imgcodecs opencv_imgproc yaml-cpp absl::strings Threads::Threads)
+  PRIVATE opencv_imgcodecs opencv_imgproc yaml-cpp absl::strings absl::str_format Threads::Threads)
 floc_target_options(floc_sim)
 target_compile_options(floc_sim PRIVATE -O3 -fno-math-errno)
 
@@ -24,7 +25,7 @@ target_link_libraries(floc-synth PRIVATE floc_sim floc_core CLI11::CLI11 absl::s
 floc_target_options(floc-synth)
 
 floc_cc_test(NAME floc_sim_test
-  SRCS building_test.cc renderer_test.cc dataset_test.cc
+  SRCS building_test.cc renderer_test.cc dataset_test.cc plan_variants_test.cc
   DEPS floc_sim floc_core opencv_imgproc
   LABELS sim)
 
