@@ -3,10 +3,10 @@
 find_package(gRPC CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 
-add_library(floc_client_lib floc_client.cc dataset_frames.cc trajectory_png.cc)
+add_library(floc_client_lib floc_client.cc dataset_frames.cc trajectory_png.cc floorplan_import.cc)
 target_include_directories(floc_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(floc_client_lib
-  PUBLIC floc_proto floc_core floc_sim gRPC::grpc++ absl::strings
+  PUBLIC floc_proto floc_core floc_sim gRPC::grpc++ absl::strings CLI11::CLI11
   PRIVATE opencv_imgproc opencv_imgcodecs)
 floc_target_options(floc_client_lib)
 

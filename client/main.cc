@@ -1,6 +1,6 @@
 // floc: command-line client for flocd.
 //   floc [--server host:port] [--timeout s] [--tls-ca ca.pem [--tls-cert c.pem --tls-key c.key]]
-//        floorplan upload|list|get|delete ...
+//        floorplan upload|import|list|get|delete ...
 //   floc session create|get|close ...
 //   floc localize --floorplan ID --dataset DIR [--scene S] [--rate HZ] [--png out.png]
 //   floc posterior --session ID --out file.png
@@ -19,6 +19,7 @@
 #include "absl/strings/str_split.h"
 #include "client/dataset_frames.h"
 #include "client/floc_client.h"
+#include "client/floorplan_import.h"
 #include "client/trajectory_png.h"
 #include "core/file_util.h"
 #include "core/geometry.h"
@@ -125,11 +126,25 @@ int main(int argc, char** argv) {
   auto* o_ros = up->add_option("--ros-yaml", up_ros, "ROS map_server YAML (its image is read too)");
   auto* o_f3 = up->add_option("--f3loc-png", up_f3loc, "F3Loc map.png");
   auto* o_img = up->add_option("--image", up_image, "raw occupancy image (needs --resolution)");
-  o_ros->excludes(o_f3)->excludes(o_img);
-  o_f3->excludes(o_img);
-  up->add_option("--resolution", up_res, "raw image: metres per pixel");
-  up->add_option("--origin", up_origin, "raw image: x,y,yaw of the lower-left corner (m, m, rad)");
+  std::string up_drawing;
+  auto* o_dr = up->add_option("--drawing", up_drawing,
+                              "raw architectural drawing: the server extracts the walls and crops "
+                              "it (needs --resolution; preview with `floc floorplan import`)");
+  o_ros->excludes(o_f3)->excludes(o_img)->excludes(o_dr);
+  o_f3->excludes(o_img)->excludes(o_dr);
+  o_img->excludes(o_dr);
+  up->add_option("--resolution", up_res,
+                 "raw image, drawing: metres per pixel; F3Loc map.png: metres per pixel if not "
+                 "F3Loc's 0.01");
+  up->add_option("--origin", up_origin,
+                 "raw image, drawing: x,y,yaw of the lower-left corner (m, m, rad)");
   up->add_flag("--row0-bottom", up_row0_bottom, "raw image: row 0 is the bottom of the map");
+  floc::client::DrawingFlags up_drawing_flags;
+  up_drawing_flags.AddTo(up);
+  CLI::App* imp = fp->add_subcommand(
+      "import", "extract the walls of a raw drawing locally: report, warnings, preview PNG");
+  floc::client::ImportArgs im_args;
+  floc::client::AddImportOptions(imp, &im_args);
   CLI::App* ls = fp->add_subcommand("list", "list floorplans");
   CLI::App* get = fp->add_subcommand("get", "show one floorplan");
   std::string get_id;
@@ -207,6 +222,7 @@ int main(int argc, char** argv) {
     return floc::eval::RunEvalCli(eval_args, "floc eval",
                                   floc::eval::QuoteCommand(argc, argv, 1, "floc"));
   }
+  if (*imp) return floc::client::RunFloorplanImport(im_args);
   absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials =
       floc::client::ChannelCredentialsFor(tls);
   if (!credentials.ok()) {
@@ -251,34 +267,39 @@ int main(int argc, char** argv) {
           image_name.front() == '/' ? image_name : dir + image_name, 512 << 20);
       if (!im.ok()) return Fail(im.status());
       image = *im;
-    } else if (!up_f3loc.empty() || !up_image.empty()) {
-      const bool raw = !up_image.empty();
-      meta.set_format(raw ? v1::FLOORPLAN_FORMAT_RAW_IMAGE : v1::FLOORPLAN_FORMAT_F3LOC_PNG);
-      absl::StatusOr<std::string> im = floc::core::ReadFile(raw ? up_image : up_f3loc, 512 << 20);
+    } else if (!up_f3loc.empty() || !up_image.empty() || !up_drawing.empty()) {
+      const bool raw = !up_image.empty(), drawing = !up_drawing.empty();
+      meta.set_format(raw       ? v1::FLOORPLAN_FORMAT_RAW_IMAGE
+                      : drawing ? v1::FLOORPLAN_FORMAT_DRAWING
+                                : v1::FLOORPLAN_FORMAT_F3LOC_PNG);
+      absl::StatusOr<std::string> im = floc::core::ReadFile(raw       ? up_image
+                                                            : drawing ? up_drawing
+                                                                      : up_f3loc,
+                                                            512 << 20);
       if (!im.ok()) return Fail(im.status());
       image = *im;
-      if (raw) {
-        std::vector<std::string> parts = absl::StrSplit(up_origin, ',');
-        double x, y, yaw;
-        if (parts.size() != 3 || !absl::SimpleAtod(parts[0], &x) ||
-            !absl::SimpleAtod(parts[1], &y) || !absl::SimpleAtod(parts[2], &yaw)) {
-          std::fprintf(stderr, "floc: --origin must be x,y,yaw\n");
+      meta.set_resolution_m(up_res);
+      if (raw || drawing) {
+        absl::StatusOr<floc::core::Pose2> origin = floc::client::ParsePose(up_origin, "--origin");
+        if (!origin.ok()) {
+          std::fprintf(stderr, "floc: %s\n", std::string(origin.status().message()).c_str());
           return 2;
         }
-        meta.set_resolution_m(up_res);
-        meta.mutable_origin()->set_x_m(x);
-        meta.mutable_origin()->set_y_m(y);
-        meta.mutable_origin()->set_yaw_rad(yaw);
+        meta.mutable_origin()->set_x_m(origin->x);
+        meta.mutable_origin()->set_y_m(origin->y);
+        meta.mutable_origin()->set_yaw_rad(origin->yaw);
         meta.set_row0_is_bottom(up_row0_bottom);
       }
+      if (drawing) *meta.mutable_drawing() = up_drawing_flags.ToProto();
     } else {
-      std::fprintf(stderr, "floc: give one of --ros-yaml, --f3loc-png or --image\n");
+      std::fprintf(stderr, "floc: give one of --ros-yaml, --f3loc-png, --image or --drawing\n");
       return 2;
     }
     absl::StatusOr<v1::UploadFloorplanResponse> r = client.UploadFloorplan(meta, image, yaml);
     if (!r.ok()) return Fail(r.status());
     std::printf("uploaded%s: ", r->unchanged() ? " (unchanged)" : "");
     PrintFloorplan(r->floorplan());
+    floc::client::PrintFloorplanCheck(r->floorplan());
     return 0;
   }
   if (*ls) {
@@ -292,6 +313,7 @@ int main(int argc, char** argv) {
     absl::StatusOr<v1::FloorplanInfo> r = client.GetFloorplan(get_id);
     if (!r.ok()) return Fail(r.status());
     PrintFloorplan(*r);
+    floc::client::PrintFloorplanCheck(*r);
     return 0;
   }
   if (*del) {

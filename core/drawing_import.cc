@@ -140,7 +140,8 @@ absl::Status DrawingImportOptions::Validate() const {
   if (ink_threshold < 0 || ink_threshold > 255)
     return absl::InvalidArgumentError("drawing.ink_threshold must be 0 (automatic) or 1..255");
   if (!std::isfinite(wall_stroke_px) || wall_stroke_px < 0 || wall_stroke_px > 200)
-    return absl::InvalidArgumentError("drawing.wall_stroke_px must be 0 (automatic) or in (0, 200]");
+    return absl::InvalidArgumentError(
+        "drawing.wall_stroke_px must be 0 (automatic) or in (0, 200]");
   if (!std::isfinite(min_wall_extent_m) || min_wall_extent_m < 0 || min_wall_extent_m > 10)
     return absl::InvalidArgumentError("drawing.min_wall_extent_m must be in [0, 10] metres");
   if (!std::isfinite(max_gap_m) || max_gap_m < 0 || max_gap_m > 20)
@@ -160,11 +161,11 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
   if (!(resolution_m > 0) || !std::isfinite(resolution_m))
     return absl::InvalidArgumentError(
         absl::StrCat("drawing resolution must be > 0 metres per pixel, got ", resolution_m));
-  if (!world_from_sheet.IsFinite()) return absl::InvalidArgumentError("drawing origin must be finite");
+  if (!world_from_sheet.IsFinite())
+    return absl::InvalidArgumentError("drawing origin must be finite");
   if (static_cast<int64_t>(sheet.total()) > options.max_pixels)
-    return absl::InvalidArgumentError(absl::StrCat("drawing has ", sheet.total(),
-                                                   " pixels; drawing.max_pixels is ",
-                                                   options.max_pixels));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "drawing has ", sheet.total(), " pixels; drawing.max_pixels is ", options.max_pixels));
   absl::StatusOr<cv::Mat> grey_or = GreyLevels(sheet);
   if (!grey_or.ok()) return grey_or.status();
   const cv::Mat& grey = *grey_or;
@@ -187,9 +188,8 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
   const cv::Mat ink = grey < rep.ink_threshold;
   rep.ink_pixels = cv::countNonZero(ink);
   if (rep.ink_pixels == 0) {
-    return absl::InvalidArgumentError(absl::StrCat("drawing has no ink darker than grey ",
-                                                   rep.ink_threshold,
-                                                   "; set drawing.ink_threshold"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "drawing has no ink darker than grey ", rep.ink_threshold, "; set drawing.ink_threshold"));
   }
 
   // Walls: the opening of the ink by a disk of the wall stroke.
@@ -199,8 +199,10 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
   rep.wall_stroke_rule = split.rule;
   rep.thin_stroke_px = split.thin_px;
   rep.wall_width_px = split.wall_px;
-  // A stroke w pixels wide has centre distance ceil(w / 2) to the paper.
-  const double core_dist = std::ceil(split.wall_stroke_px / 2.0);
+  // A stroke w pixels wide has centre distance d = ceil(w / 2) to the paper
+  // and is measured as 2 d - 1 wide: strokes measured >= wall_stroke_px are
+  // those with d >= (wall_stroke_px + 1) / 2.
+  const double core_dist = (split.wall_stroke_px + 1.0) / 2.0;
   const cv::Mat core = dist >= core_dist;
   cv::Mat walls = DilateDisk(core, core_dist + 0.5) & ink;
 
@@ -258,8 +260,10 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
   cv::Mat cc;
   const int n = cv::connectedComponents(open_space, cc, 4, CV_32S);
   std::vector<uint8_t> touches_border(static_cast<size_t>(n), 0);
-  for (int c = 0; c < W; ++c) touches_border[cc.at<int>(0, c)] = touches_border[cc.at<int>(H - 1, c)] = 1;
-  for (int r = 0; r < H; ++r) touches_border[cc.at<int>(r, 0)] = touches_border[cc.at<int>(r, W - 1)] = 1;
+  for (int c = 0; c < W; ++c)
+    touches_border[cc.at<int>(0, c)] = touches_border[cc.at<int>(H - 1, c)] = 1;
+  for (int r = 0; r < H; ++r)
+    touches_border[cc.at<int>(r, 0)] = touches_border[cc.at<int>(r, W - 1)] = 1;
   touches_border[0] = 0;  // label 0 is the closed walls
   // A label that counts as outside (for detached parts): one touching the
   // border, or a fresh one.
@@ -285,7 +289,8 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
     const int np = cv::connectedComponentsWithStats(inside, parts, stats, centroids, 8, CV_32S);
     int largest = 0;
     for (int i = 1; i < np; ++i)
-      if (largest == 0 || stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(largest, cv::CC_STAT_AREA))
+      if (largest == 0 ||
+          stats.at<int>(i, cv::CC_STAT_AREA) > stats.at<int>(largest, cv::CC_STAT_AREA))
         largest = i;
     rep.detached_parts = std::max(0, np - 2);
     for (int r = 0; r < H; ++r) {
@@ -312,7 +317,8 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
     for (int c = 0; c < W; ++c) {
       const bool is_outside = wr[c] == 0 && touches_border[l[c]];
       outside += is_outside;
-      if (!is_outside) x0 = std::min(x0, c), x1 = std::max(x1, c), y0 = std::min(y0, r), y1 = std::max(y1, r);
+      if (!is_outside)
+        x0 = std::min(x0, c), x1 = std::max(x1, c), y0 = std::min(y0, r), y1 = std::max(y1, r);
       lab[c] = wr[c] ? kWall : in[c] ? kRemovedInk : is_outside ? kOutside : kFreeLabel;
     }
   }
@@ -322,8 +328,9 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
   if (x1 < 0) {
     return absl::InvalidArgumentError(absl::StrCat(
         "the drawing has no enclosed interior: the outer walls have openings wider than "
-        "drawing.max_gap_m = ", options.max_gap_m, " m or the wall stroke (",
-        rep.wall_stroke_px, " px) removed walls; raise max_gap_m or lower wall_stroke_px"));
+        "drawing.max_gap_m = ",
+        options.max_gap_m, " m or the wall stroke (", rep.wall_stroke_px,
+        " px) removed walls; raise max_gap_m or lower wall_stroke_px"));
   }
   if (options.crop) {
     const int margin = static_cast<int>(std::ceil(options.margin_m / resolution_m));
@@ -357,16 +364,17 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
   // from the border got in (the closing then leaves only rounded room
   // corners behind).
   if (rep.free_cells < 0.05 * static_cast<double>(w) * h) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "the drawing has no enclosed interior (", rep.free_cells, " free pixels of ",
-        int64_t{w} * h, " in the footprint): the outer walls have openings wider than "
-        "drawing.max_gap_m = ", options.max_gap_m, " m, or drawing.ink_threshold (",
-        rep.ink_threshold, ") makes the rooms ink"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("the drawing has no enclosed interior (", rep.free_cells, " free pixels of ",
+                     int64_t{w} * h,
+                     " in the footprint): the outer walls have openings wider than "
+                     "drawing.max_gap_m = ",
+                     options.max_gap_m, " m, or drawing.ink_threshold (", rep.ink_threshold,
+                     ") makes the rooms ink"));
   }
   const Pose2 sheet_from_crop{x0 * resolution_m, (H - 1 - y1) * resolution_m, 0.0};
-  absl::StatusOr<Floorplan> fp = Floorplan::FromOccupancy(w, h, resolution_m,
-                                                          world_from_sheet * sheet_from_crop,
-                                                          std::move(cells), limits);
+  absl::StatusOr<Floorplan> fp = Floorplan::FromOccupancy(
+      w, h, resolution_m, world_from_sheet * sheet_from_crop, std::move(cells), limits);
   if (!fp.ok()) return fp.status();
   return ImportedDrawing{std::move(*fp), rep, std::move(labels)};
 }
@@ -374,8 +382,7 @@ absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resol
 cv::Mat RenderDrawingImportPreview(const ImportedDrawing& imported) {
   const cv::Mat& labels = imported.labels;
   cv::Mat bgr(labels.size(), CV_8UC3);
-  static const cv::Vec3b kColours[4] = {
-      {0, 0, 0}, {255, 255, 255}, {200, 200, 200}, {40, 40, 230}};
+  static const cv::Vec3b kColours[4] = {{0, 0, 0}, {255, 255, 255}, {200, 200, 200}, {40, 40, 230}};
   for (int r = 0; r < labels.rows; ++r) {
     const uint8_t* l = labels.ptr<uint8_t>(r);
     cv::Vec3b* o = bgr.ptr<cv::Vec3b>(r);

@@ -48,12 +48,12 @@
 namespace floc::core {
 
 struct DrawingImportOptions {
-  int ink_threshold = 0;          // grey level; pixels below are ink; 0 = automatic
-  double wall_stroke_px = 0;      // thinnest wall stroke, pixels; 0 = automatic
+  int ink_threshold = 0;      // grey level; pixels below are ink; 0 = automatic
+  double wall_stroke_px = 0;  // thinnest wall stroke, pixels; 0 = automatic
   double min_wall_extent_m = 0.25;
-  double max_gap_m = 2.0;         // widest opening in the outer wall the footprint bridges
+  double max_gap_m = 2.0;  // widest opening in the outer wall the footprint bridges
   bool crop = true;
-  double margin_m = 0.5;          // kept around the footprint when cropping
+  double margin_m = 0.5;            // kept around the footprint when cropping
   int64_t max_pixels = 64'000'000;  // the sheet's size limit (memory ~20 bytes/pixel)
   absl::Status Validate() const;
 };
@@ -64,14 +64,14 @@ struct DrawingImportReport {
   int paper_level = 0;                    // grey level of the paper
   int ink_threshold = 0;                  // used
   bool ink_threshold_automatic = true;
-  double wall_stroke_px = 0;              // used
+  double wall_stroke_px = 0;  // used
   // How the stroke split was chosen: "override", "bimodal" (thin lines vs
   // walls) or "resolution" (no clear split: 0.05 m at the stated scale).
   std::string wall_stroke_rule;
-  double thin_stroke_px = 0;   // median width of the strokes classed as not walls
-  double wall_width_px = 0;    // median width of the strokes classed as walls
+  double thin_stroke_px = 0;  // median width of the strokes classed as not walls
+  double wall_width_px = 0;   // median width of the strokes classed as walls
   int64_t ink_pixels = 0;
-  int64_t wall_pixels = 0;     // ink kept as walls
+  int64_t wall_pixels = 0;         // ink kept as walls
   int64_t removed_ink_pixels = 0;  // text, lines, hatching, swings, small pieces
   int removed_components = 0;      // small wall pieces dropped (step 3)
   int removed_frames = 0;          // sheet frames dropped (thin rings along the sheet's edges)
@@ -79,7 +79,7 @@ struct DrawingImportReport {
   // The crop in sheet pixels (x0, y0 from the top-left; the whole sheet when
   // not cropping).
   int crop_x = 0, crop_y = 0, crop_width = 0, crop_height = 0;
-  double outside_fraction = 0;  // of the sheet
+  double outside_fraction = 0;                                    // of the sheet
   int64_t free_cells = 0, occupied_cells = 0, unknown_cells = 0;  // of the result
 };
 

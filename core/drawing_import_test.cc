@@ -21,9 +21,9 @@ cv::Mat TwoRoomSheet(bool clutter) {
   if (clutter) {
     cv::putText(s, "OFFICE 1", {180, 300}, cv::FONT_HERSHEY_SIMPLEX, 0.6, 0, 1);
     cv::putText(s, "24.0 m2", {480, 300}, cv::FONT_HERSHEY_SIMPLEX, 0.5, 0, 1);
-    cv::line(s, {0, 200}, {799, 200}, 60, 1);                 // grid line
-    cv::line(s, {100, 540}, {699, 540}, 0, 1);                // dimension line
-    cv::ellipse(s, {402, 280}, {50, 50}, 0, 0, 90, 0, 1);     // door swing
+    cv::line(s, {0, 200}, {799, 200}, 60, 1);              // grid line
+    cv::line(s, {100, 540}, {699, 540}, 0, 1);             // dimension line
+    cv::ellipse(s, {402, 280}, {50, 50}, 0, 0, 90, 0, 1);  // door swing
   }
   return s;
 }
@@ -48,8 +48,8 @@ TEST(DrawingImportTest, ExtractsWallsRemovesClutterAndCrops) {
       const Pose2 m = fp.WorldToMap({x, y, 0});
       return fp.at(static_cast<int>(m.x / 0.02), static_cast<int>(m.y / 0.02));
     };
-    EXPECT_EQ(at_world(10 + 4.0, 20 + 6.0), Occupancy::kFree);   // "OFFICE 1" was here
-    EXPECT_EQ(at_world(10 + 5.0, 20 + 8.0), Occupancy::kFree);   // the grid line crossed here
+    EXPECT_EQ(at_world(10 + 4.0, 20 + 6.0), Occupancy::kFree);       // "OFFICE 1" was here
+    EXPECT_EQ(at_world(10 + 5.0, 20 + 8.0), Occupancy::kFree);       // the grid line crossed here
     EXPECT_EQ(at_world(10 + 7.99, 20 + 4.0), Occupancy::kOccupied);  // partition
     EXPECT_EQ(at_world(10 + 7.99, 20 + 6.1), Occupancy::kFree);      // its door
     EXPECT_EQ(at_world(10 + 1.7, 20 + 1.7), Occupancy::kUnknown);    // outside

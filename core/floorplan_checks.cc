@@ -41,11 +41,23 @@ void OpeningsAlongX(const cv::Mat& occupied, const cv::Mat& free, int max_gap_px
     const int x = stats.at<int>(i, cv::CC_STAT_LEFT), y = stats.at<int>(i, cv::CC_STAT_TOP);
     const int w = stats.at<int>(i, cv::CC_STAT_WIDTH), h = stats.at<int>(i, cv::CC_STAT_HEIGHT);
     const int area = stats.at<int>(i, cv::CC_STAT_AREA);
-    if (w < 2 || h * 2 > w || area < 0.7 * w * h) continue;
+    if (w < 2 || h * 2 > w || area < 0.5 * w * h) continue;
+    // The width is the median over the gap's rows: a ragged wall face (an
+    // imported drawing's) adds notches to the bounding box, not to most rows.
+    std::vector<int> runs;
+    for (int r = y; r < y + h; ++r) {
+      const int* l = labels.ptr<int>(r);
+      int run = 0;
+      for (int c = x; c < x + w; ++c) run += l[c] == i;
+      if (run > 0) runs.push_back(run);
+    }
+    std::nth_element(runs.begin(), runs.begin() + runs.size() / 2, runs.end());
+    const int width = runs[runs.size() / 2];
+    if (width < 2 || h * 2 > width) continue;
     // Free on both sides of the wall: a passage, not a window to the outside.
     if (free_fraction(y - 1, x, x + w - 1) < 0.8 || free_fraction(y + h, x, x + w - 1) < 0.8)
       continue;
-    widths->push_back(w);
+    widths->push_back(width);
   }
 }
 

@@ -36,7 +36,7 @@ struct PlausibilityOptions {
   int min_openings = 3;             // openings needed for a scale estimate
   double max_opening_m = 2.0;       // the widest gap examined, at the stated scale
   double min_free_fraction = 0.03;  // of the grid
-  double max_free_fraction = 0.85;
+  double max_free_fraction = 0.95;  // a cropped plan of big halls is ~90 % free
   double max_free_border_fraction = 0.2;  // of the grid's border pixels
   double min_extent_m = 3.0;
   double max_extent_m = 600.0;

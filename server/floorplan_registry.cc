@@ -387,9 +387,9 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   // the result.
   const bool drawing = meta.format() == v1::FLOORPLAN_FORMAT_DRAWING;
   if (!drawing) {
-    if (absl::Status s = core::CheckRayTableCost(header->width, header->height, *resolution,
-                                                 options_.ray_table, options_.max_ray_table_cells,
-                                                 "limits.max_ray_table_cells");
+    if (absl::Status s =
+            core::CheckRayTableCost(header->width, header->height, *resolution, options_.ray_table,
+                                    options_.max_ray_table_cells, "limits.max_ray_table_cells");
         !s.ok())
       return s;
   }
@@ -413,10 +413,9 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
       if (!imported.ok()) return WithContext(imported.status(), "drawing import");
       ToProto(imported->report, &drawing_report);
       const core::Floorplan& f = imported->floorplan;
-      if (absl::Status s = core::CheckRayTableCost(f.width(), f.height(), f.resolution(),
-                                                   options_.ray_table,
-                                                   options_.max_ray_table_cells,
-                                                   "limits.max_ray_table_cells");
+      if (absl::Status s =
+              core::CheckRayTableCost(f.width(), f.height(), f.resolution(), options_.ray_table,
+                                      options_.max_ray_table_cells, "limits.max_ray_table_cells");
           !s.ok())
         return s;
       fp = std::move(imported->floorplan);

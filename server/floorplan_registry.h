@@ -45,8 +45,8 @@ struct FloorplanEntry {
   std::shared_ptr<const core::RayTable> table;
   std::shared_ptr<const core::RayCaster> caster;  // shared by the sessions (refinement)
   v1::PrecomputeInfo precompute;
-  v1::FloorplanCheck check;                    // plausibility warnings (every format)
-  v1::DrawingImportReport drawing_import;      // DRAWING uploads only
+  v1::FloorplanCheck check;                // plausibility warnings (every format)
+  v1::DrawingImportReport drawing_import;  // DRAWING uploads only
   int64_t created_unix_ms = 0;
 };
 

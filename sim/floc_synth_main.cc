@@ -21,12 +21,14 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "core/file_util.h"
+#include "core/image_io.h"
 #include "core/parallel.h"
 #include "sim/building.h"
 #include "sim/camera.h"
 #include "sim/dataset_f3loc.h"
 #include "sim/dataset_scannet.h"
 #include "sim/io_util.h"
+#include "sim/plan_variants.h"
 #include "sim/random.h"
 #include "sim/renderer.h"
 #include "sim/scene.h"
@@ -36,6 +38,25 @@ namespace fs = std::filesystem;
 using namespace floc;  // NOLINT: a small main
 
 namespace {
+
+// drawing.png (the raw sheet) and drawing.txt (how to import it) in 'dir'.
+absl::Status WriteDrawing(const sim::Building& building, uint64_t seed, const std::string& dir) {
+  sim::DrawingOptions options;
+  options.seed = seed;
+  absl::StatusOr<sim::Drawing> drawing = sim::RenderDrawing(building, options);
+  if (!drawing.ok()) return drawing.status();
+  absl::StatusOr<std::string> png = core::EncodePng(drawing->sheet);
+  if (!png.ok()) return png.status();
+  if (auto st = core::WriteFileAtomic((fs::path(dir) / "drawing.png").string(), *png); !st.ok())
+    return st;
+  const core::Pose2& o = drawing->world_from_sheet;
+  return core::WriteFileAtomic(
+      (fs::path(dir) / "drawing.txt").string(),
+      absl::StrCat("# floc floorplan import --image drawing.png --resolution ",
+                   drawing->resolution_m, " --origin ", o.x, ",", o.y, ",", o.yaw, "\n",
+                   "resolution_m ", drawing->resolution_m, "\norigin ", o.x, " ", o.y, " ", o.yaw,
+                   "\n"));
+}
 
 struct Args {
   std::string out;
@@ -48,7 +69,7 @@ struct Args {
   double clutter = 1.0, camera_height = 1.4, tilt_sigma_deg = 2.3, step = 0.2;
   double min_size = 8, max_size = 60;
   bool no_drift = false, no_posters = false, surface_ids = false, no_depth_images = false;
-  bool no_ply = false, png_color = false, quiet = false;
+  bool no_ply = false, png_color = false, quiet = false, drawings = false;
   double ply_spacing = 0.02;
   std::string split = "0.8,0.1,0.1";
   int threads = 2;
@@ -150,6 +171,10 @@ int main(int argc, char** argv) {
   app.add_option("--ply-spacing", a.ply_spacing, "Point cloud sample spacing, metres")
       ->check(CLI::Range(0.005, 0.5));
   app.add_flag("--png-color", a.png_color, "ScanNet colour as PNG instead of JPEG");
+  app.add_flag("--drawings", a.drawings,
+               "Also write each building as a raw architect's drawing (f3loc scenes: "
+               "drawing.png at 0.02 m/px with text, grid and dimension lines; drawing.txt gives "
+               "the resolution and origin for `floc floorplan import`)");
   app.add_option("--split", a.split, "train,val,test fractions of buildings (F3Loc split.yaml)");
   app.add_option("--threads", a.threads, "Render threads")->check(CLI::Range(1, 64));
   app.add_flag("--quiet", a.quiet, "No progress output");
@@ -296,6 +321,10 @@ int main(int argc, char** argv) {
         if (auto st = core::WriteFileAtomic((fs::path(f3dir) / "scene.json").string(), meta);
             !st.ok())
           return Fail(std::string(st.message()));
+        if (a.drawings) {
+          if (auto st = WriteDrawing(*building, bseed, f3dir); !st.ok())
+            return Fail(std::string(st.message()));
+        }
       }
       if (want_scannet) {
         sim::ScanNetWriterOptions so;

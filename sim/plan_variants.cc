@@ -28,7 +28,8 @@ void DashedLine(cv::Mat& img, cv::Point a, cv::Point b, int grey, int dash_px) {
   const int n = std::max(1, static_cast<int>(len / dash_px));
   for (int i = 0; i < n; i += 2) {
     const double t0 = static_cast<double>(i) / n, t1 = std::min(1.0, (i + 1.0) / n);
-    cv::line(img, {a.x + static_cast<int>((b.x - a.x) * t0), a.y + static_cast<int>((b.y - a.y) * t0)},
+    cv::line(img,
+             {a.x + static_cast<int>((b.x - a.x) * t0), a.y + static_cast<int>((b.y - a.y) * t0)},
              {a.x + static_cast<int>((b.x - a.x) * t1), a.y + static_cast<int>((b.y - a.y) * t1)},
              grey, 1);
   }
@@ -96,8 +97,8 @@ absl::StatusOr<Drawing> RenderDrawing(const Building& b, const DrawingOptions& o
       cv::line(img, f.Px(xs[i] - 0.12, yd - 0.12), f.Px(xs[i] + 0.12, yd + 0.12), 0, 2);
       cv::line(img, f.Px(xs[i], yd - 0.3), f.Px(xs[i], b.bounds.y0 - 0.3), 0, 1);
       if (i + 1 < xs.size() && xs[i + 1] - xs[i] > 1.2)
-        Text(img, f, absl::StrFormat("%.0f", (xs[i + 1] - xs[i]) * 1000), (xs[i] + xs[i + 1]) / 2 - 0.4,
-             yd + 0.12, 0.22);
+        Text(img, f, absl::StrFormat("%.0f", (xs[i + 1] - xs[i]) * 1000),
+             (xs[i] + xs[i + 1]) / 2 - 0.4, yd + 0.12, 0.22);
     }
   }
   if (o.door_swings) {
@@ -143,9 +144,8 @@ absl::StatusOr<Drawing> RenderDrawing(const Building& b, const DrawingOptions& o
   }
   // Walls: filled ink; some interior partitions in grey.
   for (const WallBox& w : b.walls) {
-    const int grey = (!w.exterior && !w.pillar && rng.Bernoulli(o.partition_fraction))
-                         ? o.partition_grey
-                         : 0;
+    const int grey =
+        (!w.exterior && !w.pillar && rng.Bernoulli(o.partition_fraction)) ? o.partition_grey : 0;
     cv::Point p0 = f.Px(w.rect.x0, w.rect.y1), p1 = f.Px(w.rect.x1, w.rect.y0);
     cv::rectangle(img, p0, {std::max(p0.x, p1.x - 1), std::max(p0.y, p1.y - 1)}, grey, cv::FILLED);
   }
@@ -158,8 +158,10 @@ absl::StatusOr<Drawing> RenderDrawing(const Building& b, const DrawingOptions& o
 
 absl::Status PlanPerturbation::Validate() const {
   for (double v : {remove_wall_fraction, add_wall_fraction, close_door_fraction})
-    if (!(v >= 0 && v <= 1)) return absl::InvalidArgumentError("perturbation fractions must be in [0, 1]");
-  if (!(shift_m >= 0 && shift_m <= 2)) return absl::InvalidArgumentError("shift_m must be in [0, 2]");
+    if (!(v >= 0 && v <= 1))
+      return absl::InvalidArgumentError("perturbation fractions must be in [0, 1]");
+  if (!(shift_m >= 0 && shift_m <= 2))
+    return absl::InvalidArgumentError("shift_m must be in [0, 2]");
   return absl::OkStatus();
 }
 
@@ -180,8 +182,10 @@ absl::StatusOr<Building> PerturbPlan(const Building& building, const PlanPerturb
     if (o.shift_m > 0) {
       const double d = rng.Uniform(-o.shift_m, o.shift_m);
       // Across the wall: walls along x move in y, and the reverse.
-      if (w.rect.width() >= w.rect.height()) moved.rect.y0 += d, moved.rect.y1 += d;
-      else moved.rect.x0 += d, moved.rect.x1 += d;
+      if (w.rect.width() >= w.rect.height())
+        moved.rect.y0 += d, moved.rect.y1 += d;
+      else
+        moved.rect.x0 += d, moved.rect.x1 += d;
     }
     plan.walls.push_back(moved);
   }

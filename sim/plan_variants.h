@@ -31,8 +31,8 @@ struct DrawingOptions {
 };
 
 struct Drawing {
-  cv::Mat sheet;            // CV_8UC1, white paper, row 0 at the top
-  double resolution_m = 0;  // as drawn
+  cv::Mat sheet;                 // CV_8UC1, white paper, row 0 at the top
+  double resolution_m = 0;       // as drawn
   core::Pose2 world_from_sheet;  // the sheet's lower-left corner in the building's frame
 };
 

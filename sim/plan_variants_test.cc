@@ -30,7 +30,8 @@ Agreement Compare(const core::Floorplan& truth, const core::Floorplan& got) {
   auto count = [&](const core::Floorplan& a, const core::Floorplan& b, bool a_is_truth) {
     for (int iy = 0; iy < a.height(); ++iy) {
       for (int ix = 0; ix < a.width(); ++ix) {
-        const core::Pose2 w = a.MapToWorld({(ix + 0.5) * a.resolution(), (iy + 0.5) * a.resolution(), 0});
+        const core::Pose2 w =
+            a.MapToWorld({(ix + 0.5) * a.resolution(), (iy + 0.5) * a.resolution(), 0});
         const core::Occupancy oa = a.at(ix, iy), ob = lookup(b, w);
         const core::Occupancy ot = a_is_truth ? oa : ob, og = a_is_truth ? ob : oa;
         // Each pair is counted from both grids; halves cancel in the ratio.
@@ -59,8 +60,8 @@ TEST(PlanVariantsTest, RawDrawingImportRecoversThePlan) {
     DrawingOptions dopt;
     auto drawing = RenderDrawing(*b, dopt);
     ASSERT_TRUE(drawing.ok()) << drawing.status();
-    auto imported = core::ImportDrawing(drawing->sheet, drawing->resolution_m,
-                                        drawing->world_from_sheet);
+    auto imported =
+        core::ImportDrawing(drawing->sheet, drawing->resolution_m, drawing->world_from_sheet);
     ASSERT_TRUE(imported.ok()) << imported.status();
     auto truth = RasterizeBuilding(*b, dopt.resolution_m);
     ASSERT_TRUE(truth.ok());
@@ -96,12 +97,17 @@ TEST(PlanVariantsTest, RawDrawingImportRecoversThePlan) {
 TEST(PlanVariantsTest, CleanDrawingImportIsNearlyExact) {
   auto b = GenerateBuilding(3, BuildingStyle::kOffice, {.min_size_m = 12, .max_size_m = 25});
   ASSERT_TRUE(b.ok());
-  DrawingOptions dopt{.text = false, .grid = false, .dimensions = false, .door_swings = false,
-                      .hatching = false, .title_block = false, .frame = false};
+  DrawingOptions dopt{.text = false,
+                      .grid = false,
+                      .dimensions = false,
+                      .door_swings = false,
+                      .hatching = false,
+                      .title_block = false,
+                      .frame = false};
   auto drawing = RenderDrawing(*b, dopt);
   ASSERT_TRUE(drawing.ok());
-  auto imported = core::ImportDrawing(drawing->sheet, drawing->resolution_m,
-                                      drawing->world_from_sheet);
+  auto imported =
+      core::ImportDrawing(drawing->sheet, drawing->resolution_m, drawing->world_from_sheet);
   ASSERT_TRUE(imported.ok()) << imported.status();
   auto truth = RasterizeBuilding(*b, dopt.resolution_m);
   const Agreement a = Compare(*truth, imported->floorplan);

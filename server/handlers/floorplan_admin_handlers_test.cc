@@ -60,14 +60,20 @@ class FloorplanAdminHandlersTest : public ::testing::Test {
   }
   grpc::Status Upload(const std::string& id, const std::string& png,
                       v1::UploadFloorplanResponse* out, size_t chunk = 100) {
+    v1::UploadMetadata m;
+    m.set_id(id);
+    m.set_format(v1::FLOORPLAN_FORMAT_RAW_IMAGE);
+    m.set_resolution_m(0.05);
+    return Upload(m, png, out, chunk);
+  }
+  // Uploads 'png' with 'meta' (its image_bytes set here).
+  grpc::Status Upload(v1::UploadMetadata meta, const std::string& png,
+                      v1::UploadFloorplanResponse* out, size_t chunk = 4096) {
     grpc::ClientContext c;
     auto w = stub_->UploadFloorplan(&c, out);
     v1::UploadFloorplanRequest r;
-    auto* m = r.mutable_metadata();
-    m->set_id(id);
-    m->set_format(v1::FLOORPLAN_FORMAT_RAW_IMAGE);
-    m->set_resolution_m(0.05);
-    m->set_image_bytes(static_cast<int64_t>(png.size()));
+    meta.set_image_bytes(static_cast<int64_t>(png.size()));
+    *r.mutable_metadata() = meta;
     w->Write(r);
     for (size_t off = 0; off < png.size(); off += chunk) {
       r.Clear();
@@ -108,6 +114,94 @@ TEST_F(FloorplanAdminHandlersTest, UploadGetListReportSizesAndSessions) {
   v1::ListFloorplansResponse list;
   ASSERT_TRUE(stub_->ListFloorplans(&c2, v1::ListFloorplansRequest(), &list).ok());
   ASSERT_EQ(list.floorplans_size(), 1);
+}
+
+// A raw drawing: a 12 m x 8 m, two-room building at 0.02 m/px on a 16 m x
+// 12 m sheet with text and a grid line.
+std::string DrawingPng() {
+  cv::Mat s(600, 800, CV_8U, cv::Scalar(255));
+  cv::rectangle(s, {100, 100}, {699, 499}, 0, cv::FILLED);
+  cv::rectangle(s, {110, 110}, {689, 489}, 255, cv::FILLED);
+  cv::rectangle(s, {397, 110}, {402, 489}, 150, cv::FILLED);
+  cv::rectangle(s, {397, 280}, {402, 329}, 255, cv::FILLED);
+  cv::putText(s, "OFFICE 1", {180, 300}, cv::FONT_HERSHEY_SIMPLEX, 0.6, 0, 1);
+  cv::line(s, {0, 200}, {799, 200}, 60, 1);
+  std::vector<uchar> buf;
+  cv::imencode(".png", s, buf);
+  return std::string(buf.begin(), buf.end());
+}
+
+TEST_F(FloorplanAdminHandlersTest, DrawingUploadIsExtractedCroppedAndReported) {
+  v1::UploadMetadata m;
+  m.set_id("sheet");
+  m.set_format(v1::FLOORPLAN_FORMAT_DRAWING);
+  m.set_resolution_m(0.02);
+  m.mutable_origin()->set_x_m(10);
+  v1::UploadFloorplanResponse up;
+  grpc::Status st = Upload(m, DrawingPng(), &up);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  const v1::FloorplanInfo& f = up.floorplan();
+  EXPECT_EQ(f.format(), v1::FLOORPLAN_FORMAT_DRAWING);
+  // Cropped: 12 m of building + 2 x 0.5 m (+ a pixel or two of the grid
+  // line's stub where it touches the outer wall).
+  EXPECT_NEAR(f.width_m(), 13.0, 0.1);
+  EXPECT_NEAR(f.height_m(), 9.0, 0.1);
+  EXPECT_NEAR(f.world_from_map().x_m(), 10 + 2.0 - 0.5, 0.05);  // world frame kept
+  EXPECT_EQ(f.drawing_import().sheet_width_px(), 800);
+  EXPECT_NEAR(f.drawing_import().crop_width_px(), 650, 5);
+  EXPECT_GT(f.drawing_import().removed_ink_fraction(), 0.0);
+  EXPECT_NEAR(f.check().free_fraction(), 0.8, 0.1);
+  // The same report after a restart (the import runs again on the stored sheet).
+  registry_.reset();
+  FloorplanRegistry::Options ro;
+  ro.data_dir = dir_.string();
+  auto reopened = FloorplanRegistry::Open(ro, nullptr);
+  ASSERT_TRUE(reopened.ok()) << reopened.status();
+  auto entry = (*reopened)->Get("sheet");
+  ASSERT_TRUE(entry.ok());
+  EXPECT_EQ((*entry)->version, f.version());
+  EXPECT_EQ((*entry)->drawing_import.crop_width_px(), f.drawing_import().crop_width_px());
+  registry_ = std::move(*reopened);
+  ctx_.registry = registry_.get();
+}
+
+TEST_F(FloorplanAdminHandlersTest, UploadWarnsAndBadDrawingOptionsNameTheField) {
+  v1::UploadFloorplanResponse up;
+  ASSERT_TRUE(Upload("room", RoomPng(), &up).ok());
+  bool few_openings = false;
+  for (const auto& w : up.floorplan().check().warnings())
+    few_openings |= w.code() == "few_openings";
+  EXPECT_TRUE(few_openings);
+  v1::UploadMetadata m;
+  m.set_id("bad");
+  m.set_format(v1::FLOORPLAN_FORMAT_DRAWING);
+  m.set_resolution_m(0.02);
+  m.mutable_drawing()->set_ink_threshold(999);
+  v1::UploadFloorplanResponse out;
+  grpc::Status st = Upload(m, DrawingPng(), &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("ink_threshold"), std::string::npos) << st.error_message();
+  // A blank sheet has nothing to import.
+  cv::Mat blank(100, 100, CV_8U, cv::Scalar(255));
+  std::vector<uchar> buf;
+  cv::imencode(".png", blank, buf);
+  m.clear_drawing();
+  st = Upload(m, std::string(buf.begin(), buf.end()), &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
+TEST_F(FloorplanAdminHandlersTest, F3LocPngTakesAResolution) {
+  v1::UploadMetadata m;
+  m.set_id("f3");
+  m.set_format(v1::FLOORPLAN_FORMAT_F3LOC_PNG);
+  v1::UploadFloorplanResponse up;
+  ASSERT_TRUE(Upload(m, RoomPng(), &up).ok());
+  EXPECT_NEAR(up.floorplan().width_m(), 0.8, 1e-9);  // F3Loc's 0.01 m/px
+  m.set_resolution_m(0.05);
+  ASSERT_TRUE(Upload(m, RoomPng(), &up).ok());
+  EXPECT_NEAR(up.floorplan().width_m(), 4.0, 1e-9);
+  m.set_resolution_m(-1);
+  EXPECT_EQ(Upload(m, RoomPng(), &up).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 }
 
 TEST_F(FloorplanAdminHandlersTest, DeleteRefusedWhileInUseUnlessForced) {
