@@ -23,6 +23,7 @@ add_library(floc_core
   image_io.cc
   drawing_import.cc
   floorplan_checks.cc
+  scale_calibration.cc
 )
 target_include_directories(floc_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(floc_core
@@ -72,6 +73,7 @@ floc_cc_test(NAME floc_core_test
     plane_sweep_test.cc
     multiframe_encoder_test.cc
     drawing_import_test.cc
+    scale_calibration_test.cc
   DEPS floc_core floc_core_testing opencv_imgcodecs nlohmann_json::nlohmann_json
   LABELS core)
 # The shipped model, used by mono_encoder_test when FLOC_MODEL_DIR is unset

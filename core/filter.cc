@@ -451,6 +451,7 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
     ApplyLikelihood(lik);
     Normalize();
   });
+  last_log_marginal_ = last_log_evidence_ + lik.max_log_likelihood;
   return absl::OkStatus();
 }
 
@@ -478,6 +479,7 @@ absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodO
                  (void)MultiplyByLikelihood(table_, rays, options, &belief_, pool_);
                  Normalize();
                });
+  last_log_marginal_ = last_log_evidence_ + stats->max_log_likelihood;
   return absl::OkStatus();
 }
 

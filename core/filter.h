@@ -134,6 +134,11 @@ class HistogramFilter {
   const RayTable& table() const { return table_; }
   size_t memory_bytes() const;
   TrackStatus status() const { return status_; }
+  // log sum_x bel(x) L(x) of the last update, with the predicted belief
+  // normalised: the log marginal likelihood of that observation given all
+  // earlier ones (summed over a sequence it compares models, e.g. plan
+  // scales; see scale_calibration.h). 0 before the first update.
+  double last_log_marginal() const { return last_log_marginal_; }
 
  private:
   HistogramFilter(const RayTable& table, const FilterOptions& options, ThreadPool* pool);
@@ -160,6 +165,7 @@ class HistogramFilter {
   std::vector<float> belief_;
   std::vector<uint32_t> free_cells_;  // flat indices of free cells
   double last_log_evidence_ = 0;
+  double last_log_marginal_ = 0;
   int bad_evidence_frames_ = 0;
   bool last_update_bad_ = false;
   mutable bool has_last_pose_ = false;

@@ -43,7 +43,12 @@ class SceneInterface {
  public:
   virtual ~SceneInterface() = default;
   virtual const std::string& name() const = 0;
+  // The plan the localizer matches against.
   virtual std::shared_ptr<const core::Floorplan> floorplan() const = 0;
+  // The building as it is, which the camera sees: differs from floorplan()
+  // in plan-versus-reality scenes (a plan with walls missing, added or moved,
+  // or imported from a raw drawing). The oracle source casts its rays here.
+  virtual std::shared_ptr<const core::Floorplan> building_floorplan() const { return floorplan(); }
   virtual int num_frames() const = 0;
   // Frame 'i' in [0, num_frames()) with the requested images (others may be
   // left empty); OutOfRange for a bad index, or the load error.

@@ -46,7 +46,7 @@ absl::StatusOr<std::unique_ptr<OracleRaySource>> OracleRaySource::Create(
 
 absl::StatusOr<core::Rays> OracleRaySource::RaysFor(const SceneInterface& scene,
                                                     const EvalFrame& frame) {
-  const std::shared_ptr<const core::Floorplan> floorplan = scene.floorplan();
+  const std::shared_ptr<const core::Floorplan> floorplan = scene.building_floorplan();
   if (floorplan == nullptr) return absl::FailedPreconditionError("scene has no floorplan");
   const core::Pose2 map_pose = floorplan->WorldToMap(frame.world_pose);
   core::Rays rays;

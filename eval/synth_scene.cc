@@ -6,6 +6,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/drawing_import.h"
 #include "sim/camera.h"
 #include "sim/renderer.h"
 
@@ -15,10 +16,12 @@ namespace {
 class SynthScene final : public SceneInterface {
  public:
   SynthScene(std::string name, std::shared_ptr<const core::Floorplan> floorplan,
+             std::shared_ptr<const core::Floorplan> building_floorplan,
              std::unique_ptr<sim::Scene> scene, std::vector<sim::TrajectoryFrame> frames,
              const core::PinholeIntrinsics& intrinsics)
       : name_(std::move(name)),
         floorplan_(std::move(floorplan)),
+        building_floorplan_(std::move(building_floorplan)),
         scene_(std::move(scene)),
         renderer_(*scene_),
         frames_(std::move(frames)),
@@ -26,6 +29,9 @@ class SynthScene final : public SceneInterface {
 
   const std::string& name() const override { return name_; }
   std::shared_ptr<const core::Floorplan> floorplan() const override { return floorplan_; }
+  std::shared_ptr<const core::Floorplan> building_floorplan() const override {
+    return building_floorplan_;
+  }
   int num_frames() const override { return static_cast<int>(frames_.size()); }
   core::Pose2 Pose(int i) const override { return frames_[i].camera.pose; }
   bool is_sequence() const override { return frames_.empty() || frames_.front().view < 0; }
@@ -61,6 +67,7 @@ class SynthScene final : public SceneInterface {
  private:
   const std::string name_;
   const std::shared_ptr<const core::Floorplan> floorplan_;
+  const std::shared_ptr<const core::Floorplan> building_floorplan_;
   const std::unique_ptr<sim::Scene> scene_;  // the renderer keeps a reference
   const sim::Renderer renderer_;
   const std::vector<sim::TrajectoryFrame> frames_;
@@ -76,6 +83,7 @@ absl::Status SynthSceneOptions::Validate() const {
   if (!(map_resolution_m > 0 && map_resolution_m <= 0.1)) {
     return absl::InvalidArgumentError("SynthSceneOptions.map_resolution_m must be in (0, 0.1]");
   }
+  if (absl::Status s = plan.Validate(); !s.ok()) return s;
   if (intrinsics.width != 0) return intrinsics.Validate();
   return absl::OkStatus();
 }
@@ -88,6 +96,31 @@ absl::StatusOr<std::unique_ptr<SceneInterface>> GenerateSynthScene(
   if (!building.ok()) return building.status();
   absl::StatusOr<core::Floorplan> fp = sim::RasterizeBuilding(*building, options.map_resolution_m);
   if (!fp.ok()) return fp.status();
+  auto truth = std::make_shared<const core::Floorplan>(std::move(*fp));
+  std::shared_ptr<const core::Floorplan> plan = truth;
+  const bool perturbed = options.plan.remove_wall_fraction > 0 ||
+                         options.plan.add_wall_fraction > 0 || options.plan.shift_m > 0 ||
+                         options.plan.close_door_fraction > 0;
+  if (perturbed || options.plan_from_drawing) {
+    absl::StatusOr<sim::Building> planned = sim::PerturbPlan(*building, options.plan);
+    if (!planned.ok()) return planned.status();
+    absl::StatusOr<core::Floorplan> plan_fp = absl::InternalError("unset");
+    if (options.plan_from_drawing) {
+      sim::DrawingOptions d;
+      d.seed = options.seed;
+      absl::StatusOr<sim::Drawing> drawing = sim::RenderDrawing(*planned, d);
+      if (!drawing.ok()) return drawing.status();
+      absl::StatusOr<core::ImportedDrawing> imported =
+          core::ImportDrawing(drawing->sheet, drawing->resolution_m, drawing->world_from_sheet);
+      if (!imported.ok()) return imported.status();
+      plan_fp = std::move(imported->floorplan);
+    } else {
+      plan_fp = sim::RasterizeBuilding(*planned, options.map_resolution_m);
+    }
+    if (!plan_fp.ok()) return plan_fp.status();
+    plan = std::make_shared<const core::Floorplan>(std::move(*plan_fp));
+  }
+
   absl::StatusOr<sim::Scene> scene = sim::BuildScene(*building, options.seed, options.scene);
   if (!scene.ok()) return scene.status();
   auto owned_scene = std::make_unique<sim::Scene>(std::move(*scene));
@@ -98,9 +131,9 @@ absl::StatusOr<std::unique_ptr<SceneInterface>> GenerateSynthScene(
   if (!frames.ok()) return frames.status();
   const core::PinholeIntrinsics intrinsics =
       options.intrinsics.width != 0 ? options.intrinsics : sim::GibsonIntrinsics();
-  return std::unique_ptr<SceneInterface>(
-      new SynthScene(name, std::make_shared<const core::Floorplan>(std::move(*fp)),
-                     std::move(owned_scene), std::move(*frames), intrinsics));
+  return std::unique_ptr<SceneInterface>(new SynthScene(name, std::move(plan), std::move(truth),
+                                                        std::move(owned_scene), std::move(*frames),
+                                                        intrinsics));
 }
 
 }  // namespace floc::eval

@@ -16,6 +16,7 @@
 #include "absl/status/statusor.h"
 #include "eval/scene.h"
 #include "sim/building.h"
+#include "sim/plan_variants.h"
 #include "sim/scene.h"
 #include "sim/trajectory.h"
 
@@ -29,6 +30,13 @@ struct SynthSceneOptions {
   sim::TrajectoryOptions trajectory;
   double map_resolution_m = 0.05;      // floorplan raster, <= the ray table's cell size
   core::PinholeIntrinsics intrinsics;  // default (zero width): Gibson's camera
+  // Plan versus reality: the floorplan the localizer gets is the building
+  // perturbed by 'plan' (walls removed, added, shifted; doors closed), and,
+  // with 'plan_from_drawing', rendered as a raw architect's drawing and
+  // imported back with core::ImportDrawing. The frames always show the real
+  // building (building_floorplan()).
+  sim::PlanPerturbation plan;
+  bool plan_from_drawing = false;
   absl::Status Validate() const;
 };
 

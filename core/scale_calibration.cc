@@ -1,0 +1,118 @@
+#include "core/scale_calibration.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+
+namespace floc::core {
+
+absl::Status ScaleCalibrationOptions::Validate() const {
+  if (!(min_scale > 0.1 && max_scale < 10 && min_scale < max_scale))
+    return absl::InvalidArgumentError(
+        "ScaleCalibrationOptions: need 0.1 < min_scale < max_scale < 10");
+  if (hypotheses < 3 || hypotheses > 64)
+    return absl::InvalidArgumentError("ScaleCalibrationOptions.hypotheses must be in [3, 64]");
+  if (!(min_margin_nats >= 0))
+    return absl::InvalidArgumentError("ScaleCalibrationOptions.min_margin_nats must be >= 0");
+  if (absl::Status s = filter.Validate(); !s.ok()) return s;
+  return likelihood.Validate();
+}
+
+absl::StatusOr<std::unique_ptr<ScaleCalibrator>> ScaleCalibrator::Create(
+    const RayTable& table, const ScaleCalibrationOptions& options, ThreadPool* pool) {
+  if (absl::Status s = options.Validate(); !s.ok()) return s;
+  std::vector<double> scales(options.hypotheses);
+  const double l0 = std::log(options.min_scale), l1 = std::log(options.max_scale);
+  for (int k = 0; k < options.hypotheses; ++k)
+    scales[k] = std::exp(l0 + (l1 - l0) * k / (options.hypotheses - 1));
+  std::vector<std::unique_ptr<HistogramFilter>> filters;
+  for (int k = 0; k < options.hypotheses; ++k) {
+    absl::StatusOr<std::unique_ptr<HistogramFilter>> f =
+        HistogramFilter::Create(table, options.filter, pool);
+    if (!f.ok()) return f.status();
+    filters.push_back(std::move(*f));
+  }
+  return std::unique_ptr<ScaleCalibrator>(
+      new ScaleCalibrator(options, std::move(scales), std::move(filters)));
+}
+
+ScaleCalibrator::ScaleCalibrator(const ScaleCalibrationOptions& options, std::vector<double> scales,
+                                 std::vector<std::unique_ptr<HistogramFilter>> filters)
+    : options_(options),
+      scales_(std::move(scales)),
+      filters_(std::move(filters)),
+      log_evidence_(scales_.size(), 0.0) {}
+
+absl::Status ScaleCalibrator::Step(const Rays& rays, const Pose2& relative_motion) {
+  if (absl::Status s = rays.Validate(); !s.ok()) return s;
+  if (frames_ > 0) {
+    if (absl::Status s = HistogramFilter::ValidateMotion(relative_motion); !s.ok()) return s;
+  }
+  for (size_t k = 0; k < scales_.size(); ++k) {
+    const double inv = 1.0 / scales_[k];
+    if (frames_ > 0) {
+      const Pose2 motion{relative_motion.x * inv, relative_motion.y * inv, relative_motion.yaw};
+      if (absl::Status s = filters_[k]->Predict(motion); !s.ok()) return s;
+    }
+    Rays scaled = rays;
+    for (double& r : scaled.ranges) r *= inv;
+    if (absl::Status s = filters_[k]->UpdateWithRays(scaled, options_.likelihood); !s.ok())
+      return s;
+    log_evidence_[k] += filters_[k]->last_log_marginal();
+  }
+  if (frames_ > 0) travelled_m_ += std::hypot(relative_motion.x, relative_motion.y);
+  ++frames_;
+  return absl::OkStatus();
+}
+
+ScaleEstimate ScaleCalibrator::Estimate() const {
+  ScaleEstimate e;
+  e.frames = frames_;
+  e.travelled_m = travelled_m_;
+  e.scales = scales_;
+  e.log_evidence = log_evidence_;
+  const int n = static_cast<int>(scales_.size());
+  if (frames_ == 0) {
+    e.interval_low = scales_.front(), e.interval_high = scales_.back();
+    return e;
+  }
+  const int best = static_cast<int>(std::max_element(log_evidence_.begin(), log_evidence_.end()) -
+                                    log_evidence_.begin());
+  // Parabola through the best and its neighbours, in log s.
+  double log_s = std::log(scales_[best]);
+  if (best > 0 && best + 1 < n) {
+    const double a = log_evidence_[best - 1], b = log_evidence_[best], c = log_evidence_[best + 1];
+    const double denom = a - 2 * b + c;
+    if (denom < 0) {
+      const double step = std::log(scales_[best + 1]) - std::log(scales_[best]);
+      log_s += std::clamp(0.5 * (a - c) / denom, -0.5, 0.5) * step;
+    }
+  }
+  e.scale = std::exp(log_s);
+  // Tempered posterior over the grid for the interval.
+  const double temperature = std::max(1.0, frames_ / 10.0);
+  std::vector<double> w(n);
+  double total = 0;
+  for (int k = 0; k < n; ++k)
+    total += w[k] = std::exp((log_evidence_[k] - log_evidence_[best]) / temperature);
+  double acc = 0;
+  e.interval_low = scales_.front(), e.interval_high = scales_.back();
+  bool low_set = false;
+  for (int k = 0; k < n; ++k) {
+    acc += w[k] / total;
+    if (!low_set && acc >= 0.16) e.interval_low = scales_[k], low_set = true;
+    if (acc >= 0.84) {
+      e.interval_high = scales_[k];
+      break;
+    }
+  }
+  double runner_up = -1e300;
+  for (int k = 0; k < n; ++k)
+    if (std::abs(k - best) > 1) runner_up = std::max(runner_up, log_evidence_[k]);
+  e.resolved =
+      best > 0 && best + 1 < n && log_evidence_[best] - runner_up >= options_.min_margin_nats;
+  return e;
+}
+
+}  // namespace floc::core
