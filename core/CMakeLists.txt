@@ -74,6 +74,7 @@ floc_cc_test(NAME floc_core_test
     multiframe_encoder_test.cc
     drawing_import_test.cc
     scale_calibration_test.cc
+    floorplan_checks_test.cc
   DEPS floc_core floc_core_testing opencv_imgcodecs nlohmann_json::nlohmann_json
   LABELS core)
 # The shipped model, used by mono_encoder_test when FLOC_MODEL_DIR is unset

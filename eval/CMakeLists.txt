@@ -69,3 +69,9 @@ floc_cc_test(NAME eval_e2e_test
   SRCS eval_e2e_test.cc
   DEPS floc_eval nlohmann_json::nlohmann_json
   LABELS eval e2e)
+
+# Plan versus reality (issue 13): perturbed plans, raw drawings, scale calibration.
+add_executable(floc-plan-bench plan_bench_main.cc)
+target_link_libraries(floc-plan-bench PRIVATE floc_eval floc_sim floc_core CLI11::CLI11
+                                              nlohmann_json::nlohmann_json absl::str_format)
+floc_target_options(floc-plan-bench)

@@ -149,5 +149,39 @@ TEST(EvalE2eTest, OracleRaysLocalizeAProceduralBuilding) {
   EXPECT_TRUE(std::filesystem::exists(dir + "/trajectories_oracle-seq.png"));
 }
 
+// Plan versus reality, end to end: the localizer gets the building's plan
+// as an architect's raw drawing (text, grid and dimension lines, hatching,
+// door swings, grey partitions, title block, sheet frame) imported with
+// core::ImportDrawing, while the camera sees the real building. It must
+// track as on the exact plan and never report "tracking" while > 1 m off.
+// (Plans with walls missing or added are measured by floc-plan-bench; there
+// the false-tracking goal is not met yet, see docs/plans.md.)
+TEST(EvalE2eTest, APlanImportedFromARawDrawingTracksLikeTheExactPlan) {
+  SynthSceneOptions so;
+  so.seed = 9'000'011;
+  so.style = sim::BuildingStyle::kOffice;
+  so.building.min_size_m = 12;
+  so.building.max_size_m = 20;
+  so.trajectory.frames = 2 * kSegmentLength;
+  so.intrinsics = core::PinholeIntrinsics::FromHorizontalFov(320, 240, 2 * std::atan(4.0 / 3.0));
+  so.plan_from_drawing = true;
+  absl::StatusOr<std::unique_ptr<SceneInterface>> tour = GenerateSynthScene("drawing", so);
+  ASSERT_TRUE(tour.ok()) << tour.status();
+  // The plan really is the imported drawing: another grid, cropped.
+  ASSERT_NE((*tour)->floorplan()->content_hash(), (*tour)->building_floorplan()->content_hash());
+  EXPECT_DOUBLE_EQ((*tour)->floorplan()->resolution(), 0.02);
+  core::ThreadPool pool(1);
+  ExperimentConfig c;
+  c.name = "drawing";
+  c.run_single_frame = false;
+  absl::StatusOr<ExperimentResult> r = RunExperiment(c, {tour->get()}, nullptr, &pool, false);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const ExperimentSummary s = Summarize(*r);
+  ASSERT_EQ(s.sequence.num_segments, 2);
+  EXPECT_EQ(s.sequence.success_rate[0], 1.0);
+  EXPECT_LE(s.sequence.rmse_all_m, 0.3);
+  EXPECT_EQ(s.false_tracking_rate, 0.0);
+}
+
 }  // namespace
 }  // namespace floc::eval

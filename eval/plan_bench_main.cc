@@ -1,0 +1,301 @@
+// floc-plan-bench: plan versus reality. Renders floc-synth buildings in
+// process (benchmark seeds, >= 9,000,001), gives the localizer a plan that
+// differs from the building (walls removed, added or shifted, doors drawn
+// closed, a raw drawing imported back), and measures single-frame and
+// 100-frame tracking metrics and the false-tracking rate; and calibrates the
+// scale of plans stated 20 % off (core::ScaleCalibrator) over the first
+// 50 m of each tour. Rays are the oracle's, cast in the REAL building, so
+// what is measured is the plan's mismatch alone (no network error, no
+// furniture); --depth adds rendered depth images (furniture included).
+//
+//   build/eval/floc-plan-bench --buildings 2 --out out/plan-bench
+//
+// Prints a markdown table; --out writes plan-bench.json and plan-bench.md.
+// Frames and units: metres, radians; world frame of each building.
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "core/file_util.h"
+#include "core/parallel.h"
+#include "core/raymap.h"
+#include "core/scale_calibration.h"
+#include "eval/report.h"
+#include "eval/runner.h"
+#include "eval/synth_scene.h"
+
+namespace {
+
+using namespace floc;  // NOLINT: a short main
+
+struct Variant {
+  std::string name, description;
+  sim::PlanPerturbation plan;
+  bool drawing = false;
+};
+
+std::vector<Variant> Variants() {
+  return {
+      {"exact", "the plan is the building", {}, false},
+      {"walls-removed-10",
+       "10 % of interior walls missing from the plan",
+       {.remove_wall_fraction = 0.1},
+       false},
+      {"walls-20",
+       "20 % of interior walls perturbed: 10 % missing, 10 % extra",
+       {.remove_wall_fraction = 0.1, .add_wall_fraction = 0.1},
+       false},
+      {"walls-shifted", "interior walls shifted by up to 0.3 m", {.shift_m = 0.3}, false},
+      {"doors-closed-30", "30 % of doors drawn as wall", {.close_door_fraction = 0.3}, false},
+      {"mixed",
+       "10 % missing, 5 % extra, shifted <= 0.2 m, 20 % of doors closed",
+       {.remove_wall_fraction = 0.1,
+        .add_wall_fraction = 0.05,
+        .shift_m = 0.2,
+        .close_door_fraction = 0.2},
+       false},
+      {"raw-drawing",
+       "the exact plan as a raw drawing (text, grid, dimensions) imported",
+       {},
+       true},
+  };
+}
+
+struct Row {
+  std::string variant, cost, source;
+  double single_sr1 = 0, track_sr1 = 0, rmse_all = 0, false_tracking_of_tracking = 0,
+         false_tracking_of_all = 0;
+  int64_t segments = 0, frames = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"floc-plan-bench: localization when the plan differs from the building"};
+  int buildings = 2, frames = 300;
+  std::string out, styles_arg = "apartment,office,hall,mall";
+  bool depth = false, no_scale = false;
+  app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
+  app.add_option("--frames", frames, "tour frames per building (multiple of 100)")
+      ->check(CLI::Range(100, 3000));
+  app.add_option("--styles", styles_arg, "comma list of apartment, office, hall, mall");
+  app.add_option("--out", out, "write plan-bench.json and plan-bench.md here");
+  app.add_flag("--depth", depth, "also run rendered depth images (slow: renders every frame)");
+  app.add_flag("--no-scale", no_scale, "skip the scale calibration");
+  CLI11_PARSE(app, argc, argv);
+
+  std::vector<sim::BuildingStyle> styles;
+  for (const std::string& s : std::vector<std::string>(absl::StrSplit(styles_arg, ','))) {
+    absl::StatusOr<sim::BuildingStyle> st = sim::ParseBuildingStyle(s);
+    if (!st.ok()) {
+      std::fprintf(stderr, "floc-plan-bench: %s\n", std::string(st.status().message()).c_str());
+      return 2;
+    }
+    styles.push_back(*st);
+  }
+  core::ThreadPool pool(2);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<Row> rows;
+  nlohmann::json scale_runs = nlohmann::json::array();
+
+  auto scene_options = [&](sim::BuildingStyle style, int b) {
+    eval::SynthSceneOptions so;
+    so.seed = 9'100'001 + 1000 * static_cast<uint64_t>(style) + b;
+    so.style = style;
+    so.building.min_size_m = 12;
+    so.building.max_size_m = 30;
+    so.trajectory.frames = frames / 100 * 100;
+    so.intrinsics = core::PinholeIntrinsics::FromHorizontalFov(320, 240, 2 * std::atan(4.0 / 3.0));
+    return so;
+  };
+
+  for (const Variant& v : Variants()) {
+    std::vector<std::unique_ptr<eval::SceneInterface>> owned;
+    std::vector<const eval::SceneInterface*> scenes;
+    for (sim::BuildingStyle style : styles) {
+      for (int b = 0; b < buildings; ++b) {
+        eval::SynthSceneOptions so = scene_options(style, b);
+        so.plan = v.plan;
+        so.plan.seed = so.seed;
+        so.plan_from_drawing = v.drawing;
+        absl::StatusOr<std::unique_ptr<eval::SceneInterface>> sc =
+            eval::GenerateSynthScene(absl::StrCat(sim::BuildingStyleName(style), "-", b), so);
+        if (!sc.ok()) {
+          std::fprintf(stderr, "floc-plan-bench: %s: %s\n", v.name.c_str(),
+                       std::string(sc.status().message()).c_str());
+          return 1;
+        }
+        scenes.push_back(sc->get());
+        owned.push_back(std::move(*sc));
+      }
+    }
+    struct Setup {
+      eval::SourceKind source;
+      core::RobustCost cost;
+    };
+    std::vector<Setup> setups = {{eval::SourceKind::kOracle, core::RobustCost::kL1},
+                                 {eval::SourceKind::kOracle, core::RobustCost::kTruncatedL1},
+                                 {eval::SourceKind::kOracle, core::RobustCost::kAsymmetric}};
+    if (depth) setups.push_back({eval::SourceKind::kDepthImage, core::RobustCost::kAsymmetric});
+    for (const Setup& s : setups) {
+      eval::ExperimentConfig c;
+      c.name = absl::StrCat(v.name, "-", eval::SourceKindName(s.source));
+      c.source = s.source;
+      c.localizer.likelihood.cost = s.cost;
+      c.single.stride = 4;
+      absl::StatusOr<eval::ExperimentResult> r =
+          eval::RunExperiment(c, scenes, nullptr, &pool, false);
+      if (!r.ok()) {
+        std::fprintf(stderr, "floc-plan-bench: %s: %s\n", c.name.c_str(),
+                     std::string(r.status().message()).c_str());
+        return 1;
+      }
+      const eval::ExperimentSummary sum = eval::Summarize(*r);
+      Row row;
+      row.variant = v.name;
+      row.source = eval::SourceKindName(s.source);
+      row.cost = sum.cost;
+      row.single_sr1 = sum.refined.sr_1m;
+      row.track_sr1 = sum.sequence.success_rate.empty() ? 0 : sum.sequence.success_rate[0];
+      row.rmse_all = sum.sequence.rmse_all_m;
+      row.segments = sum.sequence.num_segments;
+      row.frames = row.segments * eval::kSegmentLength;
+      row.false_tracking_of_tracking = sum.false_tracking_rate;
+      row.false_tracking_of_all =
+          row.frames > 0 ? sum.false_tracking_rate * sum.tracking_frames / row.frames : 0;
+      rows.push_back(row);
+      std::fprintf(stderr,
+                   "%-18s %-7s %-13s single SR@1m %5.1f %%  tracking SR@1m %5.1f %%  "
+                   "RMSE %.2f m  false tracking %.2f %% of frames\n",
+                   v.name.c_str(), row.source.c_str(), row.cost.c_str(), 100 * row.single_sr1,
+                   100 * row.track_sr1, row.rmse_all, 100 * row.false_tracking_of_all);
+    }
+  }
+
+  // Scale calibration: the exact plan stated 20 % small or large.
+  if (!no_scale) {
+    for (sim::BuildingStyle style : styles) {
+      for (int b = 0; b < buildings; ++b) {
+        const eval::SynthSceneOptions so = scene_options(style, b);
+        absl::StatusOr<std::unique_ptr<eval::SceneInterface>> sc =
+            eval::GenerateSynthScene("scale", so);
+        if (!sc.ok()) return 1;
+        const core::Floorplan& truth = *(*sc)->building_floorplan();
+        for (double stated : {0.8, 1.25}) {
+          // The plan's pixels at a stated resolution 'stated' x the truth:
+          // the true scale is 1 / stated.
+          absl::StatusOr<core::Floorplan> plan =
+              core::Floorplan::FromImage(truth.ToImage(), truth.resolution() * stated, {}, true);
+          if (!plan.ok()) return 1;
+          absl::StatusOr<core::RayTable> table = core::RayTable::Build(*plan, {}, &pool);
+          if (!table.ok()) return 1;
+          absl::StatusOr<std::unique_ptr<core::ScaleCalibrator>> cal =
+              core::ScaleCalibrator::Create(*table, {}, &pool);
+          if (!cal.ok()) return 1;
+          core::Pose2 prev = (*sc)->Pose(0);
+          double travelled = 0;
+          int used = 0;
+          for (int i = 0; i < (*sc)->num_frames() && travelled < 50.0; ++i) {
+            const core::Pose2 pose = (*sc)->Pose(i);
+            const core::Pose2 motion = core::RelativePose(prev, pose);
+            travelled += i > 0 ? std::hypot(motion.x, motion.y) : 0.0;
+            prev = pose;
+            core::Rays rays;
+            const core::Pose2 m = truth.WorldToMap(pose);
+            for (int k = 0; k < 40; ++k) {
+              const double bearing = (k - 19.5) / 39.0 * (std::atan(4.0 / 3.0) * 2);
+              rays.bearings.push_back(bearing);
+              rays.ranges.push_back(core::CastRay(truth, m.translation(), m.yaw + bearing, 10.0));
+            }
+            if (!(*cal)->Step(rays, motion).ok()) return 1;
+            ++used;
+          }
+          const core::ScaleEstimate e = (*cal)->Estimate();
+          const double true_scale = 1.0 / stated;
+          const double err = e.scale / true_scale - 1.0;
+          std::fprintf(stderr,
+                       "scale %s-%d stated x%.2f: true %.3f, estimate %.3f (%+.1f %%) "
+                       "[%.3f, %.3f] %s after %.0f m, %d frames\n",
+                       sim::BuildingStyleName(style), b, stated, true_scale, e.scale, 100 * err,
+                       e.interval_low, e.interval_high, e.resolved ? "resolved" : "unresolved",
+                       e.travelled_m, used);
+          scale_runs.push_back({{"building", absl::StrCat(sim::BuildingStyleName(style), "-", b)},
+                                {"stated_factor", stated},
+                                {"true_scale", true_scale},
+                                {"estimate", e.scale},
+                                {"relative_error", err},
+                                {"interval", {e.interval_low, e.interval_high}},
+                                {"resolved", e.resolved},
+                                {"travelled_m", e.travelled_m},
+                                {"frames", used}});
+        }
+      }
+    }
+  }
+
+  std::string md = absl::StrFormat(
+      "| plan | source | cost | single-frame SR@1m | tracking SR@1m | RMSE(All) | false tracking "
+      "(of all frames) | false tracking (of tracking frames) | segments "
+      "|\n|---|---|---|---|---|---|"
+      "---|---|---|\n");
+  for (const Row& r : rows) {
+    md += absl::StrFormat(
+        "| %s | %s | %s | %.1f %% | %.1f %% | %.2f m | %.2f %% | %.2f %% | %d |\n", r.variant,
+        r.source, r.cost, 100 * r.single_sr1, 100 * r.track_sr1, r.rmse_all,
+        100 * r.false_tracking_of_all, 100 * r.false_tracking_of_tracking, r.segments);
+  }
+  if (!scale_runs.empty()) {
+    md +=
+        "\n| building | plan stated | true scale | estimate | error | 68 % interval | resolved |\n"
+        "|---|---|---|---|---|---|---|\n";
+    for (const auto& s : scale_runs) {
+      md +=
+          absl::StrFormat("| %s | x%.2f | %.3f | %.3f | %+.1f %% | %.3f-%.3f | %s |\n",
+                          s["building"].get<std::string>(), s["stated_factor"].get<double>(),
+                          s["true_scale"].get<double>(), s["estimate"].get<double>(),
+                          100 * s["relative_error"].get<double>(), s["interval"][0].get<double>(),
+                          s["interval"][1].get<double>(), s["resolved"].get<bool>() ? "yes" : "no");
+    }
+  }
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("%s\n(%d buildings per style, %d-frame tours, %.0f s)\n", md.c_str(), buildings,
+              frames, wall_s);
+  if (!out.empty()) {
+    nlohmann::json j;
+    j["command"] = absl::StrJoin(std::vector<std::string>(argv, argv + argc), " ");
+    j["buildings_per_style"] = buildings;
+    j["frames"] = frames;
+    j["wall_s"] = wall_s;
+    for (const Variant& v : Variants()) j["variants"][v.name] = v.description;
+    for (const Row& r : rows) {
+      j["rows"].push_back({{"plan", r.variant},
+                           {"source", r.source},
+                           {"cost", r.cost},
+                           {"single_sr_1m", r.single_sr1},
+                           {"tracking_sr_1m", r.track_sr1},
+                           {"rmse_all_m", r.rmse_all},
+                           {"false_tracking_of_all", r.false_tracking_of_all},
+                           {"false_tracking_of_tracking", r.false_tracking_of_tracking},
+                           {"segments", r.segments}});
+    }
+    j["scale"] = scale_runs;
+    std::error_code ec;
+    std::filesystem::create_directories(out, ec);
+    if (!core::WriteFileAtomic(out + "/plan-bench.json", j.dump(2)).ok() ||
+        !core::WriteFileAtomic(out + "/plan-bench.md", md).ok()) {
+      std::fprintf(stderr, "floc-plan-bench: cannot write to %s\n", out.c_str());
+      return 1;
+    }
+  }
+  return 0;
+}
