@@ -197,6 +197,10 @@ int main(int argc, char** argv) {
   lz->add_flag("--no-odometry", lz_no_odo, "send no relative poses");
   lz->add_flag("--quiet", lz_quiet, "print only the summary");
   lz->add_flag("--keep-session", lz_keep, "do not close the session at the end");
+  bool lz_calibrate = false;
+  lz->add_flag("--calibrate-scale", lz_calibrate,
+               "calibrate the floorplan's scale on this walk (needs odometry); prints the "
+               "estimate and the resolution to re-upload with");
 
   CLI::App* hc = app.add_subcommand("health", "exit 0 when flocd reports SERVING (grpc.health.v1)");
   std::string hc_service;
@@ -416,6 +420,7 @@ int main(int argc, char** argv) {
     absl::StatusOr<v1::CreateSessionRequest> req =
         make_request(lz_fp, lz_kind, scene->intrinsics, lz_model);
     if (!req.ok()) return Fail(req.status());
+    if (lz_calibrate) req->mutable_scale_calibration()->set_enabled(true);
     absl::StatusOr<v1::SessionInfo> info = client.CreateSession(*req);
     if (!info.ok()) return Fail(info.status());
     session = info->session_id();
@@ -485,6 +490,17 @@ int main(int argc, char** argv) {
     if (absl::Status s = floc::core::WriteFileAtomic(lz_posterior, r->png()); !s.ok())
       return Fail(s);
     std::printf("posterior: %s\n", lz_posterior.c_str());
+  }
+  if (lz_calibrate) {
+    absl::StatusOr<v1::SessionInfo> info = client.GetSession(session);
+    if (!info.ok()) return Fail(info.status());
+    const v1::ScaleCalibrationStatus& c = info->scale_calibration();
+    std::printf(
+        "scale: %.4f (68 %%: %.3f-%.3f, %s) after %.1f m over %u frames; re-upload with "
+        "resolution %.5f m/px\n",
+        c.scale(), c.interval_low(), c.interval_high(),
+        c.resolved() ? "resolved" : "NOT resolved: walk further", c.travelled_m(), c.frames(),
+        c.suggested_resolution_m());
   }
   if (lz_session.empty() && !lz_keep) (void)client.CloseSession(session);
   if (!lz_png.empty()) {

@@ -111,8 +111,26 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(
     (*localizer)
         ->ResetToPose(effective.hint->pose, effective.hint->sigma_m, effective.hint->sigma_rad);
   }
+  std::unique_ptr<core::ScaleCalibrator> calibrator;
+  if (effective.scale_calibration.has_value()) {
+    core::ScaleCalibrationOptions co = *effective.scale_calibration;
+    const double bytes = static_cast<double>(co.hypotheses) * floorplan->table->num_cells() *
+                         floorplan->table->num_headings() * sizeof(float);
+    if (bytes > static_cast<double>(int64_t{1} << 30)) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "scale_calibration: ", co.hypotheses, " hypotheses on this floorplan need ",
+          static_cast<int64_t>(bytes / (1 << 20)), " MiB of beliefs (limit 1024 MiB); use fewer"));
+    }
+    co.filter = effective.localizer.filter;
+    co.likelihood.scale = effective.localizer.likelihood.scale;
+    absl::StatusOr<std::unique_ptr<core::ScaleCalibrator>> c =
+        core::ScaleCalibrator::Create(*floorplan->table, co, compute);
+    if (!c.ok()) return c.status();
+    calibrator = std::move(*c);
+  }
   absl::MutexLock lock(&session->mu_);
   session->localizer_ = std::move(*localizer);
+  session->calibrator_ = std::move(calibrator);
   if (rgb && model != core::ObservationModel::kMono)
     session->encoder_session_ = encoder->NewSession();
   return session;
@@ -284,10 +302,20 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
   if (frame.relative_pose.has_value() && frames_ > 0) {
     motion = ProjectMotionToFloor(*frame.relative_pose, last_gravity_, g);
   }
+  if (calibrator_ != nullptr && frames_ > 0 && !motion.has_value()) {
+    return absl::InvalidArgumentError(
+        "scale calibration sessions need relative_pose on every frame after the first");
+  }
   absl::StatusOr<core::Rays> rays = ObservationToRays(frame, g, motion, after_rejection, &out);
   if (!rays.ok()) return rays.status();
   absl::StatusOr<core::LocalizationResult> result = localizer_->Step(motion, *rays);
   if (!result.ok()) return result.status();
+  if (calibrator_ != nullptr) {
+    // The localizer accepted the same rays and motion, which the calibrator
+    // validates alike: this step cannot fail on them.
+    if (absl::Status s = calibrator_->Step(*rays, motion.value_or(core::Pose2{})); !s.ok())
+      return absl::InternalError(absl::StrCat("scale calibration: ", s.message()));
+  }
   frame_rejected_ = false;
   if (frames_ == 1) first_step_ = frame.sequence - last_sequence_;
   ++frames_;
@@ -318,6 +346,8 @@ SessionSnapshot Session::Snapshot() const {
     s.window_frames = encoder_session_->window_frames();
     s.encoder_state_bytes = encoder_session_->MemoryBytes();
   }
+  if (calibrator_ != nullptr) s.scale = calibrator_->Estimate();
+  s.plan_resolution_m = floorplan_->floorplan->resolution();
   s.frames = frames_;
   s.last_sequence = last_sequence_;
   s.last_active = last_active_;

@@ -26,6 +26,7 @@
 #include "core/localizer.h"
 #include "core/parallel.h"
 #include "core/ray_encoder.h"
+#include "core/scale_calibration.h"
 #include "floc/v1/localization.pb.h"
 #include "server/floorplan_registry.h"
 
@@ -54,6 +55,8 @@ struct SessionSpec {
   std::optional<core::ObservationModel> observation_model;
   // The principal that created the session (server/auth.h); "" with auth off.
   std::string owner;
+  // Plan-scale calibration (CreateSessionRequest.scale_calibration).
+  std::optional<core::ScaleCalibrationOptions> scale_calibration;
 };
 
 // An RGB session's spec with the encoder's calibrated matching applied: its
@@ -102,6 +105,8 @@ struct SessionSnapshot {
   std::optional<core::ObservationModel> observation_model;  // RGB sessions
   int window_frames = 0;                                    // multi-frame window now
   size_t encoder_state_bytes = 0;
+  std::optional<core::ScaleEstimate> scale;  // calibration sessions
+  double plan_resolution_m = 0;
 };
 
 struct PosteriorImage {
@@ -175,6 +180,7 @@ class Session {
 
   mutable absl::Mutex mu_;
   std::unique_ptr<core::Localizer> localizer_ ABSL_GUARDED_BY(mu_);
+  std::unique_ptr<core::ScaleCalibrator> calibrator_ ABSL_GUARDED_BY(mu_);  // or null
   uint64_t frames_ ABSL_GUARDED_BY(mu_) = 0;
   uint64_t last_sequence_ ABSL_GUARDED_BY(mu_) = 0;
   Eigen::Vector3d last_gravity_ ABSL_GUARDED_BY(mu_){0, 1, 0};

@@ -59,6 +59,21 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
   // explicit scale from the request or the operator's defaults wins over it.
   spec.likelihood_scale_set =
       request.filter().likelihood_scale() > 0 || options.default_filter().likelihood_scale() > 0;
+  if (request.has_scale_calibration() && request.scale_calibration().enabled()) {
+    const v1::ScaleCalibrationRequest& c = request.scale_calibration();
+    core::ScaleCalibrationOptions co;
+    if (c.min_scale() != 0) co.min_scale = c.min_scale();
+    if (c.max_scale() != 0) co.max_scale = c.max_scale();
+    if (c.hypotheses() != 0)
+      co.hypotheses = static_cast<int>(std::min<uint32_t>(c.hypotheses(), 1000));
+    if (co.hypotheses > 32) {
+      return absl::InvalidArgumentError("scale_calibration.hypotheses must be at most 32");
+    }
+    if (absl::Status s = co.Validate(); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("scale_calibration: ", s.message()));
+    }
+    spec.scale_calibration = co;
+  }
   return spec;
 }
 

@@ -76,6 +76,16 @@ void ToProto(const SessionSnapshot& s, double idle_timeout_s, v1::SessionInfo* o
   if (s.observation_model.has_value()) out->set_observation_model(ToProto(*s.observation_model));
   out->set_window_frames(static_cast<uint32_t>(s.window_frames));
   out->set_encoder_state_bytes(s.encoder_state_bytes);
+  if (s.scale.has_value()) {
+    v1::ScaleCalibrationStatus* c = out->mutable_scale_calibration();
+    c->set_scale(s.scale->scale);
+    c->set_interval_low(s.scale->interval_low);
+    c->set_interval_high(s.scale->interval_high);
+    c->set_resolved(s.scale->resolved);
+    c->set_frames(static_cast<uint32_t>(s.scale->frames));
+    c->set_travelled_m(s.scale->travelled_m);
+    c->set_suggested_resolution_m(s.plan_resolution_m * s.scale->scale);
+  }
 }
 
 }  // namespace floc::server

@@ -13,10 +13,13 @@
 #include <filesystem>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "client/dataset_frames.h"
 #include "core/file_util.h"
+#include "core/floorplan.h"
 #include "core/model_manifest.h"
 #include "tests/integration/test_env.h"
 
@@ -353,6 +356,61 @@ TEST_F(ServiceTest, RayObservationsConverge) {
   EXPECT_EQ(r.estimates.back().status(), v1::TRACK_STATUS_TRACKING);
   EXPECT_LT(r.errors.back(), kConvergedErrorM);
   EXPECT_EQ(r.estimates.back().model_version(), "rays-v1");
+}
+
+// A plan uploaded with its resolution stated 20 % small (the building is
+// 1.25 x what the plan says): a calibration session's walk recovers the
+// scale and suggests the right resolution; frames without relative_pose are
+// refused there.
+TEST_F(ServiceTest, ScaleCalibrationSessionRecoversAWrongResolution) {
+  absl::StatusOr<std::string> yaml = core::ReadFile(scene_.path + "/map_ros.yaml");
+  absl::StatusOr<std::string> png = core::ReadFile(scene_.path + "/map_ros.png");
+  ASSERT_TRUE(yaml.ok() && png.ok());
+  absl::StatusOr<double> res = core::RosMapResolution(*yaml);
+  ASSERT_TRUE(res.ok());
+  std::string wrong;
+  for (absl::string_view line : absl::StrSplit(*yaml, '\n')) {
+    absl::StrAppend(&wrong,
+                    absl::StartsWith(line, "resolution:") ? absl::StrCat("resolution: ", *res * 0.8)
+                                                          : std::string(line),
+                    "\n");
+  }
+  v1::UploadMetadata meta;
+  meta.set_id("scaled");
+  meta.set_format(v1::FLOORPLAN_FORMAT_ROS_YAML);
+  auto up = client_->UploadFloorplan(meta, *png, wrong, 64 << 10);
+  ASSERT_TRUE(up.ok()) << up.status();
+  v1::CreateSessionRequest req =
+      SessionRequest("scaled", scene_.intrinsics, v1::OBSERVATION_KIND_RAYS);
+  req.mutable_scale_calibration()->set_enabled(true);
+  auto session = client_->CreateSession(req);
+  ASSERT_TRUE(session.ok()) << session.status();
+  StreamOutcome r = StreamScene(*client_, session->session_id(), scene_, v1::OBSERVATION_KIND_RAYS);
+  ASSERT_TRUE(r.status.ok()) << r.status;
+  auto info = client_->GetSession(session->session_id());
+  ASSERT_TRUE(info.ok());
+  ASSERT_TRUE(info->has_scale_calibration());
+  const v1::ScaleCalibrationStatus& c = info->scale_calibration();
+  EXPECT_EQ(c.frames(), scene_.frames.size());
+  EXPECT_NEAR(c.scale(), 1.25, 1.25 * 0.05) << "after " << c.travelled_m() << " m";
+  EXPECT_NEAR(c.suggested_resolution_m(), *res, *res * 0.05);
+  EXPECT_LE(c.interval_low(), c.scale());
+  EXPECT_GE(c.interval_high(), c.scale());
+
+  // Odometry is required after the first frame.
+  auto s2 = client_->CreateSession(req);
+  ASSERT_TRUE(s2.ok());
+  auto stream = client_->OpenLocalize(s2->session_id(), std::chrono::seconds(30));
+  ASSERT_TRUE(stream.ok());
+  client::FrameBuildOptions no_odo;
+  no_odo.kind = v1::OBSERVATION_KIND_RAYS;
+  no_odo.use_odometry = false;
+  ASSERT_TRUE((*stream)->Step(*client::BuildFrame(scene_, 0, no_odo)).ok());
+  absl::StatusOr<v1::Estimate> second = (*stream)->Step(*client::BuildFrame(scene_, 1, no_odo));
+  EXPECT_FALSE(second.ok());
+  // Bad calibration ranges are refused up front.
+  req.mutable_scale_calibration()->set_min_scale(2.0);
+  EXPECT_EQ(client_->CreateSession(req).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST_F(ServiceTest, FloorplanSurvivesRestartWithCachedTable) {
