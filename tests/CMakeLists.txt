@@ -63,3 +63,11 @@ target_compile_definitions(floc_service_bench PRIVATE
 add_dependencies(floc_service_bench floc-synth)
 floc_target_options(floc_service_bench)
 endif()
+
+# Every C++ file is clang-formatted (issue 12: the checks that keep it clean).
+find_program(FLOC_CLANG_FORMAT clang-format)
+if(FLOC_CLANG_FORMAT)
+  add_test(NAME format_check COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/check_format.sh)
+  set_tests_properties(format_check PROPERTIES
+    ENVIRONMENT "CLANG_FORMAT=${FLOC_CLANG_FORMAT}" LABELS "lint" TIMEOUT 300)
+endif()
