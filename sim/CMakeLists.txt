@@ -26,7 +26,7 @@ floc_target_options(floc-synth)
 
 floc_cc_test(NAME floc_sim_test
   SRCS building_test.cc renderer_test.cc dataset_test.cc plan_variants_test.cc
-  DEPS floc_sim floc_core opencv_imgproc
+  DEPS floc_sim floc_core opencv_imgproc opencv_imgcodecs
   LABELS sim)
 
 add_executable(floc_sim_bench render_bench.cc)

@@ -4,6 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include "core/drawing_import.h"
 #include "core/floorplan_checks.h"
 
@@ -90,6 +93,35 @@ TEST(PlanVariantsTest, RawDrawingImportRecoversThePlan) {
       EXPECT_NE(w.code, "free_touches_border") << w.message;
     }
   }
+}
+
+// A scanned sheet: blur, sensor noise, a grey paper tone and JPEG at
+// quality 60. The automatic thresholds follow the paper level and the
+// noise specks are too small to be walls.
+TEST(PlanVariantsTest, ScannedJpegDrawingStillImports) {
+  auto b = GenerateBuilding(11, BuildingStyle::kOffice, {.min_size_m = 12, .max_size_m = 25});
+  ASSERT_TRUE(b.ok());
+  auto drawing = RenderDrawing(*b, {});
+  ASSERT_TRUE(drawing.ok());
+  cv::Mat scan;
+  cv::GaussianBlur(drawing->sheet, scan, {3, 3}, 0.8);
+  scan.convertTo(scan, CV_32F, 220.0 / 255.0, 10.0);  // paper ~230, ink ~10
+  cv::Mat noise(scan.size(), CV_32F);
+  cv::RNG rng(3);
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, 12.0);
+  scan += noise;
+  scan.convertTo(scan, CV_8U);
+  std::vector<uchar> jpeg;
+  cv::imencode(".jpg", scan, jpeg, {cv::IMWRITE_JPEG_QUALITY, 60});
+  const cv::Mat decoded = cv::imdecode(jpeg, cv::IMREAD_GRAYSCALE);
+  auto imported = core::ImportDrawing(decoded, drawing->resolution_m, drawing->world_from_sheet);
+  ASSERT_TRUE(imported.ok()) << imported.status();
+  auto truth = RasterizeBuilding(*b, 0.02);
+  ASSERT_TRUE(truth.ok());
+  const Agreement a = Compare(*truth, imported->floorplan);
+  EXPECT_GE(a.wall_iou, 0.8);
+  EXPECT_GE(a.free_iou, 0.95);
+  EXPECT_LT(imported->report.paper_level, 250);
 }
 
 // Without the clutter the import keeps the walls nearly exactly (interior
