@@ -13,6 +13,7 @@
 // Prints a markdown table; --out writes plan-bench.json and plan-bench.md.
 // Frames and units: metres, radians; world frame of each building.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -29,6 +30,7 @@
 #include "core/parallel.h"
 #include "core/raymap.h"
 #include "core/scale_calibration.h"
+#include "eval/config.h"
 #include "eval/report.h"
 #include "eval/runner.h"
 #include "eval/synth_scene.h"
@@ -84,6 +86,8 @@ int main(int argc, char** argv) {
   int buildings = 2, frames = 300;
   std::string out, styles_arg = "apartment,office,hall,mall";
   bool depth = false, no_scale = false;
+  std::string variants_arg, costs_arg = "l1,truncated_l1,asymmetric";
+  double likelihood_scale = 0;
   app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
   app.add_option("--frames", frames, "tour frames per building (multiple of 100)")
       ->check(CLI::Range(100, 3000));
@@ -91,6 +95,10 @@ int main(int argc, char** argv) {
   app.add_option("--out", out, "write plan-bench.json and plan-bench.md here");
   app.add_flag("--depth", depth, "also run rendered depth images (slow: renders every frame)");
   app.add_flag("--no-scale", no_scale, "skip the scale calibration");
+  app.add_option("--variants", variants_arg, "comma list of plan variants (default: all)");
+  app.add_option("--costs", costs_arg, "comma list of robust costs for the oracle rays");
+  app.add_option("--likelihood-scale", likelihood_scale,
+                 "likelihood sharpness, log-likelihood per metre (0 = the engine's default)");
   CLI11_PARSE(app, argc, argv);
 
   std::vector<sim::BuildingStyle> styles;
@@ -118,7 +126,21 @@ int main(int argc, char** argv) {
     return so;
   };
 
+  const std::vector<std::string> wanted =
+      variants_arg.empty() ? std::vector<std::string>{}
+                           : std::vector<std::string>(absl::StrSplit(variants_arg, ','));
+  std::vector<core::RobustCost> costs;
+  for (const std::string& c : std::vector<std::string>(absl::StrSplit(costs_arg, ','))) {
+    absl::StatusOr<core::RobustCost> cost = eval::ParseRobustCost(c);
+    if (!cost.ok()) {
+      std::fprintf(stderr, "floc-plan-bench: %s\n", std::string(cost.status().message()).c_str());
+      return 2;
+    }
+    costs.push_back(*cost);
+  }
   for (const Variant& v : Variants()) {
+    if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), v.name) == wanted.end())
+      continue;
     std::vector<std::unique_ptr<eval::SceneInterface>> owned;
     std::vector<const eval::SceneInterface*> scenes;
     for (sim::BuildingStyle style : styles) {
@@ -142,15 +164,15 @@ int main(int argc, char** argv) {
       eval::SourceKind source;
       core::RobustCost cost;
     };
-    std::vector<Setup> setups = {{eval::SourceKind::kOracle, core::RobustCost::kL1},
-                                 {eval::SourceKind::kOracle, core::RobustCost::kTruncatedL1},
-                                 {eval::SourceKind::kOracle, core::RobustCost::kAsymmetric}};
+    std::vector<Setup> setups;
+    for (core::RobustCost cost : costs) setups.push_back({eval::SourceKind::kOracle, cost});
     if (depth) setups.push_back({eval::SourceKind::kDepthImage, core::RobustCost::kAsymmetric});
     for (const Setup& s : setups) {
       eval::ExperimentConfig c;
       c.name = absl::StrCat(v.name, "-", eval::SourceKindName(s.source));
       c.source = s.source;
       c.localizer.likelihood.cost = s.cost;
+      if (likelihood_scale > 0) c.localizer.likelihood.scale = likelihood_scale;
       c.single.stride = 4;
       absl::StatusOr<eval::ExperimentResult> r =
           eval::RunExperiment(c, scenes, nullptr, &pool, false);
