@@ -167,6 +167,13 @@ int main(int argc, char** argv) {
   sc->add_option("--intrinsics", sc_intr, "fx,fy,cx,cy,width,height");
   sc->add_option("--dataset", sc_dataset, "take the intrinsics from this dataset's scene");
   sc->add_option("--scene", sc_scene);
+  // Matching overrides shared by `session create` and `localize`.
+  double match_scale = 0;
+  std::string match_cost;
+  sc->add_option("--likelihood-scale", match_scale,
+                 "log-likelihood per metre of mean ray cost (0 = default; 1 for plans that "
+                 "differ from the building, docs/plans.md)");
+  sc->add_option("--cost", match_cost, "l1 | truncated_l1 | asymmetric | beam_mixture");
   CLI::App* sg = ss->add_subcommand("get", "show a session");
   std::string sg_id;
   sg->add_option("id", sg_id)->required();
@@ -197,6 +204,10 @@ int main(int argc, char** argv) {
   lz->add_flag("--no-odometry", lz_no_odo, "send no relative poses");
   lz->add_flag("--quiet", lz_quiet, "print only the summary");
   lz->add_flag("--keep-session", lz_keep, "do not close the session at the end");
+  lz->add_option("--likelihood-scale", match_scale,
+                 "log-likelihood per metre of mean ray cost (0 = default; 1 for plans that "
+                 "differ from the building, docs/plans.md)");
+  lz->add_option("--cost", match_cost, "l1 | truncated_l1 | asymmetric | beam_mixture");
   bool lz_calibrate = false;
   lz->add_flag("--calibrate-scale", lz_calibrate,
                "calibrate the floorplan's scale on this walk (needs odometry); prints the "
@@ -356,6 +367,23 @@ int main(int argc, char** argv) {
       return absl::InvalidArgumentError("--model must be mono, multi, fused or hard_rule");
     }
     req.set_observation_model(*model);
+    if (match_scale < 0 || !std::isfinite(match_scale))
+      return absl::InvalidArgumentError("--likelihood-scale must be >= 0");
+    req.mutable_filter()->set_likelihood_scale(match_scale);
+    if (!match_cost.empty()) {
+      static const std::pair<const char*, v1::RobustCost> kCosts[] = {
+          {"l1", v1::ROBUST_COST_L1},
+          {"truncated_l1", v1::ROBUST_COST_TRUNCATED_L1},
+          {"asymmetric", v1::ROBUST_COST_ASYMMETRIC},
+          {"beam_mixture", v1::ROBUST_COST_BEAM_MIXTURE}};
+      bool found = false;
+      for (const auto& [name, cost] : kCosts) {
+        if (match_cost == name) req.mutable_filter()->set_cost(cost), found = true;
+      }
+      if (!found)
+        return absl::InvalidArgumentError(
+            "--cost must be l1, truncated_l1, asymmetric or beam_mixture");
+    }
     auto* in = req.mutable_intrinsics();
     in->set_fx(k.fx);
     in->set_fy(k.fy);

@@ -107,6 +107,9 @@ ScaleEstimate ScaleCalibrator::Estimate() const {
       break;
     }
   }
+  // The interval is on the grid; it always holds the refined estimate.
+  e.interval_low = std::min(e.interval_low, e.scale);
+  e.interval_high = std::max(e.interval_high, e.scale);
   double runner_up = -1e300;
   for (int k = 0; k < n; ++k)
     if (std::abs(k - best) > 1) runner_up = std::max(runner_up, log_evidence_[k]);

@@ -138,6 +138,9 @@ absl::Status ValidateFilterOptions(const v1::FilterOptions& f, const std::string
           absl::StrCat(prefix, name, " must be finite and >= 0 (0 = default), got ", value));
     }
   }
+  if (!v1::RobustCost_IsValid(f.cost())) {
+    return absl::InvalidArgumentError(absl::StrCat(prefix, "cost: unknown value ", f.cost()));
+  }
   return absl::OkStatus();
 }
 
@@ -243,6 +246,22 @@ absl::StatusOr<core::LocalizerOptions> ToCoreLocalizerOptions(const v1::FilterOp
     if (f->tracking_radius_m() > 0) out.filter.tracking_radius_m = f->tracking_radius_m();
     if (f->disable_relocalization()) out.filter.relocalize_when_lost = false;
     if (f->disable_refinement()) out.refine_with_observation = false;
+    switch (f->cost()) {
+      case v1::ROBUST_COST_L1:
+        out.likelihood.cost = core::RobustCost::kL1;
+        break;
+      case v1::ROBUST_COST_TRUNCATED_L1:
+        out.likelihood.cost = core::RobustCost::kTruncatedL1;
+        break;
+      case v1::ROBUST_COST_ASYMMETRIC:
+        out.likelihood.cost = core::RobustCost::kAsymmetric;
+        break;
+      case v1::ROBUST_COST_BEAM_MIXTURE:
+        out.likelihood.cost = core::RobustCost::kBeamMixture;
+        break;
+      default:
+        break;
+    }
   }
   if (absl::Status s = out.Validate(); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("filter: ", s.message()));

@@ -67,7 +67,9 @@ absl::Status CheckFrameImageSize(int width, int height, const core::PinholeIntri
 
 SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatching& matching) {
   SessionSpec out = spec;
-  if (matching.cost.has_value()) out.localizer.likelihood.cost = *matching.cost;
+  if (matching.cost.has_value() && !spec.likelihood_cost_set) {
+    out.localizer.likelihood.cost = *matching.cost;
+  }
   if (matching.scale.has_value() && !spec.likelihood_scale_set) {
     out.localizer.likelihood.scale = *matching.scale;
   }

@@ -49,6 +49,7 @@ struct SessionSpec {
   // Whether a client or the operator set the likelihood scale (then a model's
   // calibrated scale does not replace it).
   bool likelihood_scale_set = false;
+  bool likelihood_cost_set = false;  // likewise for the robust cost
   // Matching-fan spacing, radians; unset = core::DefaultMatchingBearings' 10 deg.
   std::optional<double> ray_spacing_rad;
   // RGB sessions: the observation model asked for; unset = the encoder's default.

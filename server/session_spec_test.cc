@@ -58,6 +58,25 @@ TEST(SessionSpecTest, AnExplicitScaleWinsOverTheModels) {
   EXPECT_EQ(WithEncoderMatching(*spec, Calibrated()).localizer.likelihood.scale, 7.0);
 }
 
+TEST(SessionSpecTest, AnExplicitCostWinsOverTheModelsAndBadOnesAreRefused) {
+  v1::CreateSessionRequest r = RgbRequest();
+  r.mutable_filter()->set_cost(v1::ROBUST_COST_TRUNCATED_L1);
+  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(r, DefaultServerOptions());
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_TRUE(spec->likelihood_cost_set);
+  EXPECT_EQ(WithEncoderMatching(*spec, Calibrated()).localizer.likelihood.cost,
+            core::RobustCost::kTruncatedL1);
+  // Unset, the model's calibrated cost applies.
+  spec = SessionSpecFromProto(RgbRequest(), DefaultServerOptions());
+  ASSERT_TRUE(spec.ok());
+  EXPECT_EQ(WithEncoderMatching(*spec, Calibrated()).localizer.likelihood.cost,
+            core::RobustCost::kL1);
+  r.mutable_filter()->set_cost(static_cast<v1::RobustCost>(42));
+  spec = SessionSpecFromProto(r, DefaultServerOptions());
+  ASSERT_FALSE(spec.ok());
+  EXPECT_NE(spec.status().message().find("cost"), std::string::npos);
+}
+
 TEST(SessionSpecTest, AModelWithoutCalibrationChangesNothing) {
   absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(RgbRequest(), DefaultServerOptions());
   ASSERT_TRUE(spec.ok()) << spec.status();

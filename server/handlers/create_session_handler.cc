@@ -59,6 +59,8 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
   // explicit scale from the request or the operator's defaults wins over it.
   spec.likelihood_scale_set =
       request.filter().likelihood_scale() > 0 || options.default_filter().likelihood_scale() > 0;
+  spec.likelihood_cost_set = request.filter().cost() != v1::ROBUST_COST_UNSPECIFIED ||
+                             options.default_filter().cost() != v1::ROBUST_COST_UNSPECIFIED;
   if (request.has_scale_calibration() && request.scale_calibration().enabled()) {
     const v1::ScaleCalibrationRequest& c = request.scale_calibration();
     core::ScaleCalibrationOptions co;
