@@ -33,13 +33,17 @@ absl::StatusOr<std::unique_ptr<ScaleCalibrator>> ScaleCalibrator::Create(
     if (!f.ok()) return f.status();
     filters.push_back(std::move(*f));
   }
+  // Metric ranges below this are below the table's clip at every scale.
+  const double clip_m = 0.95 * table.options().max_range_m * options.min_scale;
   return std::unique_ptr<ScaleCalibrator>(
-      new ScaleCalibrator(options, std::move(scales), std::move(filters)));
+      new ScaleCalibrator(options, std::move(scales), std::move(filters), clip_m));
 }
 
 ScaleCalibrator::ScaleCalibrator(const ScaleCalibrationOptions& options, std::vector<double> scales,
-                                 std::vector<std::unique_ptr<HistogramFilter>> filters)
+                                 std::vector<std::unique_ptr<HistogramFilter>> filters,
+                                 double clip_m)
     : options_(options),
+      clip_m_(clip_m),
       scales_(std::move(scales)),
       filters_(std::move(filters)),
       log_evidence_(scales_.size(), 0.0) {}
@@ -49,13 +53,25 @@ absl::Status ScaleCalibrator::Step(const Rays& rays, const Pose2& relative_motio
   if (frames_ > 0) {
     if (absl::Status s = HistogramFilter::ValidateMotion(relative_motion); !s.ok()) return s;
   }
+  // Rays at the clip carry no scale (only "at least this far"), and the
+  // table clips its predictions at max_range in PLAN metres: keep the rays
+  // every hypothesis sees unclipped, the same set for all.
+  Rays usable = rays;
+  usable.valid.assign(rays.size(), 1);
+  int kept = 0;
+  for (size_t i = 0; i < rays.size(); ++i) {
+    const bool ok = rays.is_valid(i) && rays.ranges[i] < clip_m_;
+    usable.valid[i] = ok ? 1 : 0;
+    kept += ok && rays.weight(i) > 0;
+  }
   for (size_t k = 0; k < scales_.size(); ++k) {
     const double inv = 1.0 / scales_[k];
     if (frames_ > 0) {
       const Pose2 motion{relative_motion.x * inv, relative_motion.y * inv, relative_motion.yaw};
       if (absl::Status s = filters_[k]->Predict(motion); !s.ok()) return s;
     }
-    Rays scaled = rays;
+    if (kept == 0) continue;  // nothing to weigh the scales by this frame
+    Rays scaled = usable;
     for (double& r : scaled.ranges) r *= inv;
     if (absl::Status s = filters_[k]->UpdateWithRays(scaled, options_.likelihood); !s.ok())
       return s;

@@ -19,6 +19,11 @@
 // scale lies inside the grid and beats every hypothesis more than one grid
 // step away by at least 'min_margin_nats' of (untempered) evidence.
 //
+// Rays near the clip are ignored: a range clipped at the table's max range
+// says only "at least this far", and at another scale the table clips its
+// predictions elsewhere, which would bias the estimate towards 1 in open
+// halls. A frame with no other ray only moves the filters.
+//
 // Cost: hypotheses x one filter (memory and time); a calibration is a
 // one-off walk, not a session's steady state.
 //
@@ -75,9 +80,11 @@ class ScaleCalibrator {
 
  private:
   ScaleCalibrator(const ScaleCalibrationOptions& options, std::vector<double> scales,
-                  std::vector<std::unique_ptr<HistogramFilter>> filters);
+                  std::vector<std::unique_ptr<HistogramFilter>> filters, double clip_m);
 
   const ScaleCalibrationOptions options_;
+  // Metric rays at or beyond this are ignored (see Step).
+  const double clip_m_;
   const std::vector<double> scales_;
   std::vector<std::unique_ptr<HistogramFilter>> filters_;
   std::vector<double> log_evidence_;
