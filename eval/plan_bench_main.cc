@@ -88,6 +88,7 @@ int main(int argc, char** argv) {
   bool depth = false, no_scale = false;
   std::string variants_arg, costs_arg = "l1,truncated_l1,asymmetric";
   double likelihood_scale = 0;
+  std::string encoder_dir;
   app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
   app.add_option("--frames", frames, "tour frames per building (multiple of 100)")
       ->check(CLI::Range(100, 3000));
@@ -96,7 +97,11 @@ int main(int argc, char** argv) {
   app.add_flag("--depth", depth, "also run rendered depth images (slow: renders every frame)");
   app.add_flag("--no-scale", no_scale, "skip the scale calibration");
   app.add_option("--variants", variants_arg, "comma list of plan variants (default: all)");
-  app.add_option("--costs", costs_arg, "comma list of robust costs for the oracle rays");
+  app.add_option("--costs", costs_arg,
+                 "comma list of robust costs for the oracle rays ('none': no oracle rows)");
+  app.add_option("--encoder", encoder_dir,
+                 "also run this learned model on the RGB frames, matched as flocd matches it (its "
+                 "manifest's calibrated cost and scale)");
   app.add_option("--likelihood-scale", likelihood_scale,
                  "likelihood sharpness, log-likelihood per metre (0 = the engine's default)");
   CLI11_PARSE(app, argc, argv);
@@ -131,6 +136,7 @@ int main(int argc, char** argv) {
                            : std::vector<std::string>(absl::StrSplit(variants_arg, ','));
   std::vector<core::RobustCost> costs;
   for (const std::string& c : std::vector<std::string>(absl::StrSplit(costs_arg, ','))) {
+    if (c == "none") continue;  // no oracle rows (e.g. --encoder only)
     absl::StatusOr<core::RobustCost> cost = eval::ParseRobustCost(c);
     if (!cost.ok()) {
       std::fprintf(stderr, "floc-plan-bench: %s\n", std::string(cost.status().message()).c_str());
@@ -167,12 +173,24 @@ int main(int argc, char** argv) {
     std::vector<Setup> setups;
     for (core::RobustCost cost : costs) setups.push_back({eval::SourceKind::kOracle, cost});
     if (depth) setups.push_back({eval::SourceKind::kDepthImage, core::RobustCost::kAsymmetric});
+    if (!encoder_dir.empty()) setups.push_back({eval::SourceKind::kEncoder, core::RobustCost::kL1});
     for (const Setup& s : setups) {
       eval::ExperimentConfig c;
       c.name = absl::StrCat(v.name, "-", eval::SourceKindName(s.source));
       c.source = s.source;
       c.localizer.likelihood.cost = s.cost;
       if (likelihood_scale > 0) c.localizer.likelihood.scale = likelihood_scale;
+      if (s.source == eval::SourceKind::kEncoder) {
+        c.encoder_dir = encoder_dir;
+        c.model_matching = true;
+        absl::StatusOr<eval::ExperimentConfig> matched = eval::WithModelMatching(c);
+        if (!matched.ok()) {
+          std::fprintf(stderr, "floc-plan-bench: %s\n",
+                       std::string(matched.status().message()).c_str());
+          return 1;
+        }
+        c = *matched;
+      }
       c.single.stride = 4;
       absl::StatusOr<eval::ExperimentResult> r =
           eval::RunExperiment(c, scenes, nullptr, &pool, false);
