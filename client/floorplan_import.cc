@@ -14,38 +14,28 @@
 namespace floc::client {
 
 void DrawingFlags::AddTo(CLI::App* app) {
-  app->add_option("--ink-threshold", ink_threshold,
+  app->add_option("--ink-threshold", values.ink_threshold,
                   "drawing: grey level below which a pixel is ink (0 = 70 % of the paper's)");
-  app->add_option("--wall-stroke-px", wall_stroke_px,
+  app->add_option("--wall-stroke-px", values.wall_stroke_px,
                   "drawing: thinnest wall stroke in pixels (0 = from the stroke widths)");
-  app->add_option("--min-wall-extent", min_wall_extent_m,
+  app->add_option("--min-wall-extent", values.min_wall_extent_m,
                   "drawing: wall pieces smaller than this (m) are dropped (0 = 0.25)");
-  app->add_option("--max-gap", max_gap_m,
+  app->add_option("--max-gap", values.max_gap_m,
                   "drawing: widest opening (m) in the outer wall that still encloses (0 = 2)");
-  app->add_option("--margin", margin_m, "drawing: metres kept around the footprint (0 = 0.5)");
-  app->add_flag("--no-crop", no_crop, "drawing: keep the whole sheet");
+  app->add_option("--margin", values.margin_m,
+                  "drawing: metres kept around the footprint (0 = 0.5)");
+  app->add_flag("--no-crop", values.no_crop, "drawing: keep the whole sheet");
 }
 
 v1::DrawingImportOptions DrawingFlags::ToProto() const {
   v1::DrawingImportOptions p;
-  p.set_ink_threshold(ink_threshold);
-  p.set_wall_stroke_px(wall_stroke_px);
-  p.set_min_wall_extent_m(min_wall_extent_m);
-  p.set_max_gap_m(max_gap_m);
-  p.set_margin_m(margin_m);
-  p.set_no_crop(no_crop);
+  p.set_ink_threshold(values.ink_threshold);
+  p.set_wall_stroke_px(values.wall_stroke_px);
+  p.set_min_wall_extent_m(values.min_wall_extent_m);
+  p.set_max_gap_m(values.max_gap_m);
+  p.set_margin_m(values.margin_m);
+  p.set_no_crop(values.no_crop);
   return p;
-}
-
-core::DrawingImportOptions DrawingFlags::ToCore() const {
-  core::DrawingImportOptions o;
-  o.ink_threshold = ink_threshold;
-  o.wall_stroke_px = wall_stroke_px;
-  if (min_wall_extent_m != 0) o.min_wall_extent_m = min_wall_extent_m;
-  if (max_gap_m != 0) o.max_gap_m = max_gap_m;
-  if (margin_m != 0) o.margin_m = margin_m;
-  o.crop = !no_crop;
-  return o;
 }
 
 void AddImportOptions(CLI::App* cmd, ImportArgs* args) {

@@ -21,15 +21,10 @@ namespace floc::client {
 
 // Drawing options as CLI flags (0 = automatic, as in the proto).
 struct DrawingFlags {
-  int ink_threshold = 0;
-  double wall_stroke_px = 0;
-  double min_wall_extent_m = 0;
-  double max_gap_m = 0;
-  double margin_m = 0;
-  bool no_crop = false;
+  core::DrawingImportOverrides values;
   void AddTo(CLI::App* app);
   v1::DrawingImportOptions ToProto() const;
-  core::DrawingImportOptions ToCore() const;  // the same defaults flocd applies
+  core::DrawingImportOptions ToCore() const { return values.Resolve(); }  // as flocd resolves them
 };
 
 struct ImportArgs {

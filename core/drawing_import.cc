@@ -152,6 +152,17 @@ absl::Status DrawingImportOptions::Validate() const {
   return absl::OkStatus();
 }
 
+DrawingImportOptions DrawingImportOverrides::Resolve() const {
+  DrawingImportOptions o;
+  o.ink_threshold = ink_threshold;    // 0 is the automatic threshold already
+  o.wall_stroke_px = wall_stroke_px;  // likewise
+  if (min_wall_extent_m != 0) o.min_wall_extent_m = min_wall_extent_m;
+  if (max_gap_m != 0) o.max_gap_m = max_gap_m;
+  if (margin_m != 0) o.margin_m = margin_m;
+  o.crop = !no_crop;
+  return o;
+}
+
 absl::StatusOr<ImportedDrawing> ImportDrawing(const cv::Mat& sheet, double resolution_m,
                                               const Pose2& world_from_sheet,
                                               const DrawingImportOptions& options,

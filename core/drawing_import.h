@@ -58,6 +58,19 @@ struct DrawingImportOptions {
   absl::Status Validate() const;
 };
 
+// The options as the API (DrawingImportOptions proto) and the CLI carry
+// them: 0 / false keeps the default. One resolution for both, so that
+// `floc floorplan import` previews exactly what flocd will do.
+struct DrawingImportOverrides {
+  int ink_threshold = 0;
+  double wall_stroke_px = 0;
+  double min_wall_extent_m = 0;
+  double max_gap_m = 0;
+  double margin_m = 0;
+  bool no_crop = false;
+  DrawingImportOptions Resolve() const;
+};
+
 // What the import decided, for the user to check (and override).
 struct DrawingImportReport {
   int sheet_width = 0, sheet_height = 0;  // pixels

@@ -98,10 +98,7 @@ absl::StatusOr<std::unique_ptr<SceneInterface>> GenerateSynthScene(
   if (!fp.ok()) return fp.status();
   auto truth = std::make_shared<const core::Floorplan>(std::move(*fp));
   std::shared_ptr<const core::Floorplan> plan = truth;
-  const bool perturbed = options.plan.remove_wall_fraction > 0 ||
-                         options.plan.add_wall_fraction > 0 || options.plan.shift_m > 0 ||
-                         options.plan.close_door_fraction > 0;
-  if (perturbed || options.plan_from_drawing) {
+  if (!options.plan.empty() || options.plan_from_drawing) {
     absl::StatusOr<sim::Building> planned = sim::PerturbPlan(*building, options.plan);
     if (!planned.ok()) return planned.status();
     absl::StatusOr<core::Floorplan> plan_fp = absl::InternalError("unset");

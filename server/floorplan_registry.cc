@@ -76,14 +76,13 @@ double F3LocResolution(const v1::UploadMetadata& meta) {
 }
 
 core::DrawingImportOptions DrawingOptionsFromProto(const v1::DrawingImportOptions& p) {
-  core::DrawingImportOptions o;
-  o.ink_threshold = p.ink_threshold();
-  o.wall_stroke_px = p.wall_stroke_px();
-  if (p.min_wall_extent_m() != 0) o.min_wall_extent_m = p.min_wall_extent_m();
-  if (p.max_gap_m() != 0) o.max_gap_m = p.max_gap_m();
-  o.crop = !p.no_crop();
-  if (p.margin_m() != 0) o.margin_m = p.margin_m();
-  return o;
+  return core::DrawingImportOverrides{.ink_threshold = p.ink_threshold(),
+                                      .wall_stroke_px = p.wall_stroke_px(),
+                                      .min_wall_extent_m = p.min_wall_extent_m(),
+                                      .max_gap_m = p.max_gap_m(),
+                                      .margin_m = p.margin_m(),
+                                      .no_crop = p.no_crop()}
+      .Resolve();
 }
 
 void ToProto(const core::DrawingImportReport& r, v1::DrawingImportReport* out) {

@@ -44,6 +44,10 @@ struct PlanPerturbation {
   double add_wall_fraction = 0;     // plan walls that are not in the building (per interior wall)
   double shift_m = 0;               // interior walls moved across themselves by up to this much
   double close_door_fraction = 0;   // doors the plan draws as wall
+  bool empty() const {              // the plan is the building
+    return remove_wall_fraction == 0 && add_wall_fraction == 0 && shift_m == 0 &&
+           close_door_fraction == 0;
+  }
   absl::Status Validate() const;
 };
 
