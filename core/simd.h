@@ -18,13 +18,18 @@
 namespace floc::core {
 
 // exp(x) for x in [-87, 88], relative error < 1e-5, written so that the
-// compiler vectorises loops calling it (no libm call, no branches). Values
-// below -87 return 0 (the callers only need underflow to zero).
+// compiler vectorises loops calling it (no libm call, no branches), and
+// exact under -fassociative-math. Values below -87 give exp(-87) (~1e-38;
+// the callers only need underflow to about zero).
 __attribute__((always_inline)) inline float FastExp(float x) {
   x = x < -87.0f ? -87.0f : (x > 88.0f ? 88.0f : x);
   const float t = x * 1.44269504088896341f;  // x / ln 2
-  const float fi = t - 0.5f + 12582912.0f;   // floor via the magic-number trick
-  const float n = fi - 12582912.0f;
+  // floor(t) by truncating t + 128 > 0 (t >= -125.6 after the clamp). Not
+  // the magic-number trick (t + 1.5 * 2^23 - 1.5 * 2^23): floc_core is built
+  // with -fassociative-math, which folds that sum back to t, so 2^f dropped
+  // out and every result was a power of two.
+  const int32_t i = static_cast<int32_t>(t + 128.0f) - 128;
+  const float n = static_cast<float>(i);
   const float f = t - n;  // f in [0, 1)
   // 2^f on [0, 1): least-squares polynomial, degree 6 (rel. error 6e-9).
   float p = 2.18712624e-4f;
@@ -34,7 +39,7 @@ __attribute__((always_inline)) inline float FastExp(float x) {
   p = p * f + 2.40231097e-1f;
   p = p * f + 6.93146838e-1f;
   p = p * f + 1.0f;
-  const int32_t e = static_cast<int32_t>(n) + 127;
+  const int32_t e = i + 127;
   const float scale = std::bit_cast<float>(static_cast<uint32_t>(e > 0 ? e : 0) << 23);
   return p * scale;
 }
