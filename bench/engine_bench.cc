@@ -4,6 +4,7 @@
 // both cores of the reference machine.
 #include <benchmark/benchmark.h>
 
+#include <map>
 #include <memory>
 
 #include "bench/bench_maps.h"
@@ -28,9 +29,11 @@ struct World {
   std::unique_ptr<core::RayTable> table;
 };
 
+// Office grids of 20, 50 and 200 m (the last is issue 14's large floor:
+// 2000 x 2000 cells at 0.1 m, 36 headings), built once per size.
 const World& GetWorld(int size_m) {
-  static World worlds[2];
-  World& w = worlds[size_m >= 50 ? 1 : 0];
+  static std::map<int, World> worlds;
+  World& w = worlds[size_m];
   if (w.map == nullptr) {
     w.map = std::make_unique<core::Floorplan>(MakeOfficeGrid(size_m));
     w.table = std::make_unique<core::RayTable>(*core::RayTable::Build(*w.map, {}, &Pool()));
@@ -58,7 +61,12 @@ void BM_RayTableBuild(benchmark::State& state) {
       benchmark::Counter(cells * 36, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["map_px"] = map.width() * double(map.height());
 }
-BENCHMARK(BM_RayTableBuild)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RayTableBuild)
+    ->Arg(20)
+    ->Arg(50)
+    ->Arg(200)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 void BM_Match(benchmark::State& state, core::MatchMode mode, int rays, int samples) {
   const World& w = GetWorld(state.range(0));
@@ -122,12 +130,16 @@ BENCHMARK(BM_FilterEstimate)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->U
 
 // A whole Localizer frame as a session runs it: predict, fused match + update
 // (default options: general mode, asymmetric cost, 3 heading samples),
-// estimate and multi-frame refinement, while tracking.
+// estimate and multi-frame refinement, while tracking. Args: map size (m),
+// window (1: the default windowed filter, 0: dense). Windowed frames include
+// the periodic full-map re-examinations (1 in reexamine_every).
 void BM_LocalizerFrame(benchmark::State& state) {
   const World& w = GetWorld(state.range(0));
   auto map = std::make_shared<const core::Floorplan>(*w.map);
   auto table = std::make_shared<const core::RayTable>(*w.table);
-  auto loc = *core::Localizer::Create(map, table, {}, &Pool());
+  core::LocalizerOptions options;
+  options.filter.window.enabled = state.range(1) != 0;
+  auto loc = *core::Localizer::Create(map, table, options, &Pool());
   Pose2 truth{7.3, 6.1, 0.4};
   const auto bearings = core::EquiangularBearings(11, 0.17);
   auto rays_at = [&](const Pose2& p) {
@@ -137,19 +149,58 @@ void BM_LocalizerFrame(benchmark::State& state) {
       r.ranges.push_back(core::CastRay(*w.map, p.translation(), p.yaw + b, 10));
     return r;
   };
+  // Start from a 1 m pose hint (a session's prior) and settle.
+  loc->ResetToPose(truth, 1.0, 0.3);
   for (int i = 0; i < 10; ++i)
     (void)loc->Step(i ? std::optional<Pose2>(Pose2{}) : std::nullopt, rays_at(truth));
   const Pose2 step{0.02, 0.0, 0.0};
+  int tracking = 0, frames = 0, windowed = 0;
+  double window_cells = 0;
   for (auto _ : state) {
     state.PauseTiming();
     truth = truth * step;
     const core::Rays r = rays_at(truth);
     state.ResumeTiming();
     auto result = loc->Step(step, r);
+    tracking += result.ok() && result->estimate.status == core::TrackStatus::kTracking;
+    windowed += loc->filter().windowed();
+    window_cells += loc->filter().window().cells();
+    ++frames;
     benchmark::DoNotOptimize(result);
   }
+  state.counters["tracking_frac"] = frames ? double(tracking) / frames : 0;
+  state.counters["filter_MB"] = loc->filter().memory_bytes() / 1e6;
+  state.counters["table_MB"] = w.table->memory_bytes() / 1e6;
+  state.counters["windowed_frac"] = frames ? double(windowed) / frames : 0;
+  state.counters["window_cells"] = frames ? window_cells / frames : 0;
 }
-BENCHMARK(BM_LocalizerFrame)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_LocalizerFrame)
+    ->Args({20, 1})
+    ->Args({50, 0})
+    ->Args({50, 1})
+    ->Args({200, 0})
+    ->Args({200, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// Global localization: one frame from a uniform prior (the first frame of a
+// session without a hint), predict excluded.
+void BM_UniformPriorFrame(benchmark::State& state) {
+  const World& w = GetWorld(state.range(0));
+  auto map = std::make_shared<const core::Floorplan>(*w.map);
+  auto table = std::make_shared<const core::RayTable>(*w.table);
+  auto loc = *core::Localizer::Create(map, table, {}, &Pool());
+  const core::Rays r = MakeRays(w, 11, 0.17);
+  for (auto _ : state) {
+    state.PauseTiming();
+    loc->Reset();
+    state.ResumeTiming();
+    auto result = loc->Step(std::nullopt, r);
+    benchmark::DoNotOptimize(result);
+  }
+  state.counters["filter_MB"] = loc->filter().memory_bytes() / 1e6;
+}
+BENCHMARK(BM_UniformPriorFrame)->Arg(50)->Arg(200)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace floc::bench

@@ -64,6 +64,7 @@ floc_cc_test(NAME floc_core_test
     observation_test.cc
     likelihood_test.cc
     filter_test.cc
+    filter_window_test.cc
     gravity_test.cc
     localizer_test.cc
     parallel_test.cc

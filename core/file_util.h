@@ -6,6 +6,7 @@
 #define FLOC_CORE_FILE_UTIL_H_
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 
@@ -23,6 +24,27 @@ absl::StatusOr<std::string> ReadPemFile(const std::string& path, const std::stri
 // Writes to a temporary file beside 'path', fsyncs it and renames it over
 // 'path'. The temporary is removed on failure.
 absl::Status WriteFileAtomic(const std::string& path, std::string_view contents);
+
+// A whole file mapped read-only and shared (MAP_SHARED): its pages live in
+// the page cache, so every process and every object mapping the same file
+// shares one copy, and a restart maps what is already cached. Writers must
+// replace the file (WriteFileAtomic's rename), never modify it in place.
+// Thread-safety: immutable; safe for concurrent reads.
+class MappedFile {
+ public:
+  // NotFound when missing; InvalidArgument when empty or not a regular file.
+  static absl::StatusOr<std::shared_ptr<const MappedFile>> Open(const std::string& path);
+  ~MappedFile();
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+
+  std::string_view bytes() const { return {static_cast<const char*>(data_), size_}; }
+
+ private:
+  MappedFile(void* data, size_t size) : data_(data), size_(size) {}
+  void* data_;
+  size_t size_;
+};
 
 // Lower-case hex SHA-256 of 'data'.
 std::string Sha256Hex(std::string_view data);

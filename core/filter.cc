@@ -207,6 +207,22 @@ absl::Status FilterOptions::Validate() const {
     return absl::InvalidArgumentError("FilterOptions.lost_log_evidence must be < 0");
   }
   if (lost_frames < 1) return absl::InvalidArgumentError("FilterOptions.lost_frames must be >= 1");
+  return window.Validate();
+}
+
+absl::Status FilterWindowOptions::Validate() const {
+  if (!(max_area_fraction > 0 && max_area_fraction <= 1)) {
+    return absl::InvalidArgumentError("FilterOptions.window.max_area_fraction must be in (0, 1]");
+  }
+  if (!(dropped_mass > 0 && dropped_mass <= 0.01)) {
+    return absl::InvalidArgumentError("FilterOptions.window.dropped_mass must be in (0, 0.01]");
+  }
+  if (reexamine_every < 1 || reexamine_every > 1000) {
+    return absl::InvalidArgumentError("FilterOptions.window.reexamine_every must be in [1, 1000]");
+  }
+  if (!(escape_mass > 0 && escape_mass < 1)) {
+    return absl::InvalidArgumentError("FilterOptions.window.escape_mass must be in (0, 1)");
+  }
   return absl::OkStatus();
 }
 
@@ -226,26 +242,192 @@ HistogramFilter::HistogramFilter(const RayTable& table, const FilterOptions& opt
       pool_(pool),
       width_(table.width()),
       height_(table.height()),
-      num_headings_(table.num_headings()) {
-  belief_.assign(static_cast<size_t>(table.num_cells()) * num_headings_, 0.0f);
-  const auto& mask = table.free_mask();
-  for (size_t i = 0; i < mask.size(); ++i) {
-    if (mask[i]) free_cells_.push_back(static_cast<uint32_t>(i));
-  }
+      num_headings_(table.num_headings()),
+      num_free_(table.num_free_cells()) {
+  grid_moments_ = MomentsOf(table.grid(), nullptr);
 }
 
 size_t HistogramFilter::memory_bytes() const {
-  return belief_.capacity() * sizeof(float) + free_cells_.capacity() * sizeof(uint32_t) +
+  return belief_.capacity() * sizeof(float) + box_free_.capacity() +
          marginal_.capacity() * sizeof(float);
 }
 
+HistogramFilter::FreeMoments HistogramFilter::MomentsOf(const CellBox& box,
+                                                        std::vector<uint8_t>* mask) const {
+  FreeMoments m;
+  if (mask != nullptr) mask->assign(static_cast<size_t>(box.cells()), 0);
+  const double cell = table_.cell_size();
+  const uint8_t* free = table_.free_mask().data();
+  for (int y = 0; y < box.height; ++y) {
+    const uint8_t* row = free + static_cast<size_t>(box.y0 + y) * width_ + box.x0;
+    const double cy = (box.y0 + y + 0.5) * cell;
+    double n = 0, sx = 0, sxx = 0;
+    for (int x = 0; x < box.width; ++x) {
+      if (!row[x]) continue;
+      const double cx = (box.x0 + x + 0.5) * cell;
+      n += 1, sx += cx, sxx += cx * cx;
+    }
+    if (mask != nullptr) {
+      std::copy_n(row, box.width, mask->data() + static_cast<size_t>(y) * box.width);
+    }
+    m.n += n, m.sx += sx, m.sxx += sxx;
+    m.sy += n * cy, m.syy += n * cy * cy, m.sxy += sx * cy;
+  }
+  return m;
+}
+
+void HistogramFilter::SetBox(CellBox nb) {
+  const int x1 = std::min(width_, nb.x0 + nb.width), y1 = std::min(height_, nb.y0 + nb.height);
+  nb.x0 = std::max(0, nb.x0), nb.y0 = std::max(0, nb.y0);
+  nb.width = x1 - nb.x0, nb.height = y1 - nb.y0;
+  if (nb == box_ || nb.empty()) return;
+  const CellBox old = box_;
+  std::vector<uint8_t> nfree;
+  const FreeMoments nm = MomentsOf(nb, &nfree);
+  const int64_t on = old.cells(), nn = nb.cells();
+  std::vector<float> next(static_cast<size_t>(nn) * num_headings_);
+  std::vector<double> total(num_headings_), kept(num_headings_);
+  const float bg = static_cast<float>(background_);
+  ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
+    for (int64_t o = b; o < e; ++o) {
+      const float* src = belief_.data() + o * on;
+      float* dst = next.data() + o * nn;
+      total[o] = Sum(src, on);
+      double k = 0;
+      for (int y = 0; y < nb.height; ++y) {
+        const int gy = nb.y0 + y;
+        for (int x = 0; x < nb.width; ++x) {
+          const int gx = nb.x0 + x;
+          const int64_t i = static_cast<int64_t>(y) * nb.width + x;
+          if (old.Contains(gx, gy)) {
+            const float v = src[static_cast<int64_t>(gy - old.y0) * old.width + (gx - old.x0)];
+            dst[i] = v;
+            k += v;
+          } else if (nfree[i]) {
+            dst[i] = bg;
+          }
+        }
+      }
+      kept[o] = k;
+    }
+  });
+  // Cells entering took the background; the mass of cells leaving (at most
+  // dropped_mass, see Rebox) is discarded rather than spread over the map,
+  // where it would act as a larger uniform floor; the rest is renormalised.
+  double before = outside_mass(), after = 0;
+  for (int o = 0; o < num_headings_; ++o) before += total[o], after += kept[o];
+  box_ = nb;
+  belief_.swap(next);
+  box_free_.swap(nfree);
+  box_moments_ = nm;
+  if (free_outside() == 0) background_ = 0;
+  after += outside_mass();
+  if (after > 0 && after < before) {
+    const float s = static_cast<float>(before / after);
+    Scale(belief_.data(), static_cast<int64_t>(belief_.size()), s);
+    background_ *= before / after;
+  }
+}
+
+void HistogramFilter::Rebox() {
+  // While updates are bad (a kidnap or a lost track being confirmed) the
+  // whole map stays in play, as the lost-track rule needs it.
+  if (!options_.window.enabled || bad_evidence_frames_ > 0 || last_update_bad_) return;
+  const int64_t n = box_.cells();
+  // Per cell, the mass over headings and its binary exponent.
+  std::vector<float> mass(static_cast<size_t>(n), 0.0f);
+  ParallelFor(pool_, box_.height, 16, [&](int64_t yb, int64_t ye) {
+    for (int o = 0; o < num_headings_; ++o) {
+      const float* slice = belief_.data() + static_cast<size_t>(o) * n;
+      Axpy(1.0f, slice + yb * box_.width, mass.data() + yb * box_.width,
+           static_cast<int>((ye - yb) * box_.width));
+    }
+  });
+  auto exponent = [](float m) {
+    return static_cast<int>((std::bit_cast<uint32_t>(m) >> 23) & 0xff);
+  };
+  // Drop whole exponent bins, least likely first, while the dropped mass
+  // stays within budget: cells in bins below 'keep_from' leave the box.
+  std::vector<double> bin_mass(256, 0.0);
+  for (int64_t i = 0; i < n; ++i) {
+    if (mass[i] > 0) bin_mass[exponent(mass[i])] += mass[i];
+  }
+  int keep_from = 0;
+  double dropped = 0;
+  while (keep_from < 255 && dropped + bin_mass[keep_from] <= options_.window.dropped_mass) {
+    dropped += bin_mass[keep_from++];
+  }
+  int x0 = box_.width, x1 = -1, y0 = box_.height, y1 = -1;
+  for (int y = 0; y < box_.height; ++y) {
+    const float* row = mass.data() + static_cast<size_t>(y) * box_.width;
+    int first = 0, last = box_.width - 1;
+    while (first < box_.width && !(row[first] > 0 && exponent(row[first]) >= keep_from)) ++first;
+    if (first == box_.width) continue;
+    while (!(row[last] > 0 && exponent(row[last]) >= keep_from)) --last;
+    x0 = std::min(x0, first), x1 = std::max(x1, last);
+    y0 = std::min(y0, y), y1 = std::max(y1, y);
+  }
+  CellBox nb = table_.grid();
+  if (x1 >= 0) {
+    const CellBox tight{box_.x0 + x0 - 1, box_.y0 + y0 - 1, x1 - x0 + 3, y1 - y0 + 3};
+    if (tight.cells() <= options_.window.max_area_fraction * double(table_.num_cells())) {
+      nb = tight;
+    }
+  }
+  SetBox(nb);
+}
+
+std::vector<float> HistogramFilter::DenseBelief() const {
+  const int64_t n = table_.num_cells(), bn = box_.cells();
+  std::vector<float> out(static_cast<size_t>(n) * num_headings_, 0.0f);
+  const uint8_t* free = table_.free_mask().data();
+  const float bg = static_cast<float>(background_);
+  for (int o = 0; o < num_headings_; ++o) {
+    float* slice = out.data() + static_cast<size_t>(o) * n;
+    if (bg > 0) {
+      for (int64_t c = 0; c < n; ++c) slice[c] = free[c] ? bg : 0.0f;
+    }
+    for (int y = 0; y < box_.height; ++y) {
+      std::copy_n(belief_.data() + o * bn + static_cast<int64_t>(y) * box_.width, box_.width,
+                  slice + static_cast<int64_t>(box_.y0 + y) * width_ + box_.x0);
+    }
+  }
+  return out;
+}
+
+std::vector<float> HistogramFilter::CellMaxima() const {
+  const int64_t n = table_.num_cells(), bn = box_.cells();
+  std::vector<float> out(static_cast<size_t>(n), 0.0f);
+  const uint8_t* free = table_.free_mask().data();
+  const float bg = static_cast<float>(background_);
+  if (bg > 0) {
+    for (int64_t c = 0; c < n; ++c) out[c] = free[c] ? bg : 0.0f;
+  }
+  for (int o = 0; o < num_headings_; ++o) {
+    for (int y = 0; y < box_.height; ++y) {
+      const float* src = belief_.data() + o * bn + static_cast<int64_t>(y) * box_.width;
+      float* dst = out.data() + static_cast<int64_t>(box_.y0 + y) * width_ + box_.x0;
+      for (int x = 0; x < box_.width; ++x) dst[x] = o == 0 ? src[x] : std::max(dst[x], src[x]);
+    }
+  }
+  return out;
+}
+
 void HistogramFilter::ResetUniform() {
-  std::fill(belief_.begin(), belief_.end(), 0.0f);
-  const float p = static_cast<float>(1.0 / (double(free_cells_.size()) * num_headings_));
+  if (!(box_ == table_.grid())) {
+    box_ = table_.grid();
+    box_moments_ = MomentsOf(box_, &box_free_);
+  } else if (box_free_.empty()) {
+    box_moments_ = MomentsOf(box_, &box_free_);
+  }
+  background_ = 0;
+  const float p = static_cast<float>(1.0 / (double(num_free_) * num_headings_));
   const int64_t n = table_.num_cells();
+  belief_.assign(static_cast<size_t>(n) * num_headings_, 0.0f);
+  belief_.shrink_to_fit();
   for (int o = 0; o < num_headings_; ++o) {
     float* slice = belief_.data() + static_cast<size_t>(o) * n;
-    for (uint32_t c : free_cells_) slice[c] = p;
+    for (int64_t c = 0; c < n; ++c) slice[c] = box_free_[c] ? p : 0.0f;
   }
   bad_evidence_frames_ = 0;
   last_update_bad_ = false;
@@ -257,22 +439,43 @@ void HistogramFilter::ResetUniform() {
 void HistogramFilter::ResetToPose(const Pose2& map_pose, double sigma_m, double sigma_rad) {
   sigma_m = std::max(sigma_m, 0.25 * table_.cell_size());
   sigma_rad = std::max(sigma_rad, 0.25 * table_.heading_step());
-  std::fill(belief_.begin(), belief_.end(), 0.0f);
-  const int64_t n = table_.num_cells();
+  // The cells within 3 sigma, as a window when that is small enough.
+  const double cell = table_.cell_size();
+  const double r = 3.0 * sigma_m;
+  CellBox nb = table_.grid();
+  if (options_.window.enabled) {
+    const int x0 = std::max(0, static_cast<int>(std::floor((map_pose.x - r) / cell)) - 1);
+    const int y0 = std::max(0, static_cast<int>(std::floor((map_pose.y - r) / cell)) - 1);
+    const int x1 = std::min(width_, static_cast<int>(std::ceil((map_pose.x + r) / cell)) + 1);
+    const int y1 = std::min(height_, static_cast<int>(std::ceil((map_pose.y + r) / cell)) + 1);
+    const CellBox disc{x0, y0, x1 - x0, y1 - y0};
+    if (!disc.empty() &&
+        disc.cells() <= options_.window.max_area_fraction * double(table_.num_cells())) {
+      nb = disc;
+    }
+  }
+  box_ = nb;
+  box_moments_ = MomentsOf(box_, &box_free_);
+  background_ = 0;
+  const int64_t n = box_.cells();
+  belief_.assign(static_cast<size_t>(n) * num_headings_, 0.0f);
+  belief_.shrink_to_fit();
   std::vector<double> heading_w(num_headings_);
   for (int o = 0; o < num_headings_; ++o) {
     const double d = WrapAngle(o * table_.heading_step() - map_pose.yaw);
     heading_w[o] = std::exp(-0.5 * d * d / (sigma_rad * sigma_rad));
   }
   double total = 0;
-  for (uint32_t c : free_cells_) {
-    const Eigen::Vector2d p = table_.CellCentre(c % width_, c / width_);
+  for (int64_t i = 0; i < n; ++i) {
+    if (!box_free_[i]) continue;
+    const Eigen::Vector2d p = table_.CellCentre(box_.x0 + static_cast<int>(i % box_.width),
+                                                box_.y0 + static_cast<int>(i / box_.width));
     const double d2 = (p - map_pose.translation()).squaredNorm();
-    if (d2 > 9.0 * sigma_m * sigma_m) continue;
+    if (d2 > r * r) continue;
     const double wp = std::exp(-0.5 * d2 / (sigma_m * sigma_m));
     for (int o = 0; o < num_headings_; ++o) {
       const float v = static_cast<float>(wp * heading_w[o]);
-      belief_[static_cast<size_t>(o) * n + c] = v;
+      belief_[static_cast<size_t>(o) * n + i] = v;
       total += v;
     }
   }
@@ -283,44 +486,51 @@ void HistogramFilter::ResetToPose(const Pose2& map_pose, double sigma_m, double 
   Normalize();
   ApplyFloor();
   bad_evidence_frames_ = 0;
+  last_update_bad_ = false;
+  has_last_pose_ = false;
   steps_ = 0;
   status_ = TrackStatus::kConverging;
 }
 
 double HistogramFilter::Normalize() {
-  const int64_t n = table_.num_cells();
+  const int64_t n = box_.cells();
   std::vector<double> sums(num_headings_);
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
     for (int64_t o = b; o < e; ++o) sums[o] = Sum(belief_.data() + o * n, n);
   });
-  const double total = std::accumulate(sums.begin(), sums.end(), 0.0);
+  const double total = std::accumulate(sums.begin(), sums.end(), 0.0) + outside_mass();
   if (!(total > 0) || !std::isfinite(total)) return total;
   const float s = static_cast<float>(1.0 / total);
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
     for (int64_t o = b; o < e; ++o) Scale(belief_.data() + o * n, n, s);
   });
+  background_ /= total;
   return total;
 }
 
-void HistogramFilter::ApplyFloor() { ScaleAndFloor(1.0); }
+void HistogramFilter::ApplyFloor() { ScaleAndFloor(1.0, 1.0); }
 
-void HistogramFilter::ScaleAndFloor(double scale) {
-  const int64_t n = table_.num_cells();
+void HistogramFilter::ScaleAndFloor(double scale, double outside_factor) {
+  const int64_t n = box_.cells();
   const double floor = options_.uniform_floor;
   const float keep = static_cast<float>(scale * (1.0 - floor));
-  const float add = static_cast<float>(floor / (double(free_cells_.size()) * num_headings_));
-  const uint8_t* free = table_.free_mask().data();
+  const double add = floor / (double(num_free_) * num_headings_);
+  const uint8_t* free = box_free_.data();
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
-    for (int64_t o = b; o < e; ++o) ScaleAddMasked(belief_.data() + o * n, free, n, keep, add);
+    for (int64_t o = b; o < e; ++o) {
+      ScaleAddMasked(belief_.data() + o * n, free, n, keep, static_cast<float>(add));
+    }
   });
+  background_ = free_outside() > 0 ? background_ * outside_factor * keep + add : 0.0;
 }
 
 double HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
-  const int64_t n = table_.num_cells();
+  const int bw = box_.width, bh = box_.height;
+  const int64_t n = box_.cells();
   std::vector<double> slice_mass(num_headings_, 0.0);
   const double cell = table_.cell_size();
   const double sigma_cells = sigma_m / cell;
-  const uint8_t* free = table_.free_mask().data();
+  const uint8_t* free = box_free_.data();
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
     std::vector<float> tmp(static_cast<size_t>(n));
     for (int64_t o = b; o < e; ++o) {
@@ -332,12 +542,12 @@ double HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
       float* slice = belief_.data() + o * n;
       // Along x: tmp[y][x] = sum_j kx[j] slice[y][x - shift_j].
       std::fill(tmp.begin(), tmp.end(), 0.0f);
-      for (int y = 0; y < height_; ++y) {
-        const float* src = slice + static_cast<int64_t>(y) * width_;
-        float* dst = tmp.data() + static_cast<int64_t>(y) * width_;
+      for (int y = 0; y < bh; ++y) {
+        const float* src = slice + static_cast<int64_t>(y) * bw;
+        float* dst = tmp.data() + static_cast<int64_t>(y) * bw;
         for (size_t j = 0; j < kx.w.size(); ++j) {
           const int shift = kx.first + static_cast<int>(j);
-          const int x0 = std::max(0, shift), x1 = std::min(width_, width_ + shift);
+          const int x0 = std::max(0, shift), x1 = std::min(bw, bw + shift);
           if (x1 > x0) Axpy(kx.w[j], src + x0 - shift, dst + x0, x1 - x0);
         }
       }
@@ -345,10 +555,10 @@ double HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
       std::fill(slice, slice + n, 0.0f);
       for (size_t j = 0; j < ky.w.size(); ++j) {
         const int shift = ky.first + static_cast<int>(j);
-        const int y0 = std::max(0, shift), y1 = std::min(height_, height_ + shift);
+        const int y0 = std::max(0, shift), y1 = std::min(bh, bh + shift);
         for (int y = y0; y < y1; ++y) {
-          Axpy(ky.w[j], tmp.data() + static_cast<int64_t>(y - shift) * width_,
-               slice + static_cast<int64_t>(y) * width_, width_);
+          Axpy(ky.w[j], tmp.data() + static_cast<int64_t>(y - shift) * bw,
+               slice + static_cast<int64_t>(y) * bw, bw);
         }
       }
       // Mass that moved into walls or unknown space is impossible.
@@ -368,7 +578,7 @@ void HistogramFilter::ShiftHeadings(double shift_bins, double sigma_bins) {
     w[bin] += k.w[j];
   }
   if (w[0] == 1.0f) return;  // identity
-  const int64_t n = table_.num_cells();
+  const int64_t n = box_.cells();
   const int64_t num_tiles = (n + kTile - 1) / kTile;
   ParallelFor(pool_, num_tiles, 4, [&](int64_t tb, int64_t te) {
     std::vector<float> old(static_cast<size_t>(num_headings_) * kTile);
@@ -411,7 +621,19 @@ absl::Status HistogramFilter::Predict(const Pose2& m) {
                                      dist * table_.heading_step() / std::sqrt(12.0));
   const double sigma_yaw =
       noise.sigma_yaw_rad + noise.sigma_yaw_per_rad * turn + noise.sigma_yaw_per_m * dist;
-  const double total = TranslateSlices(m, sigma_xy);
+  if (windowed()) {
+    // Room for the mass to move into: the step plus the kernel's reach.
+    const int margin =
+        static_cast<int>(std::ceil((dist + 4.0 * sigma_xy) / table_.cell_size())) + 3;
+    CellBox grown{box_.x0 - margin, box_.y0 - margin, box_.width + 2 * margin,
+                  box_.height + 2 * margin};
+    if (double(grown.width) * grown.height >
+        options_.window.max_area_fraction * double(table_.num_cells())) {
+      grown = table_.grid();
+    }
+    SetBox(grown);
+  }
+  const double total = TranslateSlices(m, sigma_xy) + outside_mass();
   if (!(total > 1e-30) || !std::isfinite(total)) {
     // Every hypothesis walked into a wall: the odometry contradicts the map.
     ResetUniform();
@@ -439,19 +661,22 @@ std::pair<double, double> HistogramFilter::ApplyLikelihood(const LikelihoodVolum
 
 absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
   if (lik.width != width_ || lik.height != height_ || lik.num_headings != num_headings_ ||
-      lik.log_likelihood.size() != belief_.size()) {
+      lik.log_likelihood.size() != static_cast<size_t>(table_.num_cells()) * num_headings_) {
     return absl::InvalidArgumentError("likelihood volume does not match the filter's grid");
   }
   if (!std::isfinite(lik.max_log_likelihood)) {
     return absl::InvalidArgumentError("likelihood volume has no finite value");
   }
   relocalized_ = false;
+  // A volume covers the whole map anyway: update densely.
+  SetBox(table_.grid());
   const auto [mass_before, mass_after] = ApplyLikelihood(lik);
-  FinishUpdate(mass_before, mass_after, 0.0, [&] {
+  FinishUpdate(mass_before, mass_after, 0.0, 1.0, [&] {
     ApplyLikelihood(lik);
     Normalize();
   });
   last_log_marginal_ = last_log_evidence_ + lik.max_log_likelihood;
+  Rebox();
   return absl::OkStatus();
 }
 
@@ -462,7 +687,13 @@ absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodO
   if (auto s = options.Validate(); !s.ok()) return s;
   if (auto s = rays.Validate(); !s.ok()) return s;
   relocalized_ = false;
-  auto stats = MultiplyByLikelihood(table_, rays, options, &belief_, pool_);
+  absl::Status status = windowed() ? UpdateWindowed(rays, options) : UpdateDense(rays, options);
+  if (status.ok()) Rebox();
+  return status;
+}
+
+absl::Status HistogramFilter::UpdateDense(const Rays& rays, const LikelihoodOptions& options) {
+  auto stats = MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
   if (!stats.ok()) return stats.status();
   if (!std::isfinite(stats->max_log_likelihood)) {
     // Unreachable with validated inputs: every free cell's cost is finite and
@@ -475,16 +706,81 @@ absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodO
   // mass_after used exp(log L - bound); relative to the max it is larger by
   // exp(bound - max).
   FinishUpdate(stats->mass_before, stats->mass_after, stats->log_bound - stats->max_log_likelihood,
-               [&] {
-                 (void)MultiplyByLikelihood(table_, rays, options, &belief_, pool_);
+               1.0, [&] {
+                 (void)MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
                  Normalize();
                });
   last_log_marginal_ = last_log_evidence_ + stats->max_log_likelihood;
   return absl::OkStatus();
 }
 
+absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodOptions& options) {
+  auto reapply = [&] {
+    (void)MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
+    Normalize();
+  };
+  // The window first, on a copy (the window is small), so that the predicted
+  // belief is still there if the whole map has to be updated after all.
+  std::vector<float> trial = belief_;
+  auto stats = MultiplyByLikelihood(table_, rays, options, box_, trial.data(), pool_);
+  if (!stats.ok()) return stats.status();
+  const double mass_before = stats->mass_before + outside_mass();
+  const double outside_poses = double(free_outside()) * num_headings_;
+  double max_log = stats->max_log_likelihood;
+  double mass_after = stats->mass_after;
+  double outside_sum = 0;  // sum of exp(log L - bound) over the outside poses
+  auto log_evidence = [&] {
+    return mass_after > 0 && mass_before > 0 && std::isfinite(max_log)
+               ? std::log(mass_after / mass_before) + stats->log_bound - max_log
+               : -1e30;
+  };
+  // Re-examine one strip of rows outside the window, or the whole map at
+  // once when the window explains the observation poorly (a kidnapped or
+  // drifting camera). One heading sample: this pass only has to notice
+  // evidence elsewhere, and it runs on every frame.
+  const bool whole = log_evidence() < options_.lost_log_evidence;
+  const int strips = options_.window.reexamine_every;
+  const int strip = next_strip_;
+  next_strip_ = (next_strip_ + 1) % strips;
+  const int r0 = static_cast<int>(int64_t{height_} * strip / strips);
+  const int r1 = static_cast<int>(int64_t{height_} * (strip + 1) / strips);
+  const CellBox region = whole ? table_.grid() : CellBox{0, r0, width_, r1 - r0};
+  if (!region.empty()) {
+    ++reexaminations_;
+    LikelihoodOptions coarse = options;
+    coarse.heading_samples = 1;
+    auto summary = SummarizeLikelihood(table_, rays, coarse, region, box_, pool_);
+    if (!summary.ok()) return summary.status();
+    max_log = std::max(max_log, summary->max_log_likelihood);
+    const double outside_after = background_ * summary->outside_sum;
+    mass_after += outside_after;
+    const bool bad =
+        status_ == TrackStatus::kTracking && log_evidence() < options_.lost_log_evidence;
+    if (!(mass_after > 0) || outside_after > options_.window.escape_mass * mass_after || bad) {
+      // The map outside the window matters now: update the whole of it.
+      SetBox(table_.grid());
+      return UpdateDense(rays, options);
+    }
+    if (whole) {
+      outside_sum = summary->outside_sum;
+    } else {
+      mass_after -= outside_after;  // a strip says nothing of the rest
+    }
+  }
+  // Outside, the observation is taken at its mean likelihood when the whole
+  // map was re-examined, else to explain nothing (the background returns to the
+  // floor; the next re-examination checks). mass_after = 0 (nothing in the
+  // window explains the observation) makes FinishUpdate start over densely.
+  belief_.swap(trial);
+  if (!std::isfinite(max_log)) max_log = stats->log_bound;
+  FinishUpdate(mass_before, mass_after, stats->log_bound - max_log,
+               outside_poses > 0 ? outside_sum / outside_poses : 0.0, reapply);
+  last_log_marginal_ = last_log_evidence_ + max_log;
+  return absl::OkStatus();
+}
+
 void HistogramFilter::FinishUpdate(double mass_before, double mass_after, double log_scale,
-                                   const std::function<void()>& reapply) {
+                                   double outside_factor, const std::function<void()>& reapply) {
   // Evidence: sum_x bel(x) L(x) / max L, with bel normalised.
   const double evidence = mass_before > 0 ? mass_after / mass_before : 0.0;
   last_log_evidence_ = evidence > 0 ? std::log(evidence) + log_scale : -1e30;
@@ -502,7 +798,7 @@ void HistogramFilter::FinishUpdate(double mass_before, double mass_after, double
     ApplyFloor();
     relocalized_ = true;
   } else {
-    ScaleAndFloor(1.0 / mass_after);
+    ScaleAndFloor(1.0 / mass_after, outside_factor);
   }
   ++steps_;
   if (lost) {
@@ -513,38 +809,48 @@ void HistogramFilter::FinishUpdate(double mass_before, double mass_after, double
 
 PoseEstimate HistogramFilter::Estimate() const {
   PoseEstimate est;
-  const int64_t n = table_.num_cells();
+  const int bw = box_.width, bh = box_.height;
+  const int64_t n = box_.cells();
   const double cell = table_.cell_size();
   const double step = table_.heading_step();
   marginal_.assign(static_cast<size_t>(n), 0.0f);
+  // Every free pose outside the box holds 'bg'; 'out' are the moments of
+  // those cells, so the background's share of every sum below is exact.
+  const double bg = free_outside() > 0 ? background_ : 0.0;
+  const FreeMoments out = grid_moments_ - box_moments_;
 
   // One pass over the volume: position marginal, heading marginal, entropy,
   // first moments per heading and the joint argmax (first maximum in
   // (heading, row, column) order).
-  std::vector<float> xc(width_);
-  for (int x = 0; x < width_; ++x) xc[x] = static_cast<float>((x + 0.5) * cell);
+  std::vector<float> xc(bw);
+  for (int x = 0; x < bw; ++x) xc[x] = static_cast<float>((box_.x0 + x + 0.5) * cell);
   std::vector<SliceStats> stats(num_headings_);
   for (int o = 0; o < num_headings_; ++o) {
     const float* slice = belief_.data() + static_cast<size_t>(o) * n;
     SliceStats& st = stats[o];
     int32_t best_bits = -1;
     int best_row = 0;
-    for (int y = 0; y < height_; ++y) {
+    for (int y = 0; y < bh; ++y) {
       float m, sx, ent;
       int32_t mb;
-      RowStats(slice + static_cast<size_t>(y) * width_,
-               marginal_.data() + static_cast<size_t>(y) * width_, xc.data(), width_, &m, &sx, &ent,
-               &mb);
+      RowStats(slice + static_cast<size_t>(y) * bw, marginal_.data() + static_cast<size_t>(y) * bw,
+               xc.data(), bw, &m, &sx, &ent, &mb);
       st.mass += m;
       st.sum_x += sx;
-      st.sum_y += m * (y + 0.5) * cell;
+      st.sum_y += m * (box_.y0 + y + 0.5) * cell;
       st.entropy += ent;
       if (mb > best_bits) best_bits = mb, best_row = y;
     }
-    const float* row = slice + static_cast<size_t>(best_row) * width_;
-    const int col = static_cast<int>(std::max_element(row, row + width_) - row);
+    const float* row = slice + static_cast<size_t>(best_row) * bw;
+    const int col = static_cast<int>(std::max_element(row, row + bw) - row);
     st.max_value = row[col];
-    st.max_index = static_cast<int64_t>(best_row) * width_ + col;
+    st.max_index = static_cast<int64_t>(best_row) * bw + col;
+    if (bg > 0) {
+      st.mass += bg * out.n;
+      st.sum_x += bg * out.sx;
+      st.sum_y += bg * out.sy;
+      st.entropy -= bg * std::log(bg) * out.n;
+    }
   }
   std::vector<double> heading_mass(num_headings_, 0.0);
   double entropy = 0;
@@ -560,8 +866,9 @@ PoseEstimate HistogramFilter::Estimate() const {
   }
   est.entropy_nats = entropy;
   const int bo = static_cast<int>(best_index / n);
-  const int64_t bc = best_index % n;
-  const int bx = static_cast<int>(bc % width_), by = static_cast<int>(bc / width_);
+  const int64_t bc = best_index % n;  // in the box
+  const int lx = static_cast<int>(bc % bw), ly = static_cast<int>(bc / bw);
+  const int bx = box_.x0 + lx, by = box_.y0 + ly;
   est.argmax_pose = {(bx + 0.5) * cell, (by + 0.5) * cell, WrapAngle(bo * step)};
 
   // Sub-cell estimate: the posterior mean over a window of +-2 cells and
@@ -573,15 +880,14 @@ PoseEstimate HistogramFilter::Estimate() const {
     double sw = 0, sx = 0, sy = 0, sc = 0, ss = 0;
     for (int dy = -kR; dy <= kR; ++dy) {
       for (int dx = -kR; dx <= kR; ++dx) {
-        const int x = bx + dx, y = by + dy;
-        if (x < 0 || y < 0 || x >= width_ || y >= height_) continue;
+        const int x = lx + dx, y = ly + dy;
+        if (x < 0 || y < 0 || x >= bw || y >= bh) continue;
         for (int d = -kR; d <= kR; ++d) {
           const int o = ((bo + d) % num_headings_ + num_headings_) % num_headings_;
-          const double p =
-              belief_[static_cast<size_t>(o) * n + static_cast<size_t>(y) * width_ + x];
+          const double p = belief_[static_cast<size_t>(o) * n + static_cast<size_t>(y) * bw + x];
           sw += p;
-          sx += p * (x + 0.5) * cell;
-          sy += p * (y + 0.5) * cell;
+          sx += p * (box_.x0 + x + 0.5) * cell;
+          sy += p * (box_.y0 + y + 0.5) * cell;
           sc += p * std::cos((bo + d) * step);
           ss += p * std::sin((bo + d) * step);
         }
@@ -603,13 +909,23 @@ PoseEstimate HistogramFilter::Estimate() const {
   for (int64_t c = 0; c < n; ++c) {
     const float p = marginal_[c];
     if (p <= 0) continue;
-    const double dx = ((c % width_) + 0.5) * cell - est.pose.x;
-    const double dy = ((c / width_) + 0.5) * cell - est.pose.y;
+    const double dx = (box_.x0 + (c % bw) + 0.5) * cell - est.pose.x;
+    const double dy = (box_.y0 + (c / bw) + 0.5) * cell - est.pose.y;
     sxx += p * dx * dx;
     syy += p * dy * dy;
     sxy += p * dx * dy;
     const double r = std::sqrt(dx * dx + dy * dy + cell_term);
     dist_hist[std::min(dist_hist.size() - 1, static_cast<size_t>(r / hist_step))] += p;
+  }
+  if (bg > 0) {
+    // Background: a position marginal of bg * O on each outside free cell.
+    const double w = bg * num_headings_;
+    const double px = est.pose.x, py = est.pose.y;
+    sxx += w * (out.sxx - 2 * px * out.sx + out.n * px * px);
+    syy += w * (out.syy - 2 * py * out.sy + out.n * py * py);
+    sxy += w * (out.sxy - px * out.sy - py * out.sx + out.n * px * py);
+    // Outside the box, hence beyond the 68% radius of a windowed belief.
+    dist_hist.back() += w * out.n;
   }
   double syaw = 0, sxyaw = 0, syyaw = 0;
   for (int o = 0; o < num_headings_; ++o) {
@@ -652,31 +968,35 @@ PoseEstimate HistogramFilter::Estimate() const {
   est.heading_accuracy_68_rad = hi;
 
   // Modes: window sums of the position marginal over a square of side
-  // mode_separation_m, then greedy non-maximum suppression.
+  // mode_separation_m, then greedy non-maximum suppression. (The background
+  // is far too thin to make a mode: its whole mass is about the floor's.)
   const int r = std::max(1, static_cast<int>(std::lround(0.5 * options_.mode_separation_m / cell)));
-  cv::Mat marg(height_, width_, CV_32F, marginal_.data());
+  cv::Mat marg(bh, bw, CV_32F, marginal_.data());
   cv::Mat window;
   cv::boxFilter(marg, window, CV_32F, cv::Size(2 * r + 1, 2 * r + 1), cv::Point(-1, -1),
                 /*normalize=*/false, cv::BORDER_CONSTANT);
   std::vector<std::pair<float, uint32_t>> candidates;
   const float* wv = window.ptr<float>();
-  for (uint32_t c : free_cells_) {
-    if (wv[c] >= 0.5 * options_.ambiguous_mode_mass) candidates.emplace_back(wv[c], c);
+  for (int64_t c = 0; c < n; ++c) {
+    if (box_free_[c] && wv[c] >= 0.5 * options_.ambiguous_mode_mass) {
+      candidates.emplace_back(wv[c], static_cast<uint32_t>(c));
+    }
   }
   std::sort(candidates.begin(), candidates.end(), [](auto& a, auto& b) {
     return a.first > b.first || (a.first == b.first && a.second < b.second);
   });
   const double sep2 = options_.mode_separation_m * options_.mode_separation_m;
+  // 'c' indexes the box.
   auto add_mode = [&](uint32_t c, double mass) {
-    const int cx = c % width_, cy = c / width_;
+    const int cx = c % bw, cy = c / bw;
     // Position: mass-weighted mean in the window; heading: best bin there.
     double sw = 0, mx = 0, my = 0;
-    for (int y = std::max(0, cy - r); y <= std::min(height_ - 1, cy + r); ++y) {
-      for (int x = std::max(0, cx - r); x <= std::min(width_ - 1, cx + r); ++x) {
-        const float p = marginal_[static_cast<size_t>(y) * width_ + x];
+    for (int y = std::max(0, cy - r); y <= std::min(bh - 1, cy + r); ++y) {
+      for (int x = std::max(0, cx - r); x <= std::min(bw - 1, cx + r); ++x) {
+        const float p = marginal_[static_cast<size_t>(y) * bw + x];
         sw += p;
-        mx += p * (x + 0.5) * cell;
-        my += p * (y + 0.5) * cell;
+        mx += p * (box_.x0 + x + 0.5) * cell;
+        my += p * (box_.y0 + y + 0.5) * cell;
       }
     }
     int best_o = 0;
@@ -687,7 +1007,8 @@ PoseEstimate HistogramFilter::Estimate() const {
     }
     PoseMode mode;
     mode.pose = sw > 0 ? Pose2{mx / sw, my / sw, WrapAngle(best_o * step)}
-                       : Pose2{(cx + 0.5) * cell, (cy + 0.5) * cell, WrapAngle(best_o * step)};
+                       : Pose2{(box_.x0 + cx + 0.5) * cell, (box_.y0 + cy + 0.5) * cell,
+                               WrapAngle(best_o * step)};
     mode.mass = mass;
     est.modes.push_back(mode);
   };
@@ -696,7 +1017,7 @@ PoseEstimate HistogramFilter::Estimate() const {
   est.modes.front().pose = est.pose;
   for (const auto& [mass, c] : candidates) {
     if (static_cast<int>(est.modes.size()) >= options_.max_modes) break;
-    const Eigen::Vector2d p = table_.CellCentre(c % width_, c / width_);
+    const Eigen::Vector2d p = table_.CellCentre(box_.x0 + c % bw, box_.y0 + c / bw);
     bool far = true;
     for (const PoseMode& m : est.modes) {
       if ((p - m.pose.translation()).squaredNorm() < sep2) far = false;

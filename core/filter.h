@@ -10,6 +10,25 @@
 // Gaussian whose sigma grows with the motion (sigma = sigma0 + alpha * |d|),
 // and a circular Gaussian shift of the heading bins; kernels are integrated
 // over cells so they stay normalised for any motion size or sigma.
+// Window: while the belief is concentrated (tracking), the filter stores,
+// predicts and matches only a box of cells around its mass, all headings;
+// every free pose outside holds one shared background probability (the
+// uniform floor's level), so a frame costs what the box costs, not the map.
+// The box grows before each motion by the motion and its uncertainty, and
+// shrinks after each update to the bounding box of the cells that remain when
+// the least likely cells holding at most dropped_mass in all are discarded
+// (by default as much as the uniform floor adds per update). The rest of the map is re-examined
+// without a belief: each update matches one of reexamine_every strips of rows (read-only, one
+// heading sample), so the whole map is seen every reexamine_every updates at
+// a constant cost per frame, and the whole map at once when the window
+// explains an observation poorly. When the observation puts escape_mass or
+// more outside the box, or the evidence is bad (lost-track rule), the filter
+// goes dense for that update, and stays dense while updates are bad, so a
+// kidnapped or lost camera relocalizes as it would without a window (at worst
+// reexamine_every updates later: a window whose every cell explains the
+// observation equally badly is only caught by the strip that holds a better
+// place). Estimates account for the background exactly (its
+// moments are known from the free cells), so they match the dense filter's.
 // Frames: map frame of the table (metres, radians CCW from +x).
 // Thread-safety: not thread-safe; one owner (a session) at a time.
 #ifndef FLOC_CORE_FILTER_H_
@@ -41,8 +60,18 @@ struct MotionNoise {
 enum class TrackStatus { kConverging, kAmbiguous, kTracking, kLost };
 const char* TrackStatusName(TrackStatus status);
 
+struct FilterWindowOptions {
+  bool enabled = true;
+  double max_area_fraction = 0.25;  // (0, 1]: window while the box is at most this part of the grid
+  double dropped_mass = 1e-6;       // (0, 0.01]: mass of least likely cells a shrink discards
+  int reexamine_every = 8;          // [1, 1000]: strips of rows the map is re-examined in
+  double escape_mass = 1e-3;        // (0, 1): outside mass after a re-examination that goes dense
+  absl::Status Validate() const;
+};
+
 struct FilterOptions {
   MotionNoise motion;
+  FilterWindowOptions window;
   double uniform_floor = 1e-6;  // mass spread uniformly after every update
   // Status rules (see EstimatePose):
   double tracking_radius_m = 0.5;    // r68 below this ...
@@ -127,7 +156,18 @@ class HistogramFilter {
   // for the lost-track rule, which only runs while tracking.
   PoseEstimate Estimate() const;
 
-  const std::vector<float>& belief() const { return belief_; }
+  // The belief over the whole grid, laid out like the table
+  // (values[o * num_cells + cy * W + cx]), the background filled in outside
+  // the window. O(grid); for pictures and tests, not per frame.
+  std::vector<float> DenseBelief() const;
+  // Per cell of the grid (row-major), the largest belief over headings: what
+  // posterior pictures show. O(grid cells), not O(grid x headings) memory.
+  std::vector<float> CellMaxima() const;
+  // The cells the filter stores and works on: the whole grid unless windowed.
+  const CellBox& window() const { return box_; }
+  bool windowed() const { return !(box_ == table_.grid()); }
+  // Matching passes outside the window (strips or the whole map) so far.
+  int64_t reexaminations() const { return reexaminations_; }
   int width() const { return width_; }
   int height() const { return height_; }
   int num_headings() const { return num_headings_; }
@@ -141,29 +181,58 @@ class HistogramFilter {
   double last_log_marginal() const { return last_log_marginal_; }
 
  private:
+  // Moments of the free cells' centres (metres) over a region.
+  struct FreeMoments {
+    double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+    FreeMoments operator-(const FreeMoments& o) const {
+      return {n - o.n, sx - o.sx, sy - o.sy, sxx - o.sxx, syy - o.syy, sxy - o.sxy};
+    }
+  };
+
   HistogramFilter(const RayTable& table, const FilterOptions& options, ThreadPool* pool);
+  int64_t free_outside() const { return num_free_ - static_cast<int64_t>(box_moments_.n); }
+  double outside_mass() const { return background_ * double(free_outside()) * num_headings_; }
+  // Re-stores the belief over 'box' (clamped to the grid): cells entering
+  // take the background, the mass of cells leaving is discarded and the
+  // rest renormalised (the total is conserved).
+  void SetBox(CellBox box);
+  // The box around the cells above the background threshold, or the grid
+  // when that is too large (or windowing is off).
+  void Rebox();
+  // Moments of the free cells in 'box'; their mask (row-major) into 'mask'.
+  FreeMoments MomentsOf(const CellBox& box, std::vector<uint8_t>* mask) const;
   // Scales the belief to sum 1; returns the sum before scaling.
   double Normalize();
   // belief *= exp(log L - max log L); returns the sums before and after.
   std::pair<double, double> ApplyLikelihood(const LikelihoodVolume& likelihood);
+  absl::Status UpdateDense(const Rays& rays, const LikelihoodOptions& options);
+  absl::Status UpdateWindowed(const Rays& rays, const LikelihoodOptions& options);
   // Evidence, lost-track rule, renormalisation and floor after the belief was
-  // multiplied by L / exp(log_scale) * max L; 'reapply' multiplies a fresh
-  // uniform belief by L again (for relocalization).
-  void FinishUpdate(double mass_before, double mass_after, double log_scale,
+  // multiplied by L / exp(log_scale) * max L and the background by
+  // 'outside_factor' (its mean likelihood in the same units); 'reapply'
+  // multiplies a fresh uniform belief by L again (for relocalization).
+  void FinishUpdate(double mass_before, double mass_after, double log_scale, double outside_factor,
                     const std::function<void()>& reapply);
   void ApplyFloor();
-  // belief = belief * scale * (1 - floor) + floor / N over free cells.
-  void ScaleAndFloor(double scale);
+  // belief = belief * scale * (1 - floor) + floor / N over free cells; the
+  // background is also multiplied by 'outside_factor'.
+  void ScaleAndFloor(double scale, double outside_factor);
   void ShiftHeadings(double shift_bins, double sigma_bins);
-  // Returns the mass left in free space.
+  // Returns the mass left in free space within the box.
   double TranslateSlices(const Pose2& motion, double sigma_m);
 
   const RayTable& table_;
   const FilterOptions options_;
   ThreadPool* const pool_;
   const int width_, height_, num_headings_;
-  std::vector<float> belief_;
-  std::vector<uint32_t> free_cells_;  // flat indices of free cells
+  const int64_t num_free_;         // free cells of the grid
+  CellBox box_;                    // the stored cells; the grid when dense
+  std::vector<float> belief_;      // box_.cells() per heading, heading-major
+  std::vector<uint8_t> box_free_;  // free mask of box_, row-major
+  FreeMoments grid_moments_, box_moments_;
+  double background_ = 0;  // probability of each free pose outside box_
+  int next_strip_ = 0;
+  int64_t reexaminations_ = 0;
   double last_log_evidence_ = 0;
   double last_log_marginal_ = 0;
   int bad_evidence_frames_ = 0;

@@ -26,10 +26,11 @@ class FilterTest : public ::testing::Test {
   Moments Mean(const HistogramFilter& f) const {
     Moments m;
     const int64_t n = table_->num_cells();
+    const std::vector<float> belief = f.DenseBelief();
     double c = 0, s = 0;
     for (int o = 0; o < table_->num_headings(); ++o) {
       for (int64_t i = 0; i < n; ++i) {
-        const double p = f.belief()[o * n + i];
+        const double p = belief[o * n + i];
         const Eigen::Vector2d q = table_->CellCentre(i % table_->width(), i / table_->width());
         m.x += p * q.x();
         m.y += p * q.y();
@@ -126,7 +127,7 @@ TEST_F(FilterTest, StableOverThousandsOfSteps) {
     ASSERT_THAT((*f)->Update(vol), IsOk());
     if (step % 250 == 0 || step == 1999) {
       double sum = 0;
-      for (float p : (*f)->belief()) {
+      for (float p : (*f)->DenseBelief()) {
         ASSERT_TRUE(std::isfinite(p));
         ASSERT_GE(p, 0.0f);
         sum += p;
@@ -173,14 +174,14 @@ TEST_F(FilterTest, RejectedRayUpdateLeavesTheBeliefUntouched) {
     good.ranges.push_back(2.0 + 0.1 * k);
   }
   ASSERT_THAT((*f)->UpdateWithRays(good, {}), IsOk());
-  const std::vector<float> before = (*f)->belief();
+  const std::vector<float> before = (*f)->DenseBelief();
   Rays mismatched = good;
   mismatched.ranges.pop_back();  // bearings and ranges differ in length
   EXPECT_THAT((*f)->UpdateWithRays(mismatched, {}), StatusIs(absl::StatusCode::kInvalidArgument));
   LikelihoodOptions bad;
   bad.scale = -1;
   EXPECT_THAT((*f)->UpdateWithRays(good, bad), StatusIs(absl::StatusCode::kInvalidArgument));
-  EXPECT_EQ((*f)->belief(), before);
+  EXPECT_EQ((*f)->DenseBelief(), before);
 }
 
 TEST_F(FilterTest, TwoEqualHypothesesAreAmbiguous) {

@@ -218,19 +218,57 @@ absl::Status LikelihoodOptions::Validate() const {
 
 namespace {
 
-// Runs the matching kernel over every tile and heading, handing each tile
-// row of scores to 'sink(o, c0, len, cost, free, scale, state)' where 'cost'
-// holds the best (minimum) weighted cost per cell over heading samples and
-// the log-likelihood is -scale * cost. 'State' is per-thread; the states are
-// returned for the caller to combine.
+// A run of cells contiguous in the table and in a box's storage: within one
+// row, or any run when the box spans whole rows.
+struct Span {
+  int64_t c0;  // flat table cell index of the first cell
+  int len;
+};
+
+// The box cut into spans of at most kTile cells.
+std::vector<Span> BoxSpans(const RayTable& table, const CellBox& box) {
+  std::vector<Span> spans;
+  const int64_t w = table.width();
+  auto add_run = [&](int64_t begin, int64_t end) {
+    for (int64_t c = begin; c < end; c += kTile) {
+      spans.push_back({c, static_cast<int>(std::min<int64_t>(kTile, end - c))});
+    }
+  };
+  if (box.x0 == 0 && box.width == w) {
+    add_run(box.y0 * w, (box.y0 + box.height) * w);
+  } else {
+    for (int y = box.y0; y < box.y0 + box.height; ++y) {
+      add_run(y * w + box.x0, y * w + box.x0 + box.width);
+    }
+  }
+  return spans;
+}
+
+// Index in a box's storage (one heading) of table cell c, which lies in it.
+int64_t BoxIndex(const RayTable& table, const CellBox& box, int64_t c) {
+  const int64_t w = table.width();
+  return (c / w - box.y0) * box.width + (c % w - box.x0);
+}
+
+bool BoxInGrid(const RayTable& table, const CellBox& box) {
+  return !box.empty() && box.x0 >= 0 && box.y0 >= 0 && box.x0 + box.width <= table.width() &&
+         box.y0 + box.height <= table.height();
+}
+
+// Runs the matching kernel over every span of 'box' and every heading,
+// handing each span's scores to 'sink(o, c0, len, cost, free, scale, state)'
+// where c0 is the flat table index of the span's first cell, 'cost' holds the
+// best (minimum) weighted cost per cell over heading samples (nullptr when
+// the span has no free cell) and the log-likelihood is -scale * cost.
+// 'State' is per-thread; the states are returned for the caller to combine.
 template <typename State, typename Sink>
 absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const Rays& rays,
                                                   const LikelihoodOptions& options,
-                                                  ThreadPool* pool, Sink sink) {
+                                                  const CellBox& box, ThreadPool* pool, Sink sink) {
   auto prepared = Prepare(table, rays, options);
   if (!prepared.ok()) return prepared.status();
   const int num_o = table.num_headings();
-  const int64_t n = table.num_cells();
+  const std::vector<Span> spans = BoxSpans(table, box);
   const bool f3loc = options.mode == MatchMode::kF3Loc;
   // F3Loc: -sum |e| (m) / T; general: -scale * sum w rho (m), weights sum to 1.
   const float scale = static_cast<float>((f3loc ? 1.0 / options.f3loc_temperature : options.scale) *
@@ -240,19 +278,19 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
                           static_cast<float>(options.short_ray_factor)};
   const bool use_lut = !f3loc && options.cost == RobustCost::kBeamMixture;
   const uint8_t* free = table.free_mask().data();
-  const int64_t num_tiles = (n + kTile - 1) / kTile;
+  const int64_t num_tiles = static_cast<int64_t>(spans.size());
   const int samples = f3loc ? 1 : options.heading_samples;
   std::mutex states_mu;
   std::vector<State> states;
   ParallelFor(pool, num_tiles, 1, [&](int64_t t_begin, int64_t t_end) {
     std::vector<float> acc(kTile), best_acc(kTile);
-    // The tile's rows of every heading, converted to float once (they are
+    // The span's cells of every heading, converted to float once (they are
     // read once per ray and sample) and kept in L2.
     std::vector<float> rows(static_cast<size_t>(num_o) * kTile);
     State state;
     for (int64_t t = t_begin; t < t_end; ++t) {
-      const int64_t c0 = t * kTile;
-      const int len = static_cast<int>(std::min<int64_t>(kTile, n - c0));
+      const int64_t c0 = spans[t].c0;
+      const int len = spans[t].len;
       const bool any_free = std::any_of(free + c0, free + c0 + len, [](uint8_t f) { return f; });
       if (any_free) {
         for (int o = 0; o < num_o; ++o) {
@@ -360,7 +398,7 @@ absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
     int64_t index = -1;
   };
   auto states = ForEachTileRow<Best>(
-      table, rays, options, pool,
+      table, rays, options, table.grid(), pool,
       [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
           Best& best) {
         float* dst = out->log_likelihood.data() + static_cast<size_t>(o) * n + c0;
@@ -392,32 +430,40 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
                                                       const LikelihoodOptions& options,
                                                       std::vector<float>* belief,
                                                       ThreadPool* pool) {
-  if (auto s = options.Validate(); !s.ok()) return s;
-  if (auto s = rays.Validate(); !s.ok()) return s;
-  const int64_t n = table.num_cells();
-  if (belief->size() != static_cast<size_t>(n) * table.num_headings()) {
+  if (belief->size() != static_cast<size_t>(table.num_cells()) * table.num_headings()) {
     return absl::InvalidArgumentError("belief does not match the ray table's grid");
   }
+  return MultiplyByLikelihood(table, rays, options, table.grid(), belief->data(), pool);
+}
+
+absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, const Rays& rays,
+                                                      const LikelihoodOptions& options,
+                                                      const CellBox& box, float* belief,
+                                                      ThreadPool* pool) {
+  if (auto s = options.Validate(); !s.ok()) return s;
+  if (auto s = rays.Validate(); !s.ok()) return s;
+  if (!BoxInGrid(table, box)) return absl::InvalidArgumentError("cell box outside the grid");
+  const int64_t n = box.cells();
   const float bound = static_cast<float>(LogLikelihoodBound(table, rays, options));
   struct Sums {
     double before = 0, after = 0;
     float max_log = kNegInf;
   };
-  auto states =
-      ForEachTileRow<Sums>(table, rays, options, pool,
-                           [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free,
-                               float scale, Sums& sums) {
-                             float* bel = belief->data() + static_cast<size_t>(o) * n + c0;
-                             if (cost == nullptr) {  // no free cell in this tile
-                               std::fill(bel, bel + len, 0.0f);
-                               return;
-                             }
-                             float b, a, m;
-                             MultiplyLikelihood(cost, free, len, scale, bound, bel, &b, &a, &m);
-                             sums.before += b;
-                             sums.after += a;
-                             sums.max_log = std::max(sums.max_log, m);
-                           });
+  auto states = ForEachTileRow<Sums>(
+      table, rays, options, box, pool,
+      [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
+          Sums& sums) {
+        float* bel = belief + static_cast<size_t>(o) * n + BoxIndex(table, box, c0);
+        if (cost == nullptr) {  // no free cell in this span
+          std::fill(bel, bel + len, 0.0f);
+          return;
+        }
+        float b, a, m;
+        MultiplyLikelihood(cost, free, len, scale, bound, bel, &b, &a, &m);
+        sums.before += b;
+        sums.after += a;
+        sums.max_log = std::max(sums.max_log, m);
+      });
   if (!states.ok()) return states.status();
   FusedUpdateStats stats;
   stats.log_bound = bound;
@@ -427,6 +473,70 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
     stats.max_log_likelihood = std::max<double>(stats.max_log_likelihood, s.max_log);
   }
   return stats;
+}
+
+namespace {
+
+// exp(-scale * cost - bound) over free cells into out (0 elsewhere); returns
+// the sum.
+FLOC_HOT_CLONES double ExpCosts(const float* __restrict cost, const uint8_t* __restrict free, int n,
+                                float scale, float bound, float* __restrict out) {
+  float s = 0;
+  for (int c = 0; c < n; ++c) {
+    out[c] = free[c] ? FastExp(-scale * cost[c] - bound) : 0.0f;
+    s += out[c];
+  }
+  return s;
+}
+
+}  // namespace
+
+absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, const Rays& rays,
+                                                      const LikelihoodOptions& options,
+                                                      const CellBox& region, const CellBox& exclude,
+                                                      ThreadPool* pool) {
+  if (auto s = options.Validate(); !s.ok()) return s;
+  if (auto s = rays.Validate(); !s.ok()) return s;
+  if (!BoxInGrid(table, region)) return absl::InvalidArgumentError("region outside the grid");
+  const float bound = static_cast<float>(LogLikelihoodBound(table, rays, options));
+  const int64_t w = table.width();
+  struct Sums {
+    double outside = 0;
+    float max_log = kNegInf;
+    std::vector<float> lik;
+  };
+  auto states = ForEachTileRow<Sums>(
+      table, rays, options, region, pool,
+      [&](int, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
+          Sums& sums) {
+        if (cost == nullptr) return;
+        sums.lik.resize(kTile);
+        int32_t best_bits = kInfBits;
+        for (int c = 0; c < len; ++c) {
+          const int32_t b = free[c] ? std::bit_cast<int32_t>(cost[c]) : kInfBits;
+          best_bits = std::min(best_bits, b);
+        }
+        if (best_bits != kInfBits) {
+          sums.max_log = std::max(sums.max_log, -scale * std::bit_cast<float>(best_bits));
+        }
+        double total = ExpCosts(cost, free, len, scale, bound, sums.lik.data());
+        // Take out the part of the span inside 'exclude', row by row.
+        for (int64_t y = c0 / w; y <= (c0 + len - 1) / w; ++y) {
+          if (exclude.empty() || y < exclude.y0 || y >= exclude.y0 + exclude.height) continue;
+          const int64_t b = std::max(c0, y * w + exclude.x0);
+          const int64_t e = std::min(c0 + len, y * w + exclude.x0 + exclude.width);
+          for (int64_t c = b; c < e; ++c) total -= sums.lik[c - c0];
+        }
+        sums.outside += std::max(0.0, total);
+      });
+  if (!states.ok()) return states.status();
+  LikelihoodSummary summary;
+  summary.log_bound = bound;
+  for (const Sums& s : *states) {
+    summary.outside_sum += s.outside;
+    summary.max_log_likelihood = std::max<double>(summary.max_log_likelihood, s.max_log);
+  }
+  return summary;
 }
 
 namespace {

@@ -96,6 +96,30 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
                                                       const LikelihoodOptions& options,
                                                       std::vector<float>* belief,
                                                       ThreadPool* pool = nullptr);
+// The same over the cells of 'box' only, for a belief stored as the box's
+// cells (belief[o * box.cells() + (y - y0) * box.width + (x - x0)]): the cost
+// follows the box, not the grid (a tracking filter's window).
+// InvalidArgument also when 'box' is empty or leaves the grid.
+absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, const Rays& rays,
+                                                      const LikelihoodOptions& options,
+                                                      const CellBox& box, float* belief,
+                                                      ThreadPool* pool = nullptr);
+
+// Read-only pass over the cells of 'region' (no volume, no belief): the
+// largest log-likelihood of any free pose there, and the sum over its free
+// poses outside 'exclude' (which may be empty) of exp(log L - log_bound),
+// log_bound as in MultiplyByLikelihood. A windowed filter uses it to
+// re-examine the map it does not store: what the observation says about
+// everywhere else. InvalidArgument also when 'region' leaves the grid.
+struct LikelihoodSummary {
+  double max_log_likelihood = -std::numeric_limits<double>::infinity();
+  double log_bound = 0;
+  double outside_sum = 0;
+};
+absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, const Rays& rays,
+                                                      const LikelihoodOptions& options,
+                                                      const CellBox& region, const CellBox& exclude,
+                                                      ThreadPool* pool = nullptr);
 
 // The log-likelihood of one continuous pose (map frame), using trilinear
 // interpolation of the table. Equals the volume's value at cell centres and

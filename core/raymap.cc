@@ -221,8 +221,9 @@ absl::Status RayTable::Save(const std::string& path) const {
   Append(&out, int64_t{num_free_});
   if (floorplan_hash_.size() != 64) return absl::InternalError("floorplan hash must be 64 chars");
   out.append(floorplan_hash_);
-  out.append(reinterpret_cast<const char*>(distances_.data()), distances_.size() * 2);
-  out.append(reinterpret_cast<const char*>(free_.data()), free_.size());
+  const size_t n = static_cast<size_t>(num_cells());
+  out.append(reinterpret_cast<const char*>(distances_data()), n * num_headings() * 2);
+  out.append(reinterpret_cast<const char*>(free_mask().data()), n);
   out.append(Sha256Hex(out));
   return WriteFileAtomic(path, out);
 }
@@ -230,13 +231,14 @@ absl::Status RayTable::Save(const std::string& path) const {
 absl::StatusOr<RayTable> RayTable::Load(const std::string& path,
                                         const std::string& expected_floorplan_hash,
                                         const RayTableOptions& expected_options) {
-  auto data = ReadFile(path);
-  if (!data.ok()) return data.status();
-  if (data->size() < sizeof(kMagic) + 64) {
+  auto mapped = MappedFile::Open(path);
+  if (!mapped.ok()) return mapped.status();
+  const std::string_view data = (*mapped)->bytes();
+  if (data.size() < sizeof(kMagic) + 64) {
     return absl::DataLossError(absl::StrCat("ray table '", path, "' is truncated"));
   }
-  const std::string_view body(data->data(), data->size() - 64);
-  if (Sha256Hex(body) != std::string_view(data->data() + body.size(), 64)) {
+  const std::string_view body(data.data(), data.size() - 64);
+  if (Sha256Hex(body) != data.substr(body.size(), 64)) {
     return absl::DataLossError(absl::StrCat("ray table '", path, "' fails its checksum"));
   }
   std::string_view in = body;
@@ -277,10 +279,12 @@ absl::StatusOr<RayTable> RayTable::Load(const std::string& path,
   table.height_ = h;
   table.num_free_ = num_free;
   table.floorplan_hash_ = hash;
-  table.distances_.resize(static_cast<size_t>(n) * o);
-  std::memcpy(table.distances_.data(), in.data(), table.distances_.size() * 2);
-  in.remove_prefix(table.distances_.size() * 2);
-  table.free_.assign(in.begin(), in.end());
+  // The payload follows a 112-byte header, so the uint16 distances are
+  // aligned in the (page-aligned) mapping.
+  static_assert((sizeof(kMagic) + 4 + 3 * 4 + 2 * 8 + 8 + 64) % alignof(uint16_t) == 0);
+  table.mapping_ = *std::move(mapped);
+  table.mapped_distances_ = reinterpret_cast<const uint16_t*>(in.data());
+  table.mapped_free_ = reinterpret_cast<const uint8_t*>(in.data()) + n * o * 2;
   return table;
 }
 
@@ -313,6 +317,10 @@ absl::StatusOr<RayTable> RayTable::LoadOrBuild(const Floorplan& floorplan,
     return absl::InternalError(absl::StrCat("cannot create cache dir '", cache_dir, "'"));
   }
   if (auto s = built->Save(path); !s.ok()) return s;
+  // Serve the saved file mapped, like a later load would, so that the
+  // private copy is freed and other processes share these pages.
+  auto mapped = Load(path, floorplan.content_hash(), options);
+  if (mapped.ok()) return mapped;
   return built;
 }
 

@@ -15,15 +15,31 @@
 #define FLOC_CORE_RAYMAP_H_
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "absl/types/span.h"
 #include "core/floorplan.h"
 
 namespace floc::core {
 
+class MappedFile;
 class ThreadPool;
+
+// A rectangle of table cells [x0, x0 + width) x [y0, y0 + height); beliefs
+// and matching restricted to it store its cells row-major, heading-major
+// (values[o][y - y0][x - x0]), like the table.
+struct CellBox {
+  int x0 = 0, y0 = 0, width = 0, height = 0;
+  int64_t cells() const { return static_cast<int64_t>(width) * height; }
+  bool empty() const { return width <= 0 || height <= 0; }
+  bool Contains(int x, int y) const {
+    return x >= x0 && x < x0 + width && y >= y0 && y < y0 + height;
+  }
+  bool operator==(const CellBox&) const = default;
+};
 
 struct RayTableOptions {
   double cell_size_m = 0.1;   // > 0, and >= the floorplan resolution
@@ -61,6 +77,7 @@ class RayTable {
   int num_headings() const { return options_.num_headings; }
   double cell_size() const { return options_.cell_size_m; }
   int64_t num_cells() const { return static_cast<int64_t>(width_) * height_; }
+  CellBox grid() const { return {0, 0, width_, height_}; }
   double heading_step() const;  // radians per heading bin
   // The floorplan content hash this table was built from.
   const std::string& floorplan_hash() const { return floorplan_hash_; }
@@ -71,19 +88,29 @@ class RayTable {
   }
   // Contiguous row-major cells for heading o, in storage units (mm).
   const uint16_t* raw(int o) const {
-    return distances_.data() + static_cast<size_t>(o) * num_cells();
+    return distances_data() + static_cast<size_t>(o) * num_cells();
   }
   // 1 where the cell is a candidate pose (free space), row-major.
-  const std::vector<uint8_t>& free_mask() const { return free_; }
+  absl::Span<const uint8_t> free_mask() const {
+    return {mapped_free_ != nullptr ? mapped_free_ : free_.data(),
+            static_cast<size_t>(num_cells())};
+  }
   int64_t num_free_cells() const { return num_free_; }
   bool IsFreeCell(int cx, int cy) const {
-    return free_[static_cast<size_t>(cy) * width_ + cx] != 0;
+    return free_mask()[static_cast<size_t>(cy) * width_ + cx] != 0;
   }
   // Map-frame centre of cell (cx, cy).
   Eigen::Vector2d CellCentre(int cx, int cy) const {
     return {(cx + 0.5) * options_.cell_size_m, (cy + 0.5) * options_.cell_size_m};
   }
-  size_t memory_bytes() const { return distances_.size() * sizeof(uint16_t) + free_.size(); }
+  // Bytes of the distances and the free mask. A table loaded from a cache
+  // file maps it (see Load): those bytes are then shared pages of the page
+  // cache, not this process's heap, and private_bytes() is ~0.
+  size_t memory_bytes() const {
+    return static_cast<size_t>(num_cells()) * (num_headings() * sizeof(uint16_t) + 1);
+  }
+  size_t private_bytes() const { return distances_.size() * sizeof(uint16_t) + free_.size(); }
+  bool is_mapped() const { return mapping_ != nullptr; }
 
   // Continuous lookup: distance at map-frame point 'p' along yaw 'heading',
   // trilinear in (x, y, heading). Points outside the grid clamp to the border.
@@ -92,13 +119,18 @@ class RayTable {
   // Serialisation to a versioned, checksummed file. The file records the
   // floorplan hash and options; Load rejects (DataLoss / FailedPrecondition)
   // a corrupt file or one built for another floorplan or other options.
+  // Load maps the file read-only and shared (core::MappedFile) after checking
+  // it, so tables of one floorplan loaded by several processes, or again
+  // after a restart, share one copy in the page cache; copies of a loaded
+  // table share the mapping.
   absl::Status Save(const std::string& path) const;  // atomic (temp + rename)
   static absl::StatusOr<RayTable> Load(const std::string& path,
                                        const std::string& expected_floorplan_hash,
                                        const RayTableOptions& expected_options);
 
   // Loads from 'cache_dir' when a valid cache file exists, otherwise builds
-  // and saves it. 'rebuilt' (optional) reports whether a build happened.
+  // and saves it (and returns the saved file mapped). 'rebuilt' (optional)
+  // reports whether a build happened.
   static absl::StatusOr<RayTable> LoadOrBuild(const Floorplan& floorplan,
                                               const RayTableOptions& options,
                                               const std::string& cache_dir,
@@ -115,8 +147,15 @@ class RayTable {
   int height_ = 0;
   int64_t num_free_ = 0;
   std::string floorplan_hash_;
-  std::vector<uint16_t> distances_;
+  const uint16_t* distances_data() const {
+    return mapped_distances_ != nullptr ? mapped_distances_ : distances_.data();
+  }
+
+  std::vector<uint16_t> distances_;  // built tables own their data ...
   std::vector<uint8_t> free_;
+  std::shared_ptr<const MappedFile> mapping_;  // ... loaded ones map it
+  const uint16_t* mapped_distances_ = nullptr;
+  const uint8_t* mapped_free_ = nullptr;
 };
 
 // Reference ray caster: walks map pixels (Amanatides-Woo) from map-frame point

@@ -186,6 +186,42 @@ TEST_F(RayTableCacheTest, RoundTripAndRebuildOnCorruption) {
               StatusIs(absl::StatusCode::kDataLoss));
 }
 
+// A loaded table maps its cache file instead of copying it: no private
+// memory, copies share the mapping, and the mapping outlives the file being
+// replaced (as a rebuild's atomic rename does) or removed.
+TEST_F(RayTableCacheTest, LoadedTablesMapTheCacheFileAndShareIt) {
+  const Floorplan room = testing::MakeSingleRoom(6.0, 4.0, 0.05);
+  RayTableOptions opt;
+  auto built = RayTable::Build(room, opt);
+  ASSERT_THAT(built, IsOk());
+  EXPECT_FALSE(built->is_mapped());
+  EXPECT_EQ(built->private_bytes(), built->memory_bytes());
+  // LoadOrBuild serves what it built from the file it saved.
+  bool rebuilt = false;
+  auto served = RayTable::LoadOrBuild(room, opt, dir_.string(), nullptr, &rebuilt);
+  ASSERT_THAT(served, IsOk());
+  EXPECT_TRUE(rebuilt);
+  EXPECT_TRUE(served->is_mapped());
+  const std::string path = (dir_ / RayTable::CacheFileName(room.content_hash(), opt)).string();
+  auto a = RayTable::Load(path, room.content_hash(), opt);
+  auto b = RayTable::Load(path, room.content_hash(), opt);
+  ASSERT_THAT(a, IsOk());
+  ASSERT_THAT(b, IsOk());
+  EXPECT_TRUE(a->is_mapped());
+  EXPECT_EQ(a->private_bytes(), 0u);
+  EXPECT_EQ(a->memory_bytes(), built->memory_bytes());
+  const RayTable copy = *a;  // shares the mapping
+  EXPECT_EQ(copy.raw(0), a->raw(0));
+  std::filesystem::remove(path);
+  for (int o = 0; o < opt.num_headings; ++o) {
+    ASSERT_TRUE(std::equal(built->raw(o), built->raw(o) + built->num_cells(), copy.raw(o)));
+    ASSERT_TRUE(std::equal(built->raw(o), built->raw(o) + built->num_cells(), b->raw(o)));
+  }
+  EXPECT_EQ(built->free_mask(), copy.free_mask());
+  EXPECT_EQ(built->num_free_cells(), copy.num_free_cells());
+  EXPECT_DOUBLE_EQ(copy.Interpolate({1.3, 2.1}, 0.4), built->Interpolate({1.3, 2.1}, 0.4));
+}
+
 TEST_F(RayTableCacheTest, MismatchedFloorplanOrOptionsAreRejected) {
   const Floorplan room = testing::MakeSingleRoom(4.0, 3.0, 0.05);
   auto table = RayTable::Build(room, {});

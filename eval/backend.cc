@@ -32,20 +32,9 @@ class InProcessSession final : public BackendSessionInterface {
 
   cv::Mat PosteriorImage() const override {
     const core::HistogramFilter& f = localizer_->filter();
-    const int w = f.width(), h = f.height(), o_count = f.num_headings();
-    const std::vector<float>& belief = f.belief();
-    const size_t cells = static_cast<size_t>(w) * h;
-    cv::Mat img(h, w, CV_32F, cv::Scalar(0));
-    if (belief.size() < cells * o_count) return img;
-    for (int cy = 0; cy < h; ++cy) {
-      float* row = img.ptr<float>(cy);
-      for (int cx = 0; cx < w; ++cx) {
-        float m = 0;
-        const size_t c = static_cast<size_t>(cy) * w + cx;
-        for (int o = 0; o < o_count; ++o) m = std::max(m, belief[o * cells + c]);
-        row[cx] = m;
-      }
-    }
+    std::vector<float> heat = f.CellMaxima();
+    cv::Mat img(f.height(), f.width(), CV_32F, heat.data());
+    img = img.clone();  // own the pixels
     return img;
   }
 

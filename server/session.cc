@@ -349,6 +349,8 @@ SessionSnapshot Session::Snapshot() const {
     s.encoder_state_bytes = encoder_session_->MemoryBytes();
   }
   if (calibrator_ != nullptr) s.scale = calibrator_->Estimate();
+  s.belief_bytes = localizer_->filter().memory_bytes();
+  s.belief_windowed = localizer_->filter().windowed();
   s.plan_resolution_m = floorplan_->floorplan->resolution();
   s.frames = frames_;
   s.last_sequence = last_sequence_;
@@ -368,17 +370,14 @@ absl::Time Session::last_active() const {
 absl::StatusOr<PosteriorImage> Session::RenderPosterior(int max_side_px) const {
   const core::Floorplan& fp = *floorplan_->floorplan;
   const core::RayTable& table = *floorplan_->table;
-  const int cw = table.width(), ch = table.height(), no = table.num_headings();
+  const int cw = table.width(), ch = table.height();
   // Max over headings per cell, copied under the lock; rendering runs outside.
-  std::vector<float> heat(static_cast<size_t>(cw) * ch, 0.0f);
+  std::vector<float> heat;
   {
     absl::MutexLock lock(&mu_);
-    const std::vector<float>& belief = localizer_->filter().belief();
-    const size_t cells = heat.size();
-    if (belief.size() != cells * no) return absl::InternalError("belief does not match the grid");
-    for (int o = 0; o < no; ++o) {
-      const float* slice = belief.data() + o * cells;
-      for (size_t i = 0; i < cells; ++i) heat[i] = std::max(heat[i], slice[i]);
+    heat = localizer_->filter().CellMaxima();
+    if (heat.size() != static_cast<size_t>(cw) * ch) {
+      return absl::InternalError("belief does not match the grid");
     }
   }
   const float peak = *std::max_element(heat.begin(), heat.end());

@@ -106,6 +106,8 @@ struct SessionSnapshot {
   std::optional<core::ObservationModel> observation_model;  // RGB sessions
   int window_frames = 0;                                    // multi-frame window now
   size_t encoder_state_bytes = 0;
+  size_t belief_bytes = 0;  // the histogram filter's state now
+  bool belief_windowed = false;
   std::optional<core::ScaleEstimate> scale;  // calibration sessions
   double plan_resolution_m = 0;
 };

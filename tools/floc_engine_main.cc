@@ -4,7 +4,7 @@
 //   floc-engine --map map.png --f3loc          # F3Loc map.png (0.01 m/px)
 //   options: --cache DIR  --cell M  --headings N  --range M  --fov DEG
 //            --poses N (single-frame trials)  --track N (frames of tracking)
-//            --seed S
+//            --seed S  --dense (no tracking window)  --kidnap-at K
 //
 // It builds (or loads from --cache) the ray table, then (1) localizes N
 // random free-space poses from exact rays of a camera with --fov, reporting
@@ -13,6 +13,7 @@
 // convergence. Poses are in the floorplan's world frame: metres, radians, x
 // right, y up, yaw CCW from +x.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -37,7 +38,8 @@ struct Args {
   bool f3loc = false;
   std::string cache;
   double cell = 0.1, range = 10.0, fov_deg = 90.0;
-  int headings = 36, poses = 20, track = 200;
+  int headings = 36, poses = 20, track = 200, kidnap_at = -1;
+  bool dense = false;
   unsigned seed = 1;
 };
 
@@ -63,6 +65,10 @@ int main(int argc, char** argv) {
   app.add_option("--poses", args.poses, "single-frame trials")->check(CLI::Range(0, 100000));
   app.add_option("--track", args.track, "frames of tracking")->check(CLI::Range(0, 1000000));
   app.add_option("--seed", args.seed, "random seed");
+  app.add_flag("--dense", args.dense, "histogram filter without its tracking window");
+  app.add_option("--kidnap-at", args.kidnap_at,
+                 "tracking: teleport the camera to a random pose at this frame")
+      ->check(CLI::Range(1, 1000000));
   // CLI11 rejects '--headings 4.7' for an int option instead of truncating,
   // and --help prints the options and exits 0.
   CLI11_PARSE(app, argc, argv);
@@ -127,6 +133,7 @@ int main(int argc, char** argv) {
   };
 
   core::LocalizerOptions lopt;
+  lopt.filter.window.enabled = !args.dense;
   if (args.poses > 0) {
     int good_argmax = 0, good_refined = 0;
     double ms = 0;
@@ -164,10 +171,15 @@ int main(int argc, char** argv) {
     }
     std::normal_distribution<double> n01(0.0, 1.0);
     Pose2 truth = random_free_pose();
-    int first_tracking = -1;
-    double sum_err = 0, worst = 0, ms = 0;
+    int first_tracking = -1, kidnapped_at = -1, relocalized_at = -1, windowed = 0;
+    double sum_err = 0, worst = 0, ms = 0, max_filter_mb = 0;
     int counted = 0;
+    std::vector<double> tracking_ms;  // frames reported tracking, after convergence
     for (int i = 0; i < args.track; ++i) {
+      if (i == args.kidnap_at) {
+        truth = random_free_pose();
+        kidnapped_at = i;
+      }
       std::optional<Pose2> odom;
       if (i > 0) {
         // Walk forward 0.2 m through free space, turning away from walls.
@@ -182,15 +194,26 @@ int main(int argc, char** argv) {
         truth = truth * step;
         odom = Pose2{step.x * (1 + 0.03 * n01(rng)), 0.01 * n01(rng), step.yaw + 0.01 * n01(rng)};
       }
+      const core::Rays rays = exact_rays(truth);
       t0 = std::chrono::steady_clock::now();
-      auto r = (*loc)->Step(odom, exact_rays(truth));
-      ms += Ms(t0);
+      auto r = (*loc)->Step(odom, rays);
+      const double frame_ms = Ms(t0);
+      ms += frame_ms;
       if (!r.ok()) {
         std::fprintf(stderr, "error: %s\n", r.status().ToString().c_str());
         return 1;
       }
       const Pose2 t_world = floorplan->MapToWorld(truth);
       const double e = std::hypot(r->estimate.pose.x - t_world.x, r->estimate.pose.y - t_world.y);
+      windowed += (*loc)->filter().windowed();
+      max_filter_mb = std::max(max_filter_mb, (*loc)->filter().memory_bytes() / 1e6);
+      if (first_tracking >= 0 && r->estimate.status == core::TrackStatus::kTracking) {
+        tracking_ms.push_back(frame_ms);
+      }
+      if (kidnapped_at >= 0 && relocalized_at < 0 &&
+          r->estimate.status == core::TrackStatus::kTracking && e < 0.5) {
+        relocalized_at = i;
+      }
       if (first_tracking < 0 && r->estimate.status == core::TrackStatus::kTracking)
         first_tracking = i;
       if (first_tracking >= 0) {
@@ -214,6 +237,24 @@ int main(int argc, char** argv) {
           "tracking: converged at frame %d; after that mean error %.3f m, worst %.3f m; "
           "%.1f ms per frame\n",
           first_tracking, sum_err / counted, worst, ms / args.track);
+    }
+    std::sort(tracking_ms.begin(), tracking_ms.end());
+    auto pct = [&](double q) {
+      return tracking_ms.empty() ? 0.0
+                                 : tracking_ms[static_cast<size_t>(q * (tracking_ms.size() - 1))];
+    };
+    std::printf(
+        "%s filter: tracking frames %zu, median %.1f ms, p90 %.1f ms, max %.1f ms; windowed %.0f%% "
+        "of frames; filter state at most %.1f MB, now %.2f MB\n",
+        args.dense ? "dense" : "windowed", tracking_ms.size(), pct(0.5), pct(0.9), pct(1.0),
+        100.0 * windowed / args.track, max_filter_mb, (*loc)->filter().memory_bytes() / 1e6);
+    if (kidnapped_at >= 0) {
+      if (relocalized_at >= 0) {
+        std::printf("kidnapped at frame %d: tracking within 0.5 m again after %d frames\n",
+                    kidnapped_at, relocalized_at - kidnapped_at);
+      } else {
+        std::printf("kidnapped at frame %d: not relocalized by the last frame\n", kidnapped_at);
+      }
     }
   }
   return 0;

@@ -76,6 +76,8 @@ void ToProto(const SessionSnapshot& s, double idle_timeout_s, v1::SessionInfo* o
   if (s.observation_model.has_value()) out->set_observation_model(ToProto(*s.observation_model));
   out->set_window_frames(static_cast<uint32_t>(s.window_frames));
   out->set_encoder_state_bytes(s.encoder_state_bytes);
+  out->set_belief_bytes(s.belief_bytes);
+  out->set_belief_windowed(s.belief_windowed);
   if (s.scale.has_value()) {
     v1::ScaleCalibrationStatus* c = out->mutable_scale_calibration();
     c->set_scale(s.scale->scale);

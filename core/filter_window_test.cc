@@ -1,0 +1,260 @@
+// The windowed histogram filter against the dense one: same frames, same
+// estimates; and a kidnapped camera still relocalizes. Map frame = world
+// frame; metres, radians CCW from +x.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+
+#include "core/filter.h"
+#include "core/likelihood.h"
+#include "core/parallel.h"
+#include "core/testing/matchers.h"
+#include "core/testing/test_maps.h"
+
+namespace floc::core {
+namespace {
+
+using ::floc::core::testing::IsOk;
+using ::floc::core::testing::PoseNear;
+
+class FilterWindowTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    map_ = std::make_unique<Floorplan>(testing::MakeRandomBoxes(30.0, 0.05, 45, 7));
+    table_ = std::make_unique<RayTable>(*RayTable::Build(*map_, {}, &pool_));
+  }
+
+  // The free pose nearest (x, y) on a 0.1 m grid with 0.7 m clearance.
+  Pose2 ClearPoseNear(double x, double y, double yaw) const {
+    for (double r = 0; r < 10; r += 0.1) {
+      for (double a = 0; a < 2 * kPi; a += 0.1) {
+        const Eigen::Vector2d p{x + r * std::cos(a), y + r * std::sin(a)};
+        bool clear = true;
+        for (int k = 0; k < 16 && clear; ++k) clear = CastRay(*map_, p, k * kPi / 8, 1.0) > 0.7;
+        if (clear) return {p.x(), p.y(), yaw};
+      }
+    }
+    return {x, y, yaw};
+  }
+
+  // A walk through free space: 0.15 m steps, turning away from walls.
+  std::vector<Pose2> Walk(Pose2 p, int steps, uint32_t seed) const {
+    p = ClearPoseNear(p.x, p.y, p.yaw);
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> turn(-0.25, 0.25);
+    std::vector<Pose2> out{p};
+    for (int i = 1; i < steps; ++i) {
+      for (int tries = 0; tries < 50; ++tries) {
+        if (CastRay(*map_, p.translation(), p.yaw, 2.0) > 0.6) break;
+        p.yaw = WrapAngle(p.yaw + 0.6);
+      }
+      p.yaw = WrapAngle(p.yaw + turn(rng));
+      p = p * Pose2{0.15, 0.0, 0.0};
+      out.push_back(p);
+    }
+    return out;
+  }
+
+  // 40 rays over 100 degrees with 5 cm noise and a few short outliers.
+  Rays Observe(const Pose2& p, std::mt19937* rng) const {
+    std::normal_distribution<double> noise(0.0, 0.05);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    Rays r;
+    r.bearings = EquiangularBearings(40, 100.0 * kPi / 180.0 / 39);
+    for (double b : r.bearings) {
+      double d = CastRay(*map_, p.translation(), p.yaw + b, 10.0) + noise(*rng);
+      if (u(*rng) < 0.05) d *= 0.5;  // furniture in front of the wall
+      r.ranges.push_back(std::max(0.05, d));
+    }
+    return r;
+  }
+
+  ThreadPool pool_{1};
+  std::unique_ptr<Floorplan> map_;
+  std::unique_ptr<RayTable> table_;
+};
+
+FilterOptions Dense() {
+  FilterOptions o;
+  o.window.enabled = false;
+  return o;
+}
+
+TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeOverASequence) {
+  auto windowed = HistogramFilter::Create(*table_, {}, &pool_);
+  auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
+  ASSERT_THAT(windowed, IsOk());
+  ASSERT_THAT(dense, IsOk());
+  const std::vector<Pose2> walk = Walk({6.1, 5.3, 0.3}, 120, 3);
+  std::mt19937 rng(11);
+  int windowed_frames = 0, tracking = 0;
+  for (size_t i = 0; i < walk.size(); ++i) {
+    if (i > 0) {
+      const Pose2 odom = walk[i - 1].Inverse() * walk[i];
+      ASSERT_THAT((*windowed)->Predict(odom), IsOk());
+      ASSERT_THAT((*dense)->Predict(odom), IsOk());
+    }
+    const Rays rays = Observe(walk[i], &rng);
+    ASSERT_THAT((*windowed)->UpdateWithRays(rays, {}), IsOk());
+    ASSERT_THAT((*dense)->UpdateWithRays(rays, {}), IsOk());
+    const PoseEstimate w = (*windowed)->Estimate();
+    const PoseEstimate d = (*dense)->Estimate();
+    ASSERT_THAT(w.pose, PoseNear(d.pose, 0.02, 0.01)) << "frame " << i;
+    ASSERT_EQ(w.status, d.status) << "frame " << i;
+    ASSERT_NEAR(w.horizontal_radius_68_m, d.horizontal_radius_68_m, 0.02) << "frame " << i;
+    ASSERT_NEAR(w.heading_accuracy_68_rad, d.heading_accuracy_68_rad, 0.01) << "frame " << i;
+    ASSERT_EQ(w.modes.size(), d.modes.size()) << "frame " << i;
+    ASSERT_NEAR(w.modes.front().mass, d.modes.front().mass, 0.01) << "frame " << i;
+    for (int a = 0; a < 2; ++a) {
+      for (int b = 0; b < 2; ++b) {
+        ASSERT_NEAR(w.covariance(a, b), d.covariance(a, b), 1e-3 + 0.05 * std::abs(d.covariance(a, b)))
+            << "frame " << i;
+      }
+    }
+    windowed_frames += (*windowed)->windowed();
+    tracking += d.status == TrackStatus::kTracking;
+  }
+  // The comparison means something only if the window was used.
+  EXPECT_GT(tracking, 60);
+  EXPECT_GT(windowed_frames, 60);
+  EXPECT_GT((*windowed)->reexaminations(), 5);
+  EXPECT_LT((*windowed)->memory_bytes(), (*dense)->memory_bytes() / 4);
+  // The whole belief, background included, still sums to 1.
+  double sum = 0;
+  for (float p : (*windowed)->DenseBelief()) sum += p;
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+}
+
+// Frames until a filter that was tracking at walk's end reports the loss and
+// tracks the new place within 0.3 m (-1: never within 40 frames).
+int FramesToRelocalize(HistogramFilter* f, const std::vector<Pose2>& walk,
+                       const std::vector<Pose2>& there, std::mt19937* rng,
+                       const std::function<Rays(const Pose2&, std::mt19937*)>& observe) {
+  for (size_t i = 0; i < walk.size(); ++i) {
+    if (i > 0) {
+      EXPECT_THAT(f->Predict(walk[i - 1].Inverse() * walk[i]), IsOk());
+    }
+    EXPECT_THAT(f->UpdateWithRays(observe(walk[i], rng), {}), IsOk());
+    (void)f->Estimate();
+  }
+  EXPECT_EQ(f->Estimate().status, TrackStatus::kTracking);
+  bool lost = false;
+  for (size_t k = 1; k < there.size(); ++k) {
+    EXPECT_THAT(f->Predict(there[k - 1].Inverse() * there[k]), IsOk());
+    EXPECT_THAT(f->UpdateWithRays(observe(there[k], rng), {}), IsOk());
+    const PoseEstimate e = f->Estimate();
+    lost |= e.status == TrackStatus::kLost || e.relocalized;
+    if (lost && e.status == TrackStatus::kTracking &&
+        (e.pose.translation() - there[k].translation()).norm() < 0.3) {
+      return static_cast<int>(k);
+    }
+  }
+  return -1;
+}
+
+TEST_F(FilterWindowTest, KidnappedWindowedFilterRelocalizesWithin30Frames) {
+  // Teleport across the map while the odometry reports the new walk's steps.
+  const std::vector<Pose2> walk = Walk({6.1, 5.3, 0.3}, 60, 5);
+  const std::vector<Pose2> there = Walk({23.2, 22.4, -2.0}, 41, 9);
+  auto observe = [&](const Pose2& p, std::mt19937* rng) { return Observe(p, rng); };
+  auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
+  auto windowed = HistogramFilter::Create(*table_, {}, &pool_);
+  ASSERT_THAT(dense, IsOk());
+  ASSERT_THAT(windowed, IsOk());
+  std::mt19937 rng_a(13), rng_b(13);
+  const int dense_frames = FramesToRelocalize(dense->get(), walk, there, &rng_a, observe);
+  const int windowed_frames = FramesToRelocalize(windowed->get(), walk, there, &rng_b, observe);
+  EXPECT_GT(dense_frames, 0);
+  EXPECT_GT(windowed_frames, 0) << "dense took " << dense_frames;
+  EXPECT_LE(windowed_frames, 30) << "dense took " << dense_frames;
+  // At worst one re-examination period later than without a window.
+  EXPECT_LE(windowed_frames, dense_frames + FilterOptions{}.window.reexamine_every);
+  EXPECT_GT((*windowed)->reexaminations(), 0);
+}
+
+TEST_F(FilterWindowTest, APoseHintStartsWindowed) {
+  auto f = HistogramFilter::Create(*table_, {}, &pool_);
+  ASSERT_THAT(f, IsOk());
+  EXPECT_FALSE((*f)->windowed());
+  (*f)->ResetToPose({6.1, 5.3, 0.3}, 0.5, 0.2);
+  EXPECT_TRUE((*f)->windowed());
+  double sum = 0;
+  for (float p : (*f)->DenseBelief()) sum += p;
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+  const PoseEstimate e = (*f)->Estimate();
+  EXPECT_THAT(e.pose, PoseNear(Pose2{6.1, 5.3, 0.3}, 0.1, 0.05));
+  // Turning windowing off keeps the dense behaviour.
+  auto d = HistogramFilter::Create(*table_, Dense(), &pool_);
+  ASSERT_THAT(d, IsOk());
+  (*d)->ResetToPose({6.1, 5.3, 0.3}, 0.5, 0.2);
+  EXPECT_FALSE((*d)->windowed());
+  EXPECT_THAT((*d)->Estimate().pose, PoseNear(e.pose, 1e-3, 1e-3));
+}
+
+TEST_F(FilterWindowTest, RejectsBadWindowOptions) {
+  FilterOptions o;
+  o.window.max_area_fraction = 0;
+  EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
+  o = {};
+  o.window.reexamine_every = 0;
+  EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
+  o = {};
+  o.window.escape_mass = 1;
+  EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
+  o = {};
+  o.window.dropped_mass = 0.5;
+  EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
+}
+
+// The box-restricted update and the read-only summary against the volume.
+TEST_F(FilterWindowTest, BoxMatchingAndSummaryAgreeWithTheVolume) {
+  std::mt19937 rng(17);
+  const Rays rays = Observe({8.0, 9.0, 1.0}, &rng);
+  LikelihoodVolume vol;
+  ASSERT_THAT(ComputeLikelihood(*table_, rays, {}, &vol, &pool_), IsOk());
+  const CellBox box{37, 52, 61, 40};
+  const int64_t n = table_->num_cells(), bn = box.cells();
+  std::vector<float> belief(static_cast<size_t>(bn) * table_->num_headings(), 1.0f);
+  auto stats = MultiplyByLikelihood(*table_, rays, {}, box, belief.data(), &pool_);
+  ASSERT_THAT(stats, IsOk());
+  double inside_max = -1e30, outside_sum = 0;
+  for (int o = 0; o < table_->num_headings(); ++o) {
+    for (int64_t c = 0; c < n; ++c) {
+      const float l = vol.log_likelihood[o * n + c];
+      const int x = static_cast<int>(c % table_->width()), y = static_cast<int>(c / table_->width());
+      if (box.Contains(x, y)) {
+        const float b = belief[o * bn + (y - box.y0) * box.width + (x - box.x0)];
+        // Relative: exp() must be exact to float precision, not to a power of two.
+        const double expected = std::isfinite(l) ? std::exp(l - stats->log_bound) : 0.0;
+        ASSERT_NEAR(b, expected, 1e-4 * expected + 1e-30)
+            << "o " << o << " x " << x << " y " << y << " l " << l;
+        if (std::isfinite(l)) inside_max = std::max<double>(inside_max, l);
+      } else if (std::isfinite(l)) {
+        outside_sum += std::exp(l - stats->log_bound);
+      }
+    }
+  }
+  EXPECT_NEAR(stats->max_log_likelihood, inside_max, 1e-4);
+  auto summary = SummarizeLikelihood(*table_, rays, {}, table_->grid(), box, &pool_);
+  ASSERT_THAT(summary, IsOk());
+  EXPECT_NEAR(summary->max_log_likelihood, vol.max_log_likelihood, 1e-4);
+  EXPECT_NEAR(summary->outside_sum, outside_sum, 1e-3 * outside_sum);
+  EXPECT_FALSE(MultiplyByLikelihood(*table_, rays, {}, CellBox{-1, 0, 5, 5}, belief.data()).ok());
+
+  // The volume update: from a uniform belief, ratios follow exp(log L).
+  auto f = HistogramFilter::Create(*table_, Dense(), &pool_);
+  ASSERT_THAT(f, IsOk());
+  ASSERT_THAT((*f)->Update(vol), IsOk());
+  const std::vector<float> post = (*f)->DenseBelief();
+  const int64_t a = vol.argmax;
+  for (int64_t c = a - 3; c <= a + 3; ++c) {
+    if (!std::isfinite(vol.log_likelihood[c]) || c == a) continue;
+    EXPECT_NEAR(post[c] / post[a], std::exp(vol.log_likelihood[c] - vol.log_likelihood[a]),
+                1e-3 * std::exp(vol.log_likelihood[c] - vol.log_likelihood[a]));
+  }
+}
+
+}  // namespace
+}  // namespace floc::core
