@@ -155,7 +155,7 @@ void BM_LocalizerFrame(benchmark::State& state) {
     (void)loc->Step(i ? std::optional<Pose2>(Pose2{}) : std::nullopt, rays_at(truth));
   const Pose2 step{0.02, 0.0, 0.0};
   int tracking = 0, frames = 0, windowed = 0;
-  double window_cells = 0;
+  double window_cells = 0, stage_ms[3] = {0, 0, 0};
   for (auto _ : state) {
     state.PauseTiming();
     truth = truth * step;
@@ -164,6 +164,11 @@ void BM_LocalizerFrame(benchmark::State& state) {
     auto result = loc->Step(step, r);
     tracking += result.ok() && result->estimate.status == core::TrackStatus::kTracking;
     windowed += loc->filter().windowed();
+    if (result.ok()) {
+      stage_ms[0] += result->timings.predict_ms;
+      stage_ms[1] += result->timings.likelihood_ms + result->timings.update_ms;
+      stage_ms[2] += result->timings.estimate_ms;
+    }
     window_cells += loc->filter().window().cells();
     ++frames;
     benchmark::DoNotOptimize(result);
@@ -173,6 +178,9 @@ void BM_LocalizerFrame(benchmark::State& state) {
   state.counters["table_MB"] = w.table->memory_bytes() / 1e6;
   state.counters["windowed_frac"] = frames ? double(windowed) / frames : 0;
   state.counters["window_cells"] = frames ? window_cells / frames : 0;
+  state.counters["predict_ms"] = frames ? stage_ms[0] / frames : 0;
+  state.counters["update_ms"] = frames ? stage_ms[1] / frames : 0;
+  state.counters["estimate_ms"] = frames ? stage_ms[2] / frames : 0;
 }
 BENCHMARK(BM_LocalizerFrame)
     ->Args({20, 1})

@@ -223,6 +223,9 @@ absl::Status FilterWindowOptions::Validate() const {
   if (!(escape_mass > 0 && escape_mass < 1)) {
     return absl::InvalidArgumentError("FilterOptions.window.escape_mass must be in (0, 1)");
   }
+  if (!(suspicious_log_evidence < 0) || !std::isfinite(suspicious_log_evidence)) {
+    return absl::InvalidArgumentError("FilterOptions.window.suspicious_log_evidence must be < 0");
+  }
   return absl::OkStatus();
 }
 
@@ -294,19 +297,19 @@ void HistogramFilter::SetBox(CellBox nb) {
       float* dst = next.data() + o * nn;
       total[o] = Sum(src, on);
       double k = 0;
+      // Overlap of the old box with each new row, in new-box columns.
+      const int ox0 = std::max(nb.x0, old.x0) - nb.x0;
+      const int ox1 = std::min(nb.x0 + nb.width, old.x0 + old.width) - nb.x0;
       for (int y = 0; y < nb.height; ++y) {
         const int gy = nb.y0 + y;
-        for (int x = 0; x < nb.width; ++x) {
-          const int gx = nb.x0 + x;
-          const int64_t i = static_cast<int64_t>(y) * nb.width + x;
-          if (old.Contains(gx, gy)) {
-            const float v = src[static_cast<int64_t>(gy - old.y0) * old.width + (gx - old.x0)];
-            dst[i] = v;
-            k += v;
-          } else if (nfree[i]) {
-            dst[i] = bg;
-          }
-        }
+        float* row = dst + static_cast<int64_t>(y) * nb.width;
+        const uint8_t* fr = nfree.data() + static_cast<int64_t>(y) * nb.width;
+        for (int x = 0; x < nb.width; ++x) row[x] = fr[x] ? bg : 0.0f;
+        if (gy < old.y0 || gy >= old.y0 + old.height || ox1 <= ox0) continue;
+        const float* from =
+            src + static_cast<int64_t>(gy - old.y0) * old.width + (nb.x0 + ox0 - old.x0);
+        std::copy_n(from, ox1 - ox0, row + ox0);
+        k += Sum(from, ox1 - ox0);
       }
       kept[o] = k;
     }
@@ -333,6 +336,12 @@ void HistogramFilter::Rebox() {
   // While updates are bad (a kidnap or a lost track being confirmed) the
   // whole map stays in play, as the lost-track rule needs it.
   if (!options_.window.enabled || bad_evidence_frames_ > 0 || last_update_bad_) return;
+  // After the window had to give way, stay dense a while: a belief that
+  // keeps escaping would otherwise pay for the switch twice per frame.
+  if (dense_hold_ > 0) {
+    --dense_hold_;
+    return;
+  }
   const int64_t n = box_.cells();
   // Per cell, the mass over headings and its binary exponent.
   std::vector<float> mass(static_cast<size_t>(n), 0.0f);
@@ -734,22 +743,22 @@ absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodO
                ? std::log(mass_after / mass_before) + stats->log_bound - max_log
                : -1e30;
   };
-  // Re-examine one strip of rows outside the window, or the whole map at
-  // once when the window explains the observation poorly (a kidnapped or
-  // drifting camera). One heading sample: this pass only has to notice
-  // evidence elsewhere, and it runs on every frame.
-  const bool whole = log_evidence() < options_.lost_log_evidence;
-  const int strips = options_.window.reexamine_every;
-  const int strip = next_strip_;
-  next_strip_ = (next_strip_ + 1) % strips;
-  const int r0 = static_cast<int>(int64_t{height_} * strip / strips);
-  const int r1 = static_cast<int>(int64_t{height_} * (strip + 1) / strips);
-  const CellBox region = whole ? table_.grid() : CellBox{0, r0, width_, r1 - r0};
-  if (!region.empty()) {
+  // Re-examine every reexamine_every-th row of the map outside the window
+  // (interleaved, a different phase each update, so every place is near an
+  // examined row at once and examined itself within reexamine_every
+  // updates), or the whole map when the window explains the observation
+  // poorly (a kidnapped or drifting camera). One heading sample: this pass
+  // only has to notice evidence elsewhere, and it runs on every frame.
+  const bool whole = log_evidence() < options_.window.suspicious_log_evidence;
+  const int step = whole ? 1 : std::min(options_.window.reexamine_every, height_);
+  const int phase = whole ? 0 : next_strip_ % step;
+  next_strip_ = (next_strip_ + 1) % options_.window.reexamine_every;
+  {
     ++reexaminations_;
     LikelihoodOptions coarse = options;
     coarse.heading_samples = 1;
-    auto summary = SummarizeLikelihood(table_, rays, coarse, region, box_, pool_);
+    auto summary =
+        SummarizeLikelihood(table_, rays, coarse, table_.grid(), box_, pool_, step, phase);
     if (!summary.ok()) return summary.status();
     max_log = std::max(max_log, summary->max_log_likelihood);
     const double outside_after = background_ * summary->outside_sum;
@@ -759,12 +768,13 @@ absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodO
     if (!(mass_after > 0) || outside_after > options_.window.escape_mass * mass_after || bad) {
       // The map outside the window matters now: update the whole of it.
       SetBox(table_.grid());
+      dense_hold_ = options_.window.reexamine_every;
       return UpdateDense(rays, options);
     }
     if (whole) {
       outside_sum = summary->outside_sum;
     } else {
-      mass_after -= outside_after;  // a strip says nothing of the rest
+      mass_after -= outside_after;  // a subset of rows says nothing of the rest
     }
   }
   // Outside, the observation is taken at its mean likelihood when the whole

@@ -17,16 +17,17 @@
 // The box grows before each motion by the motion and its uncertainty, and
 // shrinks after each update to the bounding box of the cells that remain when
 // the least likely cells holding at most dropped_mass in all are discarded
-// (by default as much as the uniform floor adds per update). The rest of the map is re-examined
-// without a belief: each update matches one of reexamine_every strips of rows (read-only, one
-// heading sample), so the whole map is seen every reexamine_every updates at
-// a constant cost per frame, and the whole map at once when the window
-// explains an observation poorly. When the observation puts escape_mass or
-// more outside the box, or the evidence is bad (lost-track rule), the filter
-// goes dense for that update, and stays dense while updates are bad, so a
+// (by default as much as the uniform floor adds per update). The rest of
+// the map is re-examined without a belief: each update matches every
+// reexamine_every-th row (read-only, one heading sample, a different phase
+// each time), so the whole map is seen every reexamine_every updates at a
+// constant cost per frame, and the whole map at once when the window
+// explains an observation poorly (suspicious_log_evidence). When the observation puts escape_mass
+// or more outside the box, or the evidence is bad (lost-track rule), the filter goes dense for that
+// update, and stays dense while updates are bad (and for reexamine_every updates after), so a
 // kidnapped or lost camera relocalizes as it would without a window (at worst
 // reexamine_every updates later: a window whose every cell explains the
-// observation equally badly is only caught by the strip that holds a better
+// observation equally badly is only caught by the rows that hold a better
 // place). Estimates account for the background exactly (its
 // moments are known from the free cells), so they match the dense filter's.
 // Frames: map frame of the table (metres, radians CCW from +x).
@@ -64,8 +65,13 @@ struct FilterWindowOptions {
   bool enabled = true;
   double max_area_fraction = 0.25;  // (0, 1]: window while the box is at most this part of the grid
   double dropped_mass = 1e-6;       // (0, 0.01]: mass of least likely cells a shrink discards
-  int reexamine_every = 8;          // [1, 1000]: strips of rows the map is re-examined in
-  double escape_mass = 1e-3;        // (0, 1): outside mass after a re-examination that goes dense
+  int reexamine_every = 16;   // [1, 1000]: the map is re-examined 1 row in this many per update
+  double escape_mass = 1e-3;  // (0, 1): outside mass after a re-examination that goes dense
+  // < 0: a window update whose evidence (against the window's best) is below
+  // this re-examines the whole map at once. Above lost_log_evidence, so that
+  // a kidnap is seen before the window's own belief has spread out of
+  // "tracking" (the lost-track rule only runs while tracking).
+  double suspicious_log_evidence = -3.0;
   absl::Status Validate() const;
 };
 
@@ -166,7 +172,7 @@ class HistogramFilter {
   // The cells the filter stores and works on: the whole grid unless windowed.
   const CellBox& window() const { return box_; }
   bool windowed() const { return !(box_ == table_.grid()); }
-  // Matching passes outside the window (strips or the whole map) so far.
+  // Matching passes outside the window (row subsets or the whole map) so far.
   int64_t reexaminations() const { return reexaminations_; }
   int width() const { return width_; }
   int height() const { return height_; }
@@ -232,6 +238,7 @@ class HistogramFilter {
   FreeMoments grid_moments_, box_moments_;
   double background_ = 0;  // probability of each free pose outside box_
   int next_strip_ = 0;
+  int dense_hold_ = 0;  // updates to stay dense after the window gave way
   int64_t reexaminations_ = 0;
   double last_log_evidence_ = 0;
   double last_log_marginal_ = 0;

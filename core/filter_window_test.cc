@@ -109,7 +109,8 @@ TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeOverASequence) {
     ASSERT_NEAR(w.modes.front().mass, d.modes.front().mass, 0.01) << "frame " << i;
     for (int a = 0; a < 2; ++a) {
       for (int b = 0; b < 2; ++b) {
-        ASSERT_NEAR(w.covariance(a, b), d.covariance(a, b), 1e-3 + 0.05 * std::abs(d.covariance(a, b)))
+        ASSERT_NEAR(w.covariance(a, b), d.covariance(a, b),
+                    1e-3 + 0.05 * std::abs(d.covariance(a, b)))
             << "frame " << i;
       }
     }
@@ -223,7 +224,8 @@ TEST_F(FilterWindowTest, BoxMatchingAndSummaryAgreeWithTheVolume) {
   for (int o = 0; o < table_->num_headings(); ++o) {
     for (int64_t c = 0; c < n; ++c) {
       const float l = vol.log_likelihood[o * n + c];
-      const int x = static_cast<int>(c % table_->width()), y = static_cast<int>(c / table_->width());
+      const int x = static_cast<int>(c % table_->width()),
+                y = static_cast<int>(c / table_->width());
       if (box.Contains(x, y)) {
         const float b = belief[o * bn + (y - box.y0) * box.width + (x - box.x0)];
         // Relative: exp() must be exact to float precision, not to a power of two.

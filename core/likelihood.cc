@@ -225,8 +225,10 @@ struct Span {
   int len;
 };
 
-// The box cut into spans of at most kTile cells.
-std::vector<Span> BoxSpans(const RayTable& table, const CellBox& box) {
+// The box cut into spans of at most kTile cells; with row_step > 1 only its
+// rows y with (y - box.y0) % row_step == row_phase.
+std::vector<Span> BoxSpans(const RayTable& table, const CellBox& box, int row_step = 1,
+                           int row_phase = 0) {
   std::vector<Span> spans;
   const int64_t w = table.width();
   auto add_run = [&](int64_t begin, int64_t end) {
@@ -234,10 +236,10 @@ std::vector<Span> BoxSpans(const RayTable& table, const CellBox& box) {
       spans.push_back({c, static_cast<int>(std::min<int64_t>(kTile, end - c))});
     }
   };
-  if (box.x0 == 0 && box.width == w) {
+  if (box.x0 == 0 && box.width == w && row_step == 1) {
     add_run(box.y0 * w, (box.y0 + box.height) * w);
   } else {
-    for (int y = box.y0; y < box.y0 + box.height; ++y) {
+    for (int y = box.y0 + row_phase; y < box.y0 + box.height; y += row_step) {
       add_run(y * w + box.x0, y * w + box.x0 + box.width);
     }
   }
@@ -264,11 +266,11 @@ bool BoxInGrid(const RayTable& table, const CellBox& box) {
 template <typename State, typename Sink>
 absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const Rays& rays,
                                                   const LikelihoodOptions& options,
-                                                  const CellBox& box, ThreadPool* pool, Sink sink) {
+                                                  const std::vector<Span>& spans, ThreadPool* pool,
+                                                  Sink sink) {
   auto prepared = Prepare(table, rays, options);
   if (!prepared.ok()) return prepared.status();
   const int num_o = table.num_headings();
-  const std::vector<Span> spans = BoxSpans(table, box);
   const bool f3loc = options.mode == MatchMode::kF3Loc;
   // F3Loc: -sum |e| (m) / T; general: -scale * sum w rho (m), weights sum to 1.
   const float scale = static_cast<float>((f3loc ? 1.0 / options.f3loc_temperature : options.scale) *
@@ -398,7 +400,7 @@ absl::Status ComputeLikelihood(const RayTable& table, const Rays& rays,
     int64_t index = -1;
   };
   auto states = ForEachTileRow<Best>(
-      table, rays, options, table.grid(), pool,
+      table, rays, options, BoxSpans(table, table.grid()), pool,
       [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
           Best& best) {
         float* dst = out->log_likelihood.data() + static_cast<size_t>(o) * n + c0;
@@ -450,7 +452,7 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
     float max_log = kNegInf;
   };
   auto states = ForEachTileRow<Sums>(
-      table, rays, options, box, pool,
+      table, rays, options, BoxSpans(table, box), pool,
       [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
           Sums& sums) {
         float* bel = belief + static_cast<size_t>(o) * n + BoxIndex(table, box, c0);
@@ -494,10 +496,14 @@ FLOC_HOT_CLONES double ExpCosts(const float* __restrict cost, const uint8_t* __r
 absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, const Rays& rays,
                                                       const LikelihoodOptions& options,
                                                       const CellBox& region, const CellBox& exclude,
-                                                      ThreadPool* pool) {
+                                                      ThreadPool* pool, int row_step,
+                                                      int row_phase) {
   if (auto s = options.Validate(); !s.ok()) return s;
   if (auto s = rays.Validate(); !s.ok()) return s;
   if (!BoxInGrid(table, region)) return absl::InvalidArgumentError("region outside the grid");
+  if (row_step < 1 || row_phase < 0 || row_phase >= row_step) {
+    return absl::InvalidArgumentError("row_step must be >= 1 and row_phase in [0, row_step)");
+  }
   const float bound = static_cast<float>(LogLikelihoodBound(table, rays, options));
   const int64_t w = table.width();
   struct Sums {
@@ -506,7 +512,7 @@ absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, con
     std::vector<float> lik;
   };
   auto states = ForEachTileRow<Sums>(
-      table, rays, options, region, pool,
+      table, rays, options, BoxSpans(table, region, row_step, row_phase), pool,
       [&](int, int64_t c0, int len, const float* cost, const uint8_t* free, float scale,
           Sums& sums) {
         if (cost == nullptr) return;

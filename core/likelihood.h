@@ -110,7 +110,10 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
 // poses outside 'exclude' (which may be empty) of exp(log L - log_bound),
 // log_bound as in MultiplyByLikelihood. A windowed filter uses it to
 // re-examine the map it does not store: what the observation says about
-// everywhere else. InvalidArgument also when 'region' leaves the grid.
+// everywhere else. With row_step > 1 only the region's rows y with
+// (y - region.y0) % row_step == row_phase (an interleaved subset: every part
+// of the map is near one). InvalidArgument also when 'region' leaves the
+// grid or the row subset is malformed.
 struct LikelihoodSummary {
   double max_log_likelihood = -std::numeric_limits<double>::infinity();
   double log_bound = 0;
@@ -119,7 +122,8 @@ struct LikelihoodSummary {
 absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, const Rays& rays,
                                                       const LikelihoodOptions& options,
                                                       const CellBox& region, const CellBox& exclude,
-                                                      ThreadPool* pool = nullptr);
+                                                      ThreadPool* pool = nullptr, int row_step = 1,
+                                                      int row_phase = 0);
 
 // The log-likelihood of one continuous pose (map frame), using trilinear
 // interpolation of the table. Equals the volume's value at cell centres and
