@@ -335,6 +335,11 @@ TEST_F(ServiceTest, UploadSessionStreamConvergesWithDepth) {
   auto info = client_->GetSession(session->session_id());
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(info->frames(), scene_.frames.size());
+  // Tracking: the filter holds a window around the pose, not the grid (a
+  // dense belief is twice the table's bytes: floats against uint16).
+  EXPECT_TRUE(info->belief_windowed());
+  EXPECT_GT(info->belief_bytes(), 0u);
+  EXPECT_LT(info->belief_bytes(), up->floorplan().precompute().table_bytes() / 4);
   auto posterior = client_->GetPosterior(session->session_id(), 256);
   ASSERT_TRUE(posterior.ok()) << posterior.status();
   EXPECT_EQ(posterior->png().substr(1, 3), "PNG");
