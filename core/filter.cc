@@ -677,6 +677,12 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
     return absl::InvalidArgumentError("likelihood volume has no finite value");
   }
   relocalized_ = false;
+  UpdateWithVolume(lik);
+  Rebox();
+  return absl::OkStatus();
+}
+
+void HistogramFilter::UpdateWithVolume(const LikelihoodVolume& lik) {
   // A volume covers the whole map anyway: update densely.
   SetBox(table_.grid());
   const auto [mass_before, mass_after] = ApplyLikelihood(lik);
@@ -685,8 +691,6 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
     Normalize();
   });
   last_log_marginal_ = last_log_evidence_ + lik.max_log_likelihood;
-  Rebox();
-  return absl::OkStatus();
 }
 
 absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodOptions& options) {
@@ -702,6 +706,17 @@ absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodO
 }
 
 absl::Status HistogramFilter::UpdateDense(const Rays& rays, const LikelihoodOptions& options) {
+  if (!CostIsBounded(options, table_.options().max_range_m)) {
+    // The fused pass could underflow everywhere (exp of the cost relative to
+    // a bound of 0): take the volume's true maximum instead.
+    LikelihoodVolume volume;
+    if (auto s = ComputeLikelihood(table_, rays, options, &volume, pool_); !s.ok()) return s;
+    if (!std::isfinite(volume.max_log_likelihood)) {
+      return absl::InternalError("observation has no finite likelihood anywhere");
+    }
+    UpdateWithVolume(volume);
+    return absl::OkStatus();
+  }
   auto stats = MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
   if (!stats.ok()) return stats.status();
   if (!std::isfinite(stats->max_log_likelihood)) {
@@ -733,6 +748,15 @@ absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodO
   std::vector<float> trial = belief_;
   auto stats = MultiplyByLikelihood(table_, rays, options, box_, trial.data(), pool_);
   if (!stats.ok()) return stats.status();
+  if (std::isfinite(stats->max_log_likelihood) &&
+      stats->max_log_likelihood < stats->log_bound - 60.0) {
+    // An unbounded cost left even the window's best far below the bound,
+    // where exp() underflows: multiply again relative to that best.
+    trial = belief_;
+    stats = MultiplyByLikelihood(table_, rays, options, box_, trial.data(), pool_,
+                                 stats->max_log_likelihood);
+    if (!stats.ok()) return stats.status();
+  }
   const double mass_before = stats->mass_before + outside_mass();
   const double outside_poses = double(free_outside()) * num_headings_;
   double max_log = stats->max_log_likelihood;
@@ -757,8 +781,8 @@ absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodO
     ++reexaminations_;
     LikelihoodOptions coarse = options;
     coarse.heading_samples = 1;
-    auto summary =
-        SummarizeLikelihood(table_, rays, coarse, table_.grid(), box_, pool_, step, phase);
+    auto summary = SummarizeLikelihood(table_, rays, coarse, table_.grid(), box_, pool_, step,
+                                       phase, stats->log_bound);
     if (!summary.ok()) return summary.status();
     max_log = std::max(max_log, summary->max_log_likelihood);
     const double outside_after = background_ * summary->outside_sum;

@@ -148,10 +148,11 @@ class HistogramFilter {
   // rule (which may reset the belief and re-apply 'likelihood').
   // InvalidArgument if the volume does not match the grid.
   absl::Status Update(const LikelihoodVolume& likelihood);
-  // The same update computed tile by tile from the rays, without a volume
-  // (saves the volume's memory, as large as the belief, and one pass). Exact
-  // when the cost is bounded (see CostIsBounded); otherwise cells far below
-  // the bound may underflow to the floor.
+  // The same update computed from the rays. Windowed: over the window only
+  // (any cost; an unbounded one is taken relative to the window's best).
+  // Dense: tile by tile without a volume when the cost is bounded (see
+  // CostIsBounded; saves the volume's memory, as large as the belief, and one
+  // pass), else through a temporary volume.
   absl::Status UpdateWithRays(const Rays& rays, const LikelihoodOptions& options);
   // Estimate from the current belief. Its status follows these rules, first
   // match wins: kLost on the update that declared the track lost (see
@@ -211,7 +212,10 @@ class HistogramFilter {
   double Normalize();
   // belief *= exp(log L - max log L); returns the sums before and after.
   std::pair<double, double> ApplyLikelihood(const LikelihoodVolume& likelihood);
+  // Dense update from rays: fused when the cost is bounded, else through a
+  // likelihood volume (as large as the belief; only on dense frames).
   absl::Status UpdateDense(const Rays& rays, const LikelihoodOptions& options);
+  void UpdateWithVolume(const LikelihoodVolume& likelihood);
   absl::Status UpdateWindowed(const Rays& rays, const LikelihoodOptions& options);
   // Evidence, lost-track rule, renormalisation and floor after the belief was
   // multiplied by L / exp(log_scale) * max L and the background by

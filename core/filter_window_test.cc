@@ -71,6 +71,8 @@ class FilterWindowTest : public ::testing::Test {
     return r;
   }
 
+  void ExpectWindowedMatchesDense(const LikelihoodOptions& lik);
+
   ThreadPool pool_{1};
   std::unique_ptr<Floorplan> map_;
   std::unique_ptr<RayTable> table_;
@@ -82,7 +84,9 @@ FilterOptions Dense() {
   return o;
 }
 
-TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeOverASequence) {
+// Runs a windowed and a dense filter over the same 120 noisy frames with
+// 'lik' and compares their estimates frame by frame.
+void FilterWindowTest::ExpectWindowedMatchesDense(const LikelihoodOptions& lik) {
   auto windowed = HistogramFilter::Create(*table_, {}, &pool_);
   auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
   ASSERT_THAT(windowed, IsOk());
@@ -97,8 +101,8 @@ TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeOverASequence) {
       ASSERT_THAT((*dense)->Predict(odom), IsOk());
     }
     const Rays rays = Observe(walk[i], &rng);
-    ASSERT_THAT((*windowed)->UpdateWithRays(rays, {}), IsOk());
-    ASSERT_THAT((*dense)->UpdateWithRays(rays, {}), IsOk());
+    ASSERT_THAT((*windowed)->UpdateWithRays(rays, lik), IsOk());
+    ASSERT_THAT((*dense)->UpdateWithRays(rays, lik), IsOk());
     const PoseEstimate w = (*windowed)->Estimate();
     const PoseEstimate d = (*dense)->Estimate();
     ASSERT_THAT(w.pose, PoseNear(d.pose, 0.02, 0.01)) << "frame " << i;
@@ -126,6 +130,18 @@ TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeOverASequence) {
   double sum = 0;
   for (float p : (*windowed)->DenseBelief()) sum += p;
   EXPECT_NEAR(sum, 1.0, 1e-4);
+}
+
+TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeOverASequence) {
+  ExpectWindowedMatchesDense({});  // the default, bounded asymmetric cost
+}
+
+// Plain L1 is unbounded: the dense filter goes through a volume, the window
+// matches relative to its own best (RGB sessions use L1).
+TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeWithAnUnboundedCost) {
+  LikelihoodOptions l1;
+  l1.cost = RobustCost::kL1;
+  ExpectWindowedMatchesDense(l1);
 }
 
 // Frames until a filter that was tracking at walk's end reports the loss and

@@ -441,12 +441,14 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
 absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, const Rays& rays,
                                                       const LikelihoodOptions& options,
                                                       const CellBox& box, float* belief,
-                                                      ThreadPool* pool) {
+                                                      ThreadPool* pool,
+                                                      std::optional<double> log_bound) {
   if (auto s = options.Validate(); !s.ok()) return s;
   if (auto s = rays.Validate(); !s.ok()) return s;
   if (!BoxInGrid(table, box)) return absl::InvalidArgumentError("cell box outside the grid");
   const int64_t n = box.cells();
-  const float bound = static_cast<float>(LogLikelihoodBound(table, rays, options));
+  const float bound =
+      static_cast<float>(log_bound.value_or(LogLikelihoodBound(table, rays, options)));
   struct Sums {
     double before = 0, after = 0;
     float max_log = kNegInf;
@@ -496,15 +498,16 @@ FLOC_HOT_CLONES double ExpCosts(const float* __restrict cost, const uint8_t* __r
 absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, const Rays& rays,
                                                       const LikelihoodOptions& options,
                                                       const CellBox& region, const CellBox& exclude,
-                                                      ThreadPool* pool, int row_step,
-                                                      int row_phase) {
+                                                      ThreadPool* pool, int row_step, int row_phase,
+                                                      std::optional<double> log_bound) {
   if (auto s = options.Validate(); !s.ok()) return s;
   if (auto s = rays.Validate(); !s.ok()) return s;
   if (!BoxInGrid(table, region)) return absl::InvalidArgumentError("region outside the grid");
   if (row_step < 1 || row_phase < 0 || row_phase >= row_step) {
     return absl::InvalidArgumentError("row_step must be >= 1 and row_phase in [0, row_step)");
   }
-  const float bound = static_cast<float>(LogLikelihoodBound(table, rays, options));
+  const float bound =
+      static_cast<float>(log_bound.value_or(LogLikelihoodBound(table, rays, options)));
   const int64_t w = table.width();
   struct Sums {
     double outside = 0;

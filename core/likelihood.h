@@ -19,6 +19,7 @@
 
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -98,12 +99,14 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, con
                                                       ThreadPool* pool = nullptr);
 // The same over the cells of 'box' only, for a belief stored as the box's
 // cells (belief[o * box.cells() + (y - y0) * box.width + (x - x0)]): the cost
-// follows the box, not the grid (a tracking filter's window).
-// InvalidArgument also when 'box' is empty or leaves the grid.
-absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(const RayTable& table, const Rays& rays,
-                                                      const LikelihoodOptions& options,
-                                                      const CellBox& box, float* belief,
-                                                      ThreadPool* pool = nullptr);
+// follows the box, not the grid (a tracking filter's window). 'log_bound'
+// replaces the cost's bound (e.g. the box's best log L, for an unbounded
+// cost, found by a first pass: MultiplyByLikelihood reports it even when
+// every product underflowed). InvalidArgument also when 'box' is empty or
+// leaves the grid.
+absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(
+    const RayTable& table, const Rays& rays, const LikelihoodOptions& options, const CellBox& box,
+    float* belief, ThreadPool* pool = nullptr, std::optional<double> log_bound = std::nullopt);
 
 // Read-only pass over the cells of 'region' (no volume, no belief): the
 // largest log-likelihood of any free pose there, and the sum over its free
@@ -119,11 +122,10 @@ struct LikelihoodSummary {
   double log_bound = 0;
   double outside_sum = 0;
 };
-absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, const Rays& rays,
-                                                      const LikelihoodOptions& options,
-                                                      const CellBox& region, const CellBox& exclude,
-                                                      ThreadPool* pool = nullptr, int row_step = 1,
-                                                      int row_phase = 0);
+absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(
+    const RayTable& table, const Rays& rays, const LikelihoodOptions& options,
+    const CellBox& region, const CellBox& exclude, ThreadPool* pool = nullptr, int row_step = 1,
+    int row_phase = 0, std::optional<double> log_bound = std::nullopt);
 
 // The log-likelihood of one continuous pose (map frame), using trilinear
 // interpolation of the table. Equals the volume's value at cell centres and

@@ -98,8 +98,9 @@ absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& r
   // Bounded costs update the belief tile by tile (no volume in memory);
   // others need the volume's true maximum for a stable update.
   t0 = std::chrono::steady_clock::now();
-  if (CostIsBounded(options_.likelihood, table_->options().max_range_m) &&
-      options_.likelihood.mode == MatchMode::kGeneral) {
+  // A windowed filter matches its window from the rays whatever the cost.
+  if (options_.likelihood.mode == MatchMode::kGeneral &&
+      (CostIsBounded(options_.likelihood, table_->options().max_range_m) || filter_->windowed())) {
     if (auto s = filter_->UpdateWithRays(rays, options_.likelihood); !s.ok()) return s;
     result.timings.likelihood_ms = MsSince(t0);  // matching and update are one pass
   } else {
