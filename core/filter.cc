@@ -739,8 +739,18 @@ absl::Status HistogramFilter::UpdateDense(const Rays& rays, const LikelihoodOpti
 }
 
 absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodOptions& options) {
+  // Relocalization starts over from a uniform (dense) belief: an unbounded
+  // cost needs the volume's true maximum there, as in UpdateDense.
   auto reapply = [&] {
-    (void)MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
+    if (CostIsBounded(options, table_.options().max_range_m)) {
+      (void)MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
+    } else {
+      LikelihoodVolume volume;
+      if (ComputeLikelihood(table_, rays, options, &volume, pool_).ok() &&
+          std::isfinite(volume.max_log_likelihood)) {
+        ApplyLikelihood(volume);
+      }
+    }
     Normalize();
   };
   // The window first, on a copy (the window is small), so that the predicted
@@ -803,8 +813,8 @@ absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodO
   }
   // Outside, the observation is taken at its mean likelihood when the whole
   // map was re-examined, else to explain nothing (the background returns to the
-  // floor; the next re-examination checks). mass_after = 0 (nothing in the
-  // window explains the observation) makes FinishUpdate start over densely.
+  // floor; the next re-examination checks). (mass_after = 0, nothing
+  // anywhere explaining the observation, went dense above.)
   belief_.swap(trial);
   if (!std::isfinite(max_log)) max_log = stats->log_bound;
   FinishUpdate(mass_before, mass_after, stats->log_bound - max_log,
