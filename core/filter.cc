@@ -730,29 +730,28 @@ absl::Status HistogramFilter::UpdateDense(const Rays& rays, const LikelihoodOpti
   // mass_after used exp(log L - bound); relative to the max it is larger by
   // exp(bound - max).
   FinishUpdate(stats->mass_before, stats->mass_after, stats->log_bound - stats->max_log_likelihood,
-               1.0, [&] {
-                 (void)MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
-                 Normalize();
-               });
+               1.0, [&] { ReapplyToUniform(rays, options); });
   last_log_marginal_ = last_log_evidence_ + stats->max_log_likelihood;
   return absl::OkStatus();
 }
 
-absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodOptions& options) {
-  // Relocalization starts over from a uniform (dense) belief: an unbounded
-  // cost needs the volume's true maximum there, as in UpdateDense.
-  auto reapply = [&] {
-    if (CostIsBounded(options, table_.options().max_range_m)) {
-      (void)MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
-    } else {
-      LikelihoodVolume volume;
-      if (ComputeLikelihood(table_, rays, options, &volume, pool_).ok() &&
-          std::isfinite(volume.max_log_likelihood)) {
-        ApplyLikelihood(volume);
-      }
+void HistogramFilter::ReapplyToUniform(const Rays& rays, const LikelihoodOptions& options) {
+  // After ResetUniform the belief is dense: an unbounded cost needs the
+  // volume's true maximum there, as in UpdateDense.
+  if (CostIsBounded(options, table_.options().max_range_m)) {
+    (void)MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
+  } else {
+    LikelihoodVolume volume;
+    if (ComputeLikelihood(table_, rays, options, &volume, pool_).ok() &&
+        std::isfinite(volume.max_log_likelihood)) {
+      ApplyLikelihood(volume);
     }
-    Normalize();
-  };
+  }
+  Normalize();
+}
+
+absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodOptions& options) {
+  auto reapply = [&] { ReapplyToUniform(rays, options); };
   // The window first, on a copy (the window is small), so that the predicted
   // belief is still there if the whole map has to be updated after all.
   std::vector<float> trial = belief_;

@@ -216,6 +216,9 @@ class HistogramFilter {
   // likelihood volume (as large as the belief; only on dense frames).
   absl::Status UpdateDense(const Rays& rays, const LikelihoodOptions& options);
   void UpdateWithVolume(const LikelihoodVolume& likelihood);
+  // Relocalization's second look: multiplies the fresh uniform belief by the
+  // observation (fused for bounded costs, else through a volume), normalises.
+  void ReapplyToUniform(const Rays& rays, const LikelihoodOptions& options);
   absl::Status UpdateWindowed(const Rays& rays, const LikelihoodOptions& options);
   // Evidence, lost-track rule, renormalisation and floor after the belief was
   // multiplied by L / exp(log_scale) * max L and the background by
