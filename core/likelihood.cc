@@ -27,8 +27,12 @@ struct PreparedRay {
   double offset;           // bearing / heading step
   int bin_offset;          // floor(bearing / heading step)
   float frac;              // weight of bin_offset + 1
+  double raw_range_mm;     // observed range
   float range_mm;          // observed range, clipped to the table's max range
   float weight;            // normalised so that the weights sum to 1 (kGeneral)
+  // The range and weight under each of LikelihoodOptions::RangeScales():
+  // min(s r, max range) and weight / sqrt(s).
+  std::vector<float> scaled_range_mm, scaled_weight;
   std::vector<float> lut;  // kBeamMixture: cost by predicted range / kLutStepMm
 };
 
@@ -101,7 +105,8 @@ absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Ra
       r.bin_offset = static_cast<int>(nearest);
       r.frac = 0.0f;
     }
-    r.range_mm = static_cast<float>(std::min(rays.ranges[k] * 1000.0, max_mm));
+    r.raw_range_mm = rays.ranges[k] * 1000.0;
+    r.range_mm = static_cast<float>(std::min(r.raw_range_mm, max_mm));
     r.weight = options.mode == MatchMode::kF3Loc ? 1.0f : rays.weight(k);
     weight_sum += r.weight;
     if (options.mode == MatchMode::kGeneral && options.cost == RobustCost::kBeamMixture) {
@@ -117,6 +122,14 @@ absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Ra
   }
   if (options.mode == MatchMode::kGeneral) {
     for (auto& r : out) r.weight = static_cast<float>(r.weight / weight_sum);
+  }
+  const std::vector<double> scales =
+      options.mode == MatchMode::kGeneral ? options.RangeScales() : std::vector<double>{1.0};
+  for (auto& r : out) {
+    for (double s : scales) {
+      r.scaled_range_mm.push_back(static_cast<float>(std::min(r.raw_range_mm * s, max_mm)));
+      r.scaled_weight.push_back(static_cast<float>(r.weight / std::sqrt(s)));
+    }
   }
   return out;
 }
@@ -191,6 +204,16 @@ FLOC_HOT_CLONES float Finish(const float* __restrict acc, const uint8_t* __restr
 
 }  // namespace
 
+std::vector<double> LikelihoodOptions::RangeScales() const {
+  if (range_scale_samples <= 1) return {1.0};
+  std::vector<double> out;
+  const double log_max = std::log(range_scale_max);
+  for (int k = 0; k < range_scale_samples; ++k) {
+    out.push_back(std::exp(log_max * (2.0 * k / (range_scale_samples - 1) - 1.0)));
+  }
+  return out;
+}
+
 absl::Status LikelihoodOptions::Validate() const {
   auto positive = [](double v, const char* name) -> absl::Status {
     if (!(v > 0) || !std::isfinite(v)) {
@@ -208,6 +231,17 @@ absl::Status LikelihoodOptions::Validate() const {
   }
   if (heading_samples < 1 || heading_samples > 8) {
     return absl::InvalidArgumentError("LikelihoodOptions.heading_samples must be in [1, 8]");
+  }
+  if (range_scale_samples < 1 || range_scale_samples > 9) {
+    return absl::InvalidArgumentError("LikelihoodOptions.range_scale_samples must be in [1, 9]");
+  }
+  if (!(range_scale_max >= 1.0 && range_scale_max <= 2.0)) {
+    return absl::InvalidArgumentError("LikelihoodOptions.range_scale_max must be in [1, 2]");
+  }
+  if (range_scale_samples > 1 && (mode == MatchMode::kF3Loc || cost == RobustCost::kBeamMixture)) {
+    return absl::InvalidArgumentError(
+        "LikelihoodOptions.range_scale_samples > 1 needs general matching with an arithmetic "
+        "cost (not f3loc mode, not the beam mixture)");
   }
   if (!(z_hit >= 0 && z_short >= 0 && z_rand > 0)) {
     return absl::InvalidArgumentError(
@@ -282,6 +316,8 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
   const uint8_t* free = table.free_mask().data();
   const int64_t num_tiles = static_cast<int64_t>(spans.size());
   const int samples = f3loc ? 1 : options.heading_samples;
+  // Each heading sample is tried at every range scale (PreparedRay::scaled_*).
+  const int range_scales = f3loc ? 1 : options.range_scale_samples;
   std::mutex states_mu;
   std::vector<State> states;
   ParallelFor(pool, num_tiles, 1, [&](int64_t t_begin, int64_t t_end) {
@@ -304,8 +340,9 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
           sink(o, c0, len, nullptr, free + c0, scale, state);
           continue;
         }
-        for (int sub = 0; sub < samples; ++sub) {
-          const double sub_offset = samples == 1 ? 0.0 : (sub + 0.5) / samples - 0.5;
+        for (int sub = 0; sub < samples * range_scales; ++sub) {
+          const int hs = sub / range_scales, ks = sub % range_scales;
+          const double sub_offset = samples == 1 ? 0.0 : (hs + 0.5) / samples - 0.5;
           float* target = sub == 0 ? best_acc.data() : acc.data();
           std::fill(target, target + len, 0.0f);
           for (const PreparedRay& r : *prepared) {
@@ -323,7 +360,8 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
             if (use_lut) {
               AccumulateRayLut(a, b, len, frac, r.weight, r.lut.data(), target);
             } else {
-              AccumulateRay(a, b, len, frac, r.range_mm, r.weight, params, target);
+              AccumulateRay(a, b, len, frac, r.scaled_range_mm[ks], r.scaled_weight[ks], params,
+                            target);
             }
           }
           if (sub > 0) MinInto(acc.data(), len, best_acc.data());
@@ -559,20 +597,25 @@ double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options,
   const CostParams params{f3loc ? RobustCost::kL1 : options.cost,
                           static_cast<float>(options.truncation_m),
                           static_cast<float>(options.short_ray_factor)};
-  double acc = 0, weight_sum = 0;
+  const bool beam = !f3loc && options.cost == RobustCost::kBeamMixture;
+  const std::vector<double> scales = f3loc ? std::vector<double>{1.0} : options.RangeScales();
+  std::vector<double> acc(scales.size(), 0.0);
+  double weight_sum = 0;
   for (size_t k = 0; k < rays.size(); ++k) {
     if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
     const double w = f3loc ? 1.0 : rays.weight(k);
-    const double observed = std::min(rays.ranges[k], max_range);
     const double predicted = predict(rays.bearings[k]);
-    const double rho = (!f3loc && options.cost == RobustCost::kBeamMixture)
-                           ? BeamRhoMetres(options, observed, predicted, max_range)
-                           : Rho(params, static_cast<float>(observed - predicted));
-    acc += w * rho;
+    for (size_t j = 0; j < scales.size(); ++j) {
+      const double observed = std::min(rays.ranges[k] * scales[j], max_range);
+      const double rho = beam ? BeamRhoMetres(options, observed, predicted, max_range)
+                              : Rho(params, static_cast<float>(observed - predicted));
+      acc[j] += w * rho / std::sqrt(scales[j]);
+    }
     weight_sum += w;
   }
   if (weight_sum == 0) return 0.0;
-  return f3loc ? -acc / options.f3loc_temperature : -options.scale * acc / weight_sum;
+  const double best = *std::min_element(acc.begin(), acc.end());
+  return f3loc ? -best / options.f3loc_temperature : -options.scale * best / weight_sum;
 }
 
 }  // namespace

@@ -57,6 +57,18 @@ struct LikelihoodOptions {
   // yaw falls between bin centres is not out-scored by a wrong position that
   // happens to compensate (1 = bin centres only; costs n times the work).
   int heading_samples = 3;
+  // kGeneral, arithmetic costs: each pose also scores the best of this many
+  // global scalings s of the observed ranges, log-spaced over
+  // [1 / range_scale_max, range_scale_max] (an odd count includes s = 1),
+  // each costing rho(s r - d) / sqrt(s), which treats s and 1 / s alike.
+  // Learned monocular rays err mostly by one scale per frame (the network
+  // guesses the camera's height and the room's size from the image); the
+  // search lets the true pose match them anyway. 1 = off; costs n times the
+  // matching work.
+  int range_scale_samples = 1;
+  double range_scale_max = 1.15;
+  // The scalings the search tries (one entry, 1.0, when it is off).
+  std::vector<double> RangeScales() const;
   absl::Status Validate() const;
 };
 

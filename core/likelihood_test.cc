@@ -153,6 +153,63 @@ TEST_F(LikelihoodTest, HeadingSamplesScoreTheBestHeadingWithinEachBin) {
   EXPECT_GT(checked, 100);
 }
 
+TEST_F(LikelihoodTest, RangeScaleSearchScoresTheBestScalingOfTheRays) {
+  const Pose2 truth{3.3, 2.6, 0.7};
+  Rays rays = OracleRays(truth, EquiangularBearings(9, 0.12));
+  for (double& r : rays.ranges) r *= 1.2;  // a monocular network's scale error
+  LikelihoodOptions off;
+  off.cost = RobustCost::kL1;
+  off.heading_samples = 1;
+  LikelihoodOptions on = off;
+  on.range_scale_samples = 5;
+  on.range_scale_max = 1.2;
+  const std::vector<double> scales = on.RangeScales();
+  ASSERT_EQ(scales.size(), 5u);
+  EXPECT_NEAR(scales.front(), 1 / 1.2, 1e-12);
+  EXPECT_NEAR(scales[2], 1.0, 1e-12);
+  EXPECT_NEAR(scales.back(), 1.2, 1e-12);
+  // At the true pose the 1 / 1.2 scaling undoes the error exactly.
+  EXPECT_LT(PoseLogLikelihood(*table_, rays, off, truth), -0.5);
+  const RayCaster caster = *RayCaster::Create(*map_);
+  EXPECT_NEAR(PoseLogLikelihood(caster, 10.0, rays, on, truth), 0.0, 1e-3);
+  // The volume equals the best scaling of PoseLogLikelihood without search,
+  // each scaling's cost divided by sqrt(s).
+  LikelihoodVolume vol;
+  ASSERT_THAT(ComputeLikelihood(*table_, rays, on, &vol, &pool_), IsOk());
+  const int64_t n = table_->num_cells();
+  int checked = 0;
+  for (int64_t i = 0; i < static_cast<int64_t>(vol.log_likelihood.size()); i += 991) {
+    if (!std::isfinite(vol.log_likelihood[i])) continue;
+    const int o = static_cast<int>(i / n);
+    const int c = static_cast<int>(i % n);
+    const Eigen::Vector2d p = table_->CellCentre(c % table_->width(), c / table_->width());
+    const Pose2 pose{p.x(), p.y(), o * table_->heading_step()};
+    double best = -1e30;
+    for (double s : scales) {
+      Rays scaled = rays;
+      for (double& r : scaled.ranges) r *= s;
+      best = std::max(best, PoseLogLikelihood(*table_, scaled, off, pose) / std::sqrt(s));
+    }
+    EXPECT_NEAR(vol.log_likelihood[i], best, 2e-3 * std::max(1.0, std::abs(best)));
+    EXPECT_NEAR(PoseLogLikelihood(*table_, rays, on, pose), best, 1e-6 * std::max(1.0, -best));
+    ++checked;
+  }
+  EXPECT_GT(checked, 100);
+  // The search is general matching with an arithmetic cost only.
+  LikelihoodOptions bad = on;
+  bad.cost = RobustCost::kBeamMixture;
+  EXPECT_THAT(bad.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+  bad = on;
+  bad.mode = MatchMode::kF3Loc;
+  EXPECT_THAT(bad.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+  bad = on;
+  bad.range_scale_max = 0.9;
+  EXPECT_THAT(bad.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+  bad = on;
+  bad.range_scale_samples = 10;
+  EXPECT_THAT(bad.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+}
+
 TEST_F(LikelihoodTest, AsymmetricCostForgivesShortRays) {
   const Pose2 truth{2.05, 6.55, 0.0};
   Rays rays = OracleRays(truth, EquiangularBearings(11, 0.15));

@@ -228,6 +228,14 @@ absl::Status ParseManifest(const Json& j, ModelManifest* m) {
       FLOC_ASSIGN_OR_RETURN_FIELD(m->matching.ray_spacing_deg,
                                   GetDouble(*mt, "matching", "ray_spacing_deg"));
     }
+    if (mt->contains("range_scale_samples")) {
+      FLOC_ASSIGN_OR_RETURN_FIELD(m->matching.range_scale_samples,
+                                  GetInt(*mt, "matching", "range_scale_samples"));
+    }
+    if (mt->contains("range_scale_max")) {
+      FLOC_ASSIGN_OR_RETURN_FIELD(m->matching.range_scale_max,
+                                  GetDouble(*mt, "matching", "range_scale_max"));
+    }
   }
   if (j.contains("multiview")) {
     const Json* mv = nullptr;
@@ -416,6 +424,16 @@ absl::Status ModelManifest::Validate() const {
       matching.ray_spacing_deg > 90) {
     return FieldError("matching.ray_spacing_deg",
                       absl::StrCat("must be in (0, 90] degrees, got ", matching.ray_spacing_deg));
+  }
+  if (matching.range_scale_samples < 0 || matching.range_scale_samples > 9) {
+    return FieldError("matching.range_scale_samples",
+                      absl::StrCat("must be in [1, 9], got ", matching.range_scale_samples));
+  }
+  if (!std::isfinite(matching.range_scale_max) ||
+      (matching.range_scale_max != 0 &&
+       (matching.range_scale_max < 1 || matching.range_scale_max > 2))) {
+    return FieldError("matching.range_scale_max",
+                      absl::StrCat("must be in [1, 2], got ", matching.range_scale_max));
   }
   if (multiview.has_value()) {
     if (absl::Status st = ValidateMultiView(*multiview); !st.ok()) return st;

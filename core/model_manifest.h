@@ -68,6 +68,10 @@ struct ModelManifest {
     std::string cost;            // "" | "l1" | "truncated_l1" | "asymmetric" | "beam_mixture"
     double scale = 0;            // likelihood sharpness, 1/m (> 0); 0 = unset
     double ray_spacing_deg = 0;  // matching fan spacing, degrees, (0, 90]; 0 = unset
+    // LikelihoodOptions' range-scale search: samples in [1, 9] and the
+    // largest scale in [1, 2]; 0 = unset.
+    int range_scale_samples = 0;
+    double range_scale_max = 0;
   } matching;
 
   // Kind "fused" only (absent for "mono"): the multi-frame graphs and the

@@ -429,9 +429,15 @@ TEST(ModelManifestTest, MatchingIsOptionalAndBecomesEncoderMatching) {
   EXPECT_FALSE(none.cost.has_value());
   EXPECT_FALSE(none.scale.has_value());
   EXPECT_FALSE(none.ray_spacing_rad.has_value());
+  EXPECT_FALSE(none.range_scale_samples.has_value());
+  EXPECT_FALSE(none.range_scale_max.has_value());
 
-  j["matching"] = {
-      {"cost", "l1"}, {"scale", 3.0}, {"ray_spacing_deg", 5.0}, {"calibrated_on", "x"}};
+  j["matching"] = {{"cost", "l1"},
+                   {"scale", 3.0},
+                   {"ray_spacing_deg", 5.0},
+                   {"range_scale_samples", 5},
+                   {"range_scale_max", 1.15},
+                   {"calibrated_on", "x"}};
   WriteModel(dir, j, "bytes");
   absl::StatusOr<ModelManifest> m = ReadModelManifest(dir.path().string());
   ASSERT_THAT(m, IsOk());
@@ -440,6 +446,24 @@ TEST(ModelManifestTest, MatchingIsOptionalAndBecomesEncoderMatching) {
   EXPECT_EQ(got.scale, 3.0);
   ASSERT_TRUE(got.ray_spacing_rad.has_value());
   EXPECT_NEAR(*got.ray_spacing_rad, 5.0 * kPi / 180.0, 1e-12);
+  EXPECT_EQ(got.range_scale_samples, 5);
+  EXPECT_EQ(got.range_scale_max, 1.15);
+
+  // The search reaches general matching with an arithmetic cost only; a
+  // session that asked for F3Loc matching or the beam model keeps it as is.
+  LikelihoodOptions general;
+  ApplyRangeScales(got, &general);
+  EXPECT_EQ(general.range_scale_samples, 5);
+  EXPECT_EQ(general.range_scale_max, 1.15);
+  EXPECT_THAT(general.Validate(), IsOk());
+  for (auto edit : {+[](LikelihoodOptions* o) { o->mode = MatchMode::kF3Loc; },
+                    +[](LikelihoodOptions* o) { o->cost = RobustCost::kBeamMixture; }}) {
+    LikelihoodOptions other;
+    edit(&other);
+    ApplyRangeScales(got, &other);
+    EXPECT_EQ(other.range_scale_samples, 1);
+    EXPECT_THAT(other.Validate(), IsOk());
+  }
 }
 
 // Each edit of the good manifest must give InvalidArgument naming 'field'.
@@ -501,6 +525,14 @@ TEST(ModelManifestTest, NamesTheOffendingField) {
       {"matching.ray_spacing_deg",
        [](Json& j) {
          j["matching"] = {{"ray_spacing_deg", 120.0}};
+       }},
+      {"matching.range_scale_samples",
+       [](Json& j) {
+         j["matching"] = {{"range_scale_samples", 12}};
+       }},
+      {"matching.range_scale_max",
+       [](Json& j) {
+         j["matching"] = {{"range_scale_max", 0.8}};
        }},
   };
   for (const Case& c : cases) {

@@ -17,7 +17,17 @@ EncoderMatching MatchingFromManifest(const ModelManifest& manifest) {
   if (m.cost == "beam_mixture") out.cost = RobustCost::kBeamMixture;
   if (m.scale > 0) out.scale = m.scale;
   if (m.ray_spacing_deg > 0) out.ray_spacing_rad = m.ray_spacing_deg * kPi / 180.0;
+  if (m.range_scale_samples > 0) out.range_scale_samples = m.range_scale_samples;
+  if (m.range_scale_max > 0) out.range_scale_max = m.range_scale_max;
   return out;
+}
+
+void ApplyRangeScales(const EncoderMatching& matching, LikelihoodOptions* options) {
+  if (options->mode != MatchMode::kGeneral || options->cost == RobustCost::kBeamMixture) return;
+  if (matching.range_scale_samples.has_value()) {
+    options->range_scale_samples = *matching.range_scale_samples;
+  }
+  if (matching.range_scale_max.has_value()) options->range_scale_max = *matching.range_scale_max;
 }
 
 std::string ObservationModelName(ObservationModel model) {

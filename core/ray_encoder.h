@@ -41,13 +41,23 @@ struct EncoderFrame {
 };
 
 // How an encoder's rays are best matched: its calibrated cost, likelihood
-// sharpness (1/m) and matching-fan spacing (radians). Unset members mean the
-// caller's defaults; explicit settings from a client or operator win.
+// sharpness (1/m), matching-fan spacing (radians) and range-scale search
+// (LikelihoodOptions::range_scale_samples / range_scale_max). Unset members
+// mean the caller's defaults; explicit settings from a client or operator win.
 struct EncoderMatching {
   std::optional<RobustCost> cost;
   std::optional<double> scale;
   std::optional<double> ray_spacing_rad;
+  std::optional<int> range_scale_samples;
+  std::optional<double> range_scale_max;
 };
+
+// Sets the range-scale search of 'options' from 'matching' when the model's
+// manifest has one and 'options' can run it (general mode, an arithmetic
+// cost: a client that asked for F3Loc matching or the beam model keeps it,
+// without the search). The search is a property of the model's errors alone,
+// so no client or operator field sets it.
+void ApplyRangeScales(const EncoderMatching& matching, LikelihoodOptions* options);
 
 // Which observation model turns frames into rays (the paper's Ours_s, Ours_m,
 // Ours_f, and F3Loc's hard mono/multi-view rule as a baseline).

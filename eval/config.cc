@@ -42,6 +42,8 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
                                               "scale",
                                               "truncation_m",
                                               "short_ray_factor",
+                                              "range_scale_samples",
+                                              "range_scale_max",
                                               "refine",
                                               "single_frame",
                                               "sequences",
@@ -101,6 +103,14 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
   if (j.contains("scale")) l.scale = j["scale"].get<double>();
   if (j.contains("truncation_m")) l.truncation_m = j["truncation_m"].get<double>();
   if (j.contains("short_ray_factor")) l.short_ray_factor = j["short_ray_factor"].get<double>();
+  if (j.contains("range_scale_samples")) {
+    l.range_scale_samples = j["range_scale_samples"].get<int>();
+    c->explicit_range_scales = true;
+  }
+  if (j.contains("range_scale_max")) {
+    l.range_scale_max = j["range_scale_max"].get<double>();
+    c->explicit_range_scales = true;
+  }
   if (j.contains("refine")) c->localizer.refine_with_observation = j["refine"].get<bool>();
   if (j.contains("single_frame")) c->run_single_frame = j["single_frame"].get<bool>();
   if (j.contains("sequences")) c->run_sequences = j["sequences"].get<bool>();

@@ -363,6 +363,7 @@ absl::StatusOr<ExperimentConfig> WithModelMatching(const ExperimentConfig& confi
   if (m.ray_spacing_rad.has_value() && !config.explicit_ray_spacing) {
     out.column_bearings.spacing_rad = *m.ray_spacing_rad;
   }
+  if (!config.explicit_range_scales) core::ApplyRangeScales(m, &out.localizer.likelihood);
   return out;
 }
 

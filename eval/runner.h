@@ -150,6 +150,7 @@ struct ExperimentConfig {
   // WithModelMatching) where the experiment did not set the key explicitly.
   bool model_matching = false;
   bool explicit_cost = false, explicit_scale = false, explicit_ray_spacing = false;
+  bool explicit_range_scales = false;
   core::RayTableOptions table;
   core::LocalizerOptions localizer;  // its likelihood options drive single-frame too
   bool run_single_frame = true;

@@ -74,6 +74,7 @@ SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatc
     out.localizer.likelihood.scale = *matching.scale;
   }
   if (matching.ray_spacing_rad.has_value()) out.ray_spacing_rad = matching.ray_spacing_rad;
+  core::ApplyRangeScales(matching, &out.localizer.likelihood);
   return out;
 }
 

@@ -8,14 +8,16 @@ calibration buildings (eval/suites/calibration.json: seeds 700,001+, never
 trained on and not the benchmark suite), and stored in the manifest's
 "matching" object, which flocd and floc-eval's model_matching apply.
 
-Grid: cost l1 x scales x spacings, each a floc-eval experiment (single frame +
-100-frame tracking segments). Choice (see choose()): among the cells whose median
-convergence is within 1.5 x the fastest cell's, the highest tracking SR@1m, then
-the lowest tracking RMSE(All), then the highest single-frame SR@1m, then the wider
-spacing (fewer rays, cheaper matching).
+Grid: cost l1 x scales x spacings x range-scale searches (LikelihoodOptions::
+range_scale_samples / range_scale_max, written N@MAX; 1 = off), each a floc-eval
+experiment (single frame + 100-frame tracking segments). Choice (see choose()):
+among the cells whose median convergence is within 1.5 x the fastest cell's, the
+highest tracking SR@1m, then the lowest tracking RMSE(All), then the highest
+single-frame SR@1m, then the wider spacing and the smaller search (cheaper
+matching).
 
 Usage: /usr/bin/python3 training/calibrate_matching.py --model models/floc-mono-v1
-           [--scales 2,3,4,6] [--spacings 10,5] [--apply]
+           [--scales 2,3,4,6] [--spacings 10,5] [--range-scales 1,5@1.15] [--apply]
 Writes training/results/<model name>-calibration.json; --apply also writes the
 choice into <model>/manifest.json (atomically; the ONNX and its hash are untouched).
 Budget: about 2 minutes per grid cell on 2 cores, plus ~1.5 min to render the
@@ -31,15 +33,33 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 
 
-def grid_suite(model_dir, scales, spacings):
+def parse_range_scales(text):
+    """'1,5@1.15' -> [(1, None), (5, 1.15)]: search samples and largest scale."""
+    out = []
+    for item in text.split(","):
+        n, _, m = item.partition("@")
+        n = int(n)
+        if n < 1 or n > 9 or (n > 1 and not m):
+            raise SystemExit(f"calibrate: bad --range-scales entry {item!r} (want N or N@MAX, N in 1-9)")
+        out.append((n, float(m) if n > 1 else None))
+    return out
+
+
+def grid_suite(model_dir, scales, spacings, range_scales=((1, None),)):
     with open(os.path.join(REPO, "eval", "suites", "calibration.json")) as f:
         suite = json.load(f)
     exps = []
-    for sp in spacings:
-        for sc in scales:
-            exps.append({"name": f"l1-s{sc:g}-r{sp:g}", "source": "encoder", "encoder_dir": model_dir,
-                         "cost": "l1", "scale": sc, "ray_spacing_deg": sp,
-                         "description": f"plain L1, scale {sc:g}/m, rays {sp:g} deg apart"})
+    for n, m in range_scales:
+        for sp in spacings:
+            for sc in scales:
+                e = {"name": f"l1-s{sc:g}-r{sp:g}", "source": "encoder", "encoder_dir": model_dir,
+                     "cost": "l1", "scale": sc, "ray_spacing_deg": sp,
+                     "description": f"plain L1, scale {sc:g}/m, rays {sp:g} deg apart"}
+                if n > 1:
+                    e["name"] += f"-k{n}x{m:g}"
+                    e["range_scale_samples"], e["range_scale_max"] = n, m
+                    e["description"] += f", best of {n} range scales within x/ {m:g}"
+                exps.append(e)
     suite["experiments"] = exps
     return suite
 
@@ -50,7 +70,9 @@ def rows_from(results):
         sf, sq = e["single_frame"]["refined"], e["sequences"]["refined"]
         c = e["config"]
         rows.append({"name": e["name"], "cost": c["cost"], "scale": c["scale"],
-                     "ray_spacing_deg": float(e["name"].split("-r")[-1]),
+                     "ray_spacing_deg": float(e["name"].split("-r")[-1].split("-")[0]),
+                     "range_scale_samples": c.get("range_scale_samples", 1),
+                     "range_scale_max": c.get("range_scale_max"),
                      "single_sr_1m": sf["sr_1m"], "single_sr_0_5m": sf["sr_0_5m"],
                      "tracking_sr_1m": sq["success"]["1.0m"],
                      "tracking_sr_0_5m": sq["success"]["0.5m"],
@@ -80,7 +102,8 @@ def choose(rows):
     fastest = min(r["median_frames_to_converge_1m"] for r in rows)
     ok = [r for r in rows if r["median_frames_to_converge_1m"] <= CONVERGE_SLACK * fastest]
     return max(ok, key=lambda r: (r["tracking_sr_1m"], -r["tracking_rmse_all_m"],
-                                  r["single_sr_1m"], r["ray_spacing_deg"]))
+                                  r["single_sr_1m"], r["ray_spacing_deg"],
+                                  -r["range_scale_samples"]))
 
 
 def main():
@@ -88,6 +111,7 @@ def main():
     ap.add_argument("--model", required=True)
     ap.add_argument("--scales", default="2,3,4,6")
     ap.add_argument("--spacings", default="10,5")
+    ap.add_argument("--range-scales", default="1", help="range-scale searches, N or N@MAX (1 = off)")
     ap.add_argument("--apply", action="store_true")
     ap.add_argument("--rerun", action="store_true", help="evaluate even if results exist")
     a = ap.parse_args()
@@ -99,7 +123,7 @@ def main():
     os.makedirs(out, exist_ok=True)
     suite_path = os.path.join(out, "suite.json")  # the cells that run this time
     suite = grid_suite(model, [float(s) for s in a.scales.split(",")],
-                       [float(s) for s in a.spacings.split(",")])
+                       [float(s) for s in a.spacings.split(",")], parse_range_scales(a.range_scales))
     # One cached result per grid cell (out/calibration/<name>/cells/<cell>.json, with the
     # cell's definition and the model version): only missing or changed cells run.
     cells_dir = os.path.join(out, "cells")
@@ -130,14 +154,17 @@ def main():
     rows = rows_from({"experiments": [results[e["name"]] for e in suite["experiments"]]})
     best = choose(rows)
     matching = {"cost": best["cost"], "scale": best["scale"],
-                "ray_spacing_deg": best["ray_spacing_deg"],
-                "calibrated_on": f"{suite['name']} ({os.path.relpath(__file__, REPO)})"}
+                "ray_spacing_deg": best["ray_spacing_deg"]}
+    if best["range_scale_samples"] > 1:
+        matching["range_scale_samples"] = best["range_scale_samples"]
+        matching["range_scale_max"] = best["range_scale_max"]
+    matching["calibrated_on"] = f"{suite['name']} ({os.path.relpath(__file__, REPO)})"
     record = {"model": manifest["version"], "suite": suite["name"],
               "criterion": "among cells with median frames-to-converge(1 m) <= 1.5 x the "
                            "fastest cell's: max tracking SR@1m, then min tracking RMSE(All), "
                            "then max single-frame SR@1m, then the wider spacing",
               "command": "training/calibrate_matching.py --model " + os.path.relpath(model, REPO) +
-                         f" --scales {a.scales} --spacings {a.spacings}",
+                         f" --scales {a.scales} --spacings {a.spacings} --range-scales {a.range_scales}",
               "rows": rows, "chosen": matching}
     res = os.path.join(REPO, "training", "results", f"{name}-calibration.json")
     with open(res + ".tmp", "w") as f:
