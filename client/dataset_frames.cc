@@ -9,22 +9,6 @@
 
 namespace floc::client {
 
-Eigen::Isometry3d CameraMotionFromPlanar(const core::Pose2& planar,
-                                         const Eigen::Vector3d& gravity_prev,
-                                         const Eigen::Vector3d& gravity_curr) {
-  // Upright camera frame: x right, y down, z forward. A planar yaw (CCW seen
-  // from above) is a rotation by -yaw about the upright y axis.
-  const Eigen::Matrix3d up_prev = core::UprightFromCamera(gravity_prev);
-  const Eigen::Matrix3d up_curr = core::UprightFromCamera(gravity_curr);
-  const Eigen::Matrix3d r_upright =
-      Eigen::AngleAxisd(-planar.yaw, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  const Eigen::Vector3d t_upright(-planar.y, 0.0, planar.x);
-  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
-  out.linear() = up_prev.transpose() * r_upright * up_curr;
-  out.translation() = up_prev.transpose() * t_upright;
-  return out;
-}
-
 void ToProto(const Eigen::Isometry3d& pose, v1::Pose3* out) {
   const Eigen::Quaterniond q(pose.linear());
   out->mutable_translation_m()->set_x(pose.translation().x());
@@ -52,7 +36,7 @@ absl::StatusOr<v1::Frame> BuildFrame(const sim::F3LocScene& scene, size_t index,
     if (p.odometry.has_value() && f.odometry.has_value()) {
       const core::Pose2 planar = core::RelativePose(*p.odometry, *f.odometry);
       const Eigen::Vector3d gp = p.gravity.value_or(Eigen::Vector3d(0, 1, 0));
-      ToProto(CameraMotionFromPlanar(planar, gp, g), frame.mutable_relative_pose());
+      ToProto(core::CameraMotionFromFloor(planar, gp, g), frame.mutable_relative_pose());
     }
   }
   switch (options.kind) {

@@ -21,12 +21,8 @@
 
 namespace floc::client {
 
-// The camera motion T_prev_curr whose floor projection (with these gravity
-// vectors) is the planar body-frame motion 'planar' (x forward, y left).
-Eigen::Isometry3d CameraMotionFromPlanar(const core::Pose2& planar,
-                                         const Eigen::Vector3d& gravity_prev,
-                                         const Eigen::Vector3d& gravity_curr);
-
+// T_prev_curr (metres, OpenCV camera frames) as the wire's Pose3; the planar
+// motions clients synthesise come from core::CameraMotionFromFloor.
 void ToProto(const Eigen::Isometry3d& pose, v1::Pose3* out);
 
 struct FrameBuildOptions {

@@ -26,6 +26,29 @@ absl::Status ValidateGravity(const Eigen::Vector3d& g) {
   return absl::OkStatus();
 }
 
+Pose2 ProjectMotionToFloor(const Eigen::Isometry3d& prev_from_curr,
+                           const Eigen::Vector3d& gravity_prev,
+                           const Eigen::Vector3d& gravity_curr) {
+  const Eigen::Matrix3d up_prev = UprightFromCamera(gravity_prev);
+  const Eigen::Matrix3d up_curr = UprightFromCamera(gravity_curr);
+  const Eigen::Matrix3d r = up_prev * prev_from_curr.linear() * up_curr.transpose();
+  const Eigen::Vector3d t = up_prev * prev_from_curr.translation();
+  const Eigen::Vector3d forward = r * Eigen::Vector3d::UnitZ();
+  return {t.z(), -t.x(), std::atan2(-forward.x(), forward.z())};
+}
+
+Eigen::Isometry3d CameraMotionFromFloor(const Pose2& planar, const Eigen::Vector3d& gravity_prev,
+                                        const Eigen::Vector3d& gravity_curr) {
+  const Eigen::Matrix3d up_prev = UprightFromCamera(gravity_prev);
+  const Eigen::Matrix3d up_curr = UprightFromCamera(gravity_curr);
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() = up_prev.transpose() *
+                 Eigen::AngleAxisd(-planar.yaw, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+                 up_curr;
+  out.translation() = up_prev.transpose() * Eigen::Vector3d(-planar.y, 0.0, planar.x);
+  return out;
+}
+
 Eigen::Vector3d GravityFromRollPitch(double roll, double pitch) {
   return {std::sin(roll) * std::cos(pitch), std::cos(roll) * std::cos(pitch), -std::sin(pitch)};
 }

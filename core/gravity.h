@@ -13,9 +13,11 @@
 #define FLOC_CORE_GRAVITY_H_
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/core/mat.hpp>
 
 #include "absl/status/statusor.h"
+#include "core/geometry.h"
 #include "core/observation.h"
 
 namespace floc::core {
@@ -39,6 +41,20 @@ Eigen::Matrix3d UprightFromCamera(const Eigen::Vector3d& gravity);
 Eigen::Vector3d GravityFromRollPitch(double roll_rad, double pitch_rad);
 // Inverse of GravityFromRollPitch (for a unit or near-unit gravity).
 void RollPitchFromGravity(const Eigen::Vector3d& gravity, double* roll_rad, double* pitch_rad);
+
+// Camera motion <-> planar motion on the floor. 'prev_from_curr' is the
+// current camera's pose in the previous camera's frame (OpenCV camera frames,
+// metres), as a phone's VIO reports it. Both cameras are rotated upright with
+// their gravity vectors; the planar body frame is x forward (upright z),
+// y left (upright -x), yaw CCW seen from above (a rotation by -yaw about the
+// upright y axis). ProjectMotionToFloor drops what is not planar (height
+// change, residual tilt); CameraMotionFromFloor is its exact inverse for a
+// planar motion (used by clients and tests that synthesise VIO poses).
+Pose2 ProjectMotionToFloor(const Eigen::Isometry3d& prev_from_curr,
+                           const Eigen::Vector3d& gravity_prev,
+                           const Eigen::Vector3d& gravity_curr);
+Eigen::Isometry3d CameraMotionFromFloor(const Pose2& planar, const Eigen::Vector3d& gravity_prev,
+                                        const Eigen::Vector3d& gravity_curr);
 
 // Warps an image into the upright camera with the homography K R K^-1 (same
 // intrinsics). Bilinear for 'interpolate_linear', else nearest (for depth or

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include "core/geometry.h"
 #include "core/testing/matchers.h"
 
@@ -9,6 +11,7 @@ namespace floc::core {
 namespace {
 
 using ::floc::core::testing::IsOk;
+using ::floc::core::testing::PoseNear;
 using ::floc::core::testing::StatusIs;
 
 constexpr double kDeg = kPi / 180.0;
@@ -124,6 +127,50 @@ TEST(GravityTest, AlignedImageMatchesUprightView) {
   }
   EXPECT_GT(checked, 5000);
   EXPECT_LT(mismatches, checked / 100);
+}
+
+TEST(FloorMotionTest, UprightForwardAndTurn) {
+  const Eigen::Vector3d down(0, 1, 0);
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.translation() = Eigen::Vector3d(0, 0, 1.0);  // 1 m along the optical axis
+  Pose2 p = ProjectMotionToFloor(t, down, down);
+  EXPECT_THAT(p, PoseNear(Pose2{1.0, 0.0, 0.0}, 1e-12, 1e-12));
+  // Turning left (CCW from above) = rotating about the camera's -y axis;
+  // camera -x is left.
+  t = Eigen::Isometry3d::Identity();
+  t.linear() = Eigen::AngleAxisd(-0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  t.translation() = Eigen::Vector3d(-0.2, 0, 0);
+  p = ProjectMotionToFloor(t, down, down);
+  EXPECT_THAT(p, PoseNear(Pose2{0.0, 0.2, 0.3}, 1e-12, 1e-12));
+}
+
+TEST(FloorMotionTest, CameraMotionFromFloorIsTheExactInverseForTiltedCameras) {
+  const Eigen::Vector3d g1 = GravityFromRollPitch(0.1, -0.15);
+  const Eigen::Vector3d g2 = GravityFromRollPitch(-0.05, 0.2);
+  for (const Pose2& planar : {Pose2{0.4, -0.1, 0.25}, Pose2{-1.2, 0.7, -2.9}, Pose2{0, 0, 3.1}}) {
+    const Eigen::Isometry3d t = CameraMotionFromFloor(planar, g1, g2);
+    EXPECT_THAT(ProjectMotionToFloor(t, g1, g2), PoseNear(planar, 1e-9, 1e-9));
+    // The camera motion keeps the floor level: the upright cameras' down
+    // axes agree, and the upright translation has no vertical part.
+    const Eigen::Matrix3d r =
+        UprightFromCamera(g1) * t.linear() * UprightFromCamera(g2).transpose();
+    EXPECT_NEAR((r * Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY()).norm(), 0.0, 1e-12);
+    EXPECT_NEAR((UprightFromCamera(g1) * t.translation()).y(), 0.0, 1e-12);
+  }
+  // An upright camera's motion is planar in the camera frame itself.
+  const Eigen::Vector3d up(0, 1, 0);
+  const Eigen::Isometry3d u = CameraMotionFromFloor({1.0, 0.5, kPi / 2}, up, up);
+  EXPECT_NEAR((u.translation() - Eigen::Vector3d(-0.5, 0, 1.0)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((u.linear() * Eigen::Vector3d::UnitZ() - Eigen::Vector3d(-1, 0, 0)).norm(), 0.0,
+              1e-12);
+}
+
+TEST(FloorMotionTest, ProjectionDropsHeightChangeAndKeepsPlanarPart) {
+  const Eigen::Vector3d g = GravityFromRollPitch(0.05, 0.1);
+  Eigen::Isometry3d t = CameraMotionFromFloor({0.3, 0.1, 0.2}, g, g);
+  // Step up 0.2 m (against gravity, i.e. camera -g).
+  t.translation() += -0.2 * g.normalized();
+  EXPECT_THAT(ProjectMotionToFloor(t, g, g), PoseNear(Pose2{0.3, 0.1, 0.2}, 1e-9, 1e-9));
 }
 
 }  // namespace

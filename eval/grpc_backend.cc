@@ -6,7 +6,9 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "client/dataset_frames.h"
 #include "core/file_util.h"
+#include "core/gravity.h"
 
 namespace floc::eval {
 namespace {
@@ -125,14 +127,11 @@ GrpcBackend::GrpcBackend(const GrpcBackendOptions& options)
     : options_(options), client_(options.address, options.call_timeout) {}
 
 v1::Pose3 GrpcBackend::CameraMotion(const core::Pose2& planar) {
+  // The frames say the camera is upright (gravity (0, 1, 0)), so the motion
+  // is planar in the camera frame too.
+  const Eigen::Vector3d up(0, 1, 0);
   v1::Pose3 p;
-  p.mutable_translation_m()->set_x(-planar.y);
-  p.mutable_translation_m()->set_y(0.0);
-  p.mutable_translation_m()->set_z(planar.x);
-  // A CCW (left) turn rotates the optical axis towards camera -x: a rotation
-  // about camera +y by -yaw.
-  p.mutable_rotation()->set_w(std::cos(-planar.yaw / 2));
-  p.mutable_rotation()->set_y(std::sin(-planar.yaw / 2));
+  client::ToProto(core::CameraMotionFromFloor(planar, up, up), &p);
   return p;
 }
 

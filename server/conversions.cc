@@ -111,19 +111,6 @@ absl::StatusOr<Eigen::Isometry3d> Pose3FromProto(const v1::Pose3& pose) {
   return out;
 }
 
-core::Pose2 ProjectMotionToFloor(const Eigen::Isometry3d& prev_from_curr,
-                                 const Eigen::Vector3d& gravity_prev,
-                                 const Eigen::Vector3d& gravity_curr) {
-  const Eigen::Matrix3d up_prev = core::UprightFromCamera(gravity_prev);
-  const Eigen::Matrix3d up_curr = core::UprightFromCamera(gravity_curr);
-  const Eigen::Matrix3d r = up_prev * prev_from_curr.linear() * up_curr.transpose();
-  const Eigen::Vector3d t = up_prev * prev_from_curr.translation();
-  const Eigen::Vector3d forward = r * Eigen::Vector3d::UnitZ();
-  // Upright camera: x right, y down (gravity), z forward. Planar body frame:
-  // x forward = z, y left = -x, yaw CCW seen from above.
-  return {t.z(), -t.x(), std::atan2(-forward.x(), forward.z())};
-}
-
 const char* ObservationName(v1::Frame::ObservationCase c) {
   switch (c) {
     case v1::Frame::kRgb:

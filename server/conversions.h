@@ -49,15 +49,6 @@ absl::StatusOr<Eigen::Vector3d> GravityFromProto(const v1::Vector3& g);
 // T_prev_curr; translation finite, quaternion finite with | |q| - 1 | <= 1e-3.
 absl::StatusOr<Eigen::Isometry3d> Pose3FromProto(const v1::Pose3& pose);
 
-// Projects a camera motion T_prev_curr (OpenCV camera frames) onto the floor:
-// both cameras are rotated upright with their gravity vectors
-// (core::UprightFromCamera), and the motion of the upright current camera in
-// the upright previous camera gives the planar body-frame motion (x forward
-// = upright z, y left = upright -x, yaw CCW seen from above).
-core::Pose2 ProjectMotionToFloor(const Eigen::Isometry3d& prev_from_curr,
-                                 const Eigen::Vector3d& gravity_prev,
-                                 const Eigen::Vector3d& gravity_curr);
-
 // Rays from the wire; at most 'max_rays'; then core::Rays::Validate().
 // "rgb" | "depth" | "rays" | "none": the observation's name in messages and
 // metric labels (one spelling for the handler and the session).

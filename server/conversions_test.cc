@@ -11,43 +11,6 @@ namespace {
 
 constexpr double kTol = 1e-9;
 
-// T_prev_curr for a planar motion seen by cameras tilted by 'g_prev'/'g_curr'.
-Eigen::Isometry3d CameraMotion(const core::Pose2& planar, const Eigen::Vector3d& g_prev,
-                               const Eigen::Vector3d& g_curr) {
-  const Eigen::Matrix3d up = core::UprightFromCamera(g_prev), uc = core::UprightFromCamera(g_curr);
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = up.transpose() * Eigen::AngleAxisd(-planar.yaw, Eigen::Vector3d::UnitY()) * uc;
-  t.translation() = up.transpose() * Eigen::Vector3d(-planar.y, 0, planar.x);
-  return t;
-}
-
-TEST(ConversionsTest, UprightForwardAndTurn) {
-  const Eigen::Vector3d down(0, 1, 0);
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.translation() = Eigen::Vector3d(0, 0, 1.0);  // 1 m along the optical axis
-  core::Pose2 p = ProjectMotionToFloor(t, down, down);
-  EXPECT_NEAR(p.x, 1.0, kTol);
-  EXPECT_NEAR(p.y, 0.0, kTol);
-  EXPECT_NEAR(p.yaw, 0.0, kTol);
-  // Turning left (CCW from above) = rotating about the camera's -y axis.
-  t = Eigen::Isometry3d::Identity();
-  t.linear() = Eigen::AngleAxisd(-0.3, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  t.translation() = Eigen::Vector3d(-0.2, 0, 0);  // camera -x = left
-  p = ProjectMotionToFloor(t, down, down);
-  EXPECT_NEAR(p.yaw, 0.3, kTol);
-  EXPECT_NEAR(p.y, 0.2, kTol);
-}
-
-TEST(ConversionsTest, TiltedCamerasRoundTrip) {
-  const core::Pose2 planar{0.4, -0.1, 0.25};
-  const Eigen::Vector3d g1 = core::GravityFromRollPitch(0.1, -0.15);
-  const Eigen::Vector3d g2 = core::GravityFromRollPitch(-0.05, 0.2);
-  const core::Pose2 p = ProjectMotionToFloor(CameraMotion(planar, g1, g2), g1, g2);
-  EXPECT_NEAR(p.x, planar.x, 1e-9);
-  EXPECT_NEAR(p.y, planar.y, 1e-9);
-  EXPECT_NEAR(p.yaw, planar.yaw, 1e-9);
-}
-
 TEST(ConversionsTest, Pose3Validation) {
   v1::Pose3 p;
   p.mutable_rotation()->set_w(1);

@@ -303,7 +303,7 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
   const Eigen::Vector3d g = frame.gravity.value_or(Eigen::Vector3d(0, 1, 0));
   std::optional<core::Pose2> motion;
   if (frame.relative_pose.has_value() && frames_ > 0) {
-    motion = ProjectMotionToFloor(*frame.relative_pose, last_gravity_, g);
+    motion = core::ProjectMotionToFloor(*frame.relative_pose, last_gravity_, g);
   }
   if (calibrator_ != nullptr && frames_ > 0 && !motion.has_value()) {
     return absl::InvalidArgumentError(

@@ -301,7 +301,7 @@ int main(int argc, char** argv) {
     cf.gravity = Eigen::Vector3d(wf->gravity().x(), wf->gravity().y(), wf->gravity().z());
     if (i > 0 && wf->has_relative_pose()) {
       auto t = server::Pose3FromProto(wf->relative_pose());
-      if (t.ok()) cf.motion = server::ProjectMotionToFloor(*t, prev_g, cf.gravity);
+      if (t.ok()) cf.motion = core::ProjectMotionToFloor(*t, prev_g, cf.gravity);
     }
     prev_g = cf.gravity;
     core_frames.push_back(std::move(cf));
