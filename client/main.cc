@@ -17,8 +17,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
-#include "client/dataset_frames.h"
-#include "client/floc_client.h"
+#include "sdk/dataset_frames.h"
+#include "sdk/floc_client.h"
 #include "client/floorplan_import.h"
 #include "client/trajectory_png.h"
 #include "core/file_util.h"
@@ -28,7 +28,7 @@
 
 namespace {
 
-using floc::client::FlocClient;
+using floc::sdk::FlocClient;
 namespace v1 = floc::v1;
 
 int Fail(const absl::Status& s) {
@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
   app.add_option("--server", server, "flocd address host:port")->envname("FLOC_SERVER");
   app.add_option("--timeout", timeout_s, "deadline of every call, seconds")
       ->check(CLI::PositiveNumber);
-  floc::client::TlsFiles tls;
+  floc::sdk::TlsFiles tls;
   app.add_option("--tls-ca", tls.ca_file, "PEM CA of the server's certificate (enables TLS)")
       ->envname("FLOC_TLS_CA");
   app.add_option("--tls-cert", tls.cert_file, "PEM client certificate, for mTLS servers")
@@ -239,7 +239,7 @@ int main(int argc, char** argv) {
   }
   if (*imp) return floc::client::RunFloorplanImport(im_args);
   absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials =
-      floc::client::ChannelCredentialsFor(tls);
+      floc::sdk::ChannelCredentialsFor(tls);
   if (!credentials.ok()) {
     std::fprintf(stderr, "floc: %s\n", std::string(credentials.status().message()).c_str());
     return 2;
@@ -436,7 +436,7 @@ int main(int argc, char** argv) {
   }
   absl::StatusOr<floc::sim::F3LocScene> scene = LoadScene(lz_dataset, &lz_scene);
   if (!scene.ok()) return Fail(scene.status());
-  floc::client::FrameBuildOptions build;
+  floc::sdk::FrameBuildOptions build;
   build.kind = ParseKind(lz_kind);
   build.use_odometry = !lz_no_odo;
   if (build.kind == v1::OBSERVATION_KIND_UNSPECIFIED) {
@@ -470,7 +470,7 @@ int main(int argc, char** argv) {
       lz_rate > 0 ? std::chrono::duration<double>(1.0 / lz_rate) : std::chrono::duration<double>(0);
   auto next = std::chrono::steady_clock::now();
   for (size_t i = 0; i < n; ++i) {
-    absl::StatusOr<v1::Frame> frame = floc::client::BuildFrame(*scene, i, build);
+    absl::StatusOr<v1::Frame> frame = floc::sdk::BuildFrame(*scene, i, build);
     if (!frame.ok()) return Fail(frame.status());
     absl::StatusOr<v1::Estimate> est = (*stream)->Step(*frame);
     if (!est.ok()) return Fail(est.status());

@@ -32,9 +32,9 @@ endforeach()
 
 # The gRPC backend (a running flocd) in its own library, only when the
 # server and client are part of the build.
-if(TARGET floc_client_lib)
+if(TARGET floc_sdk)
   add_library(floc_eval_grpc grpc_backend.cc)
-  target_link_libraries(floc_eval_grpc PUBLIC floc_eval floc_client_lib PRIVATE absl::strings)
+  target_link_libraries(floc_eval_grpc PUBLIC floc_eval floc_sdk PRIVATE absl::strings)
   floc_target_options(floc_eval_grpc)
   floc_cc_test(NAME floc_eval_grpc_test
     SRCS grpc_backend_test.cc

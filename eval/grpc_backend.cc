@@ -6,7 +6,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
-#include "client/dataset_frames.h"
+#include "sdk/dataset_frames.h"
 #include "core/file_util.h"
 #include "core/gravity.h"
 
@@ -30,7 +30,7 @@ core::Pose2 FromProto(const v1::Pose2& p) { return {p.x_m(), p.y_m(), p.yaw_rad(
 
 class GrpcSession final : public BackendSessionInterface {
  public:
-  GrpcSession(client::FlocClient* client, v1::CreateSessionRequest request,
+  GrpcSession(sdk::FlocClient* client, v1::CreateSessionRequest request,
               std::chrono::milliseconds stream_timeout)
       : client_(client), request_(std::move(request)), stream_timeout_(stream_timeout) {}
   ~GrpcSession() override { Close().IgnoreError(); }
@@ -41,7 +41,7 @@ class GrpcSession final : public BackendSessionInterface {
     absl::StatusOr<v1::SessionInfo> info = client_->CreateSession(request_);
     if (!info.ok()) return info.status();
     session_id_ = info->session_id();
-    absl::StatusOr<std::unique_ptr<client::FlocClient::LocalizeStream>> stream =
+    absl::StatusOr<std::unique_ptr<sdk::FlocClient::LocalizeStream>> stream =
         client_->OpenLocalize(session_id_, stream_timeout_);
     if (!stream.ok()) return stream.status();
     stream_ = std::move(*stream);
@@ -113,11 +113,11 @@ class GrpcSession final : public BackendSessionInterface {
     return absl::OkStatus();
   }
 
-  client::FlocClient* const client_;
+  sdk::FlocClient* const client_;
   const v1::CreateSessionRequest request_;
   const std::chrono::milliseconds stream_timeout_;
   std::string session_id_;
-  std::unique_ptr<client::FlocClient::LocalizeStream> stream_;
+  std::unique_ptr<sdk::FlocClient::LocalizeStream> stream_;
   uint64_t sequence_ = 0;
 };
 
@@ -131,7 +131,7 @@ v1::Pose3 GrpcBackend::CameraMotion(const core::Pose2& planar) {
   // is planar in the camera frame too.
   const Eigen::Vector3d up(0, 1, 0);
   v1::Pose3 p;
-  client::ToProto(core::CameraMotionFromFloor(planar, up, up), &p);
+  sdk::ToProto(core::CameraMotionFromFloor(planar, up, up), &p);
   return p;
 }
 

@@ -19,7 +19,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "client/floc_client.h"
+#include "sdk/floc_client.h"
 #include "eval/backend.h"
 
 namespace floc::eval {
@@ -45,7 +45,7 @@ class GrpcBackend final : public LocalizationBackendInterface {
   absl::StatusOr<std::string> EnsureUploaded(const core::Floorplan& floorplan);
 
   const GrpcBackendOptions options_;
-  client::FlocClient client_;
+  sdk::FlocClient client_;
   std::mutex mu_;
   std::map<std::string, std::string> uploaded_;  // content hash -> floorplan id
 };

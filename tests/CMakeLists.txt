@@ -13,7 +13,7 @@ floc_cc_test(NAME floc_integration_test
     integration/tls_test.cc
     integration/auth_test.cc
     integration/test_env.cc
-  DEPS floc_server_lib floc_client_lib floc_sim
+  DEPS floc_server_lib floc_sdk floc_sim
   LABELS integration)
 target_compile_definitions(floc_integration_test PRIVATE
   FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>"
@@ -55,7 +55,7 @@ endif()
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/service_bench.cc)
 add_executable(floc_service_bench bench/service_bench.cc integration/test_env.cc)
-target_link_libraries(floc_service_bench PRIVATE floc_server_lib floc_client_lib floc_sim CLI11::CLI11)
+target_link_libraries(floc_service_bench PRIVATE floc_server_lib floc_sdk floc_sim CLI11::CLI11)
 target_include_directories(floc_service_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(floc_service_bench PRIVATE
   FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>" FLOCD_BIN="$<TARGET_FILE:flocd>"

@@ -38,8 +38,8 @@
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
-#include "client/dataset_frames.h"
-#include "client/floc_client.h"
+#include "sdk/dataset_frames.h"
+#include "sdk/floc_client.h"
 #include "core/file_util.h"
 #include "core/gravity.h"
 #include "core/localizer.h"
@@ -134,7 +134,7 @@ Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorpl
 // 'window' frames in flight per stream: 1 = lock-step (latency as a phone
 // waiting for each estimate sees it), 2 = the next frame is sent before the
 // previous estimate arrives (the server's read-ahead keeps its worker busy).
-Result RunService(client::FlocClient& client, const sim::F3LocScene& scene,
+Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
                   const std::vector<v1::Frame>& frames, int sessions, int window,
                   v1::ObservationKind kind) {
   std::vector<std::string> ids;
@@ -196,7 +196,7 @@ double RssMiB() {
 
 // Opens 'n' sessions, localizes 3 frames in each, closes them all; prints RSS
 // at each stage. Returns false on an RPC failure.
-bool RunMemory(client::FlocClient& client, const sim::F3LocScene& scene,
+bool RunMemory(sdk::FlocClient& client, const sim::F3LocScene& scene,
                const std::vector<v1::Frame>& frames, int n, v1::ObservationKind kind) {
   const double before = RssMiB();
   std::vector<std::string> ids;
@@ -287,9 +287,9 @@ int main(int argc, char** argv) {
   std::vector<v1::Frame> wire_frames;
   Eigen::Vector3d prev_g(0, 1, 0);
   for (size_t i = 0; i < scene->frames.size(); ++i) {
-    client::FrameBuildOptions build;
+    sdk::FrameBuildOptions build;
     build.kind = kind;
-    auto wf = client::BuildFrame(*scene, i, build);
+    auto wf = sdk::BuildFrame(*scene, i, build);
     if (!wf.ok()) return 1;
     CoreFrame cf;
     if (rgb) {
@@ -316,7 +316,7 @@ int main(int argc, char** argv) {
   if (rgb) options.set_model_dir(model_dir);
   auto server = testing::StartServer(options);
   if (server == nullptr) return 1;
-  client::FlocClient client(server->address(), std::chrono::seconds(60));
+  sdk::FlocClient client(server->address(), std::chrono::seconds(60));
   auto up = testing::UploadScene(client, *scene, "bench");
   if (!up.ok()) {
     std::fprintf(stderr, "upload: %s\n", up.status().ToString().c_str());

@@ -9,15 +9,15 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
-#include "client/dataset_frames.h"
-#include "client/floc_client.h"
+#include "sdk/dataset_frames.h"
+#include "sdk/floc_client.h"
 #include "core/file_util.h"
 #include "tests/integration/test_env.h"
 
 namespace floc::testing {
 namespace {
 
-using client::FlocClient;
+using sdk::FlocClient;
 constexpr auto kTimeout = std::chrono::seconds(20);
 
 class AuthTest : public ::testing::Test {
@@ -51,7 +51,7 @@ class AuthTest : public ::testing::Test {
   absl::Status FirstFrame(FlocClient& c, const std::string& session) {
     auto stream = c.OpenLocalize(session, std::chrono::seconds(20));
     if (!stream.ok()) return stream.status();
-    auto frame = client::BuildFrame(scene_, 0, client::FrameBuildOptions{});
+    auto frame = sdk::BuildFrame(scene_, 0, sdk::FrameBuildOptions{});
     if (!frame.ok()) return frame.status();
     return (*stream)->Step(*frame).status();
   }

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <limits>
 
-#include "client/dataset_frames.h"
+#include "sdk/dataset_frames.h"
 #include "core/file_util.h"
 #include "tests/integration/test_env.h"
 
@@ -16,7 +16,7 @@ namespace floc::testing {
 namespace {
 
 using absl::StatusCode;
-using client::FlocClient;
+using sdk::FlocClient;
 using ::testing::HasSubstr;
 
 class BadInputTest : public ::testing::Test {
@@ -45,9 +45,9 @@ class BadInputTest : public ::testing::Test {
     return SessionRequest("bldg", scene_->intrinsics, kind);
   }
   v1::Frame GoodFrame(size_t i = 0, v1::ObservationKind kind = v1::OBSERVATION_KIND_DEPTH) const {
-    client::FrameBuildOptions opts;
+    sdk::FrameBuildOptions opts;
     opts.kind = kind;
-    auto f = client::BuildFrame(*scene_, i, opts);
+    auto f = sdk::BuildFrame(*scene_, i, opts);
     EXPECT_TRUE(f.ok()) << f.status();
     return *f;
   }

@@ -17,7 +17,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
-#include "client/dataset_frames.h"
+#include "sdk/dataset_frames.h"
 #include "core/file_util.h"
 #include "core/floorplan.h"
 #include "core/model_manifest.h"
@@ -27,7 +27,7 @@ namespace floc::testing {
 namespace {
 
 namespace fs = std::filesystem;
-using client::FlocClient;
+using sdk::FlocClient;
 constexpr double kConvergedErrorM = 0.5;
 // The RGB session test's bounds. floc-mono-v1 measured (L1 cost, RGB
 // sessions' default): converged at frame 14 of 90, then mean error 0.22 m,
@@ -54,11 +54,11 @@ StreamOutcome StreamScene(FlocClient& client, const std::string& session,
     out.status = stream.status();
     return out;
   }
-  client::FrameBuildOptions opts;
+  sdk::FrameBuildOptions opts;
   opts.kind = kind;
   end = std::min(end, scene.frames.size());
   for (size_t i = begin; i < end; ++i) {
-    absl::StatusOr<v1::Frame> frame = client::BuildFrame(scene, i, opts);
+    absl::StatusOr<v1::Frame> frame = sdk::BuildFrame(scene, i, opts);
     if (!frame.ok()) {
       out.status = frame.status();
       return out;
@@ -250,9 +250,9 @@ TEST_F(ServiceTest, FusedRgbSessionKeepsAWindowConvergesAndDropsItOnClose) {
   // A consecutive-numbering client skips frames: the window restarts.
   auto stream = client_->OpenLocalize(session->session_id(), std::chrono::seconds(60));
   ASSERT_TRUE(stream.ok()) << stream.status();
-  client::FrameBuildOptions opts;
+  sdk::FrameBuildOptions opts;
   opts.kind = v1::OBSERVATION_KIND_RGB;
-  absl::StatusOr<v1::Frame> frame = client::BuildFrame(*scene, 10, opts);
+  absl::StatusOr<v1::Frame> frame = sdk::BuildFrame(*scene, 10, opts);
   ASSERT_TRUE(frame.ok()) << frame.status();
   frame->set_sequence(r.estimates.back().sequence() + 5);
   absl::StatusOr<v1::Estimate> e = (*stream)->Step(*frame);
@@ -407,11 +407,11 @@ TEST_F(ServiceTest, ScaleCalibrationSessionRecoversAWrongResolution) {
   ASSERT_TRUE(s2.ok());
   auto stream = client_->OpenLocalize(s2->session_id(), std::chrono::seconds(30));
   ASSERT_TRUE(stream.ok());
-  client::FrameBuildOptions no_odo;
+  sdk::FrameBuildOptions no_odo;
   no_odo.kind = v1::OBSERVATION_KIND_RAYS;
   no_odo.use_odometry = false;
-  ASSERT_TRUE((*stream)->Step(*client::BuildFrame(scene_, 0, no_odo)).ok());
-  absl::StatusOr<v1::Estimate> second = (*stream)->Step(*client::BuildFrame(scene_, 1, no_odo));
+  ASSERT_TRUE((*stream)->Step(*sdk::BuildFrame(scene_, 0, no_odo)).ok());
+  absl::StatusOr<v1::Estimate> second = (*stream)->Step(*sdk::BuildFrame(scene_, 1, no_odo));
   EXPECT_FALSE(second.ok());
   // Bad calibration ranges are refused up front.
   req.mutable_scale_calibration()->set_min_scale(2.0);
@@ -595,9 +595,9 @@ TEST_F(ServiceTest, SigtermDrainsTheStreamAndExitsCleanly) {
   ASSERT_TRUE(session.ok());
   auto stream = remote.OpenLocalize(session->session_id(), std::chrono::seconds(30));
   ASSERT_TRUE(stream.ok());
-  client::FrameBuildOptions opts;
-  auto first = client::BuildFrame(scene_, 0, opts);
-  auto frame = client::BuildFrame(scene_, 1, opts);
+  sdk::FrameBuildOptions opts;
+  auto first = sdk::BuildFrame(scene_, 0, opts);
+  auto frame = sdk::BuildFrame(scene_, 1, opts);
   ASSERT_TRUE(first.ok() && frame.ok());
   ASSERT_TRUE((*stream)->Step(*first).ok());  // the stream is established
   ASSERT_TRUE((*stream)->Send(*frame).ok());
@@ -684,8 +684,8 @@ TEST_F(ServiceTest, ShutdownDrainsWithThePortOpen) {
   ASSERT_TRUE(session.ok());
   auto stream = client_->OpenLocalize(session->session_id(), std::chrono::seconds(30));
   ASSERT_TRUE(stream.ok());
-  client::FrameBuildOptions opts;
-  auto first = client::BuildFrame(scene_, 0, opts);
+  sdk::FrameBuildOptions opts;
+  auto first = sdk::BuildFrame(scene_, 0, opts);
   ASSERT_TRUE(first.ok());
   auto estimate = (*stream)->Step(*first);
   ASSERT_TRUE(estimate.ok()) << estimate.status();

@@ -83,7 +83,7 @@ std::unique_ptr<server::FlocServer> StartServer(const v1::ServerOptions& options
   return std::move(*s);
 }
 
-absl::StatusOr<v1::UploadFloorplanResponse> UploadScene(client::FlocClient& client,
+absl::StatusOr<v1::UploadFloorplanResponse> UploadScene(sdk::FlocClient& client,
                                                         const sim::F3LocScene& scene,
                                                         const std::string& id) {
   absl::StatusOr<std::string> yaml = core::ReadFile(scene.path + "/map_ros.yaml");

@@ -10,7 +10,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "client/floc_client.h"
+#include "sdk/floc_client.h"
 #include "server/server.h"
 #include "sim/dataset_f3loc.h"
 
@@ -52,7 +52,7 @@ v1::ServerOptions TestServerOptions(const std::string& data_dir);
 std::unique_ptr<server::FlocServer> StartServer(const v1::ServerOptions& options);
 
 // Uploads the scene's map_ros.yaml + png as 'id'.
-absl::StatusOr<v1::UploadFloorplanResponse> UploadScene(client::FlocClient& client,
+absl::StatusOr<v1::UploadFloorplanResponse> UploadScene(sdk::FlocClient& client,
                                                         const sim::F3LocScene& scene,
                                                         const std::string& id);
 

@@ -9,15 +9,15 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
-#include "client/floc_client.h"
+#include "sdk/floc_client.h"
 #include "server/options.h"
 #include "tests/integration/test_env.h"
 
 namespace floc::testing {
 namespace {
 
-using client::FlocClient;
-using client::TlsFiles;
+using sdk::FlocClient;
+using sdk::TlsFiles;
 
 class TlsTest : public ::testing::Test {
  protected:
@@ -58,7 +58,7 @@ class TlsTest : public ::testing::Test {
   }
   // ListFloorplans over a connection with 'tls' (all empty = plaintext).
   static absl::Status Call(const std::string& address, const TlsFiles& tls) {
-    auto credentials = client::ChannelCredentialsFor(tls);
+    auto credentials = sdk::ChannelCredentialsFor(tls);
     if (!credentials.ok()) return credentials.status();
     FlocClient c(address, std::chrono::seconds(5), *credentials);
     return c.ListFloorplans().status();

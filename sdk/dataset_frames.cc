@@ -1,4 +1,4 @@
-#include "client/dataset_frames.h"
+#include "sdk/dataset_frames.h"
 
 #include <cmath>
 
@@ -7,7 +7,7 @@
 #include "core/gravity.h"
 #include "core/observation.h"
 
-namespace floc::client {
+namespace floc::sdk {
 
 void ToProto(const Eigen::Isometry3d& pose, v1::Pose3* out) {
   const Eigen::Quaterniond q(pose.linear());
@@ -87,4 +87,4 @@ absl::StatusOr<v1::Frame> BuildFrame(const sim::F3LocScene& scene, size_t index,
   return frame;
 }
 
-}  // namespace floc::client
+}  // namespace floc::sdk

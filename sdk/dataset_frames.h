@@ -7,8 +7,8 @@
 // from the planar odometry and the two frames' gravity.
 // Frames: world poses in metres / radians, x right, y up, yaw CCW from +x.
 // Thread-safety: free functions, reentrant.
-#ifndef FLOC_CLIENT_DATASET_FRAMES_H_
-#define FLOC_CLIENT_DATASET_FRAMES_H_
+#ifndef FLOC_SDK_DATASET_FRAMES_H_
+#define FLOC_SDK_DATASET_FRAMES_H_
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -19,7 +19,7 @@
 #include "floc/v1/localization.pb.h"
 #include "sim/dataset_f3loc.h"
 
-namespace floc::client {
+namespace floc::sdk {
 
 // T_prev_curr (metres, OpenCV camera frames) as the wire's Pose3; the planar
 // motions clients synthesise come from core::CameraMotionFromFloor.
@@ -36,6 +36,6 @@ struct FrameBuildOptions {
 absl::StatusOr<v1::Frame> BuildFrame(const sim::F3LocScene& scene, size_t index,
                                      const FrameBuildOptions& options);
 
-}  // namespace floc::client
+}  // namespace floc::sdk
 
-#endif  // FLOC_CLIENT_DATASET_FRAMES_H_
+#endif  // FLOC_SDK_DATASET_FRAMES_H_

@@ -5,8 +5,8 @@
 // that names the address.
 // Thread-safety: FlocClient is thread-safe (gRPC stubs are); a
 // LocalizeStream is used by one thread at a time.
-#ifndef FLOC_CLIENT_FLOC_CLIENT_H_
-#define FLOC_CLIENT_FLOC_CLIENT_H_
+#ifndef FLOC_SDK_FLOC_CLIENT_H_
+#define FLOC_SDK_FLOC_CLIENT_H_
 
 #include <grpcpp/grpcpp.h>
 
@@ -19,7 +19,7 @@
 #include "floc/v1/localization.grpc.pb.h"
 #include "grpc/health/v1/health.grpc.pb.h"
 
-namespace floc::client {
+namespace floc::sdk {
 
 // PEM files for a TLS connection. All empty = plaintext. ca_file: the CA
 // that signed the server's certificate (empty with TLS = the system roots);
@@ -115,6 +115,6 @@ class FlocClient {
 // Maps a gRPC status to absl, adding a hint for connection errors.
 absl::Status ClientStatus(const grpc::Status& status, const std::string& address);
 
-}  // namespace floc::client
+}  // namespace floc::sdk
 
-#endif  // FLOC_CLIENT_FLOC_CLIENT_H_
+#endif  // FLOC_SDK_FLOC_CLIENT_H_

@@ -1,11 +1,11 @@
-#include "client/floc_client.h"
+#include "sdk/floc_client.h"
 
 #include <algorithm>
 
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
 
-namespace floc::client {
+namespace floc::sdk {
 
 absl::Status ClientStatus(const grpc::Status& status, const std::string& address) {
   if (status.ok()) return absl::OkStatus();
@@ -255,4 +255,4 @@ absl::Status FlocClient::LocalizeStream::Finish() {
   return ClientStatus(stream_->Finish(), address_);
 }
 
-}  // namespace floc::client
+}  // namespace floc::sdk
