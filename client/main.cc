@@ -17,13 +17,13 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
-#include "sdk/dataset_frames.h"
-#include "sdk/floc_client.h"
 #include "client/floorplan_import.h"
 #include "client/trajectory_png.h"
 #include "core/file_util.h"
 #include "core/geometry.h"
 #include "eval/eval_cli.h"
+#include "sdk/dataset_frames.h"
+#include "sdk/floc_client.h"
 #include "sim/dataset_f3loc.h"
 
 namespace {

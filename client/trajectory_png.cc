@@ -6,23 +6,15 @@
 
 #include "core/file_util.h"
 #include "core/image_io.h"
+#include "core/plan_canvas.h"
 
 namespace floc::client {
 
 absl::Status WriteTrajectoryPng(const core::Floorplan& floorplan, const TrajectoryPlot& plot,
                                 const std::string& path) {
-  cv::Mat grey = floorplan.ToImage();
-  const double scale =
-      std::min(1.0, static_cast<double>(plot.max_side_px) / std::max(grey.cols, grey.rows));
-  cv::Mat small;
-  cv::resize(grey, small, cv::Size(), scale, scale, cv::INTER_AREA);
-  cv::Mat img;
-  cv::cvtColor(small, img, cv::COLOR_GRAY2BGR);
-  const double px_per_m = scale / floorplan.resolution();
-  auto to_px = [&](const core::Pose2& world) {
-    const core::Pose2 m = floorplan.WorldToMap(world);
-    return cv::Point2d(m.x * px_per_m, img.rows - m.y * px_per_m);
-  };
+  core::PlanCanvas canvas(floorplan, plot.max_side_px, /*upscale=*/false);
+  cv::Mat& img = canvas.image();
+  auto to_px = [&](const core::Pose2& world) { return canvas.ToPixel(world); };
   auto draw = [&](const std::vector<core::Pose2>& poses, const cv::Scalar& colour) {
     for (size_t i = 1; i < poses.size(); ++i) {
       cv::line(img, to_px(poses[i - 1]), to_px(poses[i]), colour, 2, cv::LINE_AA);

@@ -21,6 +21,7 @@ add_library(floc_core
   localizer.cc
   file_util.cc
   image_io.cc
+  plan_canvas.cc
   drawing_import.cc
   floorplan_checks.cc
   scale_calibration.cc
@@ -66,6 +67,7 @@ floc_cc_test(NAME floc_core_test
     filter_test.cc
     filter_window_test.cc
     gravity_test.cc
+    plan_canvas_test.cc
     localizer_test.cc
     parallel_test.cc
     file_util_test.cc

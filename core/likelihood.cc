@@ -24,12 +24,12 @@ constexpr float kNegInf = -std::numeric_limits<float>::infinity();
 
 // One ray prepared for the kernel.
 struct PreparedRay {
-  double offset;           // bearing / heading step
-  int bin_offset;          // floor(bearing / heading step)
-  float frac;              // weight of bin_offset + 1
-  double raw_range_mm;     // observed range
-  float range_mm;          // observed range, clipped to the table's max range
-  float weight;            // normalised so that the weights sum to 1 (kGeneral)
+  double offset;        // bearing / heading step
+  int bin_offset;       // floor(bearing / heading step)
+  float frac;           // weight of bin_offset + 1
+  double raw_range_mm;  // observed range
+  float range_mm;       // observed range, clipped to the table's max range
+  float weight;         // normalised so that the weights sum to 1 (kGeneral)
   // The range and weight under each of LikelihoodOptions::RangeScales():
   // min(s r, max range) and weight / sqrt(s).
   std::vector<float> scaled_range_mm, scaled_weight;

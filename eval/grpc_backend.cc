@@ -6,9 +6,9 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
-#include "sdk/dataset_frames.h"
 #include "core/file_util.h"
 #include "core/gravity.h"
+#include "sdk/dataset_frames.h"
 
 namespace floc::eval {
 namespace {

@@ -19,8 +19,8 @@
 #include <string>
 
 #include "absl/status/statusor.h"
-#include "sdk/floc_client.h"
 #include "eval/backend.h"
+#include "sdk/floc_client.h"
 
 namespace floc::eval {
 

@@ -6,6 +6,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/plan_canvas.h"
 
 namespace floc::eval {
 namespace {
@@ -16,21 +17,6 @@ const std::vector<cv::Scalar>& Palette() {
                                                   {0, 94, 213},   {167, 121, 204}, {233, 180, 86},
                                                   {66, 228, 240}, {0, 0, 0}};
   return kColors;
-}
-
-// World pose -> pixel of the floorplan image (row 0 = top) scaled by 'scale'.
-cv::Point2d ToPixel(const core::Floorplan& fp, const core::Pose2& world, double scale) {
-  const core::Pose2 m = fp.WorldToMap(world);
-  return {m.x / fp.resolution() * scale, (fp.height() - m.y / fp.resolution()) * scale};
-}
-
-cv::Mat FloorplanCanvas(const core::Floorplan& fp, int max_side, double* scale) {
-  cv::Mat grey = fp.ToImage();
-  *scale = static_cast<double>(max_side) / std::max(fp.width(), fp.height());
-  cv::Mat resized, bgr;
-  cv::resize(grey, resized, cv::Size(), *scale, *scale, cv::INTER_AREA);
-  cv::cvtColor(resized, bgr, cv::COLOR_GRAY2BGR);
-  return bgr;
 }
 
 void PutText(cv::Mat& img, const std::string& text, cv::Point org, double size = 0.5,
@@ -102,26 +88,26 @@ cv::Mat LinePlot(const std::string& title, const std::string& x_label, const std
 
 cv::Mat TrajectoryPlot(const core::Floorplan& floorplan, const std::vector<SegmentRecord>& segments,
                        const std::string& title) {
-  double scale = 1;
-  cv::Mat img = FloorplanCanvas(floorplan, 900, &scale);
+  const core::PlanCanvas plan(floorplan, 900, /*upscale=*/true);
+  const cv::Mat& img = plan.image();
   cv::Mat canvas(img.rows + 40, img.cols, CV_8UC3, cv::Scalar(255, 255, 255));
   img.copyTo(canvas(cv::Rect(0, 40, img.cols, img.rows)));
   cv::Mat plot = canvas(cv::Rect(0, 40, img.cols, img.rows));
   for (const SegmentRecord& seg : segments) {
     std::vector<cv::Point> gt, est;
     for (const core::Pose2& p : seg.truth) {
-      const cv::Point2d q = ToPixel(floorplan, p, scale);
+      const cv::Point2d q = plan.ToPixel(p);
       gt.emplace_back(cvRound(q.x), cvRound(q.y));
     }
     for (const core::Pose2& p : seg.estimate) {
       if (!p.IsFinite()) continue;
-      const cv::Point2d q = ToPixel(floorplan, p, scale);
+      const cv::Point2d q = plan.ToPixel(p);
       est.emplace_back(cvRound(q.x), cvRound(q.y));
     }
     if (gt.size() >= 2) cv::polylines(plot, gt, false, {0, 160, 0}, 2, cv::LINE_AA);
     // Jumps of the estimate (global relocalization before convergence) are
     // drawn as dots, not as lines across the map.
-    const double jump_px = 0.5 / floorplan.resolution() * scale;
+    const double jump_px = 0.5 / plan.metres_per_pixel();
     for (size_t k = 0; k < est.size(); ++k) {
       if (k > 0 && cv::norm(est[k] - est[k - 1]) < jump_px) {
         cv::line(plot, est[k - 1], est[k], {0, 0, 220}, 1, cv::LINE_AA);
@@ -142,48 +128,24 @@ cv::Mat HeatmapSequencePlot(const core::Floorplan& floorplan,
   constexpr int kTile = 320, kCols = 4;
   const int n = static_cast<int>(snapshots.size());
   const int rows = std::max(1, (n + kCols - 1) / kCols);
-  double scale = 1;
-  const cv::Mat base = FloorplanCanvas(floorplan, kTile, &scale);
+  const core::PlanCanvas plan(floorplan, kTile, /*upscale=*/true);
+  const cv::Mat& base = plan.image();
   cv::Mat canvas(40 + rows * (base.rows + 24), kCols * base.cols, CV_8UC3,
                  cv::Scalar(255, 255, 255));
   PutText(canvas, title, cv::Point(8, 26), 0.55);
   for (int i = 0; i < n; ++i) {
     const HeatmapSnapshot& snap = snapshots[i];
-    cv::Mat tile = base.clone();
-    if (!snap.posterior.empty() && snap.cell_size_m > 0) {
-      // Log-scaled posterior, 6 decades below the peak, flipped so row 0 is the top.
-      cv::Mat flipped, logp;
-      cv::flip(snap.posterior, flipped, 0);
-      double max_p = 0;
-      cv::minMaxLoc(flipped, nullptr, &max_p);
-      cv::max(flipped, std::max(max_p, 1e-30) * 1e-6, logp);
-      cv::log(logp, logp);
-      const double lo = std::log(std::max(max_p, 1e-30) * 1e-6),
-                   hi = std::log(std::max(max_p, 1e-30));
-      cv::Mat u8;
-      logp.convertTo(u8, CV_8U, 255.0 / (hi - lo + 1e-12), -lo * 255.0 / (hi - lo + 1e-12));
-      // The grid covers cells * cell_size metres, possibly a little past the map.
-      const double px_per_cell = snap.cell_size_m / floorplan.resolution() * scale;
-      cv::Mat resized, colored;
-      cv::resize(u8, resized, cv::Size(), px_per_cell, px_per_cell, cv::INTER_NEAREST);
-      cv::applyColorMap(resized, colored, cv::COLORMAP_INFERNO);
-      // Top row of the grid sits at y = height_cells * cell_size (map frame).
-      const double top_px =
-          (floorplan.height() * floorplan.resolution() - snap.posterior.rows * snap.cell_size_m) /
-          floorplan.resolution() * scale;
-      for (int y = 0; y < tile.rows; ++y) {
-        const int sy = y - cvRound(top_px);
-        if (sy < 0 || sy >= colored.rows) continue;
-        for (int x = 0; x < tile.cols && x < colored.cols; ++x) {
-          cv::Vec3b& t = tile.at<cv::Vec3b>(y, x);
-          if (t[0] < 128) continue;  // keep walls black
-          t = colored.at<cv::Vec3b>(sy, x);
-        }
-      }
+    core::PlanCanvas tile_canvas = plan;
+    tile_canvas.image() = base.clone();
+    if (!snap.posterior.empty() && snap.cell_size_m > 0 && snap.posterior.type() == CV_32F &&
+        snap.posterior.isContinuous()) {
+      core::DrawCellHeat(snap.posterior.ptr<float>(), snap.posterior.cols, snap.posterior.rows,
+                         snap.cell_size_m, core::HeatScale::kLogSixDecades, &tile_canvas);
     }
+    cv::Mat& tile = tile_canvas.image();
     auto to_px = [&](const core::Pose2& m) {
-      return cv::Point(cvRound(m.x / floorplan.resolution() * scale),
-                       cvRound((floorplan.height() - m.y / floorplan.resolution()) * scale));
+      const cv::Point2d p = plan.MapToPixel(m);
+      return cv::Point(cvRound(p.x), cvRound(p.y));
     };
     const cv::Point t = to_px(snap.truth_map);
     const cv::Point tip(cvRound(t.x + 14 * std::cos(snap.truth_map.yaw)),

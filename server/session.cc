@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/image_io.h"
+#include "core/plan_canvas.h"
 #include "server/conversions.h"
 
 namespace floc::server {
@@ -371,56 +372,26 @@ absl::Time Session::last_active() const {
 absl::StatusOr<PosteriorImage> Session::RenderPosterior(int max_side_px) const {
   const core::Floorplan& fp = *floorplan_->floorplan;
   const core::RayTable& table = *floorplan_->table;
-  const int cw = table.width(), ch = table.height();
   // Max over headings per cell, copied under the lock; rendering runs outside.
   std::vector<float> heat;
   {
     absl::MutexLock lock(&mu_);
     heat = localizer_->filter().CellMaxima();
-    if (heat.size() != static_cast<size_t>(cw) * ch) {
-      return absl::InternalError("belief does not match the grid");
-    }
   }
-  const float peak = *std::max_element(heat.begin(), heat.end());
-  const double extent = std::max(fp.width_m(), fp.height_m());
-  const double mpp = std::max(fp.resolution(), extent / std::max(16, max_side_px));
-  const int out_w = std::max(1, static_cast<int>(std::ceil(fp.width_m() / mpp)));
-  const int out_h = std::max(1, static_cast<int>(std::ceil(fp.height_m() / mpp)));
-  cv::Mat heat8(out_h, out_w, CV_8UC1), base(out_h, out_w, CV_8UC3);
-  for (int row = 0; row < out_h; ++row) {
-    const double y = (out_h - row - 0.5) * mpp;
-    for (int col = 0; col < out_w; ++col) {
-      const double x = (col + 0.5) * mpp;
-      const int ix = std::min(fp.width() - 1, static_cast<int>(x / fp.resolution()));
-      const int iy = std::min(fp.height() - 1, static_cast<int>(y / fp.resolution()));
-      const uint8_t grey = fp.IsOccupied(ix, iy) ? 0 : (fp.IsFree(ix, iy) ? 255 : 205);
-      base.at<cv::Vec3b>(row, col) = cv::Vec3b(grey, grey, grey);
-      const int cx = std::min(cw - 1, static_cast<int>(x / table.cell_size()));
-      const int cy = std::min(ch - 1, static_cast<int>(y / table.cell_size()));
-      const float v = peak > 0 ? heat[static_cast<size_t>(cy) * cw + cx] / peak : 0.0f;
-      heat8.at<uint8_t>(row, col) = static_cast<uint8_t>(std::lround(255.0 * std::sqrt(v)));
-    }
+  if (heat.size() != static_cast<size_t>(table.width()) * table.height()) {
+    return absl::InternalError("belief does not match the grid");
   }
-  cv::Mat colour;
-  cv::applyColorMap(heat8, colour, cv::COLORMAP_INFERNO);
-  for (int row = 0; row < out_h; ++row) {
-    for (int col = 0; col < out_w; ++col) {
-      const double a = std::min(1.0, heat8.at<uint8_t>(row, col) / 255.0 * 1.5);
-      cv::Vec3b& b = base.at<cv::Vec3b>(row, col);
-      const cv::Vec3b& c = colour.at<cv::Vec3b>(row, col);
-      for (int ch3 = 0; ch3 < 3; ++ch3) {
-        b[ch3] = static_cast<uint8_t>(std::lround((1 - a) * b[ch3] + a * c[ch3]));
-      }
-    }
-  }
-  absl::StatusOr<std::string> png = core::EncodePng(base);
+  core::PlanCanvas canvas(fp, std::max(16, max_side_px), /*upscale=*/false);
+  core::DrawCellHeat(heat.data(), table.width(), table.height(), table.cell_size(),
+                     core::HeatScale::kSqrt, &canvas);
+  absl::StatusOr<std::string> png = core::EncodePng(canvas.image());
   if (!png.ok()) return png.status();
   PosteriorImage out;
   out.png = std::move(*png);
-  out.width_px = out_w;
-  out.height_px = out_h;
-  out.metres_per_pixel = mpp;
-  out.world_from_image_bottom_left = fp.world_from_map();
+  out.width_px = canvas.width();
+  out.height_px = canvas.height();
+  out.metres_per_pixel = canvas.metres_per_pixel();
+  out.world_from_image_bottom_left = canvas.world_from_image_bottom_left();
   return out;
 }
 

@@ -9,9 +9,9 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_util.h"
 #include "sdk/dataset_frames.h"
 #include "sdk/floc_client.h"
-#include "core/file_util.h"
 #include "tests/integration/test_env.h"
 
 namespace floc::testing {

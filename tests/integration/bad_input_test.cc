@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <limits>
 
-#include "sdk/dataset_frames.h"
 #include "core/file_util.h"
+#include "sdk/dataset_frames.h"
 #include "tests/integration/test_env.h"
 
 namespace floc::testing {

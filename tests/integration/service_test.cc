@@ -17,10 +17,10 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
-#include "sdk/dataset_frames.h"
 #include "core/file_util.h"
 #include "core/floorplan.h"
 #include "core/model_manifest.h"
+#include "sdk/dataset_frames.h"
 #include "tests/integration/test_env.h"
 
 namespace floc::testing {
