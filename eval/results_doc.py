@@ -82,6 +82,7 @@ def learned_section(w, E, sf, sq, a):
       "|---|---|---|---|---|---|---|---|")
     rows = [("oracle", "oracle (floorplan ray casts)", "L1"), ("depth", "rendered depth image", "asymmetric"),
             ("mono-l1", "learned mono (RGB)", "L1, calibrated (what flocd runs)"),
+            ("mono-l1-no-scale-search", "learned mono (RGB)", "L1, calibrated, no range-scale search"),
             ("mono-l1-uncalibrated", "learned mono (RGB)", "L1, scale 12, 10 deg (before calibration)"),
             ("mono", "learned mono (RGB)", "asymmetric (the depth default)"),
             ("mono-weighted", "learned mono, uncertainty weights", "asymmetric"),
@@ -105,6 +106,7 @@ def learned_section(w, E, sf, sq, a):
       "|---|---|---|---|---|---|---|---|")
     for n, label in (("oracle", "oracle"), ("depth", "rendered depth image"),
                      ("mono-l1", "learned mono (RGB), calibrated L1 (what flocd runs)"),
+                     ("mono-l1-no-scale-search", "learned mono, calibrated L1 without the range-scale search"),
                      ("mono-l1-uncalibrated", "learned mono, L1 at scale 12, 10 deg (before calibration)"),
                      ("mono", "learned mono, asymmetric cost"),
                      ("mono-weighted", "learned mono, uncertainty weights"),
