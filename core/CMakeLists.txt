@@ -10,6 +10,7 @@ add_library(floc_core
   observation.cc
   likelihood.cc
   filter.cc
+  track_status.cc
   gravity.cc
   ray_encoder.cc
   model_manifest.cc
@@ -66,6 +67,7 @@ floc_cc_test(NAME floc_core_test
     likelihood_test.cc
     filter_test.cc
     filter_window_test.cc
+    track_status_test.cc
     gravity_test.cc
     plan_canvas_test.cc
     localizer_test.cc

@@ -155,20 +155,6 @@ FLOC_HOT_CLONES void RowStats(const float* __restrict p, float* __restrict margi
 
 }  // namespace
 
-const char* TrackStatusName(TrackStatus status) {
-  switch (status) {
-    case TrackStatus::kConverging:
-      return "converging";
-    case TrackStatus::kAmbiguous:
-      return "ambiguous";
-    case TrackStatus::kTracking:
-      return "tracking";
-    case TrackStatus::kLost:
-      return "lost";
-  }
-  return "unknown";
-}
-
 absl::Status MotionNoise::Validate() const {
   for (auto [v, name] : {std::pair{sigma_xy_m, "sigma_xy_m"},
                          {sigma_xy_per_m, "sigma_xy_per_m"},
@@ -246,7 +232,10 @@ HistogramFilter::HistogramFilter(const RayTable& table, const FilterOptions& opt
       width_(table.width()),
       height_(table.height()),
       num_headings_(table.num_headings()),
-      num_free_(table.num_free_cells()) {
+      num_free_(table.num_free_cells()),
+      track_(TrackStatusRules{options.tracking_radius_m, options.tracking_mode_mass,
+                              options.ambiguous_mode_mass, options.mode_separation_m,
+                              options.lost_log_evidence, options.lost_frames}) {
   grid_moments_ = MomentsOf(table.grid(), nullptr);
 }
 
@@ -335,7 +324,7 @@ void HistogramFilter::SetBox(CellBox nb) {
 void HistogramFilter::Rebox() {
   // While updates are bad (a kidnap or a lost track being confirmed) the
   // whole map stays in play, as the lost-track rule needs it.
-  if (!options_.window.enabled || bad_evidence_frames_ > 0 || last_update_bad_) return;
+  if (!options_.window.enabled || track_.in_bad_streak()) return;
   // After the window had to give way, stay dense a while: a belief that
   // keeps escaping would otherwise pay for the switch twice per frame.
   if (dense_hold_ > 0) {
@@ -438,11 +427,8 @@ void HistogramFilter::ResetUniform() {
     float* slice = belief_.data() + static_cast<size_t>(o) * n;
     for (int64_t c = 0; c < n; ++c) slice[c] = box_free_[c] ? p : 0.0f;
   }
-  bad_evidence_frames_ = 0;
-  last_update_bad_ = false;
-  has_last_pose_ = false;
+  track_.Reset();
   steps_ = 0;
-  status_ = TrackStatus::kConverging;
 }
 
 void HistogramFilter::ResetToPose(const Pose2& map_pose, double sigma_m, double sigma_rad) {
@@ -494,11 +480,8 @@ void HistogramFilter::ResetToPose(const Pose2& map_pose, double sigma_m, double 
   }
   Normalize();
   ApplyFloor();
-  bad_evidence_frames_ = 0;
-  last_update_bad_ = false;
-  has_last_pose_ = false;
+  track_.Reset();
   steps_ = 0;
-  status_ = TrackStatus::kConverging;
 }
 
 double HistogramFilter::Normalize() {
@@ -796,8 +779,7 @@ absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodO
     max_log = std::max(max_log, summary->max_log_likelihood);
     const double outside_after = background_ * summary->outside_sum;
     mass_after += outside_after;
-    const bool bad =
-        status_ == TrackStatus::kTracking && log_evidence() < options_.lost_log_evidence;
+    const bool bad = track_.armed() && log_evidence() < options_.lost_log_evidence;
     if (!(mass_after > 0) || outside_after > options_.window.escape_mass * mass_after || bad) {
       // The map outside the window matters now: update the whole of it.
       SetBox(table_.grid());
@@ -827,13 +809,7 @@ void HistogramFilter::FinishUpdate(double mass_before, double mass_after, double
   // Evidence: sum_x bel(x) L(x) / max L, with bel normalised.
   const double evidence = mass_before > 0 ? mass_after / mass_before : 0.0;
   last_log_evidence_ = evidence > 0 ? std::log(evidence) + log_scale : -1e30;
-  const bool bad =
-      status_ == TrackStatus::kTracking && last_log_evidence_ < options_.lost_log_evidence;
-  // A jump of the MAP counts as relocalization if this update or the streak
-  // just before it was bad (the floor's mass can take a few frames to win).
-  last_update_bad_ = bad || bad_evidence_frames_ > 0;
-  bad_evidence_frames_ = bad ? bad_evidence_frames_ + 1 : 0;
-  const bool lost = bad_evidence_frames_ >= options_.lost_frames;
+  const bool lost = track_.OnUpdate(last_log_evidence_);
   if (!(mass_after > 0) || !std::isfinite(mass_after) || (lost && options_.relocalize_when_lost)) {
     // Global relocalization: start over from this observation alone.
     ResetUniform();
@@ -844,13 +820,22 @@ void HistogramFilter::FinishUpdate(double mass_before, double mass_after, double
     ScaleAndFloor(1.0 / mass_after, outside_factor);
   }
   ++steps_;
-  if (lost) {
-    status_ = TrackStatus::kLost;
-    bad_evidence_frames_ = 0;
-  }
+  if (lost) track_.MarkLost();
 }
 
-PoseEstimate HistogramFilter::Estimate() const {
+PoseEstimate HistogramFilter::Estimate() {
+  PoseEstimate est = Summarize();
+  int strong = 0;
+  for (const PoseMode& m : est.modes) strong += m.mass >= options_.ambiguous_mode_mass;
+  const TrackStatusMachine::Decision d =
+      track_.Decide({est.pose, est.horizontal_radius_68_m,
+                     est.modes.empty() ? 0.0 : est.modes.front().mass, strong});
+  est.status = d.status;
+  est.relocalized = est.relocalized || d.jumped;
+  return est;
+}
+
+PoseEstimate HistogramFilter::Summarize() const {
   PoseEstimate est;
   const int bw = box_.width, bh = box_.height;
   const int64_t n = box_.cells();
@@ -1070,29 +1055,10 @@ PoseEstimate HistogramFilter::Estimate() const {
   std::stable_sort(est.modes.begin() + 1, est.modes.end(),
                    [](const PoseMode& a, const PoseMode& b) { return a.mass > b.mass; });
 
-  int strong = 0;
-  for (const PoseMode& m : est.modes) strong += m.mass >= options_.ambiguous_mode_mass;
-  const bool jumped =
-      last_update_bad_ && status_ == TrackStatus::kTracking && has_last_pose_ &&
-      (est.pose.translation() - last_pose_.translation()).norm() > options_.mode_separation_m;
-  if (jumped) est.relocalized = true;
-  if (status_ == TrackStatus::kLost || jumped) {
-    est.status = TrackStatus::kLost;
-  } else if (est.horizontal_radius_68_m <= options_.tracking_radius_m &&
-             est.modes.front().mass >= options_.tracking_mode_mass) {
-    est.status = TrackStatus::kTracking;
-  } else if (strong >= 2) {
-    est.status = TrackStatus::kAmbiguous;
-  } else {
-    est.status = TrackStatus::kConverging;
-  }
-  // After reporting kLost once, the lost rule starts afresh.
-  status_ = est.status == TrackStatus::kLost ? TrackStatus::kConverging : est.status;
+  est.status = track_.status();
   est.log_evidence = last_log_evidence_;
-  est.relocalized = est.relocalized || relocalized_;
+  est.relocalized = relocalized_;
   est.steps = steps_;
-  has_last_pose_ = true;
-  last_pose_ = est.pose;
   return est;
 }
 

@@ -46,6 +46,7 @@
 #include "absl/status/statusor.h"
 #include "core/likelihood.h"
 #include "core/raymap.h"
+#include "core/track_status.h"
 
 namespace floc::core {
 
@@ -57,9 +58,6 @@ struct MotionNoise {
   double sigma_yaw_per_m = 0.02;   // ... and this much per metre travelled
   absl::Status Validate() const;
 };
-
-enum class TrackStatus { kConverging, kAmbiguous, kTracking, kLost };
-const char* TrackStatusName(TrackStatus status);
 
 struct FilterWindowOptions {
   bool enabled = true;
@@ -154,14 +152,22 @@ class HistogramFilter {
   // CostIsBounded; saves the volume's memory, as large as the belief, and one
   // pass), else through a temporary volume.
   absl::Status UpdateWithRays(const Rays& rays, const LikelihoodOptions& options);
-  // Estimate from the current belief. Its status follows these rules, first
-  // match wins: kLost on the update that declared the track lost (see
-  // FilterOptions; 'relocalized' is then set); kTracking when r68 <= tracking_radius_m and the top
-  // mode holds
-  // >= tracking_mode_mass; kAmbiguous when two or more modes hold >=
-  // ambiguous_mode_mass each; kConverging otherwise. The status is remembered
-  // for the lost-track rule, which only runs while tracking.
-  PoseEstimate Estimate() const;
+  // The estimate of the current belief, and the frame's status decision
+  // (TrackStatusMachine::Decide, with FilterOptions' rules): first match wins,
+  // kLost on the update that declared the track lost ('relocalized' is then
+  // set) or when the MAP jumped after bad updates; kTracking when r68 <=
+  // tracking_radius_m and the top mode holds >= tracking_mode_mass;
+  // kAmbiguous when two or more modes hold >= ambiguous_mode_mass each;
+  // kConverging otherwise. Call once per update: it is a state transition.
+  PoseEstimate Estimate();
+  // The same summary without a status decision ('status' is the last one
+  // reported): for pictures, tests and diagnostics between frames.
+  PoseEstimate Summarize() const;
+  // The localizer's fit check of this frame's refined pose (see
+  // TrackStatusMachine::ReportFit); returns the status to report.
+  TrackStatus ReportFit(double fit_residual_m, double max_residual_m) {
+    return track_.ReportFit(fit_residual_m, max_residual_m);
+  }
 
   // The belief over the whole grid, laid out like the table
   // (values[o * num_cells + cy * W + cx]), the background filled in outside
@@ -180,7 +186,7 @@ class HistogramFilter {
   int num_headings() const { return num_headings_; }
   const RayTable& table() const { return table_; }
   size_t memory_bytes() const;
-  TrackStatus status() const { return status_; }
+  TrackStatus status() const { return track_.status(); }  // as last reported
   // log sum_x bel(x) L(x) of the last update, with the predicted belief
   // normalised: the log marginal likelihood of that observation given all
   // earlier ones (summed over a sequence it compares models, e.g. plan
@@ -249,14 +255,12 @@ class HistogramFilter {
   int64_t reexaminations_ = 0;
   double last_log_evidence_ = 0;
   double last_log_marginal_ = 0;
-  int bad_evidence_frames_ = 0;
-  bool last_update_bad_ = false;
-  mutable bool has_last_pose_ = false;
-  mutable Pose2 last_pose_;
+  TrackStatusMachine track_;
   bool relocalized_ = false;
   int64_t steps_ = 0;
-  mutable TrackStatus status_ = TrackStatus::kConverging;
-  mutable std::vector<float> marginal_;  // scratch for Estimate()
+  // Scratch of Summarize (so it allocates nothing per frame): a const
+  // Summarize is not safe against a concurrent one on the same filter.
+  mutable std::vector<float> marginal_;
 };
 
 }  // namespace floc::core

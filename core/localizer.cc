@@ -157,10 +157,9 @@ absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& r
       weight += rays.weight(k);
     }
     est.fit_residual_m = weight > 0 ? sum / weight : 0.0;
-    if (est.status == TrackStatus::kTracking && options_.max_tracking_residual_m > 0 &&
-        est.fit_residual_m > options_.max_tracking_residual_m) {
-      est.status = TrackStatus::kConverging;
-    }
+    // The filter's status machine makes the call, so the status it
+    // remembers is the one reported.
+    est.status = filter_->ReportFit(est.fit_residual_m, options_.max_tracking_residual_m);
   }
   // Keep this frame for the next ones' refinement: earlier frames' poses are
   // re-expressed in the next body frame when its motion arrives (Step start).

@@ -184,7 +184,7 @@ TEST_P(KidnapTest, KidnappedCameraIsDeclaredLostAndRelocalizes) {
                      ExactRays(*fx.floorplan, tour[i], bearings));
     ASSERT_THAT(r, IsOk());
   }
-  ASSERT_EQ((*loc)->filter().Estimate().status, TrackStatus::kTracking);
+  ASSERT_EQ((*loc)->filter().status(), TrackStatus::kTracking);
   // Teleport to room D while the odometry reports standing still.
   Pose2 kidnapped{12.0, 7.0, 2.0};
   bool lost = false, recovered = false;
