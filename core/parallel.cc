@@ -6,40 +6,83 @@
 
 namespace floc::core {
 
-ThreadPool::ThreadPool(int num_threads) {
-  if (num_threads <= 0) num_threads = std::max(1u, std::thread::hardware_concurrency());
-  workers_.reserve(num_threads);
-  for (int i = 0; i < num_threads; ++i) workers_.emplace_back([this] { WorkerLoop(); });
+namespace {
+int ResolveThreads(int n) {
+  return n > 0 ? n : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+}  // namespace
+
+ThreadPool::ThreadPool(int num_threads, int queue_capacity)
+    : num_threads_(ResolveThreads(num_threads)),
+      capacity_(queue_capacity < 0 ? kUnbounded : queue_capacity) {
+  workers_.reserve(num_threads_);
+  for (int i = 0; i < num_threads_; ++i) workers_.emplace_back([this] { WorkerLoop(); });
 }
 
-ThreadPool::~ThreadPool() {
-  {
-    std::lock_guard<std::mutex> lock(mu_);
-    stopping_ = true;
-  }
-  cv_.notify_all();
-  for (auto& t : workers_) t.join();
-}
+ThreadPool::~ThreadPool() { Shutdown(); }
 
 void ThreadPool::Schedule(std::function<void()> task) {
   {
-    std::lock_guard<std::mutex> lock(mu_);
-    tasks_.push_back(std::move(task));
+    absl::MutexLock lock(&mu_);
+    if (!stopping_) {
+      tasks_.push_back(std::move(task));
+      return;
+    }
   }
-  cv_.notify_one();
+  task();  // shut down: run here, so whoever waits on it is not stranded
+}
+
+bool ThreadPool::TrySchedule(std::function<void()> task) {
+  absl::MutexLock lock(&mu_);
+  if (stopping_) return false;
+  if (capacity_ != kUnbounded) {
+    // A free worker takes the task at once, so only tasks beyond the idle
+    // workers count against the capacity.
+    const int idle = num_threads_ - running_ - static_cast<int>(tasks_.size());
+    if (idle <= 0 && static_cast<int>(tasks_.size()) >= capacity_) return false;
+  }
+  tasks_.push_back(std::move(task));
+  return true;
+}
+
+void ThreadPool::Shutdown() {
+  {
+    absl::MutexLock lock(&mu_);
+    stopping_ = true;
+  }
+  absl::MutexLock join(&join_mu_);
+  for (std::thread& t : workers_) {
+    if (t.joinable()) t.join();
+  }
+  workers_.clear();
+}
+
+bool ThreadPool::HasWorkOrStopping() const { return stopping_ || !tasks_.empty(); }
+
+int ThreadPool::queued() const {
+  absl::MutexLock lock(&mu_);
+  return static_cast<int>(tasks_.size());
+}
+
+int ThreadPool::running() const {
+  absl::MutexLock lock(&mu_);
+  return running_;
 }
 
 void ThreadPool::WorkerLoop() {
   for (;;) {
     std::function<void()> task;
     {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [this] { return stopping_ || !tasks_.empty(); });
+      absl::MutexLock lock(&mu_);
+      mu_.Await(absl::Condition(this, &ThreadPool::HasWorkOrStopping));
       if (tasks_.empty()) return;  // stopping and drained
       task = std::move(tasks_.front());
       tasks_.pop_front();
+      ++running_;
     }
     task();
+    absl::MutexLock lock(&mu_);
+    --running_;
   }
 }
 

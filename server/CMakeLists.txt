@@ -19,7 +19,6 @@ add_library(floc_server_lib
   session_manager.cc
   status_util.cc
   stream_registry.cc
-  worker_pool.cc
   handlers/close_session_handler.cc
   handlers/create_session_handler.cc
   handlers/delete_floorplan_handler.cc
@@ -52,7 +51,6 @@ floc_cc_test(NAME floc_server_test
     options_test.cc
     conversions_test.cc
     motion_carry_test.cc
-    worker_pool_test.cc
     session_id_test.cc
     session_spec_test.cc
     handlers/localization_handlers_test.cc

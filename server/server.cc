@@ -80,13 +80,13 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   so.frame_limits.max_matched_rays = options.limits().max_matched_rays();
   f.sessions_ = std::make_unique<SessionManager>(so, f.registry_.get(), f.encoder_.get(),
                                                  f.compute_.get(), f.metrics_.get());
-  f.pool_ = std::make_unique<WorkerPool>(options.workers().num_workers(),
-                                         options.workers().queue_capacity());
+  f.pool_ = std::make_unique<core::ThreadPool>(options.workers().num_workers(),
+                                               options.workers().queue_capacity());
   f.ctx_.sessions = f.sessions_.get();
   f.ctx_.registry = f.registry_.get();
   f.ctx_.pool = f.pool_.get();
-  f.precompute_pool_ = std::make_unique<WorkerPool>(options.workers().precompute_workers(),
-                                                    options.workers().precompute_queue());
+  f.precompute_pool_ = std::make_unique<core::ThreadPool>(options.workers().precompute_workers(),
+                                                          options.workers().precompute_queue());
   f.ctx_.precompute_pool = f.precompute_pool_.get();
   f.ctx_.metrics = f.metrics_.get();
   f.ctx_.streams = &f.streams_;

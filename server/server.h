@@ -24,7 +24,6 @@
 #include "server/metrics.h"
 #include "server/services.h"
 #include "server/session_manager.h"
-#include "server/worker_pool.h"
 
 namespace floc::server {
 
@@ -61,10 +60,10 @@ class FlocServer {
   std::unique_ptr<FloorplanRegistry> registry_;
   std::unique_ptr<core::RayEncoderInterface> encoder_;
   std::unique_ptr<SessionManager> sessions_;
-  std::unique_ptr<WorkerPool> pool_;
-  std::unique_ptr<WorkerPool> precompute_pool_;  // floorplan commits only
-  std::unique_ptr<TokenAuthenticator> auth_;     // null = auth off
-  StreamRegistry streams_;                       // open Localize streams, drained by Shutdown()
+  std::unique_ptr<core::ThreadPool> pool_;
+  std::unique_ptr<core::ThreadPool> precompute_pool_;  // floorplan commits only
+  std::unique_ptr<TokenAuthenticator> auth_;           // null = auth off
+  StreamRegistry streams_;  // open Localize streams, drained by Shutdown()
   HandlerContext ctx_;
   std::unique_ptr<FloorplanAdminService> admin_service_;
   std::unique_ptr<LocalizationService> localization_service_;

@@ -41,7 +41,7 @@ class FloorplanAdminHandlersTest : public ::testing::Test {
     auto reg = FloorplanRegistry::Open(ro, nullptr);
     ASSERT_TRUE(reg.ok()) << reg.status();
     registry_ = std::move(*reg);
-    pool_ = std::make_unique<WorkerPool>(2, 8);
+    pool_ = std::make_unique<core::ThreadPool>(2, 8);
     ctx_.sessions = &mock_;
     ctx_.registry = registry_.get();
     ctx_.pool = pool_.get();
@@ -89,7 +89,7 @@ class FloorplanAdminHandlersTest : public ::testing::Test {
   std::filesystem::path dir_;
   NiceMock<MockSessionManager> mock_;
   std::unique_ptr<FloorplanRegistry> registry_;
-  std::unique_ptr<WorkerPool> pool_;
+  std::unique_ptr<core::ThreadPool> pool_;
   HandlerContext ctx_;
   std::unique_ptr<FloorplanAdminService> service_;
   std::unique_ptr<grpc::Server> server_;

@@ -11,6 +11,7 @@
 
 #include <string>
 
+#include "core/parallel.h"
 #include "floc/v1/localization.pb.h"
 #include "floc/v1/options.pb.h"
 #include "server/auth.h"
@@ -18,16 +19,15 @@
 #include "server/metrics.h"
 #include "server/session_manager.h"
 #include "server/stream_registry.h"
-#include "server/worker_pool.h"
 
 namespace floc::server {
 
 struct HandlerContext {
   SessionManagerInterface* sessions = nullptr;
   FloorplanRegistry* registry = nullptr;  // null in localization-only tests
-  WorkerPool* pool = nullptr;
+  core::ThreadPool* pool = nullptr;
   // Floorplan commits (decode + ray-table precompute); null = 'pool'.
-  WorkerPool* precompute_pool = nullptr;
+  core::ThreadPool* precompute_pool = nullptr;
   Metrics* metrics = nullptr;         // optional
   StreamRegistry* streams = nullptr;  // open Localize streams, for draining; optional
   // Bearer-token auth (server/auth.h); null = off (every caller allowed, and

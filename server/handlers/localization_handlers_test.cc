@@ -31,7 +31,7 @@ using ::testing::StrictMock;
 class LocalizationHandlersTest : public ::testing::Test {
  protected:
   void Start(int workers = 2, int queue = 8) {
-    pool_ = std::make_unique<WorkerPool>(workers, queue);
+    pool_ = std::make_unique<core::ThreadPool>(workers, queue);
     ctx_.sessions = &mock_;
     ctx_.pool = pool_.get();
     ctx_.options = DefaultServerOptions();
@@ -89,7 +89,7 @@ class LocalizationHandlersTest : public ::testing::Test {
   }
 
   StrictMock<MockSessionManager> mock_;
-  std::unique_ptr<WorkerPool> pool_;
+  std::unique_ptr<core::ThreadPool> pool_;
   HandlerContext ctx_;
   std::unique_ptr<LocalizationService> service_;
   std::unique_ptr<grpc::Server> server_;

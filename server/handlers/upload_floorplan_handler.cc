@@ -73,7 +73,7 @@ class UploadReactor : public grpc::ServerReadReactor<v1::UploadFloorplanRequest>
  private:
   // On the precompute pool: a big ray table must not hold a request worker.
   void Commit() {
-    WorkerPool* pool = ctx_.precompute_pool != nullptr ? ctx_.precompute_pool : ctx_.pool;
+    core::ThreadPool* pool = ctx_.precompute_pool != nullptr ? ctx_.precompute_pool : ctx_.pool;
     const bool accepted = pool->TrySchedule([this] {
       bool unchanged = false;
       const std::string id = upload_->metadata().id();
