@@ -62,7 +62,8 @@ absl::StatusOr<std::string> ReadFile(const std::string& path, int64_t max_bytes)
   return data;
 }
 
-absl::Status WriteFileAtomic(const std::string& path, std::string_view contents) {
+absl::Status WriteFileAtomic(const std::string& path, std::string_view contents,
+                             Durability durability) {
   // A per-call random suffix keeps concurrent writers of the same path apart.
   std::random_device rd;
   const std::string tmp = absl::StrCat(path, ".tmp.", getpid(), ".", rd());
@@ -82,7 +83,7 @@ absl::Status WriteFileAtomic(const std::string& path, std::string_view contents)
     }
     written += static_cast<size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+  if ((durability == Durability::kFsync && ::fsync(fd) != 0) || ::close(fd) != 0) {
     const int err = errno;
     ::unlink(tmp.c_str());
     return absl::InternalError(absl::StrCat("fsync of '", tmp, "' failed: ", std::strerror(err)));

@@ -21,9 +21,16 @@ absl::StatusOr<std::string> ReadFile(const std::string& path, int64_t max_bytes 
 // message names the setting that pointed at it.
 absl::StatusOr<std::string> ReadPemFile(const std::string& path, const std::string& what);
 
-// Writes to a temporary file beside 'path', fsyncs it and renames it over
-// 'path'. The temporary is removed on failure.
-absl::Status WriteFileAtomic(const std::string& path, std::string_view contents);
+// Writes to a temporary file beside 'path' (unique per call, so concurrent
+// writers of one path never share it), fsyncs it unless 'durability' is
+// kNoSync, and renames it over 'path': readers see the old file or the new
+// one, never a torn one. kNoSync skips the fsync (the data may be lost on
+// power failure): for regenerable bulk output such as floc-synth datasets,
+// where an fsync per frame would dominate. The temporary is removed on
+// failure.
+enum class Durability { kFsync, kNoSync };
+absl::Status WriteFileAtomic(const std::string& path, std::string_view contents,
+                             Durability durability = Durability::kFsync);
 
 // A whole file mapped read-only and shared (MAP_SHARED): its pages live in
 // the page cache, so every process and every object mapping the same file

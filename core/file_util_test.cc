@@ -26,12 +26,17 @@ TEST(FileUtilTest, AtomicWriteReplacesAndLeavesNoTemporaries) {
   ASSERT_THAT(WriteFileAtomic(path, "one"), IsOk());
   ASSERT_THAT(WriteFileAtomic(path, "two"), IsOk());
   EXPECT_EQ(*ReadFile(path), "two");
+  // Without the fsync (bulk dataset output) it is the same rename protocol.
+  ASSERT_THAT(WriteFileAtomic(path, "three", Durability::kNoSync), IsOk());
+  EXPECT_EQ(*ReadFile(path), "three");
   int files = 0;
   for (auto& e : std::filesystem::directory_iterator(dir)) files += e.is_regular_file();
   EXPECT_EQ(files, 1);
   EXPECT_THAT(ReadFile(path, 2), StatusIs(absl::StatusCode::kInvalidArgument));
   EXPECT_THAT(ReadFile((dir / "none").string()), StatusIs(absl::StatusCode::kNotFound));
   EXPECT_THAT(WriteFileAtomic((dir / "no" / "such" / "dir").string(), "x"),
+              StatusIs(absl::StatusCode::kInternal));
+  EXPECT_THAT(WriteFileAtomic((dir / "no" / "such" / "dir").string(), "x", Durability::kNoSync),
               StatusIs(absl::StatusCode::kInternal));
   std::filesystem::remove_all(dir);
 }

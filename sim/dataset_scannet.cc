@@ -85,14 +85,16 @@ absl::Status ScanNetScanWriter::WriteFrame(size_t i, const FrameRecord& f) {
                                 options_.png_compression);
       !s.ok())
     return s;
-  if (auto s = WriteFileFast((d / "pose" / (idx + ".txt")).string(),
-                             Matrix4Text(CameraToWorld(f.camera)));
+  if (auto s =
+          core::WriteFileAtomic((d / "pose" / (idx + ".txt")).string(),
+                                Matrix4Text(CameraToWorld(f.camera)), core::Durability::kNoSync);
       !s.ok()) {
     return s;
   }
   const Eigen::Vector3d g = GravityInCamera(f.camera);
-  return WriteFileFast((d / "gravity" / (idx + ".txt")).string(),
-                       FormatNumbers({g.x(), g.y(), g.z()}, 8) + "\n");
+  return core::WriteFileAtomic((d / "gravity" / (idx + ".txt")).string(),
+                               FormatNumbers({g.x(), g.y(), g.z()}, 8) + "\n",
+                               core::Durability::kNoSync);
 }
 
 absl::Status ScanNetScanWriter::Finish() {

@@ -30,26 +30,9 @@ absl::Status WriteImageAtomic(const std::string& path, const cv::Mat& image, int
   } catch (const cv::Exception& e) {
     return absl::InternalError(absl::StrCat("encoding ", path, ": ", e.what()));
   }
-  return WriteFileFast(path,
-                       std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
-}
-
-absl::Status WriteFileFast(const std::string& path, std::string_view contents) {
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (f == nullptr) return absl::InternalError(absl::StrCat("cannot write ", tmp));
-  const bool ok = std::fwrite(contents.data(), 1, contents.size(), f) == contents.size();
-  if (std::fclose(f) != 0 || !ok) {
-    std::remove(tmp.c_str());
-    return absl::InternalError(absl::StrCat("write failed: ", tmp));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    return absl::InternalError(absl::StrCat("cannot rename ", tmp, ": ", ec.message()));
-  }
-  return absl::OkStatus();
+  return core::WriteFileAtomic(
+      path, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()),
+      core::Durability::kNoSync);
 }
 
 absl::StatusOr<cv::Mat> ReadImage(const std::string& path, int flags, int64_t max_pixels) {

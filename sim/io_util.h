@@ -15,16 +15,13 @@
 namespace floc::sim {
 
 // Encodes by extension (".png" with 'png_compression' 0..9, ".jpg" with
-// 'jpeg_quality') and writes atomically (temp + rename).
+// 'jpeg_quality') and writes atomically without fsync
+// (core::WriteFileAtomic with Durability::kNoSync: datasets are regenerable).
 absl::Status WriteImageAtomic(const std::string& path, const cv::Mat& image,
                               int png_compression = 3, int jpeg_quality = 95);
 // Reads an image with OpenCV flags (cv::IMREAD_*), with a pixel limit.
 absl::StatusOr<cv::Mat> ReadImage(const std::string& path, int imread_flags,
                                   int64_t max_pixels = 100'000'000);
-// Temp file + rename without fsync: readers never see a torn file, but the
-// data may be lost on power failure (fine for regenerable datasets, and far
-// faster than core::WriteFileAtomic's fsync per frame).
-absl::Status WriteFileFast(const std::string& path, std::string_view contents);
 absl::Status MakeDirs(const std::string& path);
 // Whitespace-separated numbers per line; '#' starts a comment; blank lines skipped.
 absl::StatusOr<std::vector<std::vector<double>>> ReadNumberTable(const std::string& path);

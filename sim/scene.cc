@@ -417,26 +417,6 @@ void BuildLookup(const Building& b, Scene& s) {
 
 }  // namespace
 
-const char* FurnitureKindName(FurnitureKind kind) {
-  switch (kind) {
-    case FurnitureKind::kBox:
-      return "box";
-    case FurnitureKind::kTable:
-      return "table";
-    case FurnitureKind::kShelf:
-      return "shelf";
-    case FurnitureKind::kCabinet:
-      return "cabinet";
-    case FurnitureKind::kCounter:
-      return "counter";
-    case FurnitureKind::kCylinder:
-      return "cylinder";
-    case FurnitureKind::kColumn:
-      return "column";
-  }
-  return "?";
-}
-
 absl::Status SceneOptions::Validate() const {
   if (!(clutter_density >= 0 && clutter_density <= 4))
     return absl::InvalidArgumentError("SceneOptions.clutter_density must be in [0, 4]");

@@ -53,7 +53,6 @@ struct Light {
 };
 
 enum class FurnitureKind { kBox, kTable, kShelf, kCabinet, kCounter, kCylinder, kColumn };
-const char* FurnitureKindName(FurnitureKind kind);
 
 struct FurnitureItem {
   FurnitureKind kind = FurnitureKind::kBox;
