@@ -11,6 +11,7 @@ import argparse
 import json
 import os
 import shutil
+import subprocess
 
 P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
 M = lambda x: "%.3f m" % x  # noqa: E731
@@ -156,6 +157,28 @@ def learned_section(w, E, sf, sq, a):
           "model) on this suite. Single-frame and tracking figures in % (mean +- std over seeds when\n"
           "there are several). docs/training.md says how the pretraining and the cells were sized.\n")
         w(rep.markdown(rows))
+        # When the cells ran: their matching, and the last commit of the cell files.
+        cell_dir = "training/results/ablation"
+        cell_matchings = set()
+        for f in sorted(os.listdir(cell_dir)) if os.path.isdir(cell_dir) else []:
+            if f.endswith(".json"):
+                cell_matchings.add(json.dumps(json.load(open(os.path.join(cell_dir, f))).get("matching"),
+                                              sort_keys=True))
+        try:
+            last = subprocess.run(["git", "log", "-1", "--format=%cs", "--", cell_dir],
+                                  capture_output=True, text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            last = ""
+        shipped = {}
+        if os.path.exists("models/floc-mono-v1/manifest.json"):
+            shipped = {k: v for k, v in json.load(open("models/floc-mono-v1/manifest.json"))
+                       .get("matching", {}).items() if k != "calibrated_on"}
+        if cell_matchings and cell_matchings != {json.dumps(shipped, sort_keys=True)}:
+            w("The cells were matched with %s (the calibration when they ran; cells last committed %s),\n"
+              "not with the shipped model's current matching (%s), and by the engine of that time: compare\n"
+              "rows with each other, not with the tables above.\n"
+              % (" / ".join(sorted(cell_matchings)), last or "unknown",
+                 json.dumps(shipped, sort_keys=True)))
         by = {(r["encoder"], r["regime"]): r for r in rows}
         for regime, goal in (("low", "at least +10 points"), ("full", "more than the seed spread")):
             s_, b_ = by.get(("scratch", regime)), by.get(("gcvi-vsag", regime))

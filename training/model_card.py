@@ -119,17 +119,25 @@ def main():
     if man.get("matching"):
         mt = man["matching"]
         w("## Matching (how flocd uses the rays)\n")
+        search = (f", best of {mt['range_scale_samples']} range scales within x/ "
+                  f"{mt['range_scale_max']:g} (LikelihoodOptions::range_scale_samples)"
+                  if mt.get("range_scale_samples", 1) > 1 else "")
         w(f"The manifest's `matching`: cost {mt.get('cost', 'default')}, likelihood scale "
-          f"{mt.get('scale', 'default')} per metre, rays {mt.get('ray_spacing_deg', 10)} deg apart; "
+          f"{mt.get('scale', 'default')} per metre, rays {mt.get('ray_spacing_deg', 10)} deg apart{search}; "
           "flocd applies it to RGB sessions\n(a client's or the operator's explicit scale wins). "
           "Chosen by `training/calibrate_matching.py` on the\ncalibration buildings "
           "(`eval/suites/calibration.json`, seeds 700,001+, not the benchmark suite).\n")
         if cal:
-            w("| scale /m | rays deg | single SR@1m | tracking SR@1m | tracking RMSE(All) |\n"
-              "|---|---|---|---|---|")
-            for r in sorted(cal["rows"], key=lambda r: (r["ray_spacing_deg"], r["scale"])):
-                w(f"| {r['scale']:g} | {r['ray_spacing_deg']:g} | {P(r['single_sr_1m'])} | "
-                  f"{P(r['tracking_sr_1m'])} | {M(r['tracking_rmse_all_m'])} |")
+            w("| scale /m | rays deg | range-scale search | single SR@1m | tracking SR@1m | "
+              "tracking RMSE(All) | frames to converge |\n|---|---|---|---|---|---|---|")
+            def search(r):
+                n = r.get("range_scale_samples", 1)
+                return "off" if n <= 1 else f"{n} within x/ {r['range_scale_max']:g}"
+            for r in sorted(cal["rows"], key=lambda r: (r["ray_spacing_deg"],
+                                                        r.get("range_scale_samples", 1), r["scale"])):
+                w(f"| {r['scale']:g} | {r['ray_spacing_deg']:g} | {search(r)} | {P(r['single_sr_1m'])} | "
+                  f"{P(r['tracking_sr_1m'])} | {M(r['tracking_rmse_all_m'])} | "
+                  f"{r.get('median_frames_to_converge_1m', '-')} |")
             w("")
     if rerr and "suite" in rerr:
         w("## Column-depth errors\n")

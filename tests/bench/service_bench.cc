@@ -88,13 +88,25 @@ Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorpl
                std::shared_ptr<const core::RayTable> table,
                std::shared_ptr<const core::RayCaster> caster, const std::vector<CoreFrame>& frames,
                int sessions, core::RayEncoderInterface* encoder) {
-  const std::vector<double> bearings = core::DefaultMatchingBearings(scene.intrinsics);
+  // Match as flocd matches this kind of session: an encoder's rays with the
+  // model's calibrated matching (cost, scale, spacing, range-scale search).
+  core::LocalizerOptions options;
+  std::vector<double> bearings = core::DefaultMatchingBearings(scene.intrinsics);
+  if (encoder != nullptr) {
+    const core::EncoderMatching m = encoder->matching();
+    if (m.cost.has_value()) options.likelihood.cost = *m.cost;
+    if (m.scale.has_value()) options.likelihood.scale = *m.scale;
+    core::ApplyRangeScales(m, &options.likelihood);
+    if (m.ray_spacing_rad.has_value()) {
+      bearings = core::DefaultMatchingBearings(scene.intrinsics, *m.ray_spacing_rad);
+    }
+  }
   std::vector<std::vector<double>> lat(sessions);
   const auto t0 = Clock::now();
   std::vector<std::thread> threads;
   for (int s = 0; s < sessions; ++s) {
     threads.emplace_back([&, s] {
-      auto loc = core::Localizer::Create(fp, table, core::LocalizerOptions{}, nullptr, caster);
+      auto loc = core::Localizer::Create(fp, table, options, nullptr, caster);
       if (!loc.ok()) return;
       // One encoder session per localization session (multi-frame models
       // keep their window there), running the model's default, as flocd does.
