@@ -19,11 +19,10 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import cv2
 import numpy as np
 import torch
 
-from floc_train.data import REPO, FrameSet, _read_table
+from floc_train.data import REPO, FrameSet, iter_suite_frames
 from floc_train.model import D_MAX, D_MIN
 from floc_train.train import Batcher, build_model
 from export_mono import preprocess
@@ -66,25 +65,13 @@ def val_errors(net, cfg, cache):
 def suite_errors(net, root):
     out = {}
     for group in sorted(os.listdir(root)):
-        base = os.path.join(root, group, "f3loc")
-        if not os.path.isdir(base):
-            continue
         errs, rels, fars = [], [], []
-        for scene in sorted(os.listdir(base)):
-            sd = os.path.join(base, scene)
-            if not os.path.isdir(os.path.join(sd, "rgb")):
-                continue
-            names = sorted(os.listdir(os.path.join(sd, "rgb")))
-            grav = _read_table(os.path.join(sd, "gravity.txt"), 3)
-            d40 = _read_table(os.path.join(sd, "depth40.txt"), 40)
-            fx, fy, cx, cy, w, h = _read_table(os.path.join(sd, "intrinsics.txt"), 6)[0]
-            for j in range(0, len(names), 4):   # the suite's single-frame stride
-                rgb = cv2.cvtColor(cv2.imread(os.path.join(sd, "rgb", names[j])), cv2.COLOR_BGR2RGB)
-                image, mask = preprocess(rgb, (fx, fy, cx, cy, w, h, grav[j]), net.input_h, net.input_w)
-                d, _ = net.expectation(net(image, mask))
-                t = np.clip(d40[j], D_MIN, D_MAX)
-                e = np.abs(d[0].numpy() - t)
-                errs.append(e); rels.append(e / t); fars.append(d40[j] > D_MAX)
+        for rgb, cam, d40 in iter_suite_frames(root, group, 4):   # the suite's single-frame stride
+            image, mask = preprocess(rgb, cam, net.input_h, net.input_w)
+            d, _ = net.expectation(net(image, mask))
+            t = np.clip(d40, D_MIN, D_MAX)
+            e = np.abs(d[0].numpy() - t)
+            errs.append(e); rels.append(e / t); fars.append(d40 > D_MAX)
         if errs:
             out[group] = summarise(np.concatenate(errs), np.concatenate(rels), np.concatenate(fars))
     return out

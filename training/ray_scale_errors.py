@@ -24,7 +24,7 @@ sys.path.insert(0, HERE)
 import cv2
 import numpy as np
 
-from floc_train.data import REPO, _read_table
+from floc_train.data import REPO, iter_suite_frames
 from floc_train.model import D_MAX, D_MIN
 from export_mono import preprocess
 
@@ -45,25 +45,15 @@ def main():
     h, w = man["input"]["height"], man["input"]["width"]
     per_group = {}
     for group in GROUPS:
-        base = os.path.join(a.suite_data, group, "f3loc")
-        if not os.path.isdir(base):
-            raise SystemExit(f"ray_scale_errors: {base} is missing (run scripts/eval_suite.sh first)")
+        if not os.path.isdir(os.path.join(a.suite_data, group, "f3loc")):
+            raise SystemExit(f"ray_scale_errors: {a.suite_data}/{group} is missing (run scripts/eval_suite.sh)")
         rows = []
-        for scene in sorted(os.listdir(base)):
-            sd = os.path.join(base, scene)
-            if not os.path.isdir(os.path.join(sd, "rgb")):
-                continue
-            names = sorted(os.listdir(os.path.join(sd, "rgb")))
-            grav = _read_table(os.path.join(sd, "gravity.txt"), 3)
-            d40 = _read_table(os.path.join(sd, "depth40.txt"), 40)
-            fx, fy, cx, cy, iw, ih = _read_table(os.path.join(sd, "intrinsics.txt"), 6)[0]
-            for j in range(0, len(names), a.stride):
-                rgb = cv2.cvtColor(cv2.imread(os.path.join(sd, "rgb", names[j])), cv2.COLOR_BGR2RGB)
-                image, mask = preprocess(rgb, (fx, fy, cx, cy, iw, ih, grav[j]), h, w)
-                net.setInput(image.numpy(), "image")
-                net.setInput(mask.numpy(), "mask")
-                p = net.forward()[0, :, 0, :]
-                rows.append(((p * depths[:, None]).sum(0), np.clip(d40[j], D_MIN, D_MAX)))
+        for rgb, cam, d40 in iter_suite_frames(a.suite_data, group, a.stride):
+            image, mask = preprocess(rgb, cam, h, w)
+            net.setInput(image.numpy(), "image")
+            net.setInput(mask.numpy(), "mask")
+            p = net.forward()[0, :, 0, :]
+            rows.append(((p * depths[:, None]).sum(0), np.clip(d40, D_MIN, D_MAX)))
         per_group[group] = rows
     def summary(rows):
         err = np.concatenate([np.abs(d - t) for d, t in rows])

@@ -93,6 +93,28 @@ def _read_table(path, cols):
     return np.asarray(rows, dtype=np.float64)
 
 
+def iter_suite_frames(root, group, stride):
+    """The benchmark suite's raw frames of one scene group (data/eval-suite/<group>/f3loc):
+    every stride-th frame of each scene as (rgb uint8 RGB, (fx, fy, cx, cy, w, h, gravity),
+    depth40 row). Yields nothing when the group is absent."""
+    base = os.path.join(root, group, "f3loc")
+    if not os.path.isdir(base):
+        return
+    for scene in sorted(os.listdir(base)):
+        sd = os.path.join(base, scene)
+        if not os.path.isdir(os.path.join(sd, "rgb")):
+            continue
+        names = sorted(os.listdir(os.path.join(sd, "rgb")))
+        grav = _read_table(os.path.join(sd, "gravity.txt"), 3)
+        d40 = _read_table(os.path.join(sd, "depth40.txt"), 40)
+        fx, fy, cx, cy, w, h = _read_table(os.path.join(sd, "intrinsics.txt"), 6)[0]
+        for j in range(0, len(names), stride):
+            bgr = cv2.imread(os.path.join(sd, "rgb", names[j]), cv2.IMREAD_COLOR)
+            if bgr is None:
+                raise ValueError(f"cannot read {names[j]} in {sd}")
+            yield cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), (fx, fy, cx, cy, w, h, grav[j]), d40[j]
+
+
 def read_scene(scene_dir, out_w, out_h):
     """One floc-synth F3Loc scene -> (images, masks, depth40, cams)."""
     names = sorted(os.listdir(os.path.join(scene_dir, "rgb")))
