@@ -43,10 +43,10 @@ struct TrackStatusRules {
 
 // What Decide needs of a posterior.
 struct PosteriorShape {
-  Pose2 map_pose;                 // the reported (MAP) pose
-  double radius_68_m = 0;         // 68 % of the mass within this radius of it
-  double top_mode_mass = 0;       // mass of the MAP's mode
-  int strong_modes = 0;           // modes with at least ambiguous_mode_mass
+  Pose2 map_pose;            // the reported (MAP) pose
+  double radius_68_m = 0;    // 68 % of the mass within this radius of it
+  double top_mode_mass = 0;  // mass of the MAP's mode
+  int strong_modes = 0;      // modes with at least ambiguous_mode_mass
 };
 
 class TrackStatusMachine {
