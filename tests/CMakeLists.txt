@@ -21,6 +21,19 @@ target_compile_definitions(floc_integration_test PRIVATE
   FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(floc_integration_test floc-synth flocd)
 
+# eval's gRPC backend against a real flocd (needs floc_eval_grpc).
+if(TARGET floc_eval_grpc)
+  floc_cc_test(NAME floc_eval_grpc_integration_test
+    SRCS integration/eval_grpc_backend_test.cc integration/test_env.cc
+    DEPS floc_server_lib floc_sdk floc_sim floc_eval_grpc
+    LABELS integration)
+  target_compile_definitions(floc_eval_grpc_integration_test PRIVATE
+    FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>"
+    FLOCD_BIN="$<TARGET_FILE:flocd>"
+    FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(floc_eval_grpc_integration_test floc-synth flocd)
+endif()
+
 # Python client (Debian's python3-grpcio): stubs generated at build time with
 # protoc + grpc_python_plugin (python3-grpc-tools in bookworm is too old).
 find_package(Protobuf REQUIRED)
