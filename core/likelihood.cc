@@ -204,13 +204,14 @@ FLOC_HOT_CLONES float Finish(const float* __restrict acc, const uint8_t* __restr
 
 }  // namespace
 
+double LikelihoodOptions::RangeScale(int k) const {
+  if (range_scale_samples <= 1) return 1.0;
+  return std::exp(std::log(range_scale_max) * (2.0 * k / (range_scale_samples - 1) - 1.0));
+}
+
 std::vector<double> LikelihoodOptions::RangeScales() const {
-  if (range_scale_samples <= 1) return {1.0};
   std::vector<double> out;
-  const double log_max = std::log(range_scale_max);
-  for (int k = 0; k < range_scale_samples; ++k) {
-    out.push_back(std::exp(log_max * (2.0 * k / (range_scale_samples - 1) - 1.0)));
-  }
+  for (int k = 0; k < std::max(1, range_scale_samples); ++k) out.push_back(RangeScale(k));
   return out;
 }
 
@@ -598,23 +599,30 @@ double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options,
                           static_cast<float>(options.truncation_m),
                           static_cast<float>(options.short_ray_factor)};
   const bool beam = !f3loc && options.cost == RobustCost::kBeamMixture;
-  const std::vector<double> scales = f3loc ? std::vector<double>{1.0} : options.RangeScales();
-  std::vector<double> acc(scales.size(), 0.0);
+  // Refinement scores thousands of poses per frame: no allocation per call
+  // (Validate bounds the search to 9 scales).
+  constexpr int kMaxScales = 9;
+  double scale[kMaxScales] = {1.0}, inv_sqrt[kMaxScales] = {1.0}, acc[kMaxScales] = {};
+  const int n = f3loc ? 1 : std::clamp(options.range_scale_samples, 1, kMaxScales);
+  for (int j = 0; j < n && n > 1; ++j) {
+    scale[j] = options.RangeScale(j);
+    inv_sqrt[j] = 1.0 / std::sqrt(scale[j]);
+  }
   double weight_sum = 0;
   for (size_t k = 0; k < rays.size(); ++k) {
     if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
     const double w = f3loc ? 1.0 : rays.weight(k);
     const double predicted = predict(rays.bearings[k]);
-    for (size_t j = 0; j < scales.size(); ++j) {
-      const double observed = std::min(rays.ranges[k] * scales[j], max_range);
+    for (int j = 0; j < n; ++j) {
+      const double observed = std::min(rays.ranges[k] * scale[j], max_range);
       const double rho = beam ? BeamRhoMetres(options, observed, predicted, max_range)
                               : Rho(params, static_cast<float>(observed - predicted));
-      acc[j] += w * rho / std::sqrt(scales[j]);
+      acc[j] += w * rho * inv_sqrt[j];
     }
     weight_sum += w;
   }
   if (weight_sum == 0) return 0.0;
-  const double best = *std::min_element(acc.begin(), acc.end());
+  const double best = *std::min_element(acc, acc + n);
   return f3loc ? -best / options.f3loc_temperature : -options.scale * best / weight_sum;
 }
 

@@ -67,8 +67,10 @@ struct LikelihoodOptions {
   // matching work.
   int range_scale_samples = 1;
   double range_scale_max = 1.15;
-  // The scalings the search tries (one entry, 1.0, when it is off).
+  // The scalings the search tries (one entry, 1.0, when it is off), and the
+  // k-th of them.
   std::vector<double> RangeScales() const;
+  double RangeScale(int k) const;
   absl::Status Validate() const;
 };
 

@@ -451,8 +451,11 @@ TEST(ModelManifestTest, MatchingIsOptionalAndBecomesEncoderMatching) {
 
   // The search reaches general matching with an arithmetic cost only; a
   // session that asked for F3Loc matching or the beam model keeps it as is.
+  // The client chose cost and scale itself (they stay); the search is the model's.
+  const ExplicitMatching client_chose{.cost = true, .scale = true};
+  double spacing = 0;
   LikelihoodOptions general;
-  ApplyRangeScales(got, &general);
+  ApplyEncoderMatching(got, client_chose, &general, &spacing);
   EXPECT_EQ(general.range_scale_samples, 5);
   EXPECT_EQ(general.range_scale_max, 1.15);
   EXPECT_THAT(general.Validate(), IsOk());
@@ -460,7 +463,7 @@ TEST(ModelManifestTest, MatchingIsOptionalAndBecomesEncoderMatching) {
                     +[](LikelihoodOptions* o) { o->cost = RobustCost::kBeamMixture; }}) {
     LikelihoodOptions other;
     edit(&other);
-    ApplyRangeScales(got, &other);
+    ApplyEncoderMatching(got, client_chose, &other, &spacing);
     EXPECT_EQ(other.range_scale_samples, 1);
     EXPECT_THAT(other.Validate(), IsOk());
   }

@@ -22,8 +22,17 @@ EncoderMatching MatchingFromManifest(const ModelManifest& manifest) {
   return out;
 }
 
-void ApplyRangeScales(const EncoderMatching& matching, LikelihoodOptions* options) {
-  if (options->mode != MatchMode::kGeneral || options->cost == RobustCost::kBeamMixture) return;
+void ApplyEncoderMatching(const EncoderMatching& matching, const ExplicitMatching& keep,
+                          LikelihoodOptions* options, double* ray_spacing_rad) {
+  if (matching.cost.has_value() && !keep.cost) options->cost = *matching.cost;
+  if (matching.scale.has_value() && !keep.scale) options->scale = *matching.scale;
+  if (matching.ray_spacing_rad.has_value() && !keep.ray_spacing) {
+    *ray_spacing_rad = *matching.ray_spacing_rad;
+  }
+  if (keep.range_scales || options->mode != MatchMode::kGeneral ||
+      options->cost == RobustCost::kBeamMixture) {
+    return;
+  }
   if (matching.range_scale_samples.has_value()) {
     options->range_scale_samples = *matching.range_scale_samples;
   }

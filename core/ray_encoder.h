@@ -52,12 +52,18 @@ struct EncoderMatching {
   std::optional<double> range_scale_max;
 };
 
-// Sets the range-scale search of 'options' from 'matching' when the model's
-// manifest has one and 'options' can run it (general mode, an arithmetic
-// cost: a client that asked for F3Loc matching or the beam model keeps it,
-// without the search). The search is a property of the model's errors alone,
-// so no client or operator field sets it.
-void ApplyRangeScales(const EncoderMatching& matching, LikelihoodOptions* options);
+// What a caller set explicitly; those members of EncoderMatching are not
+// applied (a client's, operator's or experiment's choice wins).
+struct ExplicitMatching {
+  bool cost = false, scale = false, ray_spacing = false, range_scales = false;
+};
+// Applies the model's matching to 'options' and '*ray_spacing_rad' (which
+// keeps its value when the model has no spacing), except what 'keep' marks.
+// The range-scale search is applied only where 'options' can run it (general
+// mode, an arithmetic cost): a session that asked for F3Loc matching or the
+// beam model keeps it, without the search.
+void ApplyEncoderMatching(const EncoderMatching& matching, const ExplicitMatching& keep,
+                          LikelihoodOptions* options, double* ray_spacing_rad);
 
 // Which observation model turns frames into rays (the paper's Ours_s, Ours_m,
 // Ours_f, and F3Loc's hard mono/multi-view rule as a baseline).

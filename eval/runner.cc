@@ -358,12 +358,10 @@ absl::StatusOr<ExperimentConfig> WithModelMatching(const ExperimentConfig& confi
   if (!manifest.ok()) return manifest.status();
   const core::EncoderMatching m = core::MatchingFromManifest(*manifest);
   ExperimentConfig out = config;
-  if (m.cost.has_value() && !config.explicit_cost) out.localizer.likelihood.cost = *m.cost;
-  if (m.scale.has_value() && !config.explicit_scale) out.localizer.likelihood.scale = *m.scale;
-  if (m.ray_spacing_rad.has_value() && !config.explicit_ray_spacing) {
-    out.column_bearings.spacing_rad = *m.ray_spacing_rad;
-  }
-  if (!config.explicit_range_scales) core::ApplyRangeScales(m, &out.localizer.likelihood);
+  core::ApplyEncoderMatching(m,
+                             {config.explicit_cost, config.explicit_scale,
+                              config.explicit_ray_spacing, config.explicit_range_scales},
+                             &out.localizer.likelihood, &out.column_bearings.spacing_rad);
   return out;
 }
 

@@ -68,14 +68,11 @@ absl::Status CheckFrameImageSize(int width, int height, const core::PinholeIntri
 
 SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatching& matching) {
   SessionSpec out = spec;
-  if (matching.cost.has_value() && !spec.likelihood_cost_set) {
-    out.localizer.likelihood.cost = *matching.cost;
-  }
-  if (matching.scale.has_value() && !spec.likelihood_scale_set) {
-    out.localizer.likelihood.scale = *matching.scale;
-  }
-  if (matching.ray_spacing_rad.has_value()) out.ray_spacing_rad = matching.ray_spacing_rad;
-  core::ApplyRangeScales(matching, &out.localizer.likelihood);
+  double spacing = out.ray_spacing_rad.value_or(0.0);
+  core::ApplyEncoderMatching(matching,
+                             {.cost = spec.likelihood_cost_set, .scale = spec.likelihood_scale_set},
+                             &out.localizer.likelihood, &spacing);
+  if (matching.ray_spacing_rad.has_value()) out.ray_spacing_rad = spacing;
   return out;
 }
 

@@ -5,6 +5,15 @@ if(NOT TARGET floc_server_lib)
   return()
 endif()
 
+# Targets that start floc-synth or flocd, or read the source tree's models.
+function(floc_uses_service_binaries target)
+  target_compile_definitions(${target} PRIVATE
+    FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>"
+    FLOCD_BIN="$<TARGET_FILE:flocd>"
+    FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(${target} floc-synth flocd)
+endfunction()
+
 floc_cc_test(NAME floc_integration_test
   SRCS
     integration/service_test.cc
@@ -15,11 +24,7 @@ floc_cc_test(NAME floc_integration_test
     integration/test_env.cc
   DEPS floc_server_lib floc_sdk floc_sim
   LABELS integration)
-target_compile_definitions(floc_integration_test PRIVATE
-  FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>"
-  FLOCD_BIN="$<TARGET_FILE:flocd>"
-  FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(floc_integration_test floc-synth flocd)
+floc_uses_service_binaries(floc_integration_test)
 
 # eval's gRPC backend against a real flocd (needs floc_eval_grpc).
 if(TARGET floc_eval_grpc)
@@ -27,11 +32,7 @@ if(TARGET floc_eval_grpc)
     SRCS integration/eval_grpc_backend_test.cc integration/test_env.cc
     DEPS floc_server_lib floc_sdk floc_sim floc_eval_grpc
     LABELS integration)
-  target_compile_definitions(floc_eval_grpc_integration_test PRIVATE
-    FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>"
-    FLOCD_BIN="$<TARGET_FILE:flocd>"
-    FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  add_dependencies(floc_eval_grpc_integration_test floc-synth flocd)
+  floc_uses_service_binaries(floc_eval_grpc_integration_test)
 endif()
 
 # Python client (Debian's python3-grpcio): stubs generated at build time with
@@ -70,10 +71,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/service_bench.cc)
 add_executable(floc_service_bench bench/service_bench.cc integration/test_env.cc)
 target_link_libraries(floc_service_bench PRIVATE floc_server_lib floc_sdk floc_sim CLI11::CLI11)
 target_include_directories(floc_service_bench PRIVATE ${PROJECT_SOURCE_DIR})
-target_compile_definitions(floc_service_bench PRIVATE
-  FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>" FLOCD_BIN="$<TARGET_FILE:flocd>"
-  FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(floc_service_bench floc-synth)
+floc_uses_service_binaries(floc_service_bench)
 floc_target_options(floc_service_bench)
 endif()
 

@@ -93,13 +93,9 @@ Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorpl
   core::LocalizerOptions options;
   std::vector<double> bearings = core::DefaultMatchingBearings(scene.intrinsics);
   if (encoder != nullptr) {
-    const core::EncoderMatching m = encoder->matching();
-    if (m.cost.has_value()) options.likelihood.cost = *m.cost;
-    if (m.scale.has_value()) options.likelihood.scale = *m.scale;
-    core::ApplyRangeScales(m, &options.likelihood);
-    if (m.ray_spacing_rad.has_value()) {
-      bearings = core::DefaultMatchingBearings(scene.intrinsics, *m.ray_spacing_rad);
-    }
+    double spacing = 0;  // stays 0 when the model has no spacing
+    core::ApplyEncoderMatching(encoder->matching(), {}, &options.likelihood, &spacing);
+    if (spacing > 0) bearings = core::DefaultMatchingBearings(scene.intrinsics, spacing);
   }
   std::vector<std::vector<double>> lat(sessions);
   const auto t0 = Clock::now();
