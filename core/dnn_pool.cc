@@ -62,7 +62,7 @@ class DnnNetPool::Impl {
         }
       }
       if (!free_.empty()) {
-        cv::dnn::Net net = std::move(free_.back());
+        cv::dnn::Net net = free_.back();  // a shared handle: copying is cheap
         free_.pop_back();
         return net;
       }
@@ -111,7 +111,7 @@ absl::StatusOr<std::unique_ptr<DnnNetPool>> DnnNetPool::Create(std::string onnx,
   if (!net.ok())
     return absl::InvalidArgumentError(absl::StrCat(where, ": ", net.status().message()));
   auto impl = std::make_unique<Impl>(std::move(onnx), max_networks);
-  impl->Adopt(std::move(*net));
+  impl->Adopt(*net);
   return std::unique_ptr<DnnNetPool>(new DnnNetPool(std::move(impl)));
 }
 
@@ -134,7 +134,7 @@ absl::StatusOr<cv::Mat> DnnNetPool::Run(const std::vector<std::pair<std::string,
     impl_->Discard();  // an exception mid-forward: do not reuse that network
     return absl::InternalError(absl::StrCat("forward pass failed: ", e.what()));
   }
-  impl_->Release(std::move(*net));
+  impl_->Release(*net);
   return out;
 }
 

@@ -237,6 +237,17 @@ class HistogramFilter {
   // background is also multiplied by 'outside_factor'.
   void ScaleAndFloor(double scale, double outside_factor);
   void ShiftHeadings(double shift_bins, double sigma_bins);
+  // Summarize()'s parts. SummarizeSlices: one pass over the volume that
+  // fills marginal_ (the position marginal over the box) and returns each
+  // heading's mass, first moments, entropy and argmax. LocalMean: the
+  // posterior mean within +-2 cells and bins of box cell (lx, ly), bin bo.
+  // Spread: covariance, 68% radius and heading accuracy about est->pose.
+  // Modes: the position marginal's modes, the MAP's (box cell) first.
+  struct SliceStats;
+  std::vector<SliceStats> SummarizeSlices() const;
+  Pose2 LocalMean(int lx, int ly, int bo) const;
+  void Spread(const std::vector<SliceStats>& stats, PoseEstimate* est) const;
+  std::vector<PoseMode> Modes(int64_t map_cell, const Pose2& pose) const;
   // Returns the mass left in free space within the box.
   double TranslateSlices(const Pose2& motion, double sigma_m);
 

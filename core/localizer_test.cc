@@ -73,7 +73,8 @@ std::vector<Pose2> TourOfMultiRoom(double step_m) {
       {4.5, 4.75}, {4.5, 6.5},  {2.0, 6.3},  {2.0, 7.8}, {2.6, 8.5},  {7.5, 8.5}};
   std::vector<Pose2> poses;
   for (size_t i = 0; i + 1 < waypoints.size(); ++i) {
-    const Eigen::Vector2d a = waypoints[i], b = waypoints[i + 1];
+    const Eigen::Vector2d& a = waypoints[i];
+    const Eigen::Vector2d& b = waypoints[i + 1];
     const double yaw = std::atan2(b.y() - a.y(), b.x() - a.x());
     const int n = static_cast<int>(std::ceil((b - a).norm() / step_m));
     for (int k = 0; k < n; ++k) {

@@ -240,7 +240,8 @@ absl::Status ParseManifest(const Json& j, ModelManifest* m) {
   if (j.contains("multiview")) {
     const Json* mv = nullptr;
     FLOC_ASSIGN_OR_RETURN_FIELD(mv, GetObject(j, "", "multiview"));
-    if (absl::Status s = ParseMultiView(*mv, &m->multiview.emplace()); !s.ok()) return s;
+    m->multiview = ModelManifest::MultiView{};
+    if (absl::Status s = ParseMultiView(*mv, &*m->multiview); !s.ok()) return s;
   }
   // "training" and any other members are informational and ignored.
   return absl::OkStatus();

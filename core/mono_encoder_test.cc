@@ -627,7 +627,7 @@ TEST(ModelManifestTest, LoadRejectsRealNetworksThatDisagreeWithTheManifest) {
     EXPECT_THAT(e, StatusIs(absl::StatusCode::kInvalidArgument));
   }
   // Shapes that do not match the graph.
-  for (auto edit : std::vector<std::function<void(Json&)>>{
+  for (const auto& edit : std::vector<std::function<void(Json&)>>{
            [](Json& j) { j["output"]["columns"] = 39; },
            [](Json& j) { j["output"]["depths_m"].erase(0); },
            [](Json& j) { j["output"]["name"] = "no_such_output"; },

@@ -8,11 +8,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <opencv2/imgproc.hpp>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/pixel_traversal.h"
 
 namespace floc::core {
 
@@ -40,46 +40,6 @@ absl::StatusOr<RayCaster> RayCaster::Create(const Floorplan& floorplan) {
   return c;
 }
 
-double RayCaster::Traverse(double px, double py, double dx, double dy, double t_limit,
-                           int max_cells, double* resume_t) const {
-  int ix = static_cast<int>(std::floor(px));
-  int iy = static_cast<int>(std::floor(py));
-  if (Occupied(ix, iy)) return 0.0;
-  const int step_x = dx > 0 ? 1 : -1;
-  const int step_y = dy > 0 ? 1 : -1;
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  const double t_delta_x = dx != 0 ? std::abs(1.0 / dx) : kInf;
-  const double t_delta_y = dy != 0 ? std::abs(1.0 / dy) : kInf;
-  double t_max_x = dx > 0 ? (ix + 1 - px) * t_delta_x : dx < 0 ? (px - ix) * t_delta_x : kInf;
-  double t_max_y = dy > 0 ? (iy + 1 - py) * t_delta_y : dy < 0 ? (py - iy) * t_delta_y : kInf;
-  for (int visited = 0; visited < max_cells; ++visited) {
-    double t;
-    if (dx != 0 && dy != 0 && std::abs(t_max_x - t_max_y) <= 1e-9 * (1.0 + t_max_x)) {
-      // Through a pixel corner: touching either side pixel counts as a hit,
-      // so rays cannot leak through walls whose pixels meet diagonally.
-      t = t_max_x;
-      if (t > t_limit) return t_limit;
-      if (Occupied(ix + step_x, iy) || Occupied(ix, iy + step_y)) return t;
-      ix += step_x;
-      iy += step_y;
-      t_max_x += t_delta_x;
-      t_max_y += t_delta_y;
-    } else if (t_max_x < t_max_y) {
-      t = t_max_x;
-      ix += step_x;
-      t_max_x += t_delta_x;
-    } else {
-      t = t_max_y;
-      iy += step_y;
-      t_max_y += t_delta_y;
-    }
-    if (t > t_limit) return t_limit;
-    if (Occupied(ix, iy)) return t;
-    if (resume_t != nullptr) *resume_t = t;
-  }
-  return -1.0;  // budget exhausted; resume from *resume_t
-}
-
 double RayCaster::Cast(const Eigen::Vector2d& p, double heading, double max_range_m) const {
   // Snap cos/sin of axis headings (cos(3 pi / 2) = -1.8e-16) to exact zeros.
   const double c = std::cos(heading), s = std::sin(heading);
@@ -105,7 +65,9 @@ double RayCaster::CastDirection(const Eigen::Vector2d& p, double dx, double dy,
     // Four pixels after the start lie at least (4 - 2) / sqrt(2) pixels
     // along the ray, so each round of exact traversal makes progress.
     double resume = 0.0;
-    const double hit = Traverse(qx, qy, dx, dy, max_t - t, /*max_cells=*/4, &resume);
+    const double hit = TraversePixels(
+        qx, qy, dx, dy, max_t - t, /*max_cells=*/4, [this](int x, int y) { return Occupied(x, y); },
+        &resume);
     if (hit >= 0.0) return std::min(max_t, t + hit) * resolution_;
     t += resume;
   }

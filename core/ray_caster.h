@@ -38,9 +38,6 @@ class RayCaster {
     return ix < 0 || iy < 0 || ix >= width_ || iy >= height_ ||
            occupied_[static_cast<size_t>(iy) * width_ + ix] != 0;
   }
-  // Exact traversal for at most 'max_cells' pixels; see ray_caster.cc.
-  double Traverse(double px, double py, double dx, double dy, double t_limit, int max_cells,
-                  double* resume_t) const;
 
   int width_ = 0, height_ = 0;
   double resolution_ = 0;

@@ -15,6 +15,7 @@
 #include "absl/strings/str_format.h"
 #include "core/file_util.h"
 #include "core/parallel.h"
+#include "core/pixel_traversal.h"
 #include "core/ray_caster.h"
 
 namespace floc::core {
@@ -49,47 +50,17 @@ constexpr uint32_t kFormatVersion = 1;
 
 double CastRay(const Floorplan& floorplan, const Eigen::Vector2d& p, double heading,
                double max_range_m) {
-  // Plain Amanatides-Woo traversal, kept independent of RayCaster so that
-  // tests compare two implementations.
+  // Plain traversal from the start, without RayCaster's distance transform:
+  // the reference that RayCaster's tests compare against.
   const double res = floorplan.resolution();
-  const double px = p.x() / res, py = p.y() / res;
   // Snap cos/sin of axis headings (cos(3 pi / 2) = -1.8e-16) to exact zeros.
   const double dx = std::abs(std::cos(heading)) < 1e-12 ? 0.0 : std::cos(heading);
   const double dy = std::abs(std::sin(heading)) < 1e-12 ? 0.0 : std::sin(heading);
   const double t_limit = max_range_m / res;
-  int ix = static_cast<int>(std::floor(px)), iy = static_cast<int>(std::floor(py));
-  if (floorplan.IsOccupied(ix, iy)) return 0.0;
-  const int step_x = dx > 0 ? 1 : -1, step_y = dy > 0 ? 1 : -1;
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  const double t_delta_x = dx != 0 ? std::abs(1.0 / dx) : kInf;
-  const double t_delta_y = dy != 0 ? std::abs(1.0 / dy) : kInf;
-  double t_max_x = dx > 0 ? (ix + 1 - px) * t_delta_x : dx < 0 ? (px - ix) * t_delta_x : kInf;
-  double t_max_y = dy > 0 ? (iy + 1 - py) * t_delta_y : dy < 0 ? (py - iy) * t_delta_y : kInf;
-  for (;;) {
-    double t;
-    if (dx != 0 && dy != 0 && std::abs(t_max_x - t_max_y) <= 1e-9 * (1.0 + t_max_x)) {
-      // Through a pixel corner: touching either side pixel counts as a hit,
-      // so rays cannot leak through walls whose pixels meet diagonally.
-      t = t_max_x;
-      if (t > t_limit) return max_range_m;
-      if (floorplan.IsOccupied(ix + step_x, iy) || floorplan.IsOccupied(ix, iy + step_y))
-        return t * res;
-      ix += step_x;
-      iy += step_y;
-      t_max_x += t_delta_x;
-      t_max_y += t_delta_y;
-    } else if (t_max_x < t_max_y) {
-      t = t_max_x;
-      ix += step_x;
-      t_max_x += t_delta_x;
-    } else {
-      t = t_max_y;
-      iy += step_y;
-      t_max_y += t_delta_y;
-    }
-    if (t > t_limit) return max_range_m;
-    if (floorplan.IsOccupied(ix, iy)) return t * res;
-  }
+  const double t =
+      TraversePixels(p.x() / res, p.y() / res, dx, dy, t_limit, std::numeric_limits<int>::max(),
+                     [&floorplan](int ix, int iy) { return floorplan.IsOccupied(ix, iy); });
+  return t >= t_limit ? max_range_m : t * res;
 }
 
 absl::Status RayTableOptions::Validate() const {

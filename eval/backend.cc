@@ -55,7 +55,7 @@ InProcessBackend::InProcessBackend(const core::LocalizerOptions& localizer,
       cache_dir_(std::move(table_cache_dir)) {}
 
 absl::StatusOr<FloorplanAssets> InProcessBackend::Assets(const core::Floorplan& floorplan) {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   auto it = assets_.find(floorplan.content_hash());
   if (it != assets_.end()) return it->second;
   const auto start = std::chrono::steady_clock::now();
@@ -75,7 +75,7 @@ absl::StatusOr<FloorplanAssets> InProcessBackend::Assets(const core::Floorplan& 
 }
 
 double InProcessBackend::table_build_ms() const {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   return table_build_ms_;
 }
 

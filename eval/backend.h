@@ -14,12 +14,12 @@
 
 #include <map>
 #include <memory>
-#include <mutex>
 #include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "core/filter.h"
 #include "core/localizer.h"
 #include "core/observation.h"
@@ -92,9 +92,9 @@ class InProcessBackend final : public LocalizationBackendInterface {
   const core::RayTableOptions table_options_;
   core::ThreadPool* const pool_;
   const std::string cache_dir_;
-  mutable std::mutex mu_;
-  std::map<std::string, FloorplanAssets> assets_;  // by floorplan hash
-  double table_build_ms_ = 0;
+  mutable absl::Mutex mu_;
+  std::map<std::string, FloorplanAssets> assets_ ABSL_GUARDED_BY(mu_);  // by floorplan hash
+  double table_build_ms_ ABSL_GUARDED_BY(mu_) = 0;
 };
 
 }  // namespace floc::eval

@@ -56,56 +56,51 @@ std::string QuoteCommand(int argc, char** argv, int first, const std::string& pr
   return command;
 }
 
-int RunEvalCli(const EvalCliArgs& args, const std::string& program, const std::string& command) {
-  auto fail = [&](const std::string& what) {
-    std::fprintf(stderr, "%s: %s\n", program.c_str(), what.c_str());
-    return 1;
-  };
-  const auto& datasets = args.datasets;
-  const auto& suite_data = args.suite_data;
-  const auto& split = args.split;
-  const auto& suite_path = args.suite_path;
-  const auto& experiment_json = args.experiment_json;
-  const auto& only = args.only;
-  const auto& out_dir = args.out_dir;
-  const auto& title = args.title;
-  int threads = args.threads;
-  const bool no_plots = args.no_plots, quiet = args.quiet;
-  const auto& server = args.server;
-  // Experiments: from the suite, then from --experiment, else one default.
-  std::vector<floc::eval::SuiteExperiment> experiments;
+namespace {
+
+// The experiments to run: the suite's (filtered by --only), then each
+// --experiment, else one default oracle experiment.
+struct ExperimentPlan {
+  std::vector<SuiteExperiment> experiments;
   std::string suite_name;
-  std::vector<std::string> suite_scenes;  // in suite order
-  if (!suite_path.empty()) {
-    absl::StatusOr<floc::eval::Suite> suite = floc::eval::LoadSuite(suite_path);
-    if (!suite.ok()) return fail(suite.status().ToString());
-    suite_name = suite->name;
-    for (const floc::eval::SuiteScene& s : suite->scenes) suite_scenes.push_back(s.name);
-    for (floc::eval::SuiteExperiment& e : suite->experiments) {
+  std::vector<std::string> suite_scenes;  // the suite's scene groups, in order
+};
+
+absl::StatusOr<ExperimentPlan> LoadExperiments(const EvalCliArgs& args) {
+  ExperimentPlan plan;
+  if (!args.suite_path.empty()) {
+    absl::StatusOr<Suite> suite = LoadSuite(args.suite_path);
+    if (!suite.ok()) return suite.status();
+    plan.suite_name = suite->name;
+    for (const SuiteScene& s : suite->scenes) plan.suite_scenes.push_back(s.name);
+    for (SuiteExperiment& e : suite->experiments) {
+      const auto& only = args.only;
       if (!only.empty() && std::find(only.begin(), only.end(), e.config.name) == only.end()) {
         continue;
       }
-      experiments.push_back(std::move(e));
+      plan.experiments.push_back(std::move(e));
     }
   }
-  for (const std::string& text : experiment_json) {
-    floc::eval::SuiteExperiment e;
-    if (absl::Status s = floc::eval::ApplyExperimentJson(text, &e.config); !s.ok()) {
-      return fail(s.ToString());
-    }
-    experiments.push_back(std::move(e));
+  for (const std::string& text : args.experiment_json) {
+    SuiteExperiment e;
+    if (absl::Status s = ApplyExperimentJson(text, &e.config); !s.ok()) return s;
+    plan.experiments.push_back(std::move(e));
   }
-  if (experiments.empty()) {
-    floc::eval::SuiteExperiment e;
+  if (plan.experiments.empty()) {
+    SuiteExperiment e;
     e.config.name = "oracle";
     e.config.description = "oracle rays, default options";
-    experiments.push_back(std::move(e));
+    plan.experiments.push_back(std::move(e));
   }
+  return plan;
+}
 
-  // Scenes from every dataset root (labelled "LABEL/scene" when given as
-  // LABEL=ROOT), plus the suite's groups under --suite-data.
+// Scenes from every dataset root (labelled "LABEL/scene" when given as
+// LABEL=ROOT), plus the suite's groups under --suite-data.
+absl::StatusOr<std::vector<std::unique_ptr<SceneInterface>>> OpenScenes(
+    const EvalCliArgs& args, const std::vector<std::string>& suite_scenes) {
   std::vector<std::pair<std::string, std::string>> roots;  // (label, root)
-  for (const std::string& d : datasets) {
+  for (const std::string& d : args.datasets) {
     const size_t eq = d.find('=');
     if (eq == std::string::npos) {
       roots.emplace_back("", d);
@@ -113,74 +108,105 @@ int RunEvalCli(const EvalCliArgs& args, const std::string& program, const std::s
       roots.emplace_back(d.substr(0, eq), d.substr(eq + 1));
     }
   }
-  if (!suite_data.empty()) {
-    if (suite_scenes.empty()) return fail("--suite-data needs --suite");
+  if (!args.suite_data.empty()) {
+    if (suite_scenes.empty()) return absl::InvalidArgumentError("--suite-data needs --suite");
     for (const std::string& group : suite_scenes) {
-      roots.emplace_back(group, absl::StrCat(suite_data, "/", group, "/f3loc"));
+      roots.emplace_back(group, absl::StrCat(args.suite_data, "/", group, "/f3loc"));
     }
   }
-  if (roots.empty()) return fail("give --dataset or --suite with --suite-data");
-  std::vector<std::unique_ptr<floc::eval::SceneInterface>> owned;
+  if (roots.empty())
+    return absl::InvalidArgumentError("give --dataset or --suite with --suite-data");
+  std::vector<std::unique_ptr<SceneInterface>> owned;
   for (const auto& [label, root] : roots) {
-    absl::StatusOr<std::vector<std::unique_ptr<floc::eval::SceneInterface>>> scenes =
-        floc::eval::OpenF3LocScenes(root, split, label);
-    if (!scenes.ok()) return fail(scenes.status().ToString());
+    absl::StatusOr<std::vector<std::unique_ptr<SceneInterface>>> scenes =
+        OpenF3LocScenes(root, args.split, label);
+    if (!scenes.ok()) return scenes.status();
     for (auto& s : *scenes) owned.push_back(std::move(s));
   }
-  if (owned.empty()) return fail("no scenes to evaluate");
-  // An experiment's "scenes" names suite groups: a scene "G/x" belongs to G.
+  if (owned.empty()) return absl::InvalidArgumentError("no scenes to evaluate");
+  return owned;
+}
+
+// The flocd backend for --server (null without it); its caveat goes to 'notes'.
+absl::StatusOr<std::unique_ptr<LocalizationBackendInterface>> MakeRemote(
+    const std::string& server, const SceneInterface& first_scene, std::vector<std::string>* notes) {
+  if (server.empty()) return nullptr;
+#ifdef FLOC_EVAL_WITH_GRPC
+  absl::StatusOr<EvalFrame> first = first_scene.Frame(0, {});
+  if (!first.ok()) return first.status();
+  GrpcBackendOptions g;
+  g.address = server;
+  g.intrinsics = first->intrinsics;
+  notes->push_back(absl::StrCat(
+      "sequences ran on flocd at ", server,
+      " with the server's ray table and filter options: the floc.v1 API has no field for an "
+      "experiment's robust cost, scale or heading count, so those settings apply to the "
+      "single-frame (in-process) figures only"));
+  return std::unique_ptr<LocalizationBackendInterface>(std::make_unique<GrpcBackend>(g));
+#else
+  (void)first_scene;
+  (void)notes;
+  return absl::FailedPreconditionError(
+      "--server needs floc-eval built with the server (FLOC_BUILD_SERVER=ON)");
+#endif
+}
+
+// The scenes of 'owned' an experiment runs on: its "scenes" name suite
+// groups, and a scene "G/x" belongs to G.
+std::vector<const SceneInterface*> ScenesFor(
+    const SuiteExperiment& e, const std::vector<std::unique_ptr<SceneInterface>>& owned) {
   auto group_of = [](const std::string& scene_name) {
     const size_t slash = scene_name.find('/');
     return slash == std::string::npos ? scene_name : scene_name.substr(0, slash);
   };
-  if (!quiet) {
-    std::fprintf(stderr, "%s: %zu scenes, %zu experiments\n", program.c_str(), owned.size(),
-                 experiments.size());
+  std::vector<const SceneInterface*> scenes;
+  for (const auto& s : owned) {
+    if (e.scenes.empty() ||
+        std::find(e.scenes.begin(), e.scenes.end(), group_of(s->name())) != e.scenes.end()) {
+      scenes.push_back(s.get());
+    }
   }
+  return scenes;
+}
 
+}  // namespace
+
+int RunEvalCli(const EvalCliArgs& args, const std::string& program, const std::string& command) {
+  auto fail = [&](const std::string& what) {
+    std::fprintf(stderr, "%s: %s\n", program.c_str(), what.c_str());
+    return 1;
+  };
+  absl::StatusOr<ExperimentPlan> plan = LoadExperiments(args);
+  if (!plan.ok()) return fail(plan.status().ToString());
+  absl::StatusOr<std::vector<std::unique_ptr<SceneInterface>>> owned =
+      OpenScenes(args, plan->suite_scenes);
+  if (!owned.ok()) return fail(std::string(owned.status().message()));
+  if (!args.quiet) {
+    std::fprintf(stderr, "%s: %zu scenes, %zu experiments\n", program.c_str(), owned->size(),
+                 plan->experiments.size());
+  }
   // ParallelFor runs chunks on the calling thread too, so 'threads' in total
   // means threads - 1 pool workers (no pool for 1).
+  int threads = args.threads;
   if (threads == 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  std::unique_ptr<floc::core::ThreadPool> pool_owner;
-  if (threads > 1) pool_owner = std::make_unique<floc::core::ThreadPool>(threads - 1);
-  floc::core::ThreadPool* const pool = pool_owner.get();
+  std::unique_ptr<core::ThreadPool> pool_owner;
+  if (threads > 1) pool_owner = std::make_unique<core::ThreadPool>(threads - 1);
+  core::ThreadPool* const pool = pool_owner.get();
 
   std::vector<std::string> notes;  // run-level notes for the report
-  std::unique_ptr<floc::eval::LocalizationBackendInterface> remote;
-  if (!server.empty()) {
-#ifdef FLOC_EVAL_WITH_GRPC
-    absl::StatusOr<floc::eval::EvalFrame> first = owned.front()->Frame(0, {});
-    if (!first.ok()) return fail(first.status().ToString());
-    floc::eval::GrpcBackendOptions g;
-    g.address = server;
-    g.intrinsics = first->intrinsics;
-    remote = std::make_unique<floc::eval::GrpcBackend>(g);
-    notes.push_back(absl::StrCat(
-        "sequences ran on flocd at ", server,
-        " with the server's ray table and filter options: the floc.v1 API has no field for an "
-        "experiment's robust cost, scale or heading count, so those settings apply to the "
-        "single-frame (in-process) figures only"));
-#else
-    return fail("--server needs floc-eval built with the server (FLOC_BUILD_SERVER=ON)");
-#endif
-  }
-  std::vector<floc::eval::ExperimentResult> results;
-  for (const floc::eval::SuiteExperiment& e : experiments) {
-    std::vector<const floc::eval::SceneInterface*> scenes;
-    if (!quiet) {
+  absl::StatusOr<std::unique_ptr<LocalizationBackendInterface>> remote =
+      MakeRemote(args.server, *owned->front(), &notes);
+  if (!remote.ok()) return fail(std::string(remote.status().message()));
+  std::vector<ExperimentResult> results;
+  for (const SuiteExperiment& e : plan->experiments) {
+    if (!args.quiet) {
       std::fprintf(stderr, "%s: experiment %s (%s)\n", program.c_str(), e.config.name.c_str(),
                    e.config.description.c_str());
     }
-    for (const auto& s : owned) {
-      if (e.scenes.empty() ||
-          std::find(e.scenes.begin(), e.scenes.end(), group_of(s->name())) != e.scenes.end()) {
-        scenes.push_back(s.get());
-      }
-    }
-    absl::StatusOr<floc::eval::ExperimentResult> r =
-        floc::eval::RunExperiment(e.config, scenes, remote.get(), pool, !quiet);
+    absl::StatusOr<ExperimentResult> r =
+        RunExperiment(e.config, ScenesFor(e, *owned), remote->get(), pool, !args.quiet);
     if (!r.ok()) {
-      if (e.config.source == floc::eval::SourceKind::kEncoder &&
+      if (e.config.source == SourceKind::kEncoder &&
           (r.status().code() == absl::StatusCode::kFailedPrecondition ||
            r.status().code() == absl::StatusCode::kNotFound)) {
         // No model configured, or its directory is absent (no trained model
@@ -196,16 +222,16 @@ int RunEvalCli(const EvalCliArgs& args, const std::string& program, const std::s
     results.push_back(std::move(*r));
   }
 
-  floc::eval::ReportOptions report;
-  report.out_dir = out_dir;
-  report.title = title;
+  ReportOptions report;
+  report.out_dir = args.out_dir;
+  report.title = args.title;
   report.command = command;
-  report.suite = suite_name;
-  report.write_plots = !no_plots;
+  report.suite = plan->suite_name;
+  report.write_plots = !args.no_plots;
   report.notes = notes;
-  absl::StatusOr<std::vector<std::string>> files = floc::eval::WriteReport(results, report);
+  absl::StatusOr<std::vector<std::string>> files = WriteReport(results, report);
   if (!files.ok()) return fail(files.status().ToString());
-  if (!quiet) {
+  if (!args.quiet) {
     std::fprintf(stderr, "%s: wrote %s\n", program.c_str(), absl::StrJoin(*files, ", ").c_str());
   }
   return 0;

@@ -136,7 +136,7 @@ v1::Pose3 GrpcBackend::CameraMotion(const core::Pose2& planar) {
 }
 
 absl::StatusOr<std::string> GrpcBackend::EnsureUploaded(const core::Floorplan& floorplan) {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   auto it = uploaded_.find(floorplan.content_hash());
   if (it != uploaded_.end()) return it->second;
   const std::string id = absl::StrCat("eval-", floorplan.content_hash().substr(0, 16));

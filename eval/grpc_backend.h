@@ -15,10 +15,10 @@
 #include <chrono>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "eval/backend.h"
 #include "sdk/floc_client.h"
 
@@ -46,8 +46,9 @@ class GrpcBackend final : public LocalizationBackendInterface {
 
   const GrpcBackendOptions options_;
   sdk::FlocClient client_;
-  std::mutex mu_;
-  std::map<std::string, std::string> uploaded_;  // content hash -> floorplan id
+  absl::Mutex mu_;
+  std::map<std::string, std::string> uploaded_
+      ABSL_GUARDED_BY(mu_);  // content hash -> floorplan id
 };
 
 }  // namespace floc::eval

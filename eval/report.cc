@@ -22,7 +22,9 @@ using nlohmann::json;
 
 std::string Pct(double fraction) { return absl::StrFormat("%.1f", 100.0 * fraction); }
 std::string Metres(double m) { return absl::StrFormat("%.3f", m); }
-std::string Ms(double ms) { return absl::StrFormat(ms < 10 ? "%.2f" : "%.1f", ms); }
+std::string Ms(double ms) {
+  return ms < 10 ? absl::StrFormat("%.2f", ms) : absl::StrFormat("%.1f", ms);
+}
 
 // JSON numbers must be finite; NaN/inf become null.
 json Num(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
@@ -198,135 +200,139 @@ ExperimentSummary Summarize(const ExperimentResult& r) {
   return s;
 }
 
-std::string RenderMarkdown(const std::vector<ExperimentSummary>& summaries,
-                           const ReportOptions& options) {
-  std::string md = absl::StrCat("# ", options.title, "\n\n");
-  if (!options.suite.empty()) absl::StrAppend(&md, "Suite: `", options.suite, "`\n\n");
-  if (!options.command.empty()) {
-    absl::StrAppend(&md, "Produced by:\n\n```\n", options.command, "\n```\n\n");
+namespace {
+
+// The experiments table: what ran and how long.
+void AppendExperiments(const std::vector<ExperimentSummary>& summaries, std::string* out) {
+  std::string& md = *out;
+  absl::StrAppend(&md,
+                  "## Experiments\n\n| experiment | source | headings | mode/cost | "
+                  "run time (s) | description |\n|---|---|---|---|---|---|\n");
+  for (const ExperimentSummary& s : summaries) {
+    // A '|' in free text would end the table cell.
+    std::string description = s.description;
+    for (size_t pos = description.find('|'); pos != std::string::npos;
+         pos = description.find('|', pos + 2)) {
+      description.replace(pos, 1, "\\|");
+    }
+    absl::StrAppend(&md, "| ", s.name, " | ", s.source, " | ", s.num_headings, " | ", s.mode, "/",
+                    s.cost, " | ", absl::StrFormat("%.0f", s.wall_s), " | ", description, " |\n");
+  }
+  absl::StrAppend(&md, "\n");
+}
+
+// Single-frame recall, refined and argmax.
+void AppendSingleFrame(const std::vector<ExperimentSummary>& summaries, std::string* out) {
+  std::string& md = *out;
+  absl::StrAppend(&md,
+                  "## Single-frame localization\n\n"
+                  "argmax = the best (0.1 m cell, heading bin) as F3Loc reports it; refined = "
+                  "floc's continuous refinement of it. SR in %.\n\n"
+                  "| experiment | source | headings | mode/cost | frames | SR@0.1m argmax | "
+                  "SR@0.1m refined | SR@0.5m | SR@1m | SR@1m30° | median err (m) | "
+                  "likelihood ms (median) |\n"
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const ExperimentSummary& s : summaries) {
+    if (!s.has_single) continue;
+    absl::StrAppend(&md, "| ", s.name, " | ", s.source, " | ", s.num_headings, " | ", s.mode, "/",
+                    s.cost, " | ", s.refined.num_frames, " | ", Pct(s.argmax.sr_0_1m), " | ",
+                    Pct(s.refined.sr_0_1m), " | ", Pct(s.refined.sr_0_5m), " | ",
+                    Pct(s.refined.sr_1m), " | ", Pct(s.refined.sr_1m_30deg), " | ",
+                    Metres(s.refined.median_position_m), " | ", Ms(s.likelihood_ms.median_ms),
+                    " |\n");
   }
   absl::StrAppend(&md,
-                  "Metrics follow F3Loc's evaluation: recall = % of frames with position error "
-                  "< threshold (1 m 30° also needs heading error < 30°); a 100-frame segment "
-                  "from a uniform prior succeeds at X when all of its last 10 errors are < X; "
-                  "RMSE over those last 10 frames, averaged over the segments that succeed at "
-                  "1 m (Succ) and over all segments (All).\n\n");
-
-  bool any_single = false, any_seq = false;
+                  "\nThe same with the plain argmax for every threshold:\n\n"
+                  "| experiment | SR@0.1m | SR@0.5m | SR@1m | SR@1m30° | median err (m) |\n"
+                  "|---|---|---|---|---|---|\n");
   for (const ExperimentSummary& s : summaries) {
-    any_single |= s.has_single;
-    any_seq |= s.has_sequences;
+    if (!s.has_single) continue;
+    absl::StrAppend(&md, "| ", s.name, " | ", Pct(s.argmax.sr_0_1m), " | ", Pct(s.argmax.sr_0_5m),
+                    " | ", Pct(s.argmax.sr_1m), " | ", Pct(s.argmax.sr_1m_30deg), " | ",
+                    Metres(s.argmax.median_position_m), " |\n");
   }
-  if (!summaries.empty()) {
-    absl::StrAppend(&md,
-                    "## Experiments\n\n| experiment | source | headings | mode/cost | "
-                    "run time (s) | description |\n|---|---|---|---|---|---|\n");
-    for (const ExperimentSummary& s : summaries) {
-      // A '|' in free text would end the table cell.
-      std::string description = s.description;
-      for (size_t pos = description.find('|'); pos != std::string::npos;
-           pos = description.find('|', pos + 2)) {
-        description.replace(pos, 1, "\\|");
-      }
-      absl::StrAppend(&md, "| ", s.name, " | ", s.source, " | ", s.num_headings, " | ", s.mode, "/",
-                      s.cost, " | ", absl::StrFormat("%.0f", s.wall_s), " | ", description, " |\n");
+  absl::StrAppend(&md, "\n");
+}
+
+// Sequence tracking: success, RMSE, convergence, false tracking.
+void AppendTracking(const std::vector<ExperimentSummary>& summaries, std::string* out) {
+  std::string& md = *out;
+  absl::StrAppend(&md,
+                  "## Sequence tracking (Gibson(t) style)\n\n"
+                  "Success in % of segments; RMSE in metres; frames to converge = first frame "
+                  "after which every error stays < 1 m (median over converged segments); "
+                  "(converged / all segments) and the engine time to get there; reported = first "
+                  "frame the filter said `tracking`; false tracking = % of `tracking` frames with "
+                  "error >= 1 m.\n\n"
+                  "| experiment | segments | SR@1m | SR@0.5m | SR@0.3m | SR@0.2m | RMSE(Succ) | "
+                  "RMSE(All) | SR@0.2m argmax | converge (frames) | reported | false "
+                  "tracking |\n"
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const ExperimentSummary& s : summaries) {
+    if (!s.has_sequences) continue;
+    const SequenceMetrics& m = s.sequence;
+    absl::StrAppend(&md, "| ", s.name, " | ", m.num_segments, " | ", Pct(m.success_rate[0]), " | ",
+                    Pct(m.success_rate[1]), " | ", Pct(m.success_rate[2]), " | ",
+                    Pct(m.success_rate[3]), " | ", Metres(m.rmse_succ_m), " | ",
+                    Metres(m.rmse_all_m), " | ", Pct(s.sequence_argmax.success_rate[3]), " | ",
+                    absl::StrFormat("%.0f (%d/%d), %.0f ms", s.converge_1m.median_frames,
+                                    s.converge_1m.num_converged, s.converge_1m.num_segments,
+                                    s.converge_1m_compute.median_ms),
+                    " | ", absl::StrFormat("%.0f", s.reported_tracking.median_frames), " | ",
+                    Pct(s.false_tracking_rate), " |\n");
+  }
+}
+
+// Success at 1 m against the number of frames used.
+void AppendSuccessVsFrames(const std::vector<ExperimentSummary>& summaries, std::string* out) {
+  std::string& md = *out;
+  absl::StrAppend(&md, "\n### Success at 1 m versus frames used\n\n| experiment |");
+  const ExperimentSummary* first = nullptr;
+  for (const ExperimentSummary& s : summaries) {
+    if (s.has_sequences) {
+      first = &s;
+      break;
+    }
+  }
+  for (int n : first->success_vs_frames.frames_used) absl::StrAppend(&md, " ", n, " |");
+  absl::StrAppend(&md, "\n|---|");
+  for (size_t i = 0; i < first->success_vs_frames.frames_used.size(); ++i) {
+    absl::StrAppend(&md, "---|");
+  }
+  absl::StrAppend(&md, "\n");
+  for (const ExperimentSummary& s : summaries) {
+    if (!s.has_sequences) continue;
+    absl::StrAppend(&md, "| ", s.name, " |");
+    for (const std::vector<double>& row : s.success_vs_frames.rate) {
+      absl::StrAppend(&md, " ", Pct(row[0]), " |");
     }
     absl::StrAppend(&md, "\n");
   }
-  if (any_single) {
-    absl::StrAppend(&md,
-                    "## Single-frame localization\n\n"
-                    "argmax = the best (0.1 m cell, heading bin) as F3Loc reports it; refined = "
-                    "floc's continuous refinement of it. SR in %.\n\n"
-                    "| experiment | source | headings | mode/cost | frames | SR@0.1m argmax | "
-                    "SR@0.1m refined | SR@0.5m | SR@1m | SR@1m30° | median err (m) | "
-                    "likelihood ms (median) |\n"
-                    "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for (const ExperimentSummary& s : summaries) {
-      if (!s.has_single) continue;
-      absl::StrAppend(&md, "| ", s.name, " | ", s.source, " | ", s.num_headings, " | ", s.mode, "/",
-                      s.cost, " | ", s.refined.num_frames, " | ", Pct(s.argmax.sr_0_1m), " | ",
-                      Pct(s.refined.sr_0_1m), " | ", Pct(s.refined.sr_0_5m), " | ",
-                      Pct(s.refined.sr_1m), " | ", Pct(s.refined.sr_1m_30deg), " | ",
-                      Metres(s.refined.median_position_m), " | ", Ms(s.likelihood_ms.median_ms),
-                      " |\n");
-    }
-    absl::StrAppend(&md,
-                    "\nThe same with the plain argmax for every threshold:\n\n"
-                    "| experiment | SR@0.1m | SR@0.5m | SR@1m | SR@1m30° | median err (m) |\n"
-                    "|---|---|---|---|---|---|\n");
-    for (const ExperimentSummary& s : summaries) {
-      if (!s.has_single) continue;
-      absl::StrAppend(&md, "| ", s.name, " | ", Pct(s.argmax.sr_0_1m), " | ", Pct(s.argmax.sr_0_5m),
-                      " | ", Pct(s.argmax.sr_1m), " | ", Pct(s.argmax.sr_1m_30deg), " | ",
-                      Metres(s.argmax.median_position_m), " |\n");
-    }
-    absl::StrAppend(&md, "\n");
+}
+
+// Per-stage latency of the sequence runs.
+void AppendLatency(const std::vector<ExperimentSummary>& summaries, std::string* out) {
+  std::string& md = *out;
+  absl::StrAppend(&md,
+                  "\n### Per-stage latency (ms per frame, median / p90)\n\n"
+                  "| experiment | backend | likelihood | predict | update | estimate | step round "
+                  "trip |\n|---|---|---|---|---|---|---|\n");
+  for (const ExperimentSummary& s : summaries) {
+    if (!s.has_sequences) continue;
+    auto cell = [](const LatencySummary& l) {
+      return absl::StrCat(Ms(l.median_ms), " / ", Ms(l.p90_ms));
+    };
+    absl::StrAppend(&md, "| ", s.name, " | ", s.backend, " | ", cell(s.stage_likelihood), " | ",
+                    cell(s.stage_predict), " | ", cell(s.stage_update), " | ",
+                    cell(s.stage_estimate), " | ", cell(s.round_trip), " |\n");
   }
-  if (any_seq) {
-    absl::StrAppend(
-        &md,
-        "## Sequence tracking (Gibson(t) style)\n\n"
-        "Success in % of segments; RMSE in metres; frames to converge = first frame "
-        "after which every error stays < 1 m (median over converged segments); "
-        "(converged / all segments) and the engine time to get there; reported = first "
-        "frame the filter said `tracking`; false tracking = % of `tracking` frames with "
-        "error >= 1 m.\n\n"
-        "| experiment | segments | SR@1m | SR@0.5m | SR@0.3m | SR@0.2m | RMSE(Succ) | "
-        "RMSE(All) | SR@0.2m argmax | converge (frames) | reported | false "
-        "tracking |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-    for (const ExperimentSummary& s : summaries) {
-      if (!s.has_sequences) continue;
-      const SequenceMetrics& m = s.sequence;
-      absl::StrAppend(&md, "| ", s.name, " | ", m.num_segments, " | ", Pct(m.success_rate[0]),
-                      " | ", Pct(m.success_rate[1]), " | ", Pct(m.success_rate[2]), " | ",
-                      Pct(m.success_rate[3]), " | ", Metres(m.rmse_succ_m), " | ",
-                      Metres(m.rmse_all_m), " | ", Pct(s.sequence_argmax.success_rate[3]), " | ",
-                      absl::StrFormat("%.0f (%d/%d), %.0f ms", s.converge_1m.median_frames,
-                                      s.converge_1m.num_converged, s.converge_1m.num_segments,
-                                      s.converge_1m_compute.median_ms),
-                      " | ", absl::StrFormat("%.0f", s.reported_tracking.median_frames), " | ",
-                      Pct(s.false_tracking_rate), " |\n");
-    }
-    absl::StrAppend(&md, "\n### Success at 1 m versus frames used\n\n| experiment |");
-    const ExperimentSummary* first = nullptr;
-    for (const ExperimentSummary& s : summaries) {
-      if (s.has_sequences) {
-        first = &s;
-        break;
-      }
-    }
-    for (int n : first->success_vs_frames.frames_used) absl::StrAppend(&md, " ", n, " |");
-    absl::StrAppend(&md, "\n|---|");
-    for (size_t i = 0; i < first->success_vs_frames.frames_used.size(); ++i) {
-      absl::StrAppend(&md, "---|");
-    }
-    absl::StrAppend(&md, "\n");
-    for (const ExperimentSummary& s : summaries) {
-      if (!s.has_sequences) continue;
-      absl::StrAppend(&md, "| ", s.name, " |");
-      for (const std::vector<double>& row : s.success_vs_frames.rate) {
-        absl::StrAppend(&md, " ", Pct(row[0]), " |");
-      }
-      absl::StrAppend(&md, "\n");
-    }
-    absl::StrAppend(
-        &md,
-        "\n### Per-stage latency (ms per frame, median / p90)\n\n"
-        "| experiment | backend | likelihood | predict | update | estimate | step round "
-        "trip |\n|---|---|---|---|---|---|---|\n");
-    for (const ExperimentSummary& s : summaries) {
-      if (!s.has_sequences) continue;
-      auto cell = [](const LatencySummary& l) {
-        return absl::StrCat(Ms(l.median_ms), " / ", Ms(l.p90_ms));
-      };
-      absl::StrAppend(&md, "| ", s.name, " | ", s.backend, " | ", cell(s.stage_likelihood), " | ",
-                      cell(s.stage_predict), " | ", cell(s.stage_update), " | ",
-                      cell(s.stage_estimate), " | ", cell(s.round_trip), " |\n");
-    }
-    absl::StrAppend(&md, "\n");
-  }
+  absl::StrAppend(&md, "\n");
+}
+
+// Suite-wide notes, then each experiment's (skipped frames included).
+void AppendNotes(const std::vector<ExperimentSummary>& summaries, const ReportOptions& options,
+                 std::string* out) {
+  std::string& md = *out;
   bool any_notes = !options.notes.empty();
   if (any_notes) absl::StrAppend(&md, "## Notes\n\n");
   for (const std::string& n : options.notes) absl::StrAppend(&md, "* ", n, "\n");
@@ -344,6 +350,36 @@ std::string RenderMarkdown(const std::vector<ExperimentSummary>& summaries,
                       " sequence frames had no usable rays (odometry only)\n");
     }
   }
+}
+
+}  // namespace
+
+std::string RenderMarkdown(const std::vector<ExperimentSummary>& summaries,
+                           const ReportOptions& options) {
+  std::string md = absl::StrCat("# ", options.title, "\n\n");
+  if (!options.suite.empty()) absl::StrAppend(&md, "Suite: `", options.suite, "`\n\n");
+  if (!options.command.empty()) {
+    absl::StrAppend(&md, "Produced by:\n\n```\n", options.command, "\n```\n\n");
+  }
+  absl::StrAppend(&md,
+                  "Metrics follow F3Loc's evaluation: recall = % of frames with position error "
+                  "< threshold (1 m 30° also needs heading error < 30°); a 100-frame segment "
+                  "from a uniform prior succeeds at X when all of its last 10 errors are < X; "
+                  "RMSE over those last 10 frames, averaged over the segments that succeed at "
+                  "1 m (Succ) and over all segments (All).\n\n");
+  bool any_single = false, any_seq = false;
+  for (const ExperimentSummary& s : summaries) {
+    any_single |= s.has_single;
+    any_seq |= s.has_sequences;
+  }
+  if (!summaries.empty()) AppendExperiments(summaries, &md);
+  if (any_single) AppendSingleFrame(summaries, &md);
+  if (any_seq) {
+    AppendTracking(summaries, &md);
+    AppendSuccessVsFrames(summaries, &md);
+    AppendLatency(summaries, &md);
+  }
+  AppendNotes(summaries, options, &md);
   return md;
 }
 

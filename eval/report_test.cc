@@ -145,7 +145,7 @@ TEST(ReportTest, LinePlotDrawsSeries) {
   const cv::Mat img = LinePlot("t", "x", "y", {{"a", {0, 1}, {0, 1}}}, 0, 1, 0, 1);
   ASSERT_EQ(img.type(), CV_8UC3);
   // The diagonal's midpoint is coloured (not white, not grey grid).
-  const cv::Vec3b mid = img.at<cv::Vec3b>(60 + (560 - 60 - 60) / 2, 70 + (900 - 70 - 230) / 2);
+  const cv::Vec3b& mid = img.at<cv::Vec3b>(60 + (560 - 60 - 60) / 2, 70 + (900 - 70 - 230) / 2);
   EXPECT_NE(mid, cv::Vec3b(255, 255, 255));
 }
 

@@ -32,8 +32,7 @@ FlocClient::FlocClient(const std::string& address, std::chrono::milliseconds tim
 
 FlocClient::FlocClient(const std::string& address, std::chrono::milliseconds timeout,
                        std::shared_ptr<grpc::ChannelCredentials> credentials)
-    : FlocClient(grpc::CreateCustomChannel(address, std::move(credentials), ClientArgs()),
-                 timeout) {
+    : FlocClient(grpc::CreateCustomChannel(address, credentials, ClientArgs()), timeout) {
   address_ = address;
 }
 

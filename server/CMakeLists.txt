@@ -9,6 +9,7 @@ add_library(floc_server_lib
   conversions.cc
   credentials.cc
   floorplan_registry.cc
+  frame.cc
   malformed_request.cc
   metrics.cc
   motion_carry.cc
@@ -53,6 +54,7 @@ floc_cc_test(NAME floc_server_test
     motion_carry_test.cc
     session_id_test.cc
     session_spec_test.cc
+    handlers/frame_from_proto_test.cc
     handlers/localization_handlers_test.cc
     handlers/floorplan_admin_handlers_test.cc
   DEPS floc_server_lib opencv_imgcodecs opencv_imgproc

@@ -111,16 +111,28 @@ absl::StatusOr<Eigen::Isometry3d> Pose3FromProto(const v1::Pose3& pose) {
   return out;
 }
 
-const char* ObservationName(v1::Frame::ObservationCase c) {
-  switch (c) {
-    case v1::Frame::kRgb:
-      return "rgb";
-    case v1::Frame::kDepth:
-      return "depth";
-    case v1::Frame::kRays:
-      return "rays";
+v1::ObservationKind ToProto(ObservationKind kind) {
+  switch (kind) {
+    case ObservationKind::kDepth:
+      return v1::OBSERVATION_KIND_DEPTH;
+    case ObservationKind::kRays:
+      return v1::OBSERVATION_KIND_RAYS;
+    case ObservationKind::kRgb:
+      return v1::OBSERVATION_KIND_RGB;
+  }
+  return v1::OBSERVATION_KIND_UNSPECIFIED;
+}
+
+absl::StatusOr<ObservationKind> ObservationKindFromProto(int value) {
+  switch (value) {
+    case v1::OBSERVATION_KIND_DEPTH:
+      return ObservationKind::kDepth;
+    case v1::OBSERVATION_KIND_RAYS:
+      return ObservationKind::kRays;
+    case v1::OBSERVATION_KIND_RGB:
+      return ObservationKind::kRgb;
     default:
-      return "none";
+      return absl::InvalidArgumentError("observation_kind must be DEPTH, RAYS or RGB");
   }
 }
 

@@ -22,6 +22,7 @@
 #include "core/ray_encoder.h"
 #include "floc/v1/localization.pb.h"
 #include "floc/v1/types.pb.h"
+#include "server/frame.h"
 
 namespace floc::server {
 
@@ -49,11 +50,11 @@ absl::StatusOr<Eigen::Vector3d> GravityFromProto(const v1::Vector3& g);
 // T_prev_curr; translation finite, quaternion finite with | |q| - 1 | <= 1e-3.
 absl::StatusOr<Eigen::Isometry3d> Pose3FromProto(const v1::Pose3& pose);
 
-// Rays from the wire; at most 'max_rays'; then core::Rays::Validate().
-// "rgb" | "depth" | "rays" | "none": the observation's name in messages and
-// metric labels (one spelling for the handler and the session).
-const char* ObservationName(v1::Frame::ObservationCase observation);
+v1::ObservationKind ToProto(ObservationKind kind);
+// InvalidArgument naming observation_kind unless DEPTH, RAYS or RGB.
+absl::StatusOr<ObservationKind> ObservationKindFromProto(int value);
 
+// Rays from the wire; at most 'max_rays'; then core::Rays::Validate().
 absl::StatusOr<core::Rays> RaysFromProto(const v1::RayObservation& in, int max_rays);
 void ToProto(const core::Rays& rays, v1::RayObservation* out);
 

@@ -9,8 +9,6 @@
 namespace floc::server {
 namespace {
 
-constexpr double kTol = 1e-9;
-
 TEST(ConversionsTest, Pose3Validation) {
   v1::Pose3 p;
   p.mutable_rotation()->set_w(1);

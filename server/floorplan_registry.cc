@@ -29,9 +29,9 @@ constexpr char kMetaFile[] = "meta.json";
 constexpr char kCurrentFile[] = "CURRENT";
 
 std::string RandomHex() {
-  static std::mutex mu;
-  static std::mt19937_64 rng{std::random_device{}()};
-  std::lock_guard<std::mutex> lock(mu);
+  static absl::Mutex mu(absl::kConstInit);
+  static std::mt19937_64 rng{std::random_device{}()};  // guarded by mu
+  absl::MutexLock lock(&mu);
   return absl::StrCat(absl::Hex(rng(), absl::kZeroPad16));
 }
 

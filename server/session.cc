@@ -21,30 +21,16 @@ double MsSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-std::string ModelVersionFor(v1::ObservationKind kind, core::RayEncoderInterface* encoder) {
+std::string ModelVersionFor(ObservationKind kind, core::RayEncoderInterface* encoder) {
   switch (kind) {
-    case v1::OBSERVATION_KIND_DEPTH:
+    case ObservationKind::kDepth:
       return "depth-geometric-v1";
-    case v1::OBSERVATION_KIND_RAYS:
+    case ObservationKind::kRays:
       return "rays-v1";
-    case v1::OBSERVATION_KIND_RGB:
+    case ObservationKind::kRgb:
       return encoder != nullptr ? encoder->version() : "none";
-    default:
-      return "none";
   }
-}
-
-v1::Frame::ObservationCase ExpectedObservation(v1::ObservationKind kind) {
-  switch (kind) {
-    case v1::OBSERVATION_KIND_DEPTH:
-      return v1::Frame::kDepth;
-    case v1::OBSERVATION_KIND_RAYS:
-      return v1::Frame::kRays;
-    case v1::OBSERVATION_KIND_RGB:
-      return v1::Frame::kRgb;
-    default:
-      return v1::Frame::OBSERVATION_NOT_SET;
-  }
+  return "none";
 }
 
 // Checks an image's size (from its header, before decoding) against the
@@ -64,6 +50,60 @@ absl::Status CheckFrameImageSize(int width, int height, const core::PinholeIntri
   return absl::OkStatus();
 }
 
+absl::StatusOr<cv::Mat> DecodeDepth(const DepthPng16& d, const core::PinholeIntrinsics& k,
+                                    const FrameLimits& limits) {
+  absl::StatusOr<core::ImageHeader> header = core::ProbeImage(d.png);
+  if (!header.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("depth: ", header.status().message()));
+  }
+  if (header->format != core::ImageFormat::kPng || header->bit_depth != 16) {
+    return absl::InvalidArgumentError("depth: ENCODING_PNG16_MM needs a 16-bit PNG");
+  }
+  if (absl::Status s = CheckFrameImageSize(header->width, header->height, k, limits, "depth");
+      !s.ok())
+    return s;
+  absl::StatusOr<cv::Mat> decoded =
+      core::DecodeImage(d.png, static_cast<int64_t>(k.width) * k.height, cv::IMREAD_ANYDEPTH);
+  if (!decoded.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("depth: ", decoded.status().message()));
+  }
+  if (decoded->type() != CV_16UC1) {
+    return absl::InvalidArgumentError("depth: PNG must be single-channel 16-bit");
+  }
+  return *decoded;
+}
+
+absl::StatusOr<cv::Mat> DecodeDepth(const DepthRawFloat32& d, const core::PinholeIntrinsics& k,
+                                    const FrameLimits& limits) {
+  if (absl::Status s = CheckFrameImageSize(d.width, d.height, k, limits, "depth"); !s.ok())
+    return s;
+  const size_t expected = static_cast<size_t>(d.width) * d.height * 4;
+  if (d.data.size() != expected) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("depth: RAW_FLOAT32 data has ", d.data.size(),
+                     " bytes, expected width * height * 4 = ", expected));
+  }
+  cv::Mat depth(d.height, d.width, CV_32FC1);
+  std::memcpy(depth.data, d.data.data(), expected);
+  return depth;
+}
+
+absl::StatusOr<cv::Mat> DecodeRgb(const RgbImage& image, const core::PinholeIntrinsics& k,
+                                  const FrameLimits& limits) {
+  absl::StatusOr<core::ImageHeader> header = core::ProbeImage(image.encoded);
+  if (!header.ok())
+    return absl::InvalidArgumentError(absl::StrCat("rgb: ", header.status().message()));
+  if (absl::Status s = CheckFrameImageSize(header->width, header->height, k, limits, "rgb");
+      !s.ok())
+    return s;
+  absl::StatusOr<cv::Mat> bgr =
+      core::DecodeImage(image.encoded, static_cast<int64_t>(k.width) * k.height, cv::IMREAD_COLOR);
+  if (!bgr.ok()) return absl::InvalidArgumentError(absl::StrCat("rgb: ", bgr.status().message()));
+  cv::Mat rgb;
+  cv::cvtColor(*bgr, rgb, cv::COLOR_BGR2RGB);
+  return rgb;
+}
+
 }  // namespace
 
 SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatching& matching) {
@@ -79,12 +119,12 @@ SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatc
 absl::StatusOr<std::unique_ptr<Session>> Session::Create(
     std::string id, const SessionSpec& spec, std::shared_ptr<const FloorplanEntry> floorplan,
     core::RayEncoderInterface* encoder, core::ThreadPool* compute, FrameLimits limits) {
-  if (spec.kind == v1::OBSERVATION_KIND_RGB && encoder == nullptr) {
+  if (spec.kind == ObservationKind::kRgb && encoder == nullptr) {
     return absl::FailedPreconditionError(
         "RGB observations need the learned ray encoder, and this server has no model configured "
         "(set model_dir); use OBSERVATION_KIND_DEPTH or OBSERVATION_KIND_RAYS");
   }
-  const bool rgb = spec.kind == v1::OBSERVATION_KIND_RGB;
+  const bool rgb = spec.kind == ObservationKind::kRgb;
   if (!rgb && spec.observation_model.has_value()) {
     return absl::InvalidArgumentError("observation_model applies to RGB sessions only");
   }
@@ -167,97 +207,49 @@ absl::StatusOr<core::Rays> Session::ObservationToRays(const FrameInput& frame,
                                                       const Eigen::Vector3d& g,
                                                       const std::optional<core::Pose2>& motion,
                                                       bool after_rejection, FrameResult* out) {
-  double* decode_ms = &out->decode_ms;
-  double* rays_ms = &out->rays_ms;
   const core::PinholeIntrinsics& k = spec_.intrinsics;
-  auto t0 = Clock::now();
-  switch (frame.observation) {
-    case v1::Frame::kRays:
-      // Validated by the handler; the cap bounds the frame's matching cost.
-      return core::SubsampleRays(frame.rays, static_cast<size_t>(limits_.max_matched_rays));
-    case v1::Frame::kDepth: {
-      cv::Mat depth;
-      if (frame.depth_encoding == v1::DepthImage::ENCODING_PNG16_MM) {
-        absl::StatusOr<core::ImageHeader> header = core::ProbeImage(frame.image_bytes);
-        if (!header.ok()) {
-          return absl::InvalidArgumentError(absl::StrCat("depth: ", header.status().message()));
-        }
-        if (header->format != core::ImageFormat::kPng || header->bit_depth != 16) {
-          return absl::InvalidArgumentError("depth: ENCODING_PNG16_MM needs a 16-bit PNG");
-        }
-        if (absl::Status s =
-                CheckFrameImageSize(header->width, header->height, k, limits_, "depth");
-            !s.ok())
-          return s;
-        absl::StatusOr<cv::Mat> decoded = core::DecodeImage(
-            frame.image_bytes, static_cast<int64_t>(k.width) * k.height, cv::IMREAD_ANYDEPTH);
-        if (!decoded.ok()) {
-          return absl::InvalidArgumentError(absl::StrCat("depth: ", decoded.status().message()));
-        }
-        if (decoded->type() != CV_16UC1) {
-          return absl::InvalidArgumentError("depth: PNG must be single-channel 16-bit");
-        }
-        depth = *decoded;
-      } else if (frame.depth_encoding == v1::DepthImage::ENCODING_RAW_FLOAT32) {
-        if (absl::Status s =
-                CheckFrameImageSize(frame.raw_width, frame.raw_height, k, limits_, "depth");
-            !s.ok())
-          return s;
-        const size_t expected = static_cast<size_t>(frame.raw_width) * frame.raw_height * 4;
-        if (frame.image_bytes.size() != expected) {
-          return absl::InvalidArgumentError(
-              absl::StrCat("depth: RAW_FLOAT32 data has ", frame.image_bytes.size(),
-                           " bytes, expected width * height * 4 = ", expected));
-        }
-        depth.create(frame.raw_height, frame.raw_width, CV_32FC1);
-        std::memcpy(depth.data, frame.image_bytes.data(), expected);
-      } else {
-        return absl::InvalidArgumentError("depth.encoding must be PNG16_MM or RAW_FLOAT32");
-      }
-      *decode_ms = MsSince(t0);
-      t0 = Clock::now();
-      absl::StatusOr<core::Rays> rays = core::RaysFromDepthImage(depth, k, g, bearings_);
-      *rays_ms = MsSince(t0);
-      if (!rays.ok()) {
-        return absl::InvalidArgumentError(absl::StrCat("depth: ", rays.status().message()));
-      }
-      return rays;
-    }
-    case v1::Frame::kRgb: {
-      if (encoder_ == nullptr) {
-        return absl::FailedPreconditionError(
-            "RGB frames need the learned ray encoder; no model is configured (set model_dir)");
-      }
-      absl::StatusOr<core::ImageHeader> header = core::ProbeImage(frame.image_bytes);
-      if (!header.ok())
-        return absl::InvalidArgumentError(absl::StrCat("rgb: ", header.status().message()));
-      if (absl::Status s = CheckFrameImageSize(header->width, header->height, k, limits_, "rgb");
-          !s.ok())
-        return s;
-      absl::StatusOr<cv::Mat> bgr = core::DecodeImage(
-          frame.image_bytes, static_cast<int64_t>(k.width) * k.height, cv::IMREAD_COLOR);
-      if (!bgr.ok())
-        return absl::InvalidArgumentError(absl::StrCat("rgb: ", bgr.status().message()));
-      core::EncoderFrame ef;
-      cv::cvtColor(*bgr, ef.rgb, cv::COLOR_BGR2RGB);
-      ef.intrinsics = k;
-      ef.gravity = g;
-      ef.bearings = bearings_;  // the same fan as depth frames
-      if (motion.has_value()) ef.relative_motion = *motion;
-      *decode_ms = MsSince(t0);
-      t0 = Clock::now();
-      MaybeResetWindow(frame, after_rejection);
-      absl::StatusOr<core::EncodedFrame> enc =
-          encoder_->Encode(ef, observation_model_, encoder_session_.get());
-      *rays_ms = MsSince(t0);
-      if (!enc.ok()) return enc.status();
-      out->observation_model = enc->model;
-      out->observation_fallback = std::move(enc->fallback_reason);
-      return std::move(enc->rays);
-    }
-    default:
-      return absl::InvalidArgumentError("frame has no observation");
+  if (const auto* rays = std::get_if<core::Rays>(&frame.observation)) {
+    // Validated by the handler; the cap bounds the frame's matching cost.
+    return core::SubsampleRays(*rays, static_cast<size_t>(limits_.max_matched_rays));
   }
+  auto t0 = Clock::now();
+  if (const auto* rgb = std::get_if<RgbImage>(&frame.observation)) {
+    if (encoder_ == nullptr) {
+      return absl::FailedPreconditionError(
+          "RGB frames need the learned ray encoder; no model is configured (set model_dir)");
+    }
+    absl::StatusOr<cv::Mat> image = DecodeRgb(*rgb, k, limits_);
+    if (!image.ok()) return image.status();
+    core::EncoderFrame ef;
+    ef.rgb = std::move(*image);
+    ef.intrinsics = k;
+    ef.gravity = g;
+    ef.bearings = bearings_;  // the same fan as depth frames
+    if (motion.has_value()) ef.relative_motion = *motion;
+    out->decode_ms = MsSince(t0);
+    t0 = Clock::now();
+    MaybeResetWindow(frame, after_rejection);
+    absl::StatusOr<core::EncodedFrame> enc =
+        encoder_->Encode(ef, observation_model_, encoder_session_.get());
+    out->rays_ms = MsSince(t0);
+    if (!enc.ok()) return enc.status();
+    out->observation_model = enc->model;
+    out->observation_fallback = std::move(enc->fallback_reason);
+    return std::move(enc->rays);
+  }
+  absl::StatusOr<cv::Mat> depth =
+      std::holds_alternative<DepthPng16>(frame.observation)
+          ? DecodeDepth(std::get<DepthPng16>(frame.observation), k, limits_)
+          : DecodeDepth(std::get<DepthRawFloat32>(frame.observation), k, limits_);
+  if (!depth.ok()) return depth.status();
+  out->decode_ms = MsSince(t0);
+  t0 = Clock::now();
+  absl::StatusOr<core::Rays> rays = core::RaysFromDepthImage(*depth, k, g, bearings_);
+  out->rays_ms = MsSince(t0);
+  if (!rays.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("depth: ", rays.status().message()));
+  }
+  return rays;
 }
 
 absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
@@ -287,14 +279,14 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
         absl::StrCat("sequence ", frame.sequence, " jumps more than 2^48 past the session's last (",
                      last_sequence_, "); the session keeps its last"));
   }
-  const v1::Frame::ObservationCase expected = ExpectedObservation(spec_.kind);
-  if (frame.observation != expected) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("frame carries a ", ObservationName(frame.observation),
-                     " observation but the session expects ", ObservationName(expected)));
+  const ObservationKind kind = KindOf(frame.observation);
+  if (kind != spec_.kind) {
+    return absl::InvalidArgumentError(absl::StrCat("frame carries a ", ObservationKindName(kind),
+                                                   " observation but the session expects ",
+                                                   ObservationKindName(spec_.kind)));
   }
   if (!frame.gravity.has_value() &&
-      (frame.observation != v1::Frame::kRays || frame.relative_pose.has_value())) {
+      (kind != ObservationKind::kRays || frame.relative_pose.has_value())) {
     return absl::InvalidArgumentError(
         "gravity is required for depth and RGB frames and whenever relative_pose is set");
   }
@@ -340,8 +332,8 @@ SessionSnapshot Session::Snapshot() const {
   s.kind = spec_.kind;
   s.model_version = model_version_;
   s.created = created_;
-  s.num_rays = spec_.kind == v1::OBSERVATION_KIND_DEPTH ? static_cast<int>(bearings_.size()) : 0;
-  if (spec_.kind == v1::OBSERVATION_KIND_RGB) s.observation_model = observation_model_;
+  s.num_rays = spec_.kind == ObservationKind::kDepth ? static_cast<int>(bearings_.size()) : 0;
+  if (spec_.kind == ObservationKind::kRgb) s.observation_model = observation_model_;
   absl::MutexLock lock(&mu_);
   if (encoder_session_ != nullptr) {
     s.window_frames = encoder_session_->window_frames();

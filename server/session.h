@@ -27,8 +27,8 @@
 #include "core/parallel.h"
 #include "core/ray_encoder.h"
 #include "core/scale_calibration.h"
-#include "floc/v1/localization.pb.h"
 #include "server/floorplan_registry.h"
+#include "server/frame.h"
 
 namespace floc::server {
 
@@ -43,7 +43,7 @@ struct SessionSpec {
   std::string floorplan_id;
   std::string floorplan_version;  // empty = current
   core::PinholeIntrinsics intrinsics;
-  v1::ObservationKind kind = v1::OBSERVATION_KIND_UNSPECIFIED;
+  ObservationKind kind = ObservationKind::kDepth;
   std::optional<PoseHintSpec> hint;
   core::LocalizerOptions localizer;
   // Whether a client or the operator set the likelihood scale (then a model's
@@ -64,21 +64,6 @@ struct SessionSpec {
 // cost, its scale unless likelihood_scale_set, its fan spacing.
 SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatching& matching);
 
-// A validated frame; the observation is still encoded (decoding is heavy and
-// runs on a worker, inside ProcessFrame).
-struct FrameInput {
-  uint64_t sequence = 0;
-  double timestamp_s = 0;
-  std::optional<Eigen::Vector3d> gravity;          // normalised, validated
-  std::optional<Eigen::Isometry3d> relative_pose;  // T_prev_curr, validated
-  v1::Frame::ObservationCase observation = v1::Frame::OBSERVATION_NOT_SET;
-  v1::DepthImage::Encoding depth_encoding = v1::DepthImage::ENCODING_UNSPECIFIED;
-  int raw_width = 0, raw_height = 0;  // RAW_FLOAT32 depth
-  std::string image_bytes;            // depth or rgb payload
-  core::Rays rays;                    // RAYS observation, validated
-  absl::Time received = absl::Now();
-};
-
 struct FrameResult {
   uint64_t sequence = 0;
   double timestamp_s = 0;
@@ -95,7 +80,7 @@ struct SessionSnapshot {
   std::string session_id;
   std::string floorplan_id;
   std::string floorplan_version;
-  v1::ObservationKind kind = v1::OBSERVATION_KIND_UNSPECIFIED;
+  ObservationKind kind = ObservationKind::kDepth;
   std::string model_version;
   uint64_t frames = 0;
   uint64_t last_sequence = 0;

@@ -112,8 +112,7 @@ absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec&
     }
   }
   spdlog::info("event=session_created session={} floorplan={} version={} kind={}", id,
-               spec.floorplan_id, (*entry)->version.substr(0, 12),
-               v1::ObservationKind_Name(spec.kind));
+               spec.floorplan_id, (*entry)->version.substr(0, 12), ObservationKindName(spec.kind));
   return shared->Snapshot();
 }
 

@@ -463,7 +463,8 @@ void Generator::MakeWalls(std::vector<WallBox>* walls) const {
     lines[0][r.r.x1].push_back({r.r.y0, r.r.y1});
   }
   for (int h = 0; h < 2; ++h) {
-    for (const auto& [c, ivs] : lines[h]) {
+    for (const auto& [line_c, ivs] : lines[h]) {
+      const int c = line_c;  // a plain variable: lambdas below capture it
       std::vector<int> bps;
       for (auto [a, b] : ivs) bps.insert(bps.end(), {a, b});
       std::sort(bps.begin(), bps.end());

@@ -61,12 +61,14 @@ absl::StatusOr<std::unique_ptr<F3LocSceneWriter>> F3LocSceneWriter::Create(
   w->map_ = std::move(map);
   w->intrinsics_ = k;
   w->options_ = options;
+  w->num_frames_ = num_frames;
+  absl::MutexLock lock(&w->mu_);  // not shared yet; taken for the analysis
   w->lines_.resize(num_frames);
   return w;
 }
 
 absl::Status F3LocSceneWriter::WriteFrame(size_t index, const FrameRecord& f) {
-  if (index >= lines_.size())
+  if (index >= num_frames_)
     return absl::OutOfRangeError("F3LocSceneWriter::WriteFrame: index out of range");
   if (f.rgb.empty() || f.rgb.type() != CV_8UC3 || f.rgb.cols != intrinsics_.width ||
       f.rgb.rows != intrinsics_.height)
@@ -105,13 +107,13 @@ absl::Status F3LocSceneWriter::WriteFrame(size_t index, const FrameRecord& f) {
   l.camera = FormatNumbers({f.camera.height, f.camera.roll, f.camera.pitch}, 6);
   const core::Pose2 o = F3LocFromWorldPose(f.odometry);
   l.odometry = FormatNumbers({o.x, o.y, o.yaw}, 6);
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   lines_[index] = std::move(l);
   return absl::OkStatus();
 }
 
 absl::Status F3LocSceneWriter::Finish() {
-  std::lock_guard<std::mutex> lock(mu_);
+  absl::MutexLock lock(&mu_);
   // Text files list images in name order, as F3Loc's loaders assume.
   std::vector<const Lines*> order;
   for (const Lines& l : lines_) {

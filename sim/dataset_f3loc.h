@@ -35,7 +35,6 @@
 
 #include <Eigen/Core>
 #include <memory>
-#include <mutex>
 #include <opencv2/core/mat.hpp>
 #include <optional>
 #include <string>
@@ -43,6 +42,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 #include "core/floorplan.h"
 #include "core/geometry.h"
 #include "core/observation.h"
@@ -152,12 +152,13 @@ class F3LocSceneWriter {
   std::shared_ptr<const core::Floorplan> map_;
   core::PinholeIntrinsics intrinsics_;
   F3LocWriterOptions options_;
-  std::mutex mu_;
+  size_t num_frames_ = 0;  // lines_.size(), constant after Create
+  absl::Mutex mu_;
   struct Lines {
     bool done = false;
     std::string name, pose, depth40, depth160, gravity, camera, odometry;
   };
-  std::vector<Lines> lines_;
+  std::vector<Lines> lines_ ABSL_GUARDED_BY(mu_);
 };
 
 // Writes <root>/split.yaml.

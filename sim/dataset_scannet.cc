@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
 #include "sim/io_util.h"
@@ -305,7 +306,7 @@ absl::StatusOr<std::vector<SurfacePoint>> ReadPly(const std::string& path) {
   if (!bytes.ok()) return bytes.status();
   const std::string& s = *bytes;
   const size_t end = s.find("end_header\n");
-  if (s.rfind("ply\n", 0) != 0 || end == std::string::npos)
+  if (!absl::StartsWith(s, "ply\n") || end == std::string::npos)
     return absl::DataLossError(absl::StrCat(path, ": not a PLY file"));
   const std::string head = s.substr(0, end);
   const size_t v = head.find("element vertex ");

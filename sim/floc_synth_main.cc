@@ -14,12 +14,12 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <mutex>
 #include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "absl/synchronization/mutex.h"
 #include "core/file_util.h"
 #include "core/image_io.h"
 #include "core/parallel.h"
@@ -84,7 +84,7 @@ class Progress {
   void Add(int64_t n) {
     const int64_t done = done_.fetch_add(n) + n;
     if (quiet_) return;
-    std::lock_guard<std::mutex> lock(mu_);
+    absl::MutexLock lock(&mu_);
     const int pct = static_cast<int>(100 * done / std::max<int64_t>(1, total_));
     if (tty_) {
       if (pct == last_ && done != total_) return;
@@ -109,8 +109,8 @@ class Progress {
   int64_t total_;
   bool quiet_, tty_;
   std::atomic<int64_t> done_{0};
-  std::mutex mu_;
-  int last_ = -1;
+  absl::Mutex mu_;
+  int last_ ABSL_GUARDED_BY(mu_) = -1;
   std::chrono::steady_clock::time_point start_;
 };
 
@@ -121,13 +121,7 @@ int Fail(const std::string& msg) {
 
 std::string Num(double v) { return sim::FormatNumbers({v}, 6); }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  Args a;
-  CLI::App app{
-      "floc-synth: synthetic buildings, renders and datasets (F3Loc Gibson layout, ScanNet "
-      "layout)"};
+void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--out", a.out, "Output folder (created); f3loc/ and scannet/ go inside")
       ->required();
   app.add_option("--buildings", a.buildings, "Number of buildings")->check(CLI::Range(1, 10000));
@@ -178,67 +172,105 @@ int main(int argc, char** argv) {
   app.add_option("--split", a.split, "train,val,test fractions of buildings (F3Loc split.yaml)");
   app.add_option("--threads", a.threads, "Render threads")->check(CLI::Range(1, 64));
   app.add_flag("--quiet", a.quiet, "No progress output");
-  CLI11_PARSE(app, argc, argv);
+}
 
-  // ---- semantic validation
+// The validated arguments, as the generators' options.
+struct Plan {
   std::vector<sim::BuildingStyle> styles;
-  if (a.style == "mix") {
-    styles = {sim::BuildingStyle::kApartment, sim::BuildingStyle::kOffice,
-              sim::BuildingStyle::kHall, sim::BuildingStyle::kMall};
+  bool f3loc = false, scannet = false;
+  core::PinholeIntrinsics camera;
+  sim::BuildingOptions building;
+  sim::SceneOptions scene;
+  sim::TrajectoryOptions trajectory;
+  int n_test = 0, n_val = 0;  // the last n_test buildings test, the n_val before them val
+};
+
+absl::StatusOr<std::vector<sim::BuildingStyle>> ParseStyles(const std::string& text) {
+  if (text == "mix") {
+    return std::vector<sim::BuildingStyle>{sim::BuildingStyle::kApartment,
+                                           sim::BuildingStyle::kOffice, sim::BuildingStyle::kHall,
+                                           sim::BuildingStyle::kMall};
+  }
+  std::vector<sim::BuildingStyle> styles;
+  for (absl::string_view s : absl::StrSplit(text, ',')) {
+    absl::StatusOr<sim::BuildingStyle> st = sim::ParseBuildingStyle(std::string(s));
+    if (!st.ok())
+      return absl::InvalidArgumentError(absl::StrCat("--style: ", st.status().message()));
+    styles.push_back(*st);
+  }
+  return styles;
+}
+
+core::PinholeIntrinsics CameraFor(const Args& a) {
+  if (a.gibson_camera) return sim::GibsonIntrinsics();
+  core::PinholeIntrinsics k;
+  k.width = a.width, k.height = a.height;
+  if (a.fx > 0) {
+    k.fx = a.fx;
   } else {
-    for (absl::string_view s : absl::StrSplit(a.style, ',')) {
-      auto st = sim::ParseBuildingStyle(std::string(s));
-      if (!st.ok()) return Fail(absl::StrCat("--style: ", st.status().message()));
-      styles.push_back(*st);
-    }
+    const double hfov = a.hfov_deg > 0 ? a.hfov_deg * core::kPi / 180 : 2 * std::atan(4.0 / 3.0);
+    k.fx = 0.5 * a.width / std::tan(hfov / 2);
   }
-  bool want_f3loc = false, want_scannet = false;
-  for (absl::string_view f : absl::StrSplit(a.format, ',')) {
-    if (f == "f3loc")
-      want_f3loc = true;
-    else if (f == "scannet")
-      want_scannet = true;
-    else
-      return Fail(absl::StrCat("--format: unknown format '", f, "' (f3loc, scannet)"));
-  }
-  auto kind = sim::ParseTrajectoryKind(a.trajectory);
-  if (!kind.ok()) return Fail(std::string(kind.status().message()));
-  if (*kind != sim::TrajectoryKind::kTour && a.frames % 4 != 0)
-    return Fail(absl::StrCat("--frames must be a multiple of 4 for --trajectory ", a.trajectory,
-                             " (4-frame chunks)"));
-  if (a.min_size > a.max_size) return Fail("--min-size must not exceed --max-size");
+  k.fy = a.fy > 0 ? a.fy : k.fx;
+  k.cx = a.cx >= 0 ? a.cx : a.width / 2.0;
+  k.cy = a.cy >= 0 ? a.cy : a.height / 2.0;
+  return k;
+}
+
+// Buildings per split from "train,val,test" fractions (at least one test
+// building when its fraction is positive, and the only one when there is one).
+absl::Status SplitBuildings(const std::string& text, int buildings, Plan* plan) {
   std::vector<double> split;
-  for (absl::string_view s : absl::StrSplit(a.split, ',')) {
+  for (absl::string_view s : absl::StrSplit(text, ',')) {
     double v = 0;
     if (!absl::SimpleAtod(s, &v) || v < 0)
-      return Fail("--split needs three non-negative numbers, e.g. 0.8,0.1,0.1");
+      return absl::InvalidArgumentError(
+          "--split needs three non-negative numbers, e.g. 0.8,0.1,0.1");
     split.push_back(v);
   }
   if (split.size() != 3 || split[0] + split[1] + split[2] <= 0)
-    return Fail("--split needs three non-negative numbers with a positive sum, e.g. 0.8,0.1,0.1");
-  core::PinholeIntrinsics K;
-  if (a.gibson_camera) {
-    K = sim::GibsonIntrinsics();
-  } else {
-    K.width = a.width, K.height = a.height;
-    if (a.fx > 0) {
-      K.fx = a.fx;
-    } else {
-      const double hfov = a.hfov_deg > 0 ? a.hfov_deg * core::kPi / 180 : 2 * std::atan(4.0 / 3.0);
-      K.fx = 0.5 * a.width / std::tan(hfov / 2);
-    }
-    K.fy = a.fy > 0 ? a.fy : K.fx;
-    K.cx = a.cx >= 0 ? a.cx : a.width / 2.0;
-    K.cy = a.cy >= 0 ? a.cy : a.height / 2.0;
+    return absl::InvalidArgumentError(
+        "--split needs three non-negative numbers with a positive sum, e.g. 0.8,0.1,0.1");
+  const double total = split[0] + split[1] + split[2];
+  plan->n_test = buildings == 1
+                     ? 1
+                     : std::max(split[2] > 0 ? 1 : 0,
+                                static_cast<int>(std::lround(buildings * split[2] / total)));
+  plan->n_val = std::min(buildings - plan->n_test,
+                         static_cast<int>(std::lround(buildings * split[1] / total)));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Plan> MakePlan(const Args& a) {
+  Plan plan;
+  absl::StatusOr<std::vector<sim::BuildingStyle>> styles = ParseStyles(a.style);
+  if (!styles.ok()) return styles.status();
+  plan.styles = std::move(*styles);
+  for (absl::string_view f : absl::StrSplit(a.format, ',')) {
+    if (f == "f3loc")
+      plan.f3loc = true;
+    else if (f == "scannet")
+      plan.scannet = true;
+    else
+      return absl::InvalidArgumentError(
+          absl::StrCat("--format: unknown format '", f, "' (f3loc, scannet)"));
   }
-  if (auto s = K.Validate(); !s.ok()) return Fail(absl::StrCat("camera: ", s.message()));
-  sim::BuildingOptions bopt;
-  bopt.min_size_m = a.min_size, bopt.max_size_m = a.max_size;
-  if (auto s = bopt.Validate(); !s.ok()) return Fail(std::string(s.message()));
-  sim::SceneOptions sopt;
-  sopt.clutter_density = a.clutter;
-  sopt.posters = !a.no_posters;
-  sim::TrajectoryOptions topt;
+  absl::StatusOr<sim::TrajectoryKind> kind = sim::ParseTrajectoryKind(a.trajectory);
+  if (!kind.ok()) return kind.status();
+  if (*kind != sim::TrajectoryKind::kTour && a.frames % 4 != 0)
+    return absl::InvalidArgumentError(absl::StrCat(
+        "--frames must be a multiple of 4 for --trajectory ", a.trajectory, " (4-frame chunks)"));
+  if (a.min_size > a.max_size)
+    return absl::InvalidArgumentError("--min-size must not exceed --max-size");
+  if (absl::Status s = SplitBuildings(a.split, a.buildings, &plan); !s.ok()) return s;
+  plan.camera = CameraFor(a);
+  if (absl::Status s = plan.camera.Validate(); !s.ok())
+    return absl::InvalidArgumentError(absl::StrCat("camera: ", s.message()));
+  plan.building.min_size_m = a.min_size, plan.building.max_size_m = a.max_size;
+  if (absl::Status s = plan.building.Validate(); !s.ok()) return s;
+  plan.scene.clutter_density = a.clutter;
+  plan.scene.posters = !a.no_posters;
+  sim::TrajectoryOptions& topt = plan.trajectory;
   topt.kind = *kind;
   topt.frames = a.frames;
   topt.step_m = a.step;
@@ -246,171 +278,266 @@ int main(int argc, char** argv) {
   topt.jitter.tilt_sigma_rad = a.tilt_sigma_deg * core::kPi / 180;
   topt.jitter.tilt_bias_sigma_rad = a.tilt_sigma_deg > 0 ? 0.03 : 0.0;
   topt.drift.enabled = !a.no_drift;
-  if (auto s = topt.Validate(); !s.ok()) return Fail(std::string(s.message()));
-  if (auto s = sim::MakeDirs(a.out); !s.ok()) return Fail(std::string(s.message()));
+  if (absl::Status s = topt.Validate(); !s.ok()) return s;
+  return plan;
+}
 
-  const fs::path f3root = fs::path(a.out) / "f3loc", snroot = fs::path(a.out) / "scannet";
-  core::ThreadPool pool(std::max(0, a.threads - 1));
-  Progress progress(int64_t{a.buildings} * a.sequences * a.frames, a.quiet);
-  std::vector<std::string> train, val, test;
-  const double total_split = split[0] + split[1] + split[2];
-  const int n_test =
-      a.buildings == 1
-          ? 1
-          : std::max(split[2] > 0 ? 1 : 0,
-                     static_cast<int>(std::lround(a.buildings * split[2] / total_split)));
-  const int n_val = std::min(a.buildings - n_test,
-                             static_cast<int>(std::lround(a.buildings * split[1] / total_split)));
-  int style_counts[4] = {0, 0, 0, 0};
-  int64_t total_frames = 0, total_points = 0;
+// One building's generated world, shared by its sequences.
+struct BuildingWorld {
+  int index = 0;
+  uint64_t seed = 0;
+  sim::BuildingStyle style = sim::BuildingStyle::kApartment;
+  sim::Building building;
+  sim::Scene scene;
+  sim::WalkGrid grid;
+  std::shared_ptr<const core::Floorplan> map;    // 0.01 m, F3Loc's map.png
+  std::shared_ptr<const core::Floorplan> map05;  // 0.05 m, the ROS map
+};
 
-  for (int b = 0; b < a.buildings; ++b) {
-    sim::Rng pick(sim::DeriveSeed(a.seed, {static_cast<uint64_t>(b), 0x57}));
-    const sim::BuildingStyle style =
-        styles[pick.UniformInt(0, static_cast<int64_t>(styles.size()) - 1)];
-    ++style_counts[static_cast<int>(style)];
-    const uint64_t bseed = sim::DeriveSeed(a.seed, {static_cast<uint64_t>(b)});
-    auto building = sim::GenerateBuilding(bseed, style, bopt);
-    if (!building.ok())
-      return Fail(absl::StrCat("building ", b, ": ", building.status().message()));
-    auto scene = sim::BuildScene(*building, bseed, sopt);
-    if (!scene.ok()) return Fail(absl::StrCat("building ", b, ": ", scene.status().message()));
-    auto grid = sim::ComputeWalkGrid(*scene);
-    if (!grid.ok()) return Fail(std::string(grid.status().message()));
-    auto map01 = sim::RasterizeBuilding(*building, 0.01, 0.3, false);
-    auto map05 = sim::RasterizeBuilding(*building, 0.05, 0.3, true);
-    if (!map01.ok() || !map05.ok()) return Fail("rasterising the floorplan failed");
-    auto map = std::make_shared<const core::Floorplan>(std::move(*map01));
-    const sim::Renderer renderer(*scene);
-    for (int s = 0; s < a.sequences; ++s) {
-      char f3name[64], snname[64];
-      std::snprintf(f3name, sizeof(f3name), "synth%04d_%02d", b, s);
-      std::snprintf(snname, sizeof(snname), "scene%04d_%02d", b, s);
-      const bool is_test = b >= a.buildings - n_test,
-                 is_val = !is_test && b >= a.buildings - n_test - n_val;
-      (is_test ? test : is_val ? val : train).push_back(f3name);
-      auto traj = sim::GenerateTrajectory(
-          *scene, *grid, sim::DeriveSeed(bseed, {static_cast<uint64_t>(s), 0x7}), topt);
-      if (!traj.ok()) return Fail(absl::StrCat(f3name, ": ", traj.status().message()));
-      std::unique_ptr<sim::F3LocSceneWriter> f3w;
-      std::unique_ptr<sim::ScanNetScanWriter> snw;
-      const std::string f3dir = (f3root / f3name).string(), sndir = (snroot / snname).string();
-      const std::string meta = absl::StrCat(
-          "{\n  \"generator\": \"floc-synth 1\",\n  \"seed\": ", a.seed, ",\n  \"building\": ", b,
-          ",\n  \"sequence\": ", s, ",\n  \"style\": \"", sim::BuildingStyleName(style),
-          "\",\n  \"ceiling_height_m\": ", Num(building->ceiling_height),
-          ",\n  \"rooms\": ", building->rooms.size(), ",\n  \"doors\": ", building->doors.size(),
-          ",\n  \"furniture_items\": ", scene->items.size(), ",\n  \"trajectory\": \"",
-          a.trajectory, "\",\n  \"frames\": ", a.frames,
-          ",\n  \"intrinsics\": {\"fx\": ", Num(K.fx), ", \"fy\": ", Num(K.fy),
-          ", \"cx\": ", Num(K.cx), ", \"cy\": ", Num(K.cy), ", \"width\": ", K.width,
-          ", \"height\": ", K.height,
-          "},\n  \"frames_note\": \"F3Loc files: x_f3loc = x_world, y_f3loc = -y_world, yaw_f3loc "
-          "= -yaw_world\"\n}\n");
-      if (want_f3loc) {
-        sim::F3LocWriterOptions wo;
-        wo.write_depth_images = !a.no_depth_images;
-        wo.write_surface_ids = a.surface_ids;
-        auto w = sim::F3LocSceneWriter::Create(f3dir, map, K, traj->size(), wo);
-        if (!w.ok()) return Fail(std::string(w.status().message()));
-        f3w = std::move(*w);
-        if (auto st = core::WriteRosMap(*map05, (fs::path(f3dir) / "map_ros.yaml").string(),
-                                        "map_ros.png");
-            !st.ok())
-          return Fail(std::string(st.message()));
-        if (auto st = core::WriteFileAtomic((fs::path(f3dir) / "scene.json").string(), meta);
-            !st.ok())
-          return Fail(std::string(st.message()));
-        if (a.drawings) {
-          if (auto st = WriteDrawing(*building, bseed, f3dir); !st.ok())
-            return Fail(std::string(st.message()));
-        }
+// Generates the buildings, renders their sequences and writes the layouts.
+class Generator {
+ public:
+  Generator(const Args& args, Plan plan)
+      : a_(args),
+        plan_(std::move(plan)),
+        f3root_(fs::path(args.out) / "f3loc"),
+        snroot_(fs::path(args.out) / "scannet"),
+        pool_(std::max(0, args.threads - 1)),
+        progress_(int64_t{args.buildings} * args.sequences * args.frames, args.quiet) {}
+
+  absl::Status Run() {
+    if (absl::Status s = sim::MakeDirs(a_.out); !s.ok()) return s;
+    for (int b = 0; b < a_.buildings; ++b) {
+      absl::StatusOr<BuildingWorld> world = MakeBuilding(b);
+      if (!world.ok()) return world.status();
+      const sim::Renderer renderer(world->scene);
+      for (int s = 0; s < a_.sequences; ++s) {
+        if (absl::Status st = WriteSequence(*world, renderer, s); !st.ok()) return st;
       }
-      if (want_scannet) {
-        sim::ScanNetWriterOptions so;
-        so.jpeg_color = !a.png_color;
-        auto w = sim::ScanNetScanWriter::Create(sndir, K, traj->size(), so);
-        if (!w.ok()) return Fail(std::string(w.status().message()));
-        snw = std::move(*w);
-        if (auto st = core::WriteRosMap(*map05, (fs::path(sndir) / "map_ros.yaml").string(),
-                                        "map_ros.png");
-            !st.ok())
-          return Fail(std::string(st.message()));
-        if (auto st = core::WriteFileAtomic((fs::path(sndir) / "scene.json").string(), meta);
-            !st.ok())
-          return Fail(std::string(st.message()));
-        if (s == 0 && !a.no_ply) {
-          sim::PointCloudOptions po;
-          po.spacing_m = a.ply_spacing;
-          auto pts = sim::SampleSurfacePoints(*scene, *map, po);
-          if (!pts.ok()) return Fail(std::string(pts.status().message()));
-          total_points += static_cast<int64_t>(pts->size());
-          if (auto st = sim::WritePly(
-                  (fs::path(sndir) / (std::string(snname) + "_points.ply")).string(), *pts);
-              !st.ok())
-            return Fail(std::string(st.message()));
-        }
-      }
-      sim::RenderOptions ro;
-      ro.surface_ids = a.surface_ids;
-      std::mutex err_mu;
-      absl::Status first_error;
-      core::ParallelFor(&pool, static_cast<int64_t>(traj->size()), 1, [&](int64_t i0, int64_t i1) {
-        for (int64_t i = i0; i < i1; ++i) {
-          const sim::TrajectoryFrame& tf = (*traj)[i];
-          auto frame = renderer.Render(K, tf.camera, ro, nullptr);
-          absl::Status st = frame.status();
-          if (st.ok()) {
-            sim::FrameRecord rec;
-            rec.name = tf.name;
-            rec.camera = tf.camera;
-            rec.odometry = tf.odometry;
-            rec.rgb = frame->rgb;
-            rec.depth_mm = frame->depth_mm;
-            rec.surface_ids = frame->surface_ids;
-            if (f3w) st.Update(f3w->WriteFrame(static_cast<size_t>(i), rec));
-            if (snw && st.ok()) st.Update(snw->WriteFrame(static_cast<size_t>(i), rec));
-          }
-          if (!st.ok()) {
-            std::lock_guard<std::mutex> lock(err_mu);
-            first_error.Update(st);
-          }
-          progress.Add(1);
-        }
-      });
-      if (!first_error.ok()) return Fail(absl::StrCat(f3name, ": ", first_error.message()));
-      if (f3w) {
-        if (auto st = f3w->Finish(); !st.ok()) return Fail(std::string(st.message()));
-      }
-      if (snw) {
-        if (auto st = snw->Finish(); !st.ok()) return Fail(std::string(st.message()));
-      }
-      total_frames += static_cast<int64_t>(traj->size());
     }
+    if (plan_.f3loc) return sim::WriteF3LocSplit(f3root_.string(), train_, val_, test_);
+    return absl::OkStatus();
   }
-  if (want_f3loc) {
-    if (auto st = sim::WriteF3LocSplit(f3root.string(), train, val, test); !st.ok())
-      return Fail(std::string(st.message()));
+
+  void PrintSummary() const {
+    const double secs = progress_.Seconds();
+    uint64_t bytes = 0;
+    std::error_code ec;
+    for (const fs::path& root : {f3root_, snroot_}) {
+      if (!fs::exists(root, ec)) continue;
+      for (const auto& e : fs::recursive_directory_iterator(root, ec))
+        if (e.is_regular_file(ec)) bytes += e.file_size(ec);
+    }
+    const core::PinholeIntrinsics& k = plan_.camera;
+    const std::string f3 =
+        plan_.f3loc ? absl::StrCat(", F3Loc layout in ", f3root_.string()) : std::string();
+    const std::string sn = plan_.scannet ? absl::StrCat(", ScanNet layout in ", snroot_.string(),
+                                                        " (", total_points_, " surface points)")
+                                         : std::string();
+    std::fprintf(
+        stderr,
+        "floc-synth: %d buildings (apartment %d, office %d, hall %d, mall %d), %d sequences "
+        "each, %lld frames %dx%d (fx %.1f), %.1f s, %.1f frames/s, %.1f MB%s%s\n",
+        a_.buildings, style_counts_[0], style_counts_[1], style_counts_[2], style_counts_[3],
+        a_.sequences, static_cast<long long>(total_frames_), k.width, k.height, k.fx, secs,
+        total_frames_ / std::max(secs, 1e-9), bytes / 1e6, f3.c_str(), sn.c_str());
   }
-  const double secs = progress.Seconds();
-  uint64_t bytes = 0;
-  std::error_code ec;
-  for (const fs::path& root : {f3root, snroot}) {
-    if (!fs::exists(root, ec)) continue;
-    for (const auto& e : fs::recursive_directory_iterator(root, ec))
-      if (e.is_regular_file(ec)) bytes += e.file_size(ec);
+
+ private:
+  absl::StatusOr<BuildingWorld> MakeBuilding(int b) {
+    BuildingWorld w;
+    w.index = b;
+    sim::Rng pick(sim::DeriveSeed(a_.seed, {static_cast<uint64_t>(b), 0x57}));
+    w.style = plan_.styles[pick.UniformInt(0, static_cast<int64_t>(plan_.styles.size()) - 1)];
+    ++style_counts_[static_cast<int>(w.style)];
+    w.seed = sim::DeriveSeed(a_.seed, {static_cast<uint64_t>(b)});
+    const auto in_building = [b](const absl::Status& s) {
+      return absl::Status(s.code(), absl::StrCat("building ", b, ": ", s.message()));
+    };
+    absl::StatusOr<sim::Building> building = sim::GenerateBuilding(w.seed, w.style, plan_.building);
+    if (!building.ok()) return in_building(building.status());
+    w.building = std::move(*building);
+    absl::StatusOr<sim::Scene> scene = sim::BuildScene(w.building, w.seed, plan_.scene);
+    if (!scene.ok()) return in_building(scene.status());
+    w.scene = std::move(*scene);
+    absl::StatusOr<sim::WalkGrid> grid = sim::ComputeWalkGrid(w.scene);
+    if (!grid.ok()) return grid.status();
+    w.grid = std::move(*grid);
+    absl::StatusOr<core::Floorplan> map01 = sim::RasterizeBuilding(w.building, 0.01, 0.3, false);
+    absl::StatusOr<core::Floorplan> map05 = sim::RasterizeBuilding(w.building, 0.05, 0.3, true);
+    if (!map01.ok() || !map05.ok()) return absl::InternalError("rasterising the floorplan failed");
+    w.map = std::make_shared<const core::Floorplan>(std::move(*map01));
+    w.map05 = std::make_shared<const core::Floorplan>(std::move(*map05));
+    return w;
   }
-  std::fprintf(
-      stderr,
-      "floc-synth: %d buildings (apartment %d, office %d, hall %d, mall %d), %d sequences each, "
-      "%lld frames %dx%d (fx %.1f), %.1f s, %.1f frames/s, %.1f MB%s%s\n",
-      a.buildings, style_counts[0], style_counts[1], style_counts[2], style_counts[3], a.sequences,
-      static_cast<long long>(total_frames), K.width, K.height, K.fx, secs,
-      total_frames / std::max(secs, 1e-9), bytes / 1e6,
-      want_f3loc ? absl::StrCat(", F3Loc layout in ", f3root.string()).c_str() : "",
-      want_scannet ? absl::StrCat(", ScanNet layout in ", snroot.string(), " (", total_points,
-                                  " surface points)")
-                         .c_str()
-                   : "");
+
+  std::string SceneJson(const BuildingWorld& w, int s) const {
+    const core::PinholeIntrinsics& k = plan_.camera;
+    return absl::StrCat(
+        "{\n  \"generator\": \"floc-synth 1\",\n  \"seed\": ", a_.seed,
+        ",\n  \"building\": ", w.index, ",\n  \"sequence\": ", s, ",\n  \"style\": \"",
+        sim::BuildingStyleName(w.style),
+        "\",\n  \"ceiling_height_m\": ", Num(w.building.ceiling_height),
+        ",\n  \"rooms\": ", w.building.rooms.size(), ",\n  \"doors\": ", w.building.doors.size(),
+        ",\n  \"furniture_items\": ", w.scene.items.size(), ",\n  \"trajectory\": \"",
+        a_.trajectory, "\",\n  \"frames\": ", a_.frames,
+        ",\n  \"intrinsics\": {\"fx\": ", Num(k.fx), ", \"fy\": ", Num(k.fy),
+        ", \"cx\": ", Num(k.cx), ", \"cy\": ", Num(k.cy), ", \"width\": ", k.width,
+        ", \"height\": ", k.height,
+        "},\n  \"frames_note\": \"F3Loc files: x_f3loc = x_world, y_f3loc = -y_world, yaw_f3loc "
+        "= -yaw_world\"\n}\n");
+  }
+
+  // The F3Loc scene folder's files other than frames; returns its writer.
+  absl::StatusOr<std::unique_ptr<sim::F3LocSceneWriter>> StartF3Loc(const BuildingWorld& w,
+                                                                    const std::string& dir,
+                                                                    size_t frames,
+                                                                    const std::string& meta) {
+    sim::F3LocWriterOptions wo;
+    wo.write_depth_images = !a_.no_depth_images;
+    wo.write_surface_ids = a_.surface_ids;
+    auto writer = sim::F3LocSceneWriter::Create(dir, w.map, plan_.camera, frames, wo);
+    if (!writer.ok()) return writer.status();
+    if (absl::Status st =
+            core::WriteRosMap(*w.map05, (fs::path(dir) / "map_ros.yaml").string(), "map_ros.png");
+        !st.ok())
+      return st;
+    if (absl::Status st = core::WriteFileAtomic((fs::path(dir) / "scene.json").string(), meta);
+        !st.ok())
+      return st;
+    if (a_.drawings) {
+      if (absl::Status st = WriteDrawing(w.building, w.seed, dir); !st.ok()) return st;
+    }
+    return std::move(*writer);
+  }
+
+  // Likewise for the ScanNet scan folder; the point cloud with sequence 0.
+  absl::StatusOr<std::unique_ptr<sim::ScanNetScanWriter>> StartScanNet(const BuildingWorld& w,
+                                                                       const std::string& dir,
+                                                                       const std::string& name,
+                                                                       int s, size_t frames,
+                                                                       const std::string& meta) {
+    sim::ScanNetWriterOptions so;
+    so.jpeg_color = !a_.png_color;
+    auto writer = sim::ScanNetScanWriter::Create(dir, plan_.camera, frames, so);
+    if (!writer.ok()) return writer.status();
+    if (absl::Status st =
+            core::WriteRosMap(*w.map05, (fs::path(dir) / "map_ros.yaml").string(), "map_ros.png");
+        !st.ok())
+      return st;
+    if (absl::Status st = core::WriteFileAtomic((fs::path(dir) / "scene.json").string(), meta);
+        !st.ok())
+      return st;
+    if (s == 0 && !a_.no_ply) {
+      sim::PointCloudOptions po;
+      po.spacing_m = a_.ply_spacing;
+      auto pts = sim::SampleSurfacePoints(w.scene, *w.map, po);
+      if (!pts.ok()) return pts.status();
+      total_points_ += static_cast<int64_t>(pts->size());
+      if (absl::Status st = sim::WritePly((fs::path(dir) / (name + "_points.ply")).string(), *pts);
+          !st.ok())
+        return st;
+    }
+    return std::move(*writer);
+  }
+
+  absl::Status WriteSequence(const BuildingWorld& w, const sim::Renderer& renderer, int s) {
+    const int b = w.index;
+    char f3name[64], snname[64];
+    std::snprintf(f3name, sizeof(f3name), "synth%04d_%02d", b, s);
+    std::snprintf(snname, sizeof(snname), "scene%04d_%02d", b, s);
+    const bool is_test = b >= a_.buildings - plan_.n_test,
+               is_val = !is_test && b >= a_.buildings - plan_.n_test - plan_.n_val;
+    (is_test ? test_ : is_val ? val_ : train_).push_back(f3name);
+    const auto in_sequence = [&f3name](const absl::Status& st) {
+      return absl::Status(st.code(), absl::StrCat(f3name, ": ", st.message()));
+    };
+    auto traj = sim::GenerateTrajectory(w.scene, w.grid,
+                                        sim::DeriveSeed(w.seed, {static_cast<uint64_t>(s), 0x7}),
+                                        plan_.trajectory);
+    if (!traj.ok()) return in_sequence(traj.status());
+    const std::string meta = SceneJson(w, s);
+    std::unique_ptr<sim::F3LocSceneWriter> f3w;
+    std::unique_ptr<sim::ScanNetScanWriter> snw;
+    if (plan_.f3loc) {
+      auto writer = StartF3Loc(w, (f3root_ / f3name).string(), traj->size(), meta);
+      if (!writer.ok()) return writer.status();
+      f3w = std::move(*writer);
+    }
+    if (plan_.scannet) {
+      auto writer = StartScanNet(w, (snroot_ / snname).string(), snname, s, traj->size(), meta);
+      if (!writer.ok()) return writer.status();
+      snw = std::move(*writer);
+    }
+    if (absl::Status st = RenderFrames(renderer, *traj, f3w.get(), snw.get()); !st.ok())
+      return in_sequence(st);
+    if (f3w) {
+      if (absl::Status st = f3w->Finish(); !st.ok()) return st;
+    }
+    if (snw) {
+      if (absl::Status st = snw->Finish(); !st.ok()) return st;
+    }
+    total_frames_ += static_cast<int64_t>(traj->size());
+    return absl::OkStatus();
+  }
+
+  // Renders every frame on the pool into the writers (either may be null).
+  absl::Status RenderFrames(const sim::Renderer& renderer,
+                            const std::vector<sim::TrajectoryFrame>& traj,
+                            sim::F3LocSceneWriter* f3w, sim::ScanNetScanWriter* snw) {
+    sim::RenderOptions ro;
+    ro.surface_ids = a_.surface_ids;
+    absl::Mutex err_mu;
+    absl::Status first_error;
+    core::ParallelFor(&pool_, static_cast<int64_t>(traj.size()), 1, [&](int64_t i0, int64_t i1) {
+      for (int64_t i = i0; i < i1; ++i) {
+        const sim::TrajectoryFrame& tf = traj[i];
+        auto frame = renderer.Render(plan_.camera, tf.camera, ro, nullptr);
+        absl::Status st = frame.status();
+        if (st.ok()) {
+          sim::FrameRecord rec;
+          rec.name = tf.name;
+          rec.camera = tf.camera;
+          rec.odometry = tf.odometry;
+          rec.rgb = frame->rgb;
+          rec.depth_mm = frame->depth_mm;
+          rec.surface_ids = frame->surface_ids;
+          if (f3w != nullptr) st.Update(f3w->WriteFrame(static_cast<size_t>(i), rec));
+          if (snw != nullptr && st.ok()) st.Update(snw->WriteFrame(static_cast<size_t>(i), rec));
+        }
+        if (!st.ok()) {
+          absl::MutexLock lock(&err_mu);
+          first_error.Update(st);
+        }
+        progress_.Add(1);
+      }
+    });
+    return first_error;
+  }
+
+  const Args& a_;
+  const Plan plan_;
+  const fs::path f3root_, snroot_;
+  core::ThreadPool pool_;
+  Progress progress_;
+  std::vector<std::string> train_, val_, test_;  // F3Loc scene names per split
+  int style_counts_[4] = {0, 0, 0, 0};
+  int64_t total_frames_ = 0, total_points_ = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Args a;
+  CLI::App app{
+      "floc-synth: synthetic buildings, renders and datasets (F3Loc Gibson layout, ScanNet "
+      "layout)"};
+  AddOptions(app, a);
+  CLI11_PARSE(app, argc, argv);
+  absl::StatusOr<Plan> plan = MakePlan(a);
+  if (!plan.ok()) return Fail(std::string(plan.status().message()));
+  Generator generator(a, std::move(*plan));
+  if (absl::Status s = generator.Run(); !s.ok()) return Fail(std::string(s.message()));
+  generator.PrintSummary();
   return 0;
 }

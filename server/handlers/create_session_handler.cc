@@ -22,19 +22,13 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
       IntrinsicsFromProto(request.intrinsics(), options.limits().max_image_dimension());
   if (!k.ok()) return k.status();
   spec.intrinsics = *k;
-  switch (request.observation_kind()) {
-    case v1::OBSERVATION_KIND_DEPTH:
-    case v1::OBSERVATION_KIND_RAYS:
-    case v1::OBSERVATION_KIND_RGB:
-      spec.kind = request.observation_kind();
-      break;
-    default:
-      return absl::InvalidArgumentError("observation_kind must be DEPTH, RAYS or RGB");
-  }
+  absl::StatusOr<ObservationKind> kind = ObservationKindFromProto(request.observation_kind());
+  if (!kind.ok()) return kind.status();
+  spec.kind = *kind;
   absl::StatusOr<std::optional<core::ObservationModel>> model =
       ObservationModelFromProto(request.observation_model());
   if (!model.ok()) return model.status();
-  if (model->has_value() && spec.kind != v1::OBSERVATION_KIND_RGB) {
+  if (model->has_value() && spec.kind != ObservationKind::kRgb) {
     return absl::InvalidArgumentError(
         "observation_model applies to RGB sessions only (leave it UNSPECIFIED for DEPTH and RAYS)");
   }

@@ -63,7 +63,7 @@ void ToProto(const SessionSnapshot& s, double idle_timeout_s, v1::SessionInfo* o
   out->set_session_id(s.session_id);
   out->set_floorplan_id(s.floorplan_id);
   out->set_floorplan_version(s.floorplan_version);
-  out->set_observation_kind(s.kind);
+  out->set_observation_kind(ToProto(s.kind));
   out->set_model_version(s.model_version);
   out->set_frames(s.frames);
   out->set_last_sequence(s.last_sequence);

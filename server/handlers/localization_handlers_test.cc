@@ -103,7 +103,7 @@ TEST_F(LocalizationHandlersTest, CreateSessionConvertsAndReturnsInfo) {
   snap.session_id = "s-1";
   snap.floorplan_id = "fp";
   snap.floorplan_version = "abc";
-  snap.kind = v1::OBSERVATION_KIND_RAYS;
+  snap.kind = ObservationKind::kRays;
   EXPECT_CALL(mock_, CreateSession(Field(&SessionSpec::floorplan_id, "fp"))).WillOnce(Return(snap));
   v1::SessionInfo info;
   ASSERT_TRUE(Create(GoodCreate(), &info).ok());
@@ -155,7 +155,8 @@ TEST_F(LocalizationHandlersTest, LocalizeStreamsEstimatesInOrder) {
             r.result.estimate.status = core::TrackStatus::kTracking;
             r.floorplan_version = "v";
             r.model_version = "rays-v1";
-            EXPECT_EQ(in.rays.size(), 3u);
+            const auto* rays = std::get_if<core::Rays>(&in.observation);
+            EXPECT_TRUE(rays != nullptr && rays->size() == 3u);
             return r;
           }));
   std::vector<v1::Estimate> out;

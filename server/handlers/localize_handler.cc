@@ -270,10 +270,10 @@ class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::B
   }
 
   void Work(const std::string& id, FrameInput input) {
-    const v1::Frame::ObservationCase kind = input.observation;
+    const ObservationKind kind = KindOf(input.observation);
     absl::StatusOr<FrameResult> result = ctx_.sessions->ProcessFrame(id, input);
     if (result.ok() && ctx_.metrics != nullptr)
-      ctx_.metrics->RecordFrame(ObservationName(kind), *result);
+      ctx_.metrics->RecordFrame(ObservationKindName(kind), *result);
     Actions a;
     {
       absl::MutexLock lock(&mu_);
@@ -357,40 +357,40 @@ absl::StatusOr<FrameInput> FrameFromProto(v1::Frame* frame, const std::string& b
     if (!t.ok()) return t.status();
     in.relative_pose = *t;
   }
-  in.observation = frame->observation_case();
   const int max_dim = options.limits().max_image_dimension();
   switch (frame->observation_case()) {
     case v1::Frame::kDepth: {
       v1::DepthImage* d = frame->mutable_depth();
       if (d->data().empty()) return absl::InvalidArgumentError("depth.data is empty");
-      in.depth_encoding = d->encoding();
-      if (d->encoding() == v1::DepthImage::ENCODING_RAW_FLOAT32) {
-        if (d->width() == 0 || d->height() == 0) {
-          return absl::InvalidArgumentError(
-              "depth.width and depth.height are required for RAW_FLOAT32");
-        }
-        if (d->width() > static_cast<uint32_t>(max_dim) ||
-            d->height() > static_cast<uint32_t>(max_dim)) {
-          return absl::ResourceExhaustedError(
-              absl::StrCat("depth image ", d->width(), "x", d->height(),
-                           " exceeds limits.max_image_dimension = ", max_dim));
-        }
-        in.raw_width = static_cast<int>(d->width());
-        in.raw_height = static_cast<int>(d->height());
-      } else if (d->encoding() != v1::DepthImage::ENCODING_PNG16_MM) {
+      if (d->encoding() == v1::DepthImage::ENCODING_PNG16_MM) {
+        in.observation = DepthPng16{std::move(*d->mutable_data())};
+        break;
+      }
+      if (d->encoding() != v1::DepthImage::ENCODING_RAW_FLOAT32) {
         return absl::InvalidArgumentError("depth.encoding must be PNG16_MM or RAW_FLOAT32");
       }
-      in.image_bytes = std::move(*d->mutable_data());
+      if (d->width() == 0 || d->height() == 0) {
+        return absl::InvalidArgumentError(
+            "depth.width and depth.height are required for RAW_FLOAT32");
+      }
+      if (d->width() > static_cast<uint32_t>(max_dim) ||
+          d->height() > static_cast<uint32_t>(max_dim)) {
+        return absl::ResourceExhaustedError(
+            absl::StrCat("depth image ", d->width(), "x", d->height(),
+                         " exceeds limits.max_image_dimension = ", max_dim));
+      }
+      in.observation = DepthRawFloat32{static_cast<int>(d->width()), static_cast<int>(d->height()),
+                                       std::move(*d->mutable_data())};
       break;
     }
     case v1::Frame::kRgb:
       if (frame->rgb().data().empty()) return absl::InvalidArgumentError("rgb.data is empty");
-      in.image_bytes = std::move(*frame->mutable_rgb()->mutable_data());
+      in.observation = RgbImage{std::move(*frame->mutable_rgb()->mutable_data())};
       break;
     case v1::Frame::kRays: {
       absl::StatusOr<core::Rays> rays = RaysFromProto(frame->rays(), options.limits().max_rays());
       if (!rays.ok()) return rays.status();
-      in.rays = std::move(*rays);
+      in.observation = std::move(*rays);
       break;
     }
     default:

@@ -3,8 +3,9 @@
 // decoded and localized on the worker pool, and its Estimate is written from
 // the worker. While a frame is being processed the next one is read ahead
 // (at most one frame waits), so there is at most one read, one frame in
-// work and one write at any time: memory per stream is bounded. A full
-// worker queue ends the stream with RESOURCE_EXHAUSTED.
+// work and one write at any time: memory per stream is bounded. When the
+// worker queue is full that frame is answered DROPPED_BUSY and the stream
+// goes on.
 // Thread-safety: the reactor's state is guarded by its own mutex; gRPC
 // callbacks and the worker may run concurrently.
 #ifndef FLOC_SERVER_HANDLERS_LOCALIZE_HANDLER_H_

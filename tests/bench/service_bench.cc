@@ -33,6 +33,7 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -197,7 +198,7 @@ double RssMiB() {
   std::ifstream status("/proc/self/status");  // procfs: no size to read by
   std::string line;
   while (std::getline(status, line)) {
-    if (line.rfind("VmRSS:", 0) == 0) return std::atof(line.c_str() + 6) / 1024.0;  // "N kB"
+    if (absl::StartsWith(line, "VmRSS:")) return std::atof(line.c_str() + 6) / 1024.0;  // "N kB"
   }
   return -1;
 }
