@@ -222,7 +222,9 @@ TEST(LocalizerTest, RaysThePoseCannotExplainRarelyReportTracking) {
     ASSERT_THAT(r, IsOk());
     tracking_bad += r->estimate.status == TrackStatus::kTracking;
     residual_bad = std::max(residual_bad, r->estimate.fit_residual_m);
-    if (r->estimate.status == TrackStatus::kTracking) {  // the contract
+    // The gate's contract. It can fail: with the gate disabled in
+    // Localizer::Step, tracking frames here reach residuals of 0.34-0.55 m.
+    if (r->estimate.status == TrackStatus::kTracking) {
       EXPECT_LE(r->estimate.fit_residual_m, LocalizerOptions{}.max_tracking_residual_m);
     }
   }
@@ -235,7 +237,7 @@ TEST(LocalizerTest, RaysThePoseCannotExplainRarelyReportTracking) {
     ASSERT_THAT(r, IsOk());
     tracking_exact += r->estimate.status == TrackStatus::kTracking;
     if (r->estimate.status == TrackStatus::kTracking) {
-      EXPECT_LT(r->estimate.fit_residual_m, 0.2);
+      EXPECT_LT(r->estimate.fit_residual_m, 0.1);  // exact rays: measured <= 0.066 m
     }
   }
   EXPECT_GT(tracking_exact, 60);

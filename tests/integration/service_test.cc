@@ -29,6 +29,10 @@ namespace {
 namespace fs = std::filesystem;
 using sdk::FlocClient;
 constexpr double kConvergedErrorM = 0.5;
+// A depth or rays session's last error on the test scene: measured 0.0106 m
+// (depth) and 0.0112 m (rays), in every test that streams it, so 0.1 m is a
+// regression, not noise.
+constexpr double kFinalErrorM = 0.1;
 // The RGB session test's bounds. floc-mono-v1 measured (L1 cost, RGB
 // sessions' default): converged at frame 14 of 90, then mean error 0.22 m,
 // worst 0.58 m, no tracking frame > 1 m off.
@@ -317,15 +321,20 @@ TEST_F(ServiceTest, UploadSessionStreamConvergesWithDepth) {
   ASSERT_EQ(r.estimates.size(), scene_.frames.size());
   const v1::Estimate& last = r.estimates.back();
   EXPECT_EQ(last.status(), v1::TRACK_STATUS_TRACKING);
-  EXPECT_LT(r.errors.back(), kConvergedErrorM);
-  // The raw argmax is within a cell and a bin of the refined pose, and a
-  // tracked pose explains the rays.
+  // Measured (rendered depth, 0.1 m cells, 36 headings): final error 0.011 m,
+  // argmax 0.082 m and 0.055 rad from the refined pose, fit residual 0.003 m.
+  // The bounds sit where a real regression trips them.
+  EXPECT_LT(r.errors.back(), kFinalErrorM);
+  // The raw argmax is within 1.5 cells and one heading bin of the refined
+  // pose, and the tracked pose explains the rays.
   ASSERT_TRUE(last.has_argmax_pose());
   EXPECT_LT(std::hypot(last.argmax_pose().x_m() - last.pose().x_m(),
                        last.argmax_pose().y_m() - last.pose().y_m()),
-            0.5);
+            0.15);
+  EXPECT_LE(std::abs(core::WrapAngle(last.argmax_pose().yaw_rad() - last.pose().yaw_rad())),
+            2 * core::kPi / 36);
   EXPECT_GT(last.fit_residual_m(), 0.0);
-  EXPECT_LE(last.fit_residual_m(), 0.3);
+  EXPECT_LE(last.fit_residual_m(), 0.05);
   EXPECT_EQ(last.sequence(), scene_.frames.size());
   EXPECT_EQ(last.floorplan_version(), up->floorplan().version());
   EXPECT_EQ(last.model_version(), "depth-geometric-v1");
@@ -359,7 +368,7 @@ TEST_F(ServiceTest, RayObservationsConverge) {
   StreamOutcome r = StreamScene(*client_, session->session_id(), scene_, v1::OBSERVATION_KIND_RAYS);
   ASSERT_TRUE(r.status.ok()) << r.status;
   EXPECT_EQ(r.estimates.back().status(), v1::TRACK_STATUS_TRACKING);
-  EXPECT_LT(r.errors.back(), kConvergedErrorM);
+  EXPECT_LT(r.errors.back(), kFinalErrorM);
   EXPECT_EQ(r.estimates.back().model_version(), "rays-v1");
 }
 
@@ -463,7 +472,7 @@ TEST_F(ServiceTest, NewVersionDoesNotBreakRunningSession) {
       StreamScene(*client_, old_session->session_id(), scene_, v1::OBSERVATION_KIND_DEPTH, 5);
   ASSERT_TRUE(rest.status.ok()) << rest.status;
   EXPECT_EQ(rest.estimates.back().floorplan_version(), v1up->floorplan().version());
-  EXPECT_LT(rest.errors.back(), kConvergedErrorM);
+  EXPECT_LT(rest.errors.back(), kFinalErrorM);
   auto new_session =
       client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH));
   ASSERT_TRUE(new_session.ok());
@@ -651,7 +660,7 @@ TEST_F(ServiceTest, ConcurrentSessions) {
   for (auto& t : threads) t.join();
   for (int s = 0; s < kSessions; ++s) {
     ASSERT_TRUE(results[s].status.ok()) << "session " << s << ": " << results[s].status;
-    EXPECT_LT(results[s].errors.back(), kConvergedErrorM) << "session " << s;
+    EXPECT_LT(results[s].errors.back(), kFinalErrorM) << "session " << s;
   }
   // The same dataset gives the same answer whichever thread ran it.
   EXPECT_DOUBLE_EQ(results[0].estimates.back().pose().x_m(),
