@@ -89,98 +89,111 @@ absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& r
   // Earlier frames seen from the new body frame: new_from_old = motion^-1.
   const Pose2 new_from_prev = relative_motion.value_or(Pose2{}).Inverse();
   for (auto& entry : window_) entry.second = new_from_prev * entry.second;
-  auto t0 = std::chrono::steady_clock::now();
-  if (!first_frame_) {
-    if (auto s = filter_->Predict(relative_motion.value_or(Pose2{})); !s.ok()) return s;
-  }
-  result.timings.predict_ms = MsSince(t0);
+  if (absl::Status s = PredictAndUpdate(relative_motion, rays, &result.timings); !s.ok()) return s;
 
-  // Bounded costs update the belief tile by tile (no volume in memory);
-  // others need the volume's true maximum for a stable update.
-  t0 = std::chrono::steady_clock::now();
-  // A windowed filter matches its window from the rays whatever the cost.
-  if (options_.likelihood.mode == MatchMode::kGeneral &&
-      (CostIsBounded(options_.likelihood, table_->options().max_range_m) || filter_->windowed())) {
-    if (auto s = filter_->UpdateWithRays(rays, options_.likelihood); !s.ok()) return s;
-    result.timings.likelihood_ms = MsSince(t0);  // matching and update are one pass
-  } else {
-    if (auto s = ComputeLikelihood(*table_, rays, options_.likelihood, &likelihood_, pool_);
-        !s.ok()) {
-      return s;
-    }
-    result.timings.likelihood_ms = MsSince(t0);
-    t0 = std::chrono::steady_clock::now();
-    if (auto s = filter_->Update(likelihood_); !s.ok()) return s;
-    result.timings.update_ms = MsSince(t0);
-  }
-  first_frame_ = false;
-
-  t0 = std::chrono::steady_clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
   PoseEstimate est = filter_->Estimate();
-  if (options_.refine_with_observation) {
-    RefineOptions refine = options_.refine;
-    // Search two cells and one and a half bins around the filter's estimate
-    // (its sub-cell mean can sit more than a cell from the truth when the
-    // posterior is elongated).
-    refine.radius_m = std::max(refine.radius_m, 2.0 * table_->cell_size());
-    refine.radius_rad = std::max(refine.radius_rad, 1.5 * table_->heading_step());
-    // The posterior constrains the pose too: a weak prior (twice its spread;
-    // the posterior already counts this frame once) keeps an aperture problem
-    // (a corridor seen lengthwise) from dragging the estimate along it.
-    if (refine.prior_sigma_m <= 0) {
-      refine.prior_sigma_m =
-          std::max(0.5 * table_->cell_size(),
-                   2.0 * std::sqrt(0.5 * (est.covariance(0, 0) + est.covariance(1, 1))));
-    }
-    if (refine.prior_sigma_rad <= 0) {
-      refine.prior_sigma_rad =
-          std::max(0.5 * table_->heading_step(), 2.0 * std::sqrt(est.covariance(2, 2)));
-    }
-    std::vector<RefineFrame> frames;
-    if (est.status == TrackStatus::kTracking) {
-      for (const auto& [r, pose] : window_) frames.push_back({&r, pose});
-    }
-    frames.push_back({&rays, Pose2{}});
-    est.pose = RefinePose(*caster_, table_->options().max_range_m, frames, options_.likelihood,
-                          est.pose, refine);
-    if (!est.modes.empty()) est.modes.front().pose = est.pose;
-  }
-  {
-    double sum = 0, weight = 0;
-    const double max_range = table_->options().max_range_m;
-    for (size_t k = 0; k < rays.size(); ++k) {
-      if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
-      const double predicted =
-          caster_->Cast(est.pose.translation(), est.pose.yaw + rays.bearings[k], max_range);
-      sum +=
-          rays.weight(k) * std::min(std::abs(std::min(rays.ranges[k], max_range) - predicted), 1.5);
-      weight += rays.weight(k);
-    }
-    est.fit_residual_m = weight > 0 ? sum / weight : 0.0;
-    // The filter's status machine makes the call, so the status it
-    // remembers is the one reported.
-    est.status = filter_->ReportFit(est.fit_residual_m, options_.max_tracking_residual_m);
-  }
+  if (options_.refine_with_observation) Refine(rays, &est);
+  est.fit_residual_m = FitResidual(rays, est.pose);
+  // The filter's status machine makes the call, so the status it remembers
+  // is the one reported.
+  est.status = filter_->ReportFit(est.fit_residual_m, options_.max_tracking_residual_m);
   // Keep this frame for the next ones' refinement: earlier frames' poses are
   // re-expressed in the next body frame when its motion arrives (Step start).
   if (options_.refine_window > 1) {
     window_.emplace_back(rays, Pose2{});
     while (static_cast<int>(window_.size()) > options_.refine_window - 1) window_.pop_front();
   }
-  // Map frame -> world frame.
+  MapToWorld(&est);
+  result.timings.estimate_ms = MsSince(t0);
+  result.estimate = std::move(est);
+  return result;
+}
+
+absl::Status Localizer::PredictAndUpdate(const std::optional<Pose2>& relative_motion,
+                                         const Rays& rays, StageTimings* timings) {
+  auto t0 = std::chrono::steady_clock::now();
+  if (!first_frame_) {
+    if (auto s = filter_->Predict(relative_motion.value_or(Pose2{})); !s.ok()) return s;
+  }
+  timings->predict_ms = MsSince(t0);
+  // Bounded costs update the belief tile by tile (no volume in memory);
+  // others need the volume's true maximum for a stable update. A windowed
+  // filter matches its window from the rays whatever the cost.
+  t0 = std::chrono::steady_clock::now();
+  if (options_.likelihood.mode == MatchMode::kGeneral &&
+      (CostIsBounded(options_.likelihood, table_->options().max_range_m) || filter_->windowed())) {
+    if (auto s = filter_->UpdateWithRays(rays, options_.likelihood); !s.ok()) return s;
+    timings->likelihood_ms = MsSince(t0);  // matching and update are one pass
+  } else {
+    if (auto s = ComputeLikelihood(*table_, rays, options_.likelihood, &likelihood_, pool_);
+        !s.ok()) {
+      return s;
+    }
+    timings->likelihood_ms = MsSince(t0);
+    t0 = std::chrono::steady_clock::now();
+    if (auto s = filter_->Update(likelihood_); !s.ok()) return s;
+    timings->update_ms = MsSince(t0);
+  }
+  first_frame_ = false;
+  return absl::OkStatus();
+}
+
+void Localizer::Refine(const Rays& rays, PoseEstimate* est) const {
+  RefineOptions refine = options_.refine;
+  // Search two cells and one and a half bins around the filter's estimate
+  // (its sub-cell mean can sit more than a cell from the truth when the
+  // posterior is elongated).
+  refine.radius_m = std::max(refine.radius_m, 2.0 * table_->cell_size());
+  refine.radius_rad = std::max(refine.radius_rad, 1.5 * table_->heading_step());
+  // The posterior constrains the pose too: a weak prior (twice its spread;
+  // the posterior already counts this frame once) keeps an aperture problem
+  // (a corridor seen lengthwise) from dragging the estimate along it.
+  if (refine.prior_sigma_m <= 0) {
+    refine.prior_sigma_m =
+        std::max(0.5 * table_->cell_size(),
+                 2.0 * std::sqrt(0.5 * (est->covariance(0, 0) + est->covariance(1, 1))));
+  }
+  if (refine.prior_sigma_rad <= 0) {
+    refine.prior_sigma_rad =
+        std::max(0.5 * table_->heading_step(), 2.0 * std::sqrt(est->covariance(2, 2)));
+  }
+  // Earlier frames (placed by the reported motion) join only while tracking.
+  std::vector<RefineFrame> frames;
+  if (est->status == TrackStatus::kTracking) {
+    for (const auto& [r, pose] : window_) frames.push_back({&r, pose});
+  }
+  frames.push_back({&rays, Pose2{}});
+  est->pose = RefinePose(*caster_, table_->options().max_range_m, frames, options_.likelihood,
+                         est->pose, refine);
+  if (!est->modes.empty()) est->modes.front().pose = est->pose;
+}
+
+double Localizer::FitResidual(const Rays& rays, const Pose2& map_pose) const {
+  double sum = 0, weight = 0;
+  const double max_range = table_->options().max_range_m;
+  for (size_t k = 0; k < rays.size(); ++k) {
+    if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+    const double predicted =
+        caster_->Cast(map_pose.translation(), map_pose.yaw + rays.bearings[k], max_range);
+    sum +=
+        rays.weight(k) * std::min(std::abs(std::min(rays.ranges[k], max_range) - predicted), 1.5);
+    weight += rays.weight(k);
+  }
+  return weight > 0 ? sum / weight : 0.0;
+}
+
+void Localizer::MapToWorld(PoseEstimate* est) const {
   const Pose2& wm = floorplan_->world_from_map();
-  est.pose = floorplan_->MapToWorld(est.pose);
-  est.argmax_pose = floorplan_->MapToWorld(est.argmax_pose);
-  for (PoseMode& m : est.modes) m.pose = floorplan_->MapToWorld(m.pose);
+  est->pose = floorplan_->MapToWorld(est->pose);
+  est->argmax_pose = floorplan_->MapToWorld(est->argmax_pose);
+  for (PoseMode& m : est->modes) m.pose = floorplan_->MapToWorld(m.pose);
   if (wm.yaw != 0.0) {
     Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
     rot.topLeftCorner<2, 2>() << std::cos(wm.yaw), -std::sin(wm.yaw), std::sin(wm.yaw),
         std::cos(wm.yaw);
-    est.covariance = rot * est.covariance * rot.transpose();
+    est->covariance = rot * est->covariance * rot.transpose();
   }
-  result.timings.estimate_ms = MsSince(t0);
-  result.estimate = std::move(est);
-  return result;
 }
 
 }  // namespace floc::core

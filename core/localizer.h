@@ -79,6 +79,16 @@ class Localizer {
   Localizer(std::shared_ptr<const Floorplan> floorplan, std::shared_ptr<const RayTable> table,
             std::shared_ptr<const RayCaster> caster, const LocalizerOptions& options,
             ThreadPool* pool);
+  // Step's parts. PredictAndUpdate: the filter's motion and observation
+  // steps, timed. Refine: the estimate's continuous refinement against this
+  // frame (and the window's while tracking). FitResidual: the weighted mean
+  // |range - cast| (capped at 1.5 m) at a map-frame pose. MapToWorld: the
+  // estimate's poses and covariance from the map to the world frame.
+  absl::Status PredictAndUpdate(const std::optional<Pose2>& relative_motion, const Rays& rays,
+                                StageTimings* timings);
+  void Refine(const Rays& rays, PoseEstimate* est) const;
+  double FitResidual(const Rays& rays, const Pose2& map_pose) const;
+  void MapToWorld(PoseEstimate* est) const;
 
   std::shared_ptr<const Floorplan> floorplan_;
   std::shared_ptr<const RayTable> table_;
