@@ -14,6 +14,7 @@ add_library(floc_server_lib
   metrics.cc
   motion_carry.cc
   options.cc
+  posterior.cc
   server.cc
   services.cc
   session.cc

@@ -10,7 +10,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/image_io.h"
-#include "core/plan_canvas.h"
 #include "server/conversions.h"
 
 namespace floc::server {
@@ -359,29 +358,13 @@ absl::Time Session::last_active() const {
 }
 
 absl::StatusOr<PosteriorImage> Session::RenderPosterior(int max_side_px) const {
-  const core::Floorplan& fp = *floorplan_->floorplan;
-  const core::RayTable& table = *floorplan_->table;
-  // Max over headings per cell, copied under the lock; rendering runs outside.
+  // Max over headings per cell, copied under the lock; drawing runs outside.
   std::vector<float> heat;
   {
     absl::MutexLock lock(&mu_);
     heat = localizer_->filter().CellMaxima();
   }
-  if (heat.size() != static_cast<size_t>(table.width()) * table.height()) {
-    return absl::InternalError("belief does not match the grid");
-  }
-  core::PlanCanvas canvas(fp, std::max(16, max_side_px), /*upscale=*/false);
-  core::DrawCellHeat(heat.data(), table.width(), table.height(), table.cell_size(),
-                     core::HeatScale::kSqrt, &canvas);
-  absl::StatusOr<std::string> png = core::EncodePng(canvas.image());
-  if (!png.ok()) return png.status();
-  PosteriorImage out;
-  out.png = std::move(*png);
-  out.width_px = canvas.width();
-  out.height_px = canvas.height();
-  out.metres_per_pixel = canvas.metres_per_pixel();
-  out.world_from_image_bottom_left = canvas.world_from_image_bottom_left();
-  return out;
+  return server::RenderPosterior(*floorplan_->floorplan, *floorplan_->table, heat, max_side_px);
 }
 
 }  // namespace floc::server

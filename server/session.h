@@ -29,6 +29,7 @@
 #include "core/scale_calibration.h"
 #include "server/floorplan_registry.h"
 #include "server/frame.h"
+#include "server/posterior.h"
 
 namespace floc::server {
 
@@ -97,13 +98,6 @@ struct SessionSnapshot {
   double plan_resolution_m = 0;
 };
 
-struct PosteriorImage {
-  std::string png;
-  int width_px = 0, height_px = 0;
-  double metres_per_pixel = 0;
-  core::Pose2 world_from_image_bottom_left;
-};
-
 struct FrameLimits {
   int max_image_dimension = 4096;
   int max_matched_rays = 64;  // RAYS frames are subsampled to this many (core::SubsampleRays)
@@ -130,7 +124,8 @@ class Session {
   absl::StatusOr<FrameResult> ProcessFrame(const FrameInput& frame) ABSL_LOCKS_EXCLUDED(mu_);
   SessionSnapshot Snapshot() const ABSL_LOCKS_EXCLUDED(mu_);
   // The belief (max over headings) as a colour PNG over the floorplan;
-  // longest side at most 'max_side_px'.
+  // longest side at most 'max_side_px'. Copies the belief under the lock and
+  // draws it outside (server/posterior.h).
   absl::StatusOr<PosteriorImage> RenderPosterior(int max_side_px) const ABSL_LOCKS_EXCLUDED(mu_);
 
   const std::string& id() const { return id_; }
