@@ -388,6 +388,16 @@ class Generator {
         "= -yaw_world\"\n}\n");
   }
 
+  // Files both layouts carry: the 0.05 m ROS map and scene.json.
+  static absl::Status WriteSceneFiles(const BuildingWorld& w, const std::string& dir,
+                                      const std::string& meta) {
+    if (absl::Status st =
+            core::WriteRosMap(*w.map05, (fs::path(dir) / "map_ros.yaml").string(), "map_ros.png");
+        !st.ok())
+      return st;
+    return core::WriteFileAtomic((fs::path(dir) / "scene.json").string(), meta);
+  }
+
   // The F3Loc scene folder's files other than frames; returns its writer.
   absl::StatusOr<std::unique_ptr<sim::F3LocSceneWriter>> StartF3Loc(const BuildingWorld& w,
                                                                     const std::string& dir,
@@ -398,13 +408,7 @@ class Generator {
     wo.write_surface_ids = a_.surface_ids;
     auto writer = sim::F3LocSceneWriter::Create(dir, w.map, plan_.camera, frames, wo);
     if (!writer.ok()) return writer.status();
-    if (absl::Status st =
-            core::WriteRosMap(*w.map05, (fs::path(dir) / "map_ros.yaml").string(), "map_ros.png");
-        !st.ok())
-      return st;
-    if (absl::Status st = core::WriteFileAtomic((fs::path(dir) / "scene.json").string(), meta);
-        !st.ok())
-      return st;
+    if (absl::Status st = WriteSceneFiles(w, dir, meta); !st.ok()) return st;
     if (a_.drawings) {
       if (absl::Status st = WriteDrawing(w.building, w.seed, dir); !st.ok()) return st;
     }
@@ -421,13 +425,7 @@ class Generator {
     so.jpeg_color = !a_.png_color;
     auto writer = sim::ScanNetScanWriter::Create(dir, plan_.camera, frames, so);
     if (!writer.ok()) return writer.status();
-    if (absl::Status st =
-            core::WriteRosMap(*w.map05, (fs::path(dir) / "map_ros.yaml").string(), "map_ros.png");
-        !st.ok())
-      return st;
-    if (absl::Status st = core::WriteFileAtomic((fs::path(dir) / "scene.json").string(), meta);
-        !st.ok())
-      return st;
+    if (absl::Status st = WriteSceneFiles(w, dir, meta); !st.ok()) return st;
     if (s == 0 && !a_.no_ply) {
       sim::PointCloudOptions po;
       po.spacing_m = a_.ply_spacing;
