@@ -89,7 +89,11 @@ int main(int argc, char** argv) {
   // The commands that need no server connection.
   if (*ev) {
     // Sequences go through the flocd given by --server unless --in-process.
-    if (!eval_in_process) eval_args.server = server;
+    if (!eval_in_process) {
+      eval_args.server = server;
+      eval_args.tls_ca = tls.ca_file, eval_args.tls_cert = tls.cert_file;
+      eval_args.tls_key = tls.key_file, eval_args.token = token;
+    }
     return floc::eval::RunEvalCli(eval_args, "floc eval",
                                   floc::eval::QuoteCommand(argc, argv, 1, "floc"));
   }

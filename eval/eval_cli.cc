@@ -43,6 +43,14 @@ void AddEvalCliOptions(CLI::App* app, EvalCliArgs* a, bool with_server_option) {
     app->add_option(
         "--server", a->server,
         "run sequences through a running flocd at host:port (single-frame stays in process)");
+    app->add_option("--tls-ca", a->tls_ca, "--server: PEM CA of its certificate (enables TLS)")
+        ->envname("FLOC_TLS_CA");
+    app->add_option("--tls-cert", a->tls_cert, "--server: PEM client certificate, for mTLS")
+        ->envname("FLOC_TLS_CERT");
+    app->add_option("--tls-key", a->tls_key, "--server: PEM key of --tls-cert")
+        ->envname("FLOC_TLS_KEY");
+    app->add_option("--token", a->token, "--server: bearer token (prefer FLOC_TOKEN)")
+        ->envname("FLOC_TOKEN");
   }
   app->add_flag("--quiet", a->quiet, "no progress lines");
 }
@@ -129,7 +137,8 @@ absl::StatusOr<std::vector<std::unique_ptr<SceneInterface>>> OpenScenes(
 
 // The flocd backend for --server (null without it); its caveat goes to 'notes'.
 absl::StatusOr<std::unique_ptr<LocalizationBackendInterface>> MakeRemote(
-    const std::string& server, const SceneInterface& first_scene, std::vector<std::string>* notes) {
+    const EvalCliArgs& args, const SceneInterface& first_scene, std::vector<std::string>* notes) {
+  const std::string& server = args.server;
   if (server.empty()) return nullptr;
 #ifdef FLOC_EVAL_WITH_GRPC
   absl::StatusOr<EvalFrame> first = first_scene.Frame(0, {});
@@ -137,6 +146,11 @@ absl::StatusOr<std::unique_ptr<LocalizationBackendInterface>> MakeRemote(
   GrpcBackendOptions g;
   g.address = server;
   g.intrinsics = first->intrinsics;
+  absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials =
+      sdk::ChannelCredentialsFor({args.tls_ca, args.tls_cert, args.tls_key});
+  if (!credentials.ok()) return credentials.status();
+  g.credentials = *credentials;
+  g.token = args.token;
   notes->push_back(absl::StrCat(
       "sequences ran on flocd at ", server,
       " with the server's ray table and filter options: the floc.v1 API has no field for an "
@@ -195,7 +209,7 @@ int RunEvalCli(const EvalCliArgs& args, const std::string& program, const std::s
 
   std::vector<std::string> notes;  // run-level notes for the report
   absl::StatusOr<std::unique_ptr<LocalizationBackendInterface>> remote =
-      MakeRemote(args.server, *owned->front(), &notes);
+      MakeRemote(args, *owned->front(), &notes);
   if (!remote.ok()) return fail(std::string(remote.status().message()));
   std::vector<ExperimentResult> results;
   for (const SuiteExperiment& e : plan->experiments) {

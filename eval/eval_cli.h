@@ -23,10 +23,14 @@ struct EvalCliArgs {
   int threads = 2;
   bool no_plots = false, quiet = false;
   std::string server;  // empty: sequences run in process
+  // With server: TLS files (PEM; the CA enables TLS) and a bearer token,
+  // as the floc CLI's --tls-ca / --tls-cert / --tls-key / --token.
+  std::string tls_ca, tls_cert, tls_key, token;
 };
 
 // Adds the evaluation options to 'app' (a program or a subcommand);
-// 'with_server_option' adds --server (floc eval takes the CLI's own).
+// 'with_server_option' adds --server and its TLS / token options (floc eval
+// takes the CLI's own).
 void AddEvalCliOptions(CLI::App* app, EvalCliArgs* args, bool with_server_option);
 
 // Runs the evaluation and writes the report; returns the exit status and

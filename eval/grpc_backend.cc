@@ -124,7 +124,12 @@ class GrpcSession final : public BackendSessionInterface {
 }  // namespace
 
 GrpcBackend::GrpcBackend(const GrpcBackendOptions& options)
-    : options_(options), client_(options.address, options.call_timeout) {}
+    : options_(options),
+      client_(options.address, options.call_timeout,
+              options.credentials != nullptr ? options.credentials
+                                             : grpc::InsecureChannelCredentials()) {
+  client_.set_token(options.token);
+}
 
 v1::Pose3 GrpcBackend::CameraMotion(const core::Pose2& planar) {
   // The frames say the camera is upright (gravity (0, 1, 0)), so the motion

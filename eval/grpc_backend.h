@@ -29,6 +29,9 @@ struct GrpcBackendOptions {
   std::chrono::milliseconds call_timeout{30000};
   std::chrono::milliseconds stream_timeout{600000};
   core::PinholeIntrinsics intrinsics;  // sent with CreateSession (required by the server)
+  // TLS / mTLS (sdk::ChannelCredentialsFor); null = plaintext.
+  std::shared_ptr<grpc::ChannelCredentials> credentials;
+  std::string token;  // bearer token for servers with auth; "" = none
 };
 
 class GrpcBackend final : public LocalizationBackendInterface {

@@ -6,10 +6,12 @@
 
 #include <cmath>
 
+#include "core/file_util.h"
 #include "core/observation.h"
 #include "core/raymap.h"
 #include "eval/backend.h"
 #include "eval/grpc_backend.h"
+#include "server/auth.h"
 #include "tests/integration/test_env.h"
 
 namespace floc::testing {
@@ -96,6 +98,53 @@ TEST(EvalGrpcBackendTest, RemoteSessionsLocalizeLikeTheInProcessEngineAndShareOn
   absl::StatusOr<v1::ListFloorplansResponse> list = client.ListFloorplans();
   ASSERT_TRUE(list.ok()) << list.status();
   EXPECT_EQ(list->floorplans_size(), 1);
+}
+
+// floc-eval --server against a flocd that requires mutual TLS and tokens:
+// with the CA, a client certificate and a localize token the evaluation
+// streams as over plaintext; without the token the service refuses it.
+TEST(EvalGrpcBackendTest, SpeaksMutualTlsWithABearerToken) {
+  TempDir dir;
+  if (!MakeTestCertificates(dir.path())) GTEST_SKIP() << "openssl could not make certificates";
+  const std::string tokens = dir.path() + "/tokens";
+  ASSERT_TRUE(core::WriteFileAtomic(tokens, server::TokenHash("eval-admin") + " ops admin\n" +
+                                                server::TokenHash("eval-read") + " dash read\n")
+                  .ok());
+  v1::ServerOptions o = TestServerOptions(dir.path() + "/data");
+  o.mutable_tls()->set_cert_file(dir.path() + "/server.pem");
+  o.mutable_tls()->set_key_file(dir.path() + "/server.key");
+  o.mutable_tls()->set_client_ca_file(dir.path() + "/ca.pem");
+  o.mutable_auth()->set_token_file(tokens);
+  std::unique_ptr<server::FlocServer> server = StartServer(o);
+  ASSERT_NE(server, nullptr);
+  absl::StatusOr<sim::F3LocScene> scene = LoadFirstScene(TestDataset());
+  ASSERT_TRUE(scene.ok()) << scene.status();
+
+  eval::GrpcBackendOptions go;
+  go.address = server->address();
+  go.intrinsics = scene->intrinsics;
+  absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> credentials =
+      sdk::ChannelCredentialsFor(
+          {dir.path() + "/ca.pem", dir.path() + "/client.pem", dir.path() + "/client.key"});
+  ASSERT_TRUE(credentials.ok()) << credentials.status();
+  go.credentials = *credentials;
+  // An admin token uploads the plan and streams a segment that tracks.
+  go.token = "eval-admin";
+  eval::GrpcBackend remote(go);
+  auto session = remote.CreateSession(scene->map);
+  ASSERT_TRUE(session.ok()) << session.status();
+  const size_t n = std::min<size_t>(scene->frames.size(), 30);
+  const std::vector<core::PoseEstimate> r = RunFrames(**session, *scene, n);
+  ASSERT_EQ(r.size(), n);
+  EXPECT_EQ(r.back().status, core::TrackStatus::kTracking);
+  EXPECT_LT(Error(r.back(), scene->frames[n - 1].pose), 0.15);
+  // A read token may not upload; no token is refused outright.
+  go.token = "eval-read";
+  EXPECT_EQ(eval::GrpcBackend(go).CreateSession(scene->map).status().code(),
+            absl::StatusCode::kPermissionDenied);
+  go.token = "";
+  EXPECT_EQ(eval::GrpcBackend(go).CreateSession(scene->map).status().code(),
+            absl::StatusCode::kUnauthenticated);
 }
 
 }  // namespace

@@ -107,4 +107,22 @@ v1::CreateSessionRequest SessionRequest(const std::string& floorplan_id,
   return req;
 }
 
+bool MakeTestCertificates(const std::string& dir) {
+  const std::string script = absl::StrCat(
+      "set -e; cd '", dir, "'; ",
+      // CA, and a second CA that signed nothing of ours.
+      "for ca in ca other; do openssl req -x509 -newkey rsa:2048 -nodes -days 2 ",
+      "-subj /CN=floc-test-$ca -keyout $ca.key -out $ca.pem; done; ",
+      // Server certificate for 127.0.0.1 / localhost, signed by ca.
+      "openssl req -newkey rsa:2048 -nodes -subj /CN=localhost -keyout server.key ",
+      "-out server.csr; printf 'subjectAltName=IP:127.0.0.1,DNS:localhost' > san.ext; ",
+      "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 ",
+      "-extfile san.ext -out server.pem; ",
+      // Client certificate signed by ca.
+      "openssl req -newkey rsa:2048 -nodes -subj /CN=floc-client -keyout client.key ",
+      "-out client.csr; openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key ",
+      "-CAcreateserial -days 2 -out client.pem", " > openssl.log 2>&1");
+  return std::system(script.c_str()) == 0;
+}
+
 }  // namespace floc::testing

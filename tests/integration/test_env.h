@@ -56,6 +56,12 @@ absl::StatusOr<v1::UploadFloorplanResponse> UploadScene(sdk::FlocClient& client,
                                                         const sim::F3LocScene& scene,
                                                         const std::string& id);
 
+// Test certificates made by the openssl CLI in 'dir': ca.pem/.key, a second
+// CA other.pem/.key that signed nothing of ours, server.pem/.key for
+// 127.0.0.1 and localhost, client.pem/.key; all signed by ca, valid 2 days.
+// False when openssl failed (its output is in dir/openssl.log).
+bool MakeTestCertificates(const std::string& dir);
+
 v1::CreateSessionRequest SessionRequest(const std::string& floorplan_id,
                                         const core::PinholeIntrinsics& k, v1::ObservationKind kind);
 

@@ -2,7 +2,9 @@
 """Drives one floc session from Python (Debian's python3-grpcio) to prove the
 API works from another language: health check, floorplan upload (client
 streaming, ROS map), session creation, a bidirectional Localize stream of
-depth frames with gravity and VIO relative poses, and the final error.
+depth frames with gravity and VIO relative poses, and the final error. Then
+the shipped client module (sdk/python/floc_client.py) against a second flocd
+with mutual TLS and bearer tokens (certificates made by the openssl CLI).
 
 Stubs are generated at build time (tests/CMakeLists.txt) with protoc and
 grpc_python_plugin into --stubs. The dataset comes from floc-synth (--synth)
@@ -20,6 +22,9 @@ import time
 
 import grpc
 import numpy as np
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "sdk", "python"))
+import floc_client  # noqa: E402
 
 
 def upright_from_camera(g):
@@ -70,6 +75,103 @@ def read_table(path):
     return rows
 
 
+def start_flocd(flocd, tmp, name, extra):
+    """flocd on 127.0.0.1:0 with its own data dir; returns (process, port)."""
+    port_file = os.path.join(tmp, name + ".port")
+    server = subprocess.Popen([flocd, "--listen", "127.0.0.1:0", "--data_dir", os.path.join(tmp, name),
+                               "--metrics", "off", "--port_file", port_file, "--log_level", "warn",
+                               "--shutdown_grace_s", "1"] + extra)
+    for _ in range(200):
+        if os.path.exists(port_file) and open(port_file).read().strip():
+            return server, open(port_file).read().strip()
+        if server.poll() is not None:
+            raise RuntimeError("flocd exited early")
+        time.sleep(0.05)
+    raise RuntimeError("flocd did not write its port")
+
+
+def stop(server):
+    if server is not None and server.poll() is None:
+        server.send_signal(signal.SIGTERM)
+        try:
+            server.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            server.kill()
+
+
+def make_certificates(d):
+    """A CA, a server certificate for localhost / 127.0.0.1 and a client
+    certificate, all signed by the CA."""
+    script = (
+        "set -e; cd '%s'; "
+        "openssl req -x509 -newkey rsa:2048 -nodes -days 2 -subj /CN=floc-py-ca -keyout ca.key -out ca.pem; "
+        "openssl req -newkey rsa:2048 -nodes -subj /CN=localhost -keyout server.key -out server.csr; "
+        "printf 'subjectAltName=IP:127.0.0.1,DNS:localhost' > san.ext; "
+        "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 "
+        "-extfile san.ext -out server.pem; "
+        "openssl req -newkey rsa:2048 -nodes -subj /CN=floc-py-client -keyout client.key -out client.csr; "
+        "openssl x509 -req -in client.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 -out client.pem"
+    ) % d
+    subprocess.run(["bash", "-c", script], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def check_tls_and_tokens(flocd, tmp, fa, fa_grpc):
+    """floc_client.connect against a flocd that requires mutual TLS and tokens."""
+    import hashlib
+    d = os.path.join(tmp, "tls")
+    os.makedirs(d)
+    make_certificates(d)
+    admin_token, read_token = "py-admin-secret", "py-read-secret"
+    with open(os.path.join(d, "tokens"), "w") as f:
+        f.write("%s ops admin\n" % hashlib.sha256(admin_token.encode()).hexdigest())
+        f.write("%s dash read\n" % hashlib.sha256(read_token.encode()).hexdigest())
+    server, port = start_flocd(flocd, tmp, "tls-data", [
+        "--tls_cert", d + "/server.pem", "--tls_key", d + "/server.key",
+        "--tls_client_ca", d + "/ca.pem", "--token_file", d + "/tokens"])
+    address = "localhost:" + port
+    mtls = dict(ca_file=d + "/ca.pem", cert_file=d + "/client.pem", key_file=d + "/client.key")
+    try:
+        # Mutual TLS and a read token: listing works, uploading is refused.
+        reader = fa_grpc.FloorplanAdminStub(floc_client.connect(address, token=read_token, **mtls))
+        listed = reader.ListFloorplans(fa.ListFloorplansRequest(), timeout=30)
+        assert len(listed.floorplans) == 0, listed
+        try:
+            reader.DeleteFloorplan(fa.DeleteFloorplanRequest(id="x"), timeout=30)
+            raise AssertionError("a read token deleted a floorplan")
+        except grpc.RpcError as e:
+            assert e.code() == grpc.StatusCode.PERMISSION_DENIED, e
+        # The admin token gets past the role check (NOT_FOUND: no such plan).
+        admin = fa_grpc.FloorplanAdminStub(floc_client.connect(address, token=admin_token, **mtls))
+        try:
+            admin.DeleteFloorplan(fa.DeleteFloorplanRequest(id="x"), timeout=30)
+            raise AssertionError("deleted a floorplan that does not exist")
+        except grpc.RpcError as e:
+            assert e.code() == grpc.StatusCode.NOT_FOUND, e
+        # No token: UNAUTHENTICATED. No client certificate: the handshake fails.
+        anonymous = fa_grpc.FloorplanAdminStub(floc_client.connect(address, **mtls))
+        try:
+            anonymous.ListFloorplans(fa.ListFloorplansRequest(), timeout=30)
+            raise AssertionError("a call without a token was served")
+        except grpc.RpcError as e:
+            assert e.code() == grpc.StatusCode.UNAUTHENTICATED, e
+        no_cert = fa_grpc.FloorplanAdminStub(
+            floc_client.connect(address, ca_file=d + "/ca.pem", token=read_token))
+        try:
+            no_cert.ListFloorplans(fa.ListFloorplansRequest(), timeout=10)
+            raise AssertionError("mutual TLS served a client without a certificate")
+        except grpc.RpcError as e:
+            assert e.code() == grpc.StatusCode.UNAVAILABLE, e
+        for bad in (dict(cert_file=d + "/client.pem"), dict(cert_file="c", key_file="k")):
+            try:
+                floc_client.connect(address, **bad)
+                raise AssertionError("inconsistent TLS options accepted: %s" % bad)
+            except ValueError:
+                pass
+        print("python client over mutual TLS with tokens: OK")
+    finally:
+        stop(server)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--stubs", required=True)
@@ -94,18 +196,8 @@ def main():
         root = tmp + "/synth/f3loc"
         scene = sorted(d for d in os.listdir(root) if os.path.isdir(os.path.join(root, d)))[0]
         sdir = os.path.join(root, scene)
-        port_file = tmp + "/port"
-        server = subprocess.Popen([args.flocd, "--listen", "127.0.0.1:0", "--data_dir", tmp + "/data",
-                                   "--metrics", "off", "--port_file", port_file, "--log_level", "warn",
-                                   "--shutdown_grace_s", "1"])
-        for _ in range(200):
-            if os.path.exists(port_file) and open(port_file).read().strip():
-                break
-            if server.poll() is not None:
-                raise RuntimeError("flocd exited early")
-            time.sleep(0.05)
-        port = open(port_file).read().strip()
-        channel = grpc.insecure_channel("127.0.0.1:" + port)
+        server, port = start_flocd(args.flocd, tmp, "data", [])
+        channel = floc_client.connect("127.0.0.1:" + port)
         deadline = 30
 
         # grpc.health.v1.Health/Check with hand-encoded messages (Debian ships no
@@ -192,14 +284,10 @@ def main():
         assert got.frames == len(names)
         loc.CloseSession(lz.CloseSessionRequest(session_id=sid), timeout=deadline)
         print("python client: OK")
+        check_tls_and_tokens(args.flocd, tmp, fa, fa_grpc)
         return 0
     finally:
-        if server is not None and server.poll() is None:
-            server.send_signal(signal.SIGTERM)
-            try:
-                server.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                server.kill()
+        stop(server)
         shutil.rmtree(tmp, ignore_errors=True)
 
 
