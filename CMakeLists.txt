@@ -15,6 +15,7 @@ option(FLOC_BUILD_TESTS "Build unit and integration tests" ON)
 option(FLOC_BUILD_BENCHMARKS "Build Google Benchmark targets" ON)
 option(FLOC_BUILD_SERVER "Build the gRPC server and CLI client" ON)
 option(FLOC_WERROR "Treat warnings in floc's own code as errors" ON)
+option(FLOC_FUZZ "Also build the libFuzzer targets in tests/fuzz (clang; scripts/fuzz.sh)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(floc_helpers)

@@ -1,7 +1,10 @@
 # Helpers shared by every directory: warning flags for floc's own code and a
 # test macro (in the style of absl_cc_test) that registers each gtest case.
 
-set(FLOC_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow=local -Wno-sign-compare)
+set(FLOC_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wno-sign-compare)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  list(APPEND FLOC_WARNING_FLAGS -Wshadow=local)  # GCC only; Clang builds: scripts/fuzz.sh
+endif()
 if(FLOC_WERROR)
   list(APPEND FLOC_WARNING_FLAGS -Werror)
 endif()

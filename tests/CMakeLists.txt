@@ -82,3 +82,6 @@ if(FLOC_CLANG_FORMAT)
   set_tests_properties(format_check PROPERTIES
     ENVIRONMENT "CLANG_FORMAT=${FLOC_CLANG_FORMAT}" LABELS "lint" TIMEOUT 300)
 endif()
+
+# Fuzz harnesses: corpus replays here, libFuzzer binaries with FLOC_FUZZ.
+add_subdirectory(fuzz)

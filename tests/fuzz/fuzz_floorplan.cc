@@ -1,0 +1,40 @@
+// Fuzz target: the floorplan parsers a client's upload reaches (ROS YAML +
+// image, F3Loc map.png, raw drawings through the wall extraction), with
+// limits small enough that every input is cheap. Input: byte 0 picks the
+// parser; for ROS maps the rest is "yaml\0image".
+#include <cstddef>
+#include <cstdint>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+
+#include "core/drawing_import.h"
+#include "core/floorplan.h"
+#include "core/image_io.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  if (size < 1) return 0;
+  const std::string rest(reinterpret_cast<const char*>(data) + 1, size - 1);
+  floc::core::FloorplanLimits limits;
+  limits.max_pixels = 1 << 16;
+  limits.max_extent_m = 100.0;
+  switch (data[0] % 3) {
+    case 0: {
+      const size_t split = rest.find('\0');
+      const std::string yaml = rest.substr(0, split);
+      const std::string image = split == std::string::npos ? "" : rest.substr(split + 1);
+      (void)floc::core::RosMapResolution(yaml);
+      (void)floc::core::ParseRosMap(yaml, image, limits);
+      break;
+    }
+    case 1:
+      (void)floc::core::DecodeF3LocMap(rest, limits);
+      break;
+    case 2: {
+      absl::StatusOr<cv::Mat> sheet = floc::core::DecodeImage(rest, 1 << 14, cv::IMREAD_GRAYSCALE);
+      if (sheet.ok())
+        (void)floc::core::ImportDrawing(*sheet, 0.05, floc::core::Pose2{}, {}, limits);
+      break;
+    }
+  }
+  return 0;
+}
