@@ -63,6 +63,7 @@ v1::ServerOptions DefaultServerOptions() {
   sessions->set_max_sessions(64);
   sessions->set_idle_timeout_s(600.0);
   sessions->set_sweep_interval_s(5.0);
+  sessions->set_max_sessions_per_principal(0);
   auto* workers = o.mutable_workers();
   workers->set_num_workers(4);
   workers->set_queue_capacity(64);
@@ -185,6 +186,9 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& o) {
            Field(l.max_matched_rays() >= 3 && l.max_matched_rays() <= l.max_rays(),
                  "limits.max_matched_rays", "must be in [3, limits.max_rays]"),
            Field(o.sessions().max_sessions() >= 1, "sessions.max_sessions", "must be >= 1"),
+           Field(o.sessions().max_sessions_per_principal() >= 0 &&
+                     o.sessions().max_sessions_per_principal() <= o.sessions().max_sessions(),
+                 "sessions.max_sessions_per_principal", "must be in [0, sessions.max_sessions]"),
            Field(Finite(o.sessions().idle_timeout_s()) && o.sessions().idle_timeout_s() > 0,
                  "sessions.idle_timeout_s", "must be > 0 seconds"),
            Field(Finite(o.sessions().sweep_interval_s()) && o.sessions().sweep_interval_s() > 0,

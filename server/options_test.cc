@@ -54,6 +54,9 @@ TEST(OptionsTest, ValidationNamesTheField) {
       {"workers { num_workers: -1 }", "workers.num_workers"},
       {"workers { num_workers: 0 }", "workers.num_workers"},  // explicit 0 is not "unset"
       {"sessions { max_sessions: 0 }", "sessions.max_sessions"},
+      {"sessions { max_sessions: 4 max_sessions_per_principal: 5 }",
+       "sessions.max_sessions_per_principal"},
+      {"sessions { max_sessions_per_principal: -1 }", "sessions.max_sessions_per_principal"},
       {"ray_table { num_headings: 0 }", "ray_table"},
       {"workers { queue_capacity: -5 }", "workers.queue_capacity"},
       {"sessions { idle_timeout_s: -1 }", "sessions.idle_timeout_s"},

@@ -74,6 +74,7 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   }
   SessionManager::Options so;
   so.max_sessions = options.sessions().max_sessions();
+  so.max_sessions_per_principal = options.sessions().max_sessions_per_principal();
   so.idle_timeout = absl::Seconds(options.sessions().idle_timeout_s());
   so.sweep_interval = absl::Seconds(options.sessions().sweep_interval_s());
   so.frame_limits.max_image_dimension = options.limits().max_image_dimension();

@@ -93,7 +93,15 @@ absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec&
           absl::StrCat("session cap reached (sessions.max_sessions = ", options_.max_sessions,
                        "); close a session or wait for idle ones to expire"));
     }
+    if (options_.max_sessions_per_principal > 0 &&
+        SessionsOf(spec.owner) >= options_.max_sessions_per_principal) {
+      return absl::ResourceExhaustedError(absl::StrCat(
+          "this principal holds ", options_.max_sessions_per_principal,
+          " sessions (sessions.max_sessions_per_principal); close one or wait for idle ones to "
+          "expire"));
+    }
     ++creating_;
+    ++creating_by_owner_[spec.owner];
     id = NewSessionId();
   }
   // Building the filter allocates the belief; do it outside the manager lock.
@@ -103,6 +111,7 @@ absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec&
   {
     absl::MutexLock lock(&mu_);
     --creating_;
+    if (--creating_by_owner_[spec.owner] == 0) creating_by_owner_.erase(spec.owner);
     if (!session.ok()) return session.status();
     shared = std::move(*session);
     sessions_[id] = shared;
@@ -114,6 +123,14 @@ absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec&
   spdlog::info("event=session_created session={} floorplan={} version={} kind={}", id,
                spec.floorplan_id, (*entry)->version.substr(0, 12), ObservationKindName(spec.kind));
   return shared->Snapshot();
+}
+
+int SessionManager::SessionsOf(const std::string& owner) {
+  // Linear in the sessions (at most max_sessions), on CreateSession only.
+  int n = 0;
+  for (const auto& [id, session] : sessions_) n += session->owner() == owner;
+  auto it = creating_by_owner_.find(owner);
+  return n + (it == creating_by_owner_.end() ? 0 : it->second);
 }
 
 absl::StatusOr<std::shared_ptr<Session>> SessionManager::Find(const std::string& session_id) {

@@ -53,6 +53,7 @@ class SessionManager : public SessionManagerInterface {
  public:
   struct Options {
     int max_sessions = 64;
+    int max_sessions_per_principal = 0;  // 0 = only max_sessions
     absl::Duration idle_timeout = absl::Minutes(10);
     absl::Duration sweep_interval = absl::Seconds(5);
     FrameLimits frame_limits;
@@ -85,6 +86,8 @@ class SessionManager : public SessionManagerInterface {
   absl::StatusOr<std::shared_ptr<Session>> Find(const std::string& session_id);
   void SweepLoop();
   std::string NewSessionId() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
+  // Sessions 'owner' holds, being built ones included.
+  int SessionsOf(const std::string& owner) ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const Options options_;
   FloorplanRegistry* const registry_;
@@ -95,6 +98,8 @@ class SessionManager : public SessionManagerInterface {
   absl::Mutex mu_;
   absl::flat_hash_map<std::string, std::shared_ptr<Session>> sessions_ ABSL_GUARDED_BY(mu_);
   int creating_ ABSL_GUARDED_BY(mu_) = 0;  // reserved slots of sessions being built
+  // The same reservations per owner (SessionSpec.owner).
+  absl::flat_hash_map<std::string, int> creating_by_owner_ ABSL_GUARDED_BY(mu_);
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::thread sweeper_;
 };

@@ -17,6 +17,9 @@
 namespace floc::testing {
 namespace {
 
+// The fixture server's sessions.max_sessions_per_principal.
+constexpr int kSessionsPerPrincipal = 2;
+
 using sdk::FlocClient;
 constexpr auto kTimeout = std::chrono::seconds(20);
 
@@ -36,6 +39,7 @@ class AuthTest : public ::testing::Test {
     ASSERT_TRUE(core::WriteFileAtomic(file, tokens).ok());
     v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
     o.mutable_auth()->set_token_file(file);
+    o.mutable_sessions()->set_max_sessions_per_principal(kSessionsPerPrincipal);
     server_ = StartServer(o);
     ASSERT_NE(server_, nullptr);
   }
@@ -132,6 +136,27 @@ TEST_F(AuthTest, AnotherPrincipalCannotSeeOrUseASession) {
   auto info = bob->GetSession(sid);
   ASSERT_TRUE(info.ok());
   EXPECT_EQ(info->frames(), 1u);
+}
+
+TEST_F(AuthTest, EachPrincipalHoldsAtMostItsQuotaOfSessions) {
+  auto alice = As("alice-secret");
+  ASSERT_TRUE(UploadScene(*alice, scene_, "bldg").ok());
+  auto bob = As("bob-secret");
+  std::vector<std::string> ids;
+  for (int i = 0; i < kSessionsPerPrincipal; ++i) {
+    auto s = bob->CreateSession(Request());
+    ASSERT_TRUE(s.ok()) << s.status();
+    ids.push_back(s->session_id());
+  }
+  auto over = bob->CreateSession(Request());
+  EXPECT_EQ(over.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(std::string(over.status().message()),
+              ::testing::HasSubstr("sessions.max_sessions_per_principal"));
+  // Another principal is not held back by bob's sessions.
+  EXPECT_TRUE(As("carol-secret")->CreateSession(Request()).ok());
+  // Closing one frees bob's slot.
+  ASSERT_TRUE(bob->CloseSession(ids.front()).ok());
+  EXPECT_TRUE(bob->CreateSession(Request()).ok());
 }
 
 TEST(TokenFileTest, BadLinesAreNamedAndRolesImplyTheWeakerOnes) {
