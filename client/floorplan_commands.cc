@@ -13,12 +13,13 @@ namespace {
 void PrintFloorplan(const v1::FloorplanInfo& f) {
   std::printf(
       "%s  version=%s  %.1f x %.1f m  res=%.3f m  cells=%lld free=%lld table=%.1f MiB  "
-      "build=%.0f ms%s  sessions=%d  name=\"%s\"\n",
+      "stored=%.1f MiB  build=%.0f ms%s  sessions=%d  owner=%s  name=\"%s\"\n",
       f.id().c_str(), f.version().substr(0, 16).c_str(), f.width_m(), f.height_m(),
       f.resolution_m(), static_cast<long long>(f.precompute().grid_cells()),
       static_cast<long long>(f.precompute().free_cells()), f.precompute().table_bytes() / 1048576.0,
-      f.precompute().build_ms(), f.precompute().loaded_from_cache() ? " (cached)" : "",
-      f.active_sessions(), f.display_name().c_str());
+      f.stored_bytes() / 1048576.0, f.precompute().build_ms(),
+      f.precompute().loaded_from_cache() ? " (cached)" : "", f.active_sessions(),
+      f.owner().empty() ? "-" : f.owner().c_str(), f.display_name().c_str());
 }
 
 // A ROS map: the YAML and the image it names (relative to the YAML's folder).

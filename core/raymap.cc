@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
+#include <tuple>
 #include <opencv2/imgproc.hpp>
 
 #include "absl/status/status.h"
@@ -78,6 +79,17 @@ absl::Status RayTableOptions::Validate() const {
 
 double RayTable::heading_step() const { return kTwoPi / options_.num_headings; }
 
+std::pair<int, int> RayTable::GridSize(const Floorplan& floorplan,
+                                       const RayTableOptions& options) {
+  return {static_cast<int>(std::ceil(floorplan.width_m() / options.cell_size_m - 1e-9)),
+          static_cast<int>(std::ceil(floorplan.height_m() / options.cell_size_m - 1e-9))};
+}
+
+int64_t RayTable::MemoryBytesFor(const Floorplan& floorplan, const RayTableOptions& options) {
+  const auto [w, h] = GridSize(floorplan, options);
+  return static_cast<int64_t>(BytesPerCell(options.num_headings)) * w * h;
+}
+
 absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTableOptions& options,
                                          ThreadPool* pool) {
   if (auto s = options.Validate(); !s.ok()) return s;
@@ -89,8 +101,7 @@ absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTa
   RayTable table;
   table.options_ = options;
   table.floorplan_hash_ = floorplan.content_hash();
-  table.width_ = static_cast<int>(std::ceil(floorplan.width_m() / options.cell_size_m - 1e-9));
-  table.height_ = static_cast<int>(std::ceil(floorplan.height_m() / options.cell_size_m - 1e-9));
+  std::tie(table.width_, table.height_) = GridSize(floorplan, options);
   const int64_t n = table.num_cells();
   if (n * options.num_headings > (int64_t{1} << 31)) {
     return absl::InvalidArgumentError("ray table would exceed 2^31 entries; use larger cells");

@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -106,9 +107,10 @@ class RayTable {
   // Bytes of the distances and the free mask. A table loaded from a cache
   // file maps it (see Load): those bytes are then shared pages of the page
   // cache, not this process's heap, and private_bytes() is ~0.
-  size_t memory_bytes() const {
-    return static_cast<size_t>(num_cells()) * (num_headings() * sizeof(uint16_t) + 1);
-  }
+  size_t memory_bytes() const { return BytesPerCell(num_headings()) * num_cells(); }
+  // memory_bytes() of the table Build() would make for 'floorplan', without
+  // building it (what storage quotas check first).
+  static int64_t MemoryBytesFor(const Floorplan& floorplan, const RayTableOptions& options);
   size_t private_bytes() const { return distances_.size() * sizeof(uint16_t) + free_.size(); }
   bool is_mapped() const { return mapping_ != nullptr; }
 
@@ -143,6 +145,10 @@ class RayTable {
   RayTable() = default;
 
   RayTableOptions options_;
+  static size_t BytesPerCell(int num_headings) { return num_headings * sizeof(uint16_t) + 1; }
+  // Cells along x and y of a table over 'floorplan'.
+  static std::pair<int, int> GridSize(const Floorplan& floorplan, const RayTableOptions& options);
+
   int width_ = 0;
   int height_ = 0;
   int64_t num_free_ = 0;

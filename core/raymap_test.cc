@@ -196,6 +196,7 @@ TEST_F(RayTableCacheTest, LoadedTablesMapTheCacheFileAndShareIt) {
   ASSERT_THAT(built, IsOk());
   EXPECT_FALSE(built->is_mapped());
   EXPECT_EQ(built->private_bytes(), built->memory_bytes());
+  EXPECT_EQ(RayTable::MemoryBytesFor(room, opt), static_cast<int64_t>(built->memory_bytes()));
   // LoadOrBuild serves what it built from the file it saved.
   bool rebuilt = false;
   auto served = RayTable::LoadOrBuild(room, opt, dir_.string(), nullptr, &rebuilt);

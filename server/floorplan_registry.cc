@@ -169,12 +169,15 @@ void ToProto(const FloorplanEntry& e, v1::FloorplanInfo* out) {
   *out->mutable_check() = e.check;
   if (e.format == v1::FLOORPLAN_FORMAT_DRAWING) *out->mutable_drawing_import() = e.drawing_import;
   out->set_created_unix_ms(e.created_unix_ms);
+  out->set_owner(e.owner);
+  out->set_stored_bytes(e.stored_bytes);
 }
 
 // ---------------------------------------------------------------- Upload
 
-FloorplanRegistry::Upload::Upload(v1::UploadMetadata meta, std::string temp_dir)
-    : meta_(std::move(meta)), temp_dir_(std::move(temp_dir)) {}
+FloorplanRegistry::Upload::Upload(v1::UploadMetadata meta, std::string owner,
+                                  std::string temp_dir)
+    : meta_(std::move(meta)), owner_(std::move(owner)), temp_dir_(std::move(temp_dir)) {}
 
 FloorplanRegistry::Upload::~Upload() {
   image_.close();
@@ -282,7 +285,8 @@ absl::Status FloorplanRegistry::LoadAll() {
       spdlog::error("event=floorplan_meta_unreadable id={} version={}", id, version);
       continue;
     }
-    absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry = Materialize(meta, vdir.string());
+    absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry =
+        Materialize(meta, vdir.string(), /*owner=*/nullptr);
     if (!entry.ok()) {
       spdlog::error("event=floorplan_load_failed id={} error=\"{}\"", id,
                     entry.status().ToString());
@@ -294,6 +298,7 @@ absl::Status FloorplanRegistry::LoadAll() {
       continue;
     }
     (*entry)->created_unix_ms = meta_json.value("created_unix_ms", int64_t{0});
+    (*entry)->owner = meta_json.value("owner", std::string());
     spdlog::info("event=floorplan_loaded id={} version={} table_from_cache={}", id, version,
                  (*entry)->precompute.loaded_from_cache());
     absl::MutexLock lock(&mu_);
@@ -303,7 +308,7 @@ absl::Status FloorplanRegistry::LoadAll() {
 }
 
 absl::StatusOr<std::unique_ptr<FloorplanRegistry::Upload>> FloorplanRegistry::BeginUpload(
-    const v1::UploadMetadata& meta) {
+    const v1::UploadMetadata& meta, const std::string& owner) {
   if (absl::Status s = ValidateFloorplanId(meta.id()); !s.ok()) return s;
   if (meta.display_name().size() > 256) {
     return absl::InvalidArgumentError("metadata.display_name must be at most 256 bytes");
@@ -347,11 +352,16 @@ absl::StatusOr<std::unique_ptr<FloorplanRegistry::Upload>> FloorplanRegistry::Be
         absl::StrCat("upload of ", meta.image_bytes() + meta.yaml_bytes(),
                      " bytes exceeds limits.max_upload_bytes = ", options_.max_upload_bytes));
   }
+  // Early, on the declared sizes (the ray table is not known yet), so an
+  // upload over quota is refused before its bytes are sent.
+  if (absl::Status s = CheckQuota(owner, meta.id(), meta.image_bytes() + meta.yaml_bytes());
+      !s.ok())
+    return s;
   const fs::path dir = fs::path(options_.data_dir) / "tmp" / ("upload-" + RandomHex());
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return absl::InternalError(absl::StrCat("creating ", dir.string(), ": ", ec.message()));
-  auto upload = std::unique_ptr<Upload>(new Upload(meta, dir.string()));
+  auto upload = std::unique_ptr<Upload>(new Upload(meta, owner, dir.string()));
   upload->image_.open(dir / kImageFile, std::ios::binary | std::ios::trunc);
   if (meta.format() == v1::FLOORPLAN_FORMAT_ROS_YAML) {
     upload->yaml_.open(dir / kYamlFile, std::ios::binary | std::ios::trunc);
@@ -363,7 +373,7 @@ absl::StatusOr<std::unique_ptr<FloorplanRegistry::Upload>> FloorplanRegistry::Be
 }
 
 absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
-    const v1::UploadMetadata& meta, const std::string& dir) {
+    const v1::UploadMetadata& meta, const std::string& dir, const std::string* owner) {
   absl::StatusOr<std::string> image =
       core::ReadFile((fs::path(dir) / kImageFile).string(), options_.max_upload_bytes);
   if (!image.ok()) return WithContext(image.status(), "floorplan image");
@@ -436,6 +446,12 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
     // limits (ResourceExhausted/InvalidArgument) and name the stage.
     return WithContext(fp.status(), "floorplan does not parse");
   }
+  const int64_t stored_bytes = static_cast<int64_t>(image->size() + yaml_text.size()) +
+                               core::RayTable::MemoryBytesFor(*fp, options_.ray_table);
+  if (owner != nullptr) {
+    // Before the table is built: its size is known from the parsed plan.
+    if (absl::Status s = CheckQuota(*owner, meta.id(), stored_bytes); !s.ok()) return s;
+  }
   auto entry = std::make_shared<FloorplanEntry>();
   entry->id = meta.id();
   entry->display_name = meta.display_name();
@@ -463,6 +479,7 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   entry->precompute.set_table_bytes(static_cast<int64_t>(entry->table->memory_bytes()));
   entry->precompute.set_build_ms(build_ms);
   entry->precompute.set_loaded_from_cache(!rebuilt);
+  entry->stored_bytes = stored_bytes;
   return entry;
 }
 
@@ -484,9 +501,11 @@ absl::StatusOr<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::Commit(
   if (upload->image_.fail() || (has_yaml && upload->yaml_.fail())) {
     return absl::InternalError("closing upload files failed");
   }
-  absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry = Materialize(meta, upload->temp_dir_);
+  absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry =
+      Materialize(meta, upload->temp_dir_, &upload->owner_);
   if (!entry.ok()) return entry.status();
   (*entry)->created_unix_ms = NowUnixMs();
+  (*entry)->owner = upload->owner_;
 
   std::string meta_json;
   google::protobuf::util::JsonPrintOptions print;
@@ -496,12 +515,18 @@ absl::StatusOr<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::Commit(
   j["metadata"] = nlohmann::json::parse(meta_json, nullptr, false);
   j["version"] = (*entry)->version;
   j["created_unix_ms"] = (*entry)->created_unix_ms;
+  j["owner"] = (*entry)->owner;
   const std::string meta_text = j.dump(2);
 
   const fs::path id_dir = IdDir(meta.id());
   const fs::path final_dir = id_dir / (*entry)->version;
   std::error_code ec;
   absl::MutexLock lock(&mu_);
+  // The authoritative check: concurrent uploads of one owner each passed
+  // the earlier ones against the state before the others published.
+  if (absl::Status s = CheckQuotaLocked(upload->owner_, meta.id(), (*entry)->stored_bytes);
+      !s.ok())
+    return s;
   fs::create_directories(id_dir, ec);
   if (ec)
     return absl::InternalError(absl::StrCat("creating ", id_dir.string(), ": ", ec.message()));
@@ -573,6 +598,45 @@ absl::Status FloorplanRegistry::Delete(const std::string& id) {
   if (ec) return absl::InternalError(absl::StrCat("deleting floorplan '", id, "': ", ec.message()));
   entries_.erase(it);
   RemoveAllQuietly(trash);
+  return absl::OkStatus();
+}
+
+absl::Status FloorplanRegistry::CheckQuota(const std::string& owner, const std::string& id,
+                                           int64_t stored_bytes) const {
+  absl::MutexLock lock(&mu_);
+  return CheckQuotaLocked(owner, id, stored_bytes);
+}
+
+absl::Status FloorplanRegistry::CheckQuotaLocked(const std::string& owner, const std::string& id,
+                                                 int64_t stored_bytes) const {
+  const int max_count = options_.max_floorplans_per_principal;
+  const int64_t max_bytes = options_.max_bytes_per_principal;
+  if (max_count == 0 && max_bytes == 0) return absl::OkStatus();
+  // The owner's holdings with this upload in place of any current 'id'.
+  int count_now = 0, count_after = 1;
+  int64_t bytes_now = 0, bytes_after = stored_bytes;
+  for (const auto& [eid, e] : entries_) {
+    if (e->owner != owner) continue;
+    ++count_now;
+    bytes_now += e->stored_bytes;
+    if (eid == id) continue;
+    ++count_after;
+    bytes_after += e->stored_bytes;
+  }
+  // Only growth is refused: an owner over a lowered quota may still replace
+  // a floorplan with one no larger.
+  if (max_count > 0 && count_after > max_count && count_after > count_now) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "this principal owns ", count_now, " floorplans; one more is over "
+        "limits.max_floorplans_per_principal = ", max_count, "; delete one or replace an id it owns"));
+  }
+  if (max_bytes > 0 && bytes_after > max_bytes && bytes_after > bytes_now) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "this upload would hold ", stored_bytes, " bytes (source + ray table), bringing this "
+        "principal's floorplans to ", bytes_after, " bytes, over "
+        "limits.max_floorplan_bytes_per_principal = ", max_bytes,
+        "; delete a floorplan, crop the map or use larger ray_table cells"));
+  }
   return absl::OkStatus();
 }
 

@@ -48,6 +48,10 @@ struct FloorplanEntry {
   v1::FloorplanCheck check;                // plausibility warnings (every format)
   v1::DrawingImportReport drawing_import;  // DRAWING uploads only
   int64_t created_unix_ms = 0;
+  // The principal whose upload made this version current ("" with auth off
+  // or for versions stored before ownership was recorded).
+  std::string owner;
+  int64_t stored_bytes = 0;  // source files + ray table (the byte quota's unit)
 };
 
 // Fills everything but active_sessions.
@@ -66,6 +70,10 @@ class FloorplanRegistry {
     // Grid cells x headings a floorplan's ray table may need, checked from
     // the image header before decoding (core::CheckRayTableCost).
     int64_t max_ray_table_cells = 200'000'000;
+    // Per-owner quotas over the current versions (0 = none). See
+    // LimitOptions in floc/v1/options.proto for the rules.
+    int max_floorplans_per_principal = 0;
+    int64_t max_bytes_per_principal = 0;
   };
 
   // An upload in progress: bytes go to a temporary directory; destroying an
@@ -83,8 +91,9 @@ class FloorplanRegistry {
 
    private:
     friend class FloorplanRegistry;
-    Upload(v1::UploadMetadata meta, std::string temp_dir);
+    Upload(v1::UploadMetadata meta, std::string owner, std::string temp_dir);
     v1::UploadMetadata meta_;
+    std::string owner_;
     std::string temp_dir_;
     std::ofstream image_, yaml_;
     int64_t image_received_ = 0, yaml_received_ = 0;
@@ -97,10 +106,15 @@ class FloorplanRegistry {
   static absl::StatusOr<std::unique_ptr<FloorplanRegistry>> Open(const Options& options,
                                                                  core::ThreadPool* compute);
 
-  // Validates the metadata and creates the temporary directory.
-  absl::StatusOr<std::unique_ptr<Upload>> BeginUpload(const v1::UploadMetadata& meta);
-  // Checks sizes, parses, builds (or loads) the ray table, persists and
-  // publishes the new version as current. Heavy: call off gRPC threads.
+  // Validates the metadata, checks 'owner''s quotas against the declared
+  // sizes (ResourceExhausted naming the limit) and creates the temporary
+  // directory. 'owner' is the uploading principal ("" with auth off).
+  absl::StatusOr<std::unique_ptr<Upload>> BeginUpload(const v1::UploadMetadata& meta,
+                                                      const std::string& owner = "");
+  // Checks sizes, parses, checks the owner's quotas with the ray table's
+  // size before building it, builds (or loads) the table, re-checks the
+  // quotas and publishes the new version as current, owned by the
+  // uploader. Heavy: call off gRPC threads.
   // 'unchanged' (optional) reports that the content equals the current one.
   absl::StatusOr<std::shared_ptr<const FloorplanEntry>> Commit(std::unique_ptr<Upload> upload,
                                                                bool* unchanged = nullptr);
@@ -118,8 +132,18 @@ class FloorplanRegistry {
   FloorplanRegistry(Options options, core::ThreadPool* compute);
   absl::Status LoadAll();
   // Parses the source files in 'dir' per 'meta' and prepares the ray table.
+  // 'owner' (null when loading at start: stored versions are not re-judged)
+  // is checked against the quotas once the ray table's size is known, before
+  // it is built.
   absl::StatusOr<std::shared_ptr<FloorplanEntry>> Materialize(const v1::UploadMetadata& meta,
-                                                              const std::string& dir);
+                                                              const std::string& dir,
+                                                              const std::string* owner);
+  // OK unless 'owner' holding 'id' at 'stored_bytes' (in place of any
+  // current version of 'id') exceeds a per-principal quota.
+  absl::Status CheckQuota(const std::string& owner, const std::string& id,
+                          int64_t stored_bytes) const ABSL_LOCKS_EXCLUDED(mu_);
+  absl::Status CheckQuotaLocked(const std::string& owner, const std::string& id,
+                                int64_t stored_bytes) const ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   std::string IdDir(const std::string& id) const;
 
   const Options options_;

@@ -59,6 +59,8 @@ v1::ServerOptions DefaultServerOptions() {
   limits->set_max_ray_table_cells(200'000'000);
   limits->set_max_rays(4096);
   limits->set_max_matched_rays(64);
+  limits->set_max_floorplans_per_principal(0);
+  limits->set_max_floorplan_bytes_per_principal(0);
   auto* sessions = o.mutable_sessions();
   sessions->set_max_sessions(64);
   sessions->set_idle_timeout_s(600.0);
@@ -185,6 +187,10 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& o) {
                  "must be in [3, 100000]"),
            Field(l.max_matched_rays() >= 3 && l.max_matched_rays() <= l.max_rays(),
                  "limits.max_matched_rays", "must be in [3, limits.max_rays]"),
+           Field(l.max_floorplans_per_principal() >= 0, "limits.max_floorplans_per_principal",
+                 "must be >= 0 (0 = no quota)"),
+           Field(l.max_floorplan_bytes_per_principal() >= 0,
+                 "limits.max_floorplan_bytes_per_principal", "must be >= 0 (0 = no quota)"),
            Field(o.sessions().max_sessions() >= 1, "sessions.max_sessions", "must be >= 1"),
            Field(o.sessions().max_sessions_per_principal() >= 0 &&
                      o.sessions().max_sessions_per_principal() <= o.sessions().max_sessions(),

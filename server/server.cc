@@ -52,6 +52,8 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   ro.limits.max_extent_m = options.limits().max_floorplan_extent_m();
   ro.max_upload_bytes = options.limits().max_upload_bytes();
   ro.max_ray_table_cells = options.limits().max_ray_table_cells();
+  ro.max_floorplans_per_principal = options.limits().max_floorplans_per_principal();
+  ro.max_bytes_per_principal = options.limits().max_floorplan_bytes_per_principal();
   absl::StatusOr<std::unique_ptr<FloorplanRegistry>> registry =
       FloorplanRegistry::Open(ro, f.compute_.get());
   if (!registry.ok()) return registry.status();

@@ -46,7 +46,7 @@ class UploadReactor : public grpc::ServerReadReactor<v1::UploadFloorplanRequest>
             absl::InvalidArgumentError("metadata sent twice: only the first message may carry it");
       } else {
         absl::StatusOr<std::unique_ptr<FloorplanRegistry::Upload>> u =
-            ctx_.registry->BeginUpload(request_.metadata());
+            ctx_.registry->BeginUpload(request_.metadata(), PrincipalOf(ctx_, context_));
         status = u.status();
         if (u.ok()) upload_ = std::move(*u);
       }

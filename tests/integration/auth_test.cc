@@ -6,7 +6,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
@@ -17,8 +20,10 @@
 namespace floc::testing {
 namespace {
 
-// The fixture server's sessions.max_sessions_per_principal.
+// The fixture server's sessions.max_sessions_per_principal and
+// limits.max_floorplans_per_principal.
 constexpr int kSessionsPerPrincipal = 2;
+constexpr int kFloorplansPerPrincipal = 2;
 
 using sdk::FlocClient;
 constexpr auto kTimeout = std::chrono::seconds(20);
@@ -34,13 +39,23 @@ class AuthTest : public ::testing::Test {
     const std::string tokens = absl::StrCat(
         "# test principals\n", server::TokenHash("alice-secret"), " alice admin\n",
         server::TokenHash("bob-secret"), " bob localize\n", server::TokenHash("carol-secret"),
-        "   carol   localize,read\n", server::TokenHash("dave-secret"), " dave read\n");
+        "   carol   localize,read\n", server::TokenHash("dave-secret"), " dave read\n",
+        server::TokenHash("erin-secret"), " erin admin\n");
     const std::string file = data_.path() + "/tokens";
     ASSERT_TRUE(core::WriteFileAtomic(file, tokens).ok());
-    v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
-    o.mutable_auth()->set_token_file(file);
-    o.mutable_sessions()->set_max_sessions_per_principal(kSessionsPerPrincipal);
-    server_ = StartServer(o);
+    options_ = TestServerOptions(data_.path() + "/data");
+    options_.mutable_auth()->set_token_file(file);
+    options_.mutable_sessions()->set_max_sessions_per_principal(kSessionsPerPrincipal);
+    options_.mutable_limits()->set_max_floorplans_per_principal(kFloorplansPerPrincipal);
+    server_ = StartServer(options_);
+    ASSERT_NE(server_, nullptr);
+  }
+  // Stops the server and starts it again on the same data directory with
+  // 'options' (what an operator's config change and restart does).
+  void Restart(const v1::ServerOptions& options) {
+    server_.reset();
+    options_ = options;
+    server_ = StartServer(options_);
     ASSERT_NE(server_, nullptr);
   }
   std::unique_ptr<FlocClient> As(const std::string& token) {
@@ -61,6 +76,7 @@ class AuthTest : public ::testing::Test {
   }
 
   TempDir data_;
+  v1::ServerOptions options_;
   std::string root_;
   sim::F3LocScene scene_;
   std::unique_ptr<server::FlocServer> server_;
@@ -157,6 +173,97 @@ TEST_F(AuthTest, EachPrincipalHoldsAtMostItsQuotaOfSessions) {
   // Closing one frees bob's slot.
   ASSERT_TRUE(bob->CloseSession(ids.front()).ok());
   EXPECT_TRUE(bob->CreateSession(Request()).ok());
+}
+
+TEST_F(AuthTest, EachPrincipalOwnsAtMostItsQuotaOfFloorplans) {
+  const auto kExhausted = absl::StatusCode::kResourceExhausted;
+  auto alice = As("alice-secret");
+  auto erin = As("erin-secret");
+  ASSERT_TRUE(UploadScene(*alice, scene_, "a1").ok());
+  ASSERT_TRUE(UploadScene(*alice, scene_, "a2").ok());
+  auto over = UploadScene(*alice, scene_, "a3");
+  EXPECT_EQ(over.status().code(), kExhausted);
+  EXPECT_THAT(std::string(over.status().message()),
+              ::testing::HasSubstr("limits.max_floorplans_per_principal"));
+  EXPECT_EQ(alice->GetFloorplan("a3").status().code(), absl::StatusCode::kNotFound);
+  // Replacing an id it owns is not one more.
+  EXPECT_TRUE(UploadScene(*alice, scene_, "a1").ok());
+  // Another principal has its own quota; replacing alice's id moves it.
+  ASSERT_TRUE(UploadScene(*erin, scene_, "e1").ok());
+  auto moved = UploadScene(*erin, scene_, "a2");
+  ASSERT_TRUE(moved.ok()) << moved.status();
+  EXPECT_EQ(moved->floorplan().owner(), "erin");
+  EXPECT_EQ(UploadScene(*erin, scene_, "e2").status().code(), kExhausted);
+  auto a1 = alice->GetFloorplan("a1");
+  ASSERT_TRUE(a1.ok());
+  EXPECT_EQ(a1->owner(), "alice");
+  ASSERT_TRUE(UploadScene(*alice, scene_, "a3").ok());  // alice owns a1 and a3 now
+  // Deleting frees the slot.
+  ASSERT_TRUE(erin->DeleteFloorplan("e1", false).ok());
+  EXPECT_TRUE(UploadScene(*erin, scene_, "e2").ok());
+}
+
+// Uploads racing each other each pass the early checks; the check at
+// publication keeps the owner within its quota anyway.
+TEST_F(AuthTest, ConcurrentUploadsCannotOvershootTheFloorplanQuota) {
+  constexpr int kUploads = 5;
+  // Room for every upload on the precompute pool: refusals are the quota's.
+  v1::ServerOptions o = options_;
+  o.mutable_workers()->set_precompute_workers(2);
+  o.mutable_workers()->set_precompute_queue(kUploads);
+  Restart(o);
+  std::vector<absl::Status> results(kUploads);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kUploads; ++i) {
+    threads.emplace_back([&, i] {
+      results[i] = UploadScene(*As("alice-secret"), scene_, absl::StrCat("c", i)).status();
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  int ok = 0;
+  for (const absl::Status& r : results) {
+    if (r.ok()) {
+      ++ok;
+      continue;
+    }
+    EXPECT_EQ(r.code(), absl::StatusCode::kResourceExhausted) << r;
+    EXPECT_THAT(std::string(r.message()),
+                ::testing::HasSubstr("limits.max_floorplans_per_principal"));
+  }
+  EXPECT_EQ(ok, kFloorplansPerPrincipal);
+  auto list = As("alice-secret")->ListFloorplans();
+  ASSERT_TRUE(list.ok());
+  EXPECT_EQ(list->floorplans_size(), kFloorplansPerPrincipal);
+}
+
+TEST_F(AuthTest, ByteQuotaCountsSourceAndRayTableAndOwnersSurviveRestart) {
+  auto alice = As("alice-secret");
+  auto first = UploadScene(*alice, scene_, "a1");
+  ASSERT_TRUE(first.ok()) << first.status();
+  const v1::FloorplanInfo& info = first->floorplan();
+  EXPECT_EQ(info.owner(), "alice");
+  const int64_t table = info.precompute().table_bytes();
+  ASSERT_GT(table, 0);
+  // Source bytes: the PNG and the YAML that were sent.
+  EXPECT_GT(info.stored_bytes(), table);
+  EXPECT_LT(info.stored_bytes(), table + (int64_t{64} << 20));
+
+  // Room for two such floorplans, not three; no count quota.
+  v1::ServerOptions o = options_;
+  o.mutable_limits()->set_max_floorplans_per_principal(0);
+  o.mutable_limits()->set_max_floorplan_bytes_per_principal(info.stored_bytes() * 5 / 2);
+  Restart(o);
+  alice = As("alice-secret");
+  auto reloaded = alice->GetFloorplan("a1");
+  ASSERT_TRUE(reloaded.ok()) << reloaded.status();
+  EXPECT_EQ(reloaded->owner(), "alice");
+  EXPECT_EQ(reloaded->stored_bytes(), info.stored_bytes());
+  ASSERT_TRUE(UploadScene(*alice, scene_, "a2").ok());
+  auto over = UploadScene(*alice, scene_, "a3");
+  EXPECT_EQ(over.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_THAT(std::string(over.status().message()),
+              ::testing::HasSubstr("limits.max_floorplan_bytes_per_principal"));
+  EXPECT_TRUE(UploadScene(*As("erin-secret"), scene_, "e1").ok());
 }
 
 TEST(TokenFileTest, BadLinesAreNamedAndRolesImplyTheWeakerOnes) {
