@@ -8,8 +8,8 @@
 #include <cstring>
 #include <filesystem>
 #include <limits>
-#include <tuple>
 #include <opencv2/imgproc.hpp>
+#include <tuple>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -79,8 +79,7 @@ absl::Status RayTableOptions::Validate() const {
 
 double RayTable::heading_step() const { return kTwoPi / options_.num_headings; }
 
-std::pair<int, int> RayTable::GridSize(const Floorplan& floorplan,
-                                       const RayTableOptions& options) {
+std::pair<int, int> RayTable::GridSize(const Floorplan& floorplan, const RayTableOptions& options) {
   return {static_cast<int>(std::ceil(floorplan.width_m() / options.cell_size_m - 1e-9)),
           static_cast<int>(std::ceil(floorplan.height_m() / options.cell_size_m - 1e-9))};
 }

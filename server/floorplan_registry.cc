@@ -175,8 +175,7 @@ void ToProto(const FloorplanEntry& e, v1::FloorplanInfo* out) {
 
 // ---------------------------------------------------------------- Upload
 
-FloorplanRegistry::Upload::Upload(v1::UploadMetadata meta, std::string owner,
-                                  std::string temp_dir)
+FloorplanRegistry::Upload::Upload(v1::UploadMetadata meta, std::string owner, std::string temp_dir)
     : meta_(std::move(meta)), owner_(std::move(owner)), temp_dir_(std::move(temp_dir)) {}
 
 FloorplanRegistry::Upload::~Upload() {
@@ -524,8 +523,7 @@ absl::StatusOr<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::Commit(
   absl::MutexLock lock(&mu_);
   // The authoritative check: concurrent uploads of one owner each passed
   // the earlier ones against the state before the others published.
-  if (absl::Status s = CheckQuotaLocked(upload->owner_, meta.id(), (*entry)->stored_bytes);
-      !s.ok())
+  if (absl::Status s = CheckQuotaLocked(upload->owner_, meta.id(), (*entry)->stored_bytes); !s.ok())
     return s;
   fs::create_directories(id_dir, ec);
   if (ec)
@@ -626,16 +624,21 @@ absl::Status FloorplanRegistry::CheckQuotaLocked(const std::string& owner, const
   // Only growth is refused: an owner over a lowered quota may still replace
   // a floorplan with one no larger.
   if (max_count > 0 && count_after > max_count && count_after > count_now) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "this principal owns ", count_now, " floorplans; one more is over "
-        "limits.max_floorplans_per_principal = ", max_count, "; delete one or replace an id it owns"));
+    return absl::ResourceExhaustedError(absl::StrCat("this principal owns ", count_now,
+                                                     " floorplans; one more is over "
+                                                     "limits.max_floorplans_per_principal = ",
+                                                     max_count,
+                                                     "; delete one or replace an id it owns"));
   }
   if (max_bytes > 0 && bytes_after > max_bytes && bytes_after > bytes_now) {
     return absl::ResourceExhaustedError(absl::StrCat(
-        "this upload would hold ", stored_bytes, " bytes (source + ray table), bringing this "
-        "principal's floorplans to ", bytes_after, " bytes, over "
-        "limits.max_floorplan_bytes_per_principal = ", max_bytes,
-        "; delete a floorplan, crop the map or use larger ray_table cells"));
+        "this upload would hold ", stored_bytes,
+        " bytes (source + ray table), bringing this "
+        "principal's floorplans to ",
+        bytes_after,
+        " bytes, over "
+        "limits.max_floorplan_bytes_per_principal = ",
+        max_bytes, "; delete a floorplan, crop the map or use larger ray_table cells"));
   }
   return absl::OkStatus();
 }
