@@ -155,4 +155,48 @@ grpc::Status TokenAuthenticator::Authorize(
   return grpc::Status::OK;
 }
 
+// ---------------------------------------------------------------- TokenStore
+
+TokenStore::TokenStore(std::string path, std::unique_ptr<TokenAuthenticator> tokens)
+    : path_(std::move(path)), current_(std::move(tokens)) {}
+
+absl::StatusOr<std::unique_ptr<TokenStore>> TokenStore::Open(const std::string& path) {
+  absl::StatusOr<std::unique_ptr<TokenAuthenticator>> tokens = TokenAuthenticator::Load(path);
+  if (!tokens.ok()) return tokens.status();
+  return std::unique_ptr<TokenStore>(new TokenStore(path, std::move(*tokens)));
+}
+
+absl::Status TokenStore::Reload() {
+  // Parse outside the lock: calls keep being authorized meanwhile.
+  absl::StatusOr<std::unique_ptr<TokenAuthenticator>> tokens = TokenAuthenticator::Load(path_);
+  if (!tokens.ok()) return tokens.status();
+  absl::MutexLock lock(&mu_);
+  current_ = std::move(*tokens);
+  ++generation_;
+  return absl::OkStatus();
+}
+
+std::shared_ptr<const TokenAuthenticator> TokenStore::Current() const {
+  absl::MutexLock lock(&mu_);
+  return current_;
+}
+
+grpc::Status TokenStore::Authorize(
+    const std::multimap<grpc::string_ref, grpc::string_ref>& metadata, Role needed,
+    const char* method, Principal* out) const {
+  return Current()->Authorize(metadata, needed, method, out);
+}
+
+std::string TokenStore::PrincipalName(
+    const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const {
+  return Current()->PrincipalName(metadata);
+}
+
+uint64_t TokenStore::generation() const {
+  absl::MutexLock lock(&mu_);
+  return generation_;
+}
+
+size_t TokenStore::size() const { return Current()->size(); }
+
 }  // namespace floc::server

@@ -12,7 +12,13 @@
 // created it; other principals get NOT_FOUND for it, as for an unknown id.
 // Make a line with: printf %s "$TOKEN" | sha256sum
 //
-// Thread-safety: a loaded TokenAuthenticator is immutable (thread-safe).
+// The token file is re-read without a restart (TokenStore::Reload: SIGHUP
+// in flocd): new calls see the new tokens at once, and an open Localize
+// stream is re-authorized on its next frame, so a revoked token loses its
+// streams too. A file that fails to load leaves the previous tokens in force.
+//
+// Thread-safety: a loaded TokenAuthenticator is immutable (thread-safe);
+// TokenStore is thread-safe.
 #ifndef FLOC_SERVER_AUTH_H_
 #define FLOC_SERVER_AUTH_H_
 
@@ -25,6 +31,7 @@
 
 #include "absl/container/flat_hash_map.h"
 #include "absl/status/statusor.h"
+#include "absl/synchronization/mutex.h"
 
 namespace floc::server {
 
@@ -63,6 +70,38 @@ class TokenAuthenticator {
                         const char* method, grpc::Status* why) const;
 
   absl::flat_hash_map<std::string, Principal> by_hash_;  // lower-case hex SHA-256
+};
+
+// The token file's current contents, reloadable.
+class TokenStore {
+ public:
+  // Loads 'path' (errors as TokenAuthenticator::Load).
+  static absl::StatusOr<std::unique_ptr<TokenStore>> Open(const std::string& path);
+
+  // Re-reads the file. On error the previous tokens stay in force and the
+  // error (naming the line) is returned; on success generation() grows.
+  absl::Status Reload() ABSL_LOCKS_EXCLUDED(mu_);
+
+  // As TokenAuthenticator's, against the tokens current at the call.
+  grpc::Status Authorize(const std::multimap<grpc::string_ref, grpc::string_ref>& metadata,
+                         Role needed, const char* method, Principal* out) const
+      ABSL_LOCKS_EXCLUDED(mu_);
+  std::string PrincipalName(const std::multimap<grpc::string_ref, grpc::string_ref>& metadata) const
+      ABSL_LOCKS_EXCLUDED(mu_);
+
+  // Counts successful loads; a caller holding an authorization re-checks it
+  // when this changes.
+  uint64_t generation() const ABSL_LOCKS_EXCLUDED(mu_);
+  size_t size() const ABSL_LOCKS_EXCLUDED(mu_);
+
+ private:
+  TokenStore(std::string path, std::unique_ptr<TokenAuthenticator> tokens);
+  std::shared_ptr<const TokenAuthenticator> Current() const ABSL_LOCKS_EXCLUDED(mu_);
+
+  const std::string path_;
+  mutable absl::Mutex mu_;
+  std::shared_ptr<const TokenAuthenticator> current_ ABSL_GUARDED_BY(mu_);
+  uint64_t generation_ ABSL_GUARDED_BY(mu_) = 1;
 };
 
 // Lower-case hex SHA-256 of 'token'.

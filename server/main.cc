@@ -3,6 +3,8 @@
 // Flags override the config file; everything is validated before binding.
 // SIGTERM / SIGINT: a drain of shutdown_grace_s (health NOT_SERVING, port
 // open, new sessions refused, open streams told how to resume), then exit.
+// SIGHUP: re-read auth.token_file (new calls and open streams' next frames
+// see the new tokens; a file that fails to load keeps the old ones).
 // --model_dir: unset = the model shipped in the source tree
 // (FLOC_DEFAULT_MODEL_DIR) when it exists, else RGB sessions are refused with
 // a warning; "none" = no model; a given directory that fails to load stops
@@ -30,6 +32,7 @@ int main(int argc, char** argv) {
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
 
   CLI::App app{"flocd: visual floorplan localization server (gRPC)"};
@@ -123,7 +126,15 @@ int main(int argc, char** argv) {
     }
   }
   int sig = 0;
-  sigwait(&signals, &sig);
+  // SIGHUP re-reads the token file (errors are logged; the old tokens stay).
+  while (sigwait(&signals, &sig) == 0 && sig == SIGHUP) {
+    spdlog::info("event=signal signal=SIGHUP");
+    if (options.auth().token_file().empty()) {
+      spdlog::warn("event=sighup_ignored reason=\"auth is off: no token file to reload\"");
+    } else {
+      (void)(*server)->ReloadTokens();
+    }
+  }
   spdlog::info("event=signal signal={}", sig == SIGTERM ? "SIGTERM" : "SIGINT");
   (*server)->Shutdown(absl::Seconds(options.shutdown_grace_s()));
   return 0;

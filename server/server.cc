@@ -94,8 +94,8 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   f.ctx_.metrics = f.metrics_.get();
   f.ctx_.streams = &f.streams_;
   if (!options.auth().token_file().empty()) {
-    absl::StatusOr<std::unique_ptr<TokenAuthenticator>> auth =
-        TokenAuthenticator::Load(options.auth().token_file());
+    absl::StatusOr<std::unique_ptr<TokenStore>> auth =
+        TokenStore::Open(options.auth().token_file());
     if (!auth.ok()) return auth.status();
     f.auth_ = std::move(*auth);
     f.ctx_.auth = f.auth_.get();
@@ -149,6 +149,20 @@ std::string FlocServer::address() const {
 }
 
 FlocServer::~FlocServer() { Shutdown(absl::ZeroDuration()); }
+
+absl::Status FlocServer::ReloadTokens() {
+  if (auth_ == nullptr) {
+    return absl::FailedPreconditionError("auth is off (no auth.token_file): nothing to reload");
+  }
+  absl::Status s = auth_->Reload();
+  if (s.ok()) {
+    spdlog::info("event=tokens_reloaded tokens={} generation={}", auth_->size(),
+                 auth_->generation());
+  } else {
+    spdlog::error("event=tokens_reload_failed kept=previous error=\"{}\"", s.ToString());
+  }
+  return s;
+}
 
 void FlocServer::Shutdown(absl::Duration grace) {
   if (shut_down_.exchange(true)) {

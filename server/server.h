@@ -4,8 +4,8 @@
 // Shutdown() first reports NOT_SERVING, then stops accepting RPCs, lets
 // in-flight ones (and their frames on the worker pool) finish within the
 // grace period, and cancels the rest.
-// Thread-safety: Shutdown() and Wait() may be called from any thread; the
-// accessors are safe once Start() has returned.
+// Thread-safety: Shutdown(), Wait() and ReloadTokens() may be called from any
+// thread; the accessors are safe once Start() has returned.
 #ifndef FLOC_SERVER_SERVER_H_
 #define FLOC_SERVER_SERVER_H_
 
@@ -46,6 +46,11 @@ class FlocServer {
   void Shutdown(absl::Duration grace);
   void Wait();  // blocks until Shutdown() has completed
 
+  // Re-reads auth.token_file (flocd: on SIGHUP). FailedPrecondition with auth
+  // off; a file that fails to load keeps the previous tokens and returns the
+  // error (logged either way). Thread-safe.
+  absl::Status ReloadTokens();
+
   FloorplanRegistry* registry() { return registry_.get(); }
   SessionManager* sessions() { return sessions_.get(); }
   Metrics* metrics() { return metrics_.get(); }
@@ -62,7 +67,7 @@ class FlocServer {
   std::unique_ptr<SessionManager> sessions_;
   std::unique_ptr<core::ThreadPool> pool_;
   std::unique_ptr<core::ThreadPool> precompute_pool_;  // floorplan commits only
-  std::unique_ptr<TokenAuthenticator> auth_;           // null = auth off
+  std::unique_ptr<TokenStore> auth_;                   // null = auth off
   StreamRegistry streams_;  // open Localize streams, drained by Shutdown()
   HandlerContext ctx_;
   std::unique_ptr<FloorplanAdminService> admin_service_;

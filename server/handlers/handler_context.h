@@ -32,7 +32,7 @@ struct HandlerContext {
   StreamRegistry* streams = nullptr;  // open Localize streams, for draining; optional
   // Bearer-token auth (server/auth.h); null = off (every caller allowed, and
   // sessions have no owner).
-  const TokenAuthenticator* auth = nullptr;
+  const TokenStore* auth = nullptr;
   v1::ServerOptions options;
 };
 

@@ -67,12 +67,15 @@ void DroppedToProto(uint64_t sequence, double timestamp_s, int dropped, v1::Esti
 class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::ByteBuffer>,
                         public StreamRegistry::Stream {
  public:
-  LocalizeReactor(const HandlerContext& ctx, grpc::CallbackServerContext* context) : ctx_(ctx) {
+  LocalizeReactor(const HandlerContext& ctx, grpc::CallbackServerContext* context)
+      : ctx_(ctx), context_(context) {
     const auto& md = context->client_metadata();
     auto it = md.find(kSessionMetadataKey);
-    principal_ = PrincipalOf(ctx_, context);
     {
       absl::MutexLock lock(&mu_);
+      // The services authorized this call against these tokens.
+      principal_ = PrincipalOf(ctx_, context);
+      if (ctx_.auth != nullptr) auth_generation_ = ctx_.auth->generation();
       if (it != md.end()) session_id_ = std::string(it->second.data(), it->second.size());
       ++starting_;  // a Drain() during registration must not finish us yet
     }
@@ -105,6 +108,7 @@ class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::B
         ++frames_read_;
         std::string id;
         absl::StatusOr<FrameInput> input = ParseFrame(&id);
+        if (input.ok() && ctx_.auth != nullptr) input = RecheckTokenLocked(std::move(input));
         if (input.ok() && ctx_.auth != nullptr && id != owner_checked_) {
           // Once per stream (a stream serves one session): another
           // principal's session is NOT_FOUND, as an unknown one.
@@ -300,7 +304,30 @@ class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::B
     (void)grpc::SerializationTraits<v1::Estimate>::Serialize(estimate, &write_buf_, &own_buffer);
   }
 
+  // After a token reload, authorizes the stream's token again before its
+  // next frame: a revoked token (or one that lost the localize role) ends
+  // the stream with that status; a token now of another principal must own
+  // the session anew.
+  absl::StatusOr<FrameInput> RecheckTokenLocked(absl::StatusOr<FrameInput> input)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_) {
+    const uint64_t generation = ctx_.auth->generation();
+    if (generation == auth_generation_) return input;
+    Principal p;
+    const grpc::Status s =
+        ctx_.auth->Authorize(context_->client_metadata(), Role::kLocalize, "Localize", &p);
+    if (!s.ok()) {
+      return absl::Status(static_cast<absl::StatusCode>(s.error_code()), s.error_message());
+    }
+    auth_generation_ = generation;
+    if (p.name != principal_) {
+      principal_ = p.name;
+      owner_checked_.clear();
+    }
+    return input;
+  }
+
   const HandlerContext& ctx_;
+  grpc::CallbackServerContext* const context_;  // valid until OnDone
   absl::Mutex mu_;
   std::string session_id_ ABSL_GUARDED_BY(mu_);
   grpc::ByteBuffer read_buf_;   // owned by the outstanding read
@@ -317,10 +344,11 @@ class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::B
   int starting_ ABSL_GUARDED_BY(mu_) = 0;
   std::optional<grpc::Status> drain_status_ ABSL_GUARDED_BY(mu_);
   grpc::Status drain_finish_ ABSL_GUARDED_BY(mu_);
-  bool registered_ = false;  // in ctx_.streams; written by the constructor only
-  std::string principal_;    // the caller (auth on); written by the constructor only
-  std::string owner_checked_ ABSL_GUARDED_BY(mu_);  // session whose owner was checked
-  grpc::Status final_status_;                       // written before finished_, read in OnDone
+  bool registered_ = false;                     // in ctx_.streams; written by the constructor only
+  std::string principal_ ABSL_GUARDED_BY(mu_);  // the caller (auth on)
+  uint64_t auth_generation_ ABSL_GUARDED_BY(mu_) = 0;  // tokens principal_ was checked against
+  std::string owner_checked_ ABSL_GUARDED_BY(mu_);     // session whose owner was checked
+  grpc::Status final_status_;                          // written before finished_, read in OnDone
 };
 
 }  // namespace

@@ -266,6 +266,46 @@ TEST_F(AuthTest, ByteQuotaCountsSourceAndRayTableAndOwnersSurviveRestart) {
   EXPECT_TRUE(UploadScene(*As("erin-secret"), scene_, "e1").ok());
 }
 
+// An operator edits the token file and reloads (flocd: SIGHUP): new calls
+// and the next frame of an open stream see the new tokens; a file that does
+// not load changes nothing.
+TEST_F(AuthTest, TokenReloadTakesEffectWithoutRestart) {
+  const auto kUnauth = absl::StatusCode::kUnauthenticated;
+  ASSERT_TRUE(UploadScene(*As("alice-secret"), scene_, "bldg").ok());
+  auto bob = As("bob-secret");
+  auto session = bob->CreateSession(Request());
+  ASSERT_TRUE(session.ok()) << session.status();
+  auto stream = bob->OpenLocalize(session->session_id(), std::chrono::seconds(20));
+  ASSERT_TRUE(stream.ok());
+  auto f0 = sdk::BuildFrame(scene_, 0, sdk::FrameBuildOptions{});
+  auto f1 = sdk::BuildFrame(scene_, 1, sdk::FrameBuildOptions{});
+  ASSERT_TRUE(f0.ok() && f1.ok());
+  ASSERT_TRUE((*stream)->Step(*f0).ok());
+
+  // bob's token revoked, frank's added.
+  const std::string file = options_.auth().token_file();
+  ASSERT_TRUE(core::WriteFileAtomic(
+                  file, absl::StrCat(server::TokenHash("alice-secret"), " alice admin\n",
+                                     server::TokenHash("frank-secret"), " frank localize\n"))
+                  .ok());
+  ASSERT_TRUE(server_->ReloadTokens().ok());
+  EXPECT_EQ(bob->CreateSession(Request()).status().code(), kUnauth);
+  auto next = (*stream)->Step(*f1);
+  EXPECT_EQ(next.status().code(), kUnauth) << next.status();
+  EXPECT_THAT(std::string(next.status().message()), ::testing::HasSubstr("revoked"));
+  auto frank = As("frank-secret");
+  EXPECT_TRUE(frank->CreateSession(Request()).ok());
+  // bob's session is still his: frank cannot see it.
+  EXPECT_EQ(frank->GetSession(session->session_id()).status().code(), absl::StatusCode::kNotFound);
+
+  ASSERT_TRUE(core::WriteFileAtomic(file, "garbage line\n").ok());
+  absl::Status bad = server_->ReloadTokens();
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(bad.message()), ::testing::HasSubstr(":1:"));
+  EXPECT_TRUE(frank->CreateSession(Request()).ok());
+  EXPECT_EQ(bob->CreateSession(Request()).status().code(), kUnauth);
+}
+
 TEST(TokenFileTest, BadLinesAreNamedAndRolesImplyTheWeakerOnes) {
   auto bad = server::TokenAuthenticator::Parse("abc alice admin\n", "tokens");
   EXPECT_THAT(std::string(bad.status().message()), ::testing::HasSubstr("tokens:1:"));

@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <thread>
+#include <vector>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
@@ -21,6 +22,7 @@
 #include "core/floorplan.h"
 #include "core/model_manifest.h"
 #include "sdk/dataset_frames.h"
+#include "server/auth.h"
 #include "tests/integration/test_env.h"
 
 namespace floc::testing {
@@ -535,14 +537,32 @@ TEST_F(ServiceTest, CancelledUploadLeavesNoEntry) {
 
 // Starts the real flocd binary as a child process on an ephemeral loopback
 // port with 'data_dir'; returns its pid and sets '*port' (empty if it did not
-// come up within 5 s). The caller kills and reaps it.
+// come up within 5 s). 'extra' flags are appended. The caller kills and reaps
+// it.
 pid_t StartFlocdProcess(const std::string& data_dir, const std::string& port_file,
-                        std::string* port) {
+                        std::string* port, const std::vector<std::string>& extra = {}) {
+  std::vector<std::string> args = {FLOCD_BIN,
+                                   "--listen",
+                                   "127.0.0.1:0",
+                                   "--data_dir",
+                                   data_dir,
+                                   "--metrics",
+                                   "off",
+                                   "--port_file",
+                                   port_file,
+                                   "--log_level",
+                                   "warn",
+                                   "--model_dir",
+                                   "none",
+                                   "--shutdown_grace_s",
+                                   "1"};
+  args.insert(args.end(), extra.begin(), extra.end());
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
   const pid_t pid = fork();
   if (pid == 0) {
-    execl(FLOCD_BIN, FLOCD_BIN, "--listen", "127.0.0.1:0", "--data_dir", data_dir.c_str(),
-          "--metrics", "off", "--port_file", port_file.c_str(), "--log_level", "warn",
-          "--model_dir", "none", "--shutdown_grace_s", "1", static_cast<char*>(nullptr));
+    execv(FLOCD_BIN, argv.data());
     _exit(127);
   }
   port->clear();
@@ -626,6 +646,50 @@ TEST_F(ServiceTest, SigtermDrainsTheStreamAndExitsCleanly) {
   // Nothing half-written: the registry reloads cleanly.
   Restart();
   EXPECT_TRUE(client_->GetFloorplan("bldg").ok());
+}
+
+// SIGHUP re-reads the token file: the process keeps serving, a revoked
+// token is refused and a new one accepted, and a broken file keeps the
+// tokens in force.
+TEST_F(ServiceTest, SighupReloadsTheTokenFile) {
+  server_.reset();
+  const std::string data_dir = data_.path() + "/data";
+  const std::string port_file = data_.path() + "/port";
+  const std::string token_file = data_.path() + "/tokens";
+  ASSERT_TRUE(
+      core::WriteFileAtomic(token_file, server::TokenHash("old-secret") + " ops read\n").ok());
+  std::string port;
+  const pid_t pid = StartFlocdProcess(data_dir, port_file, &port, {"--token_file", token_file});
+  ASSERT_GE(pid, 0);
+  ASSERT_FALSE(port.empty()) << "flocd did not start";
+  const std::string address = absl::StrCat("127.0.0.1:", port);
+  auto list_as = [&](const std::string& token) {
+    FlocClient c(address, kTimeout);
+    c.set_token(token);
+    return c.ListFloorplans().status().code();
+  };
+  ASSERT_EQ(list_as("old-secret"), absl::StatusCode::kOk);
+  ASSERT_EQ(list_as("new-secret"), absl::StatusCode::kUnauthenticated);
+  ASSERT_TRUE(
+      core::WriteFileAtomic(token_file, server::TokenHash("new-secret") + " ops read\n").ok());
+  kill(pid, SIGHUP);
+  // The reload runs on flocd's signal thread: wait for it (bounded).
+  for (int i = 0; i < 500 && list_as("new-secret") != absl::StatusCode::kOk; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(list_as("new-secret"), absl::StatusCode::kOk);
+  EXPECT_EQ(list_as("old-secret"), absl::StatusCode::kUnauthenticated);
+  // A file that does not load: the tokens stay as they were.
+  ASSERT_TRUE(core::WriteFileAtomic(token_file, "not a token line\n").ok());
+  kill(pid, SIGHUP);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_EQ(list_as("new-secret"), absl::StatusCode::kOk);
+  EXPECT_EQ(waitpid(pid, nullptr, WNOHANG), 0) << "flocd exited on SIGHUP";
+  kill(pid, SIGTERM);
+  int wstatus = 0;
+  ASSERT_EQ(waitpid(pid, &wstatus, 0), pid);
+  EXPECT_TRUE(WIFEXITED(wstatus));
+  EXPECT_EQ(WEXITSTATUS(wstatus), 0);
 }
 
 TEST_F(ServiceTest, InterruptedFirstVersionIsDroppedOnStart) {
