@@ -14,10 +14,12 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <variant>
 
+#include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "core/observation.h"
 
@@ -56,6 +58,26 @@ struct FrameInput {
   FrameObservation observation;
   absl::Time received = absl::Now();
 };
+
+struct FrameLimits {
+  int max_image_dimension = 4096;
+  int max_matched_rays = 64;  // RAYS frames are subsampled to this many (core::SubsampleRays)
+};
+
+// The decoders a worker runs on a frame's image, for a session whose camera
+// is 'k'. Each checks the size from the header first (ResourceExhausted over
+// limits.max_image_dimension, InvalidArgument unless it is k's size), so no
+// oversized image is ever decoded; anything malformed is InvalidArgument
+// naming the part ("depth: ...", "rgb: ...").
+// Depth in millimetres as CV_16UC1.
+absl::StatusOr<cv::Mat> DecodeDepth(const DepthPng16& depth, const core::PinholeIntrinsics& k,
+                                    const FrameLimits& limits);
+// Depth in metres as CV_32FC1.
+absl::StatusOr<cv::Mat> DecodeDepth(const DepthRawFloat32& depth, const core::PinholeIntrinsics& k,
+                                    const FrameLimits& limits);
+// RGB (not OpenCV's BGR) as CV_8UC3.
+absl::StatusOr<cv::Mat> DecodeRgb(const RgbImage& image, const core::PinholeIntrinsics& k,
+                                  const FrameLimits& limits);
 
 }  // namespace floc::server
 

@@ -98,11 +98,6 @@ struct SessionSnapshot {
   double plan_resolution_m = 0;
 };
 
-struct FrameLimits {
-  int max_image_dimension = 4096;
-  int max_matched_rays = 64;  // RAYS frames are subsampled to this many (core::SubsampleRays)
-};
-
 // Frame sequence numbers: strictly increasing, at most kMaxSequence, and no
 // more than kMaxSequenceStep past the session's last accepted one.
 inline constexpr uint64_t kMaxSequence = (uint64_t{1} << 63) - 1;

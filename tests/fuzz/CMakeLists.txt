@@ -6,7 +6,7 @@
 set(FLOC_FUZZ_TARGETS floorplan ray_table frame_decode proto)
 foreach(t IN LISTS FLOC_FUZZ_TARGETS)
   set(deps floc_core opencv_imgcodecs)
-  if(t STREQUAL "proto")
+  if(t STREQUAL "proto" OR t STREQUAL "frame_decode")
     set(deps floc_server_lib)
   endif()
   add_executable(floc_fuzz_${t}_replay fuzz_${t}.cc replay_main.cc)

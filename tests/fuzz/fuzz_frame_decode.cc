@@ -1,19 +1,19 @@
-// Fuzz target: what a worker does with a streamed frame's payload. Byte 0
-// picks depth PNG (probe, decode, depth -> rays with gravity), raw float
-// depth, or RGB (probe, decode); the rest is the payload. Images must match
-// the fuzz camera's 32 x 24, as a session demands.
+// Fuzz target: what a worker does with a streamed frame's payload, through
+// the server's own decoders (server/frame.h). Byte 0 picks a depth PNG
+// (decode, then depth -> rays with gravity, as a depth session does), raw
+// float depth (the same), or RGB (decode); the rest is the payload. The
+// session's camera is the fuzz camera (32 x 24).
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 
 #include "core/gravity.h"
-#include "core/image_io.h"
+#include "server/frame.h"
 #include "tests/fuzz/fuzz_fixtures.h"
 
 namespace {
 
+// As Session does with a decoded depth image (16-bit mm or float metres).
 void DepthToRays(const cv::Mat& depth) {
   static const floc::core::PinholeIntrinsics k = floc::fuzz::FuzzCamera();
   static const std::vector<double> bearings = floc::core::DefaultMatchingBearings(k);
@@ -26,30 +26,28 @@ void DepthToRays(const cv::Mat& depth) {
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;
-  const std::string payload(reinterpret_cast<const char*>(data) + 1, size - 1);
-  const floc::core::PinholeIntrinsics k = floc::fuzz::FuzzCamera();
-  const int64_t max_pixels = static_cast<int64_t>(k.width) * k.height;
+  std::string payload(reinterpret_cast<const char*>(data) + 1, size - 1);
+  static const floc::core::PinholeIntrinsics k = floc::fuzz::FuzzCamera();
+  const floc::server::FrameLimits limits;
   switch (data[0] % 3) {
     case 0: {
-      absl::StatusOr<floc::core::ImageHeader> h = floc::core::ProbeImage(payload);
-      if (!h.ok() || h->width != k.width || h->height != k.height) return 0;
-      absl::StatusOr<cv::Mat> d = floc::core::DecodeImage(payload, max_pixels, cv::IMREAD_ANYDEPTH);
-      if (d.ok() && d->type() == CV_16UC1) DepthToRays(*d);
+      absl::StatusOr<cv::Mat> d =
+          floc::server::DecodeDepth(floc::server::DepthPng16{.png = std::move(payload)}, k, limits);
+      if (d.ok()) DepthToRays(*d);
       break;
     }
     case 1: {
-      if (payload.size() != static_cast<size_t>(max_pixels) * 4) return 0;
-      cv::Mat depth(k.height, k.width, CV_32FC1);
-      std::memcpy(depth.data, payload.data(), payload.size());
-      DepthToRays(depth);
+      absl::StatusOr<cv::Mat> d = floc::server::DecodeDepth(
+          floc::server::DepthRawFloat32{
+              .width = k.width, .height = k.height, .data = std::move(payload)},
+          k, limits);
+      if (d.ok()) DepthToRays(*d);
       break;
     }
-    case 2: {
-      absl::StatusOr<floc::core::ImageHeader> h = floc::core::ProbeImage(payload);
-      if (!h.ok()) return 0;
-      (void)floc::core::DecodeImage(payload, max_pixels, cv::IMREAD_COLOR);
+    case 2:
+      (void)floc::server::DecodeRgb(floc::server::RgbImage{.encoded = std::move(payload)}, k,
+                                    limits);
       break;
-    }
   }
   return 0;
 }
