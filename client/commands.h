@@ -81,6 +81,7 @@ struct LocalizeArgs {
   int max_frames = 0;  // 0 = all
   std::string png, posterior;
   bool no_odometry = false, quiet = false, keep_session = false, calibrate_scale = false;
+  int max_resumes = 5;  // broken streams reattached/resumed before giving up
 };
 void AddLocalizeOptions(CLI::App* cmd, LocalizeArgs* args);
 // 'timeout_s': the per-call deadline, which also sizes the stream's.

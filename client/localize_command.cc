@@ -7,6 +7,8 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "client/commands.h"
 #include "client/trajectory_png.h"
 #include "core/file_util.h"
@@ -37,6 +39,7 @@ struct Walk {
   std::vector<double> errors;  // metres, frames since convergence
   int converged_at = -1;       // frame index, -1 = not tracking at the end
   size_t dropped = 0;          // frames the server answered DROPPED_BUSY
+  int resumes = 0;             // broken streams resumed
 };
 
 // Scores one processed estimate of frame 'i' into 'walk' and prints it.
@@ -61,43 +64,115 @@ void Score(const v1::Estimate& est, const core::Pose2& truth, size_t i, bool qui
       est.timings().total_ms());
 }
 
-absl::Status StreamScene(sdk::FlocClient& client, const std::string& session,
-                         const sim::F3LocScene& scene, const LocalizeArgs& a, double timeout_s,
-                         Walk* walk) {
+// A broken stream worth resuming: the server or a proxy lost it
+// (UNAVAILABLE: a drain or a dead replica; INTERNAL; CANCELLED, which this
+// client never asks for mid-walk).
+bool Resumable(const absl::Status& s) {
+  return absl::IsUnavailable(s) || absl::IsInternal(s) || absl::IsCancelled(s);
+}
+
+// After a break: the session's last processed sequence, from the session
+// itself when it still lives (its replica is up and not draining), else
+// from a new session resumed with the last resume token (on whichever
+// replica the call lands; a draining one refuses it UNAVAILABLE, so the
+// caller retries until another answers).
+absl::StatusOr<uint64_t> Reattach(sdk::FlocClient& client, std::string* session,
+                                  const v1::CreateSessionRequest& request, const std::string& token,
+                                  bool draining) {
+  if (!draining) {
+    absl::StatusOr<v1::SessionInfo> info = client.GetSession(*session);
+    if (info.ok()) return info->last_sequence();
+    if (!absl::IsNotFound(info.status())) return info.status();
+  }
+  if (token.empty()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "session ", *session, " is gone and the server sent no resume token to continue it"));
+  }
+  v1::CreateSessionRequest resume = request;
+  resume.clear_floorplan_id();  // the token's
+  resume.clear_initial_pose();
+  resume.clear_scale_calibration();
+  resume.set_resume_token(token);
+  absl::StatusOr<v1::SessionInfo> created = client.CreateSession(resume);
+  if (!created.ok()) return created.status();
+  *session = created->session_id();
+  return created->last_sequence();
+}
+
+// Streams the scene's frames; when the stream breaks it reattaches (up to
+// a.max_resumes times, backing off) and goes on from the frame after the
+// last one the session processed.
+absl::Status StreamScene(sdk::FlocClient& client, std::string* session,
+                         const v1::CreateSessionRequest& request, const sim::F3LocScene& scene,
+                         const LocalizeArgs& a, double timeout_s, Walk* walk) {
   sdk::FrameBuildOptions build;
   build.kind = ParseObservationKind(a.session_flags.kind);
   build.use_odometry = !a.no_odometry;
   const size_t n = walk->frames;
   const auto stream_timeout = std::chrono::milliseconds(static_cast<int64_t>(
       (timeout_s + (a.rate_hz > 0 ? n / a.rate_hz : 0) + n * timeout_s) * 1000));
-  absl::StatusOr<std::unique_ptr<sdk::FlocClient::LocalizeStream>> stream = client.OpenLocalize(
-      session, std::min(stream_timeout, std::chrono::milliseconds(24LL * 3600 * 1000)));
-  if (!stream.ok()) return stream.status();
   const auto period = a.rate_hz > 0 ? std::chrono::duration<double>(1.0 / a.rate_hz)
                                     : std::chrono::duration<double>(0);
-  auto next = std::chrono::steady_clock::now();
-  for (size_t i = 0; i < n; ++i) {
-    absl::StatusOr<v1::Frame> frame = sdk::BuildFrame(scene, i, build);
-    if (!frame.ok()) return frame.status();
-    absl::StatusOr<v1::Estimate> est = (*stream)->Step(*frame);
-    if (!est.ok()) return est.status();
-    if (est->disposition() == v1::FRAME_DISPOSITION_PROCESSED) {
-      Score(*est, scene.frames[i].pose, i, a.quiet, walk);
-    } else {
-      // The server skipped the frame under overload (its motion is carried
-      // into the next one): nothing to score, keep streaming.
-      ++walk->dropped;
-      if (!a.quiet) {
-        std::printf("seq %4llu  %s\n", static_cast<unsigned long long>(est->sequence()),
-                    est->disposition_detail().c_str());
+  std::string token;  // the latest Estimate.resume_token
+  int resumes = 0;
+  size_t i = 0;
+  while (true) {
+    absl::StatusOr<std::unique_ptr<sdk::FlocClient::LocalizeStream>> stream = client.OpenLocalize(
+        *session, std::min(stream_timeout, std::chrono::milliseconds(24LL * 3600 * 1000)));
+    absl::Status broke = stream.status();
+    auto next = std::chrono::steady_clock::now();
+    for (; broke.ok() && i < n; ++i) {
+      absl::StatusOr<v1::Frame> frame = sdk::BuildFrame(scene, i, build);
+      if (!frame.ok()) return frame.status();
+      absl::StatusOr<v1::Estimate> est = (*stream)->Step(*frame);
+      if (!est.ok()) {
+        broke = est.status();
+        break;
+      }
+      if (est->disposition() == v1::FRAME_DISPOSITION_PROCESSED) {
+        if (!est->resume_token().empty()) token = est->resume_token();
+        Score(*est, scene.frames[i].pose, i, a.quiet, walk);
+      } else {
+        // The server skipped the frame under overload (its motion is carried
+        // into the next one): nothing to score, keep streaming.
+        ++walk->dropped;
+        if (!a.quiet) {
+          std::printf("seq %4llu  %s\n", static_cast<unsigned long long>(est->sequence()),
+                      est->disposition_detail().c_str());
+        }
+      }
+      if (a.rate_hz > 0) {
+        next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
+        std::this_thread::sleep_until(next);
       }
     }
-    if (a.rate_hz > 0) {
-      next += std::chrono::duration_cast<std::chrono::steady_clock::duration>(period);
-      std::this_thread::sleep_until(next);
+    if (broke.ok()) broke = (*stream)->Finish();
+    if (broke.ok() || !Resumable(broke) || resumes >= a.max_resumes) return broke;
+    stream->reset();
+    // A draining server says so (server/stream_registry.cc): its sessions
+    // end with it, so resume elsewhere rather than reopen there.
+    const bool draining = absl::StrContains(broke.message(), "draining");
+    // Reattach, backing off while no server answers (a replica restarting,
+    // a proxy moving the session).
+    absl::StatusOr<uint64_t> last = absl::UnavailableError("not tried");
+    for (int attempt = 0; attempt < 8; ++attempt) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(std::min(200 << attempt, 3000)));
+      last = Reattach(client, session, request, token, draining);
+      if (last.ok() || !absl::IsUnavailable(last.status())) break;
     }
+    if (!last.ok()) {
+      return absl::Status(last.status().code(),
+                          absl::StrCat("stream broke (", broke.ToString(),
+                                       ") and resuming failed: ", last.status().message()));
+    }
+    ++resumes;
+    ++walk->resumes;
+    // Frame k has sequence k + 1: go on after the last processed one.
+    i = std::min<size_t>(static_cast<size_t>(*last), n);
+    std::printf("stream broke (%s); resumed session %s from frame %zu (resume %d of at most %d)\n",
+                std::string(absl::StatusCodeToString(broke.code())).c_str(), session->c_str(),
+                i + 1, resumes, a.max_resumes);
   }
-  return (*stream)->Finish();
 }
 
 absl::Status PrintScaleCalibration(sdk::FlocClient& client, const std::string& session) {
@@ -137,6 +212,7 @@ void PrintSummary(const Walk& walk) {
     std::printf("%zu of %zu frames dropped by a busy server (not scored)\n", walk.dropped,
                 walk.frames);
   }
+  if (walk.resumes > 0) std::printf("the stream broke and was resumed %d time(s)\n", walk.resumes);
 }
 
 }  // namespace
@@ -158,6 +234,10 @@ void AddLocalizeOptions(CLI::App* lz, LocalizeArgs* a) {
   lz->add_flag("--no-odometry", a->no_odometry, "send no relative poses");
   lz->add_flag("--quiet", a->quiet, "print only the summary");
   lz->add_flag("--keep-session", a->keep_session, "do not close the session at the end");
+  lz->add_option("--max-resumes", a->max_resumes,
+                 "when the stream breaks (server draining or gone), reattach and resume the "
+                 "session up to this many times (0 = fail at once)")
+      ->check(CLI::Range(0, 1000));
   lz->add_flag("--calibrate-scale", a->calibrate_scale,
                "calibrate the floorplan's scale on this walk (needs odometry); prints the "
                "estimate and the resolution to re-upload with");
@@ -175,10 +255,11 @@ int RunLocalize(sdk::FlocClient& client, LocalizeArgs a, double timeout_s) {
   absl::StatusOr<sim::F3LocScene> scene = LoadScene(a.dataset, &a.scene);
   if (!scene.ok()) return Fail(scene.status());
   std::string session = a.session;
+  // Also what a resumed session is created with (Reattach).
+  absl::StatusOr<v1::CreateSessionRequest> req =
+      MakeSessionRequest(a.session_flags, scene->intrinsics);
+  if (!req.ok()) return Fail(req.status());
   if (session.empty()) {
-    absl::StatusOr<v1::CreateSessionRequest> req =
-        MakeSessionRequest(a.session_flags, scene->intrinsics);
-    if (!req.ok()) return Fail(req.status());
     if (a.calibrate_scale) req->mutable_scale_calibration()->set_enabled(true);
     absl::StatusOr<v1::SessionInfo> info = client.CreateSession(*req);
     if (!info.ok()) return Fail(info.status());
@@ -189,7 +270,7 @@ int RunLocalize(sdk::FlocClient& client, LocalizeArgs a, double timeout_s) {
                                  : scene->frames.size();
   std::printf("session %s: scene %s, %zu frames, %s observations\n", session.c_str(),
               a.scene.c_str(), walk.frames, a.session_flags.kind.c_str());
-  if (absl::Status s = StreamScene(client, session, *scene, a, timeout_s, &walk); !s.ok())
+  if (absl::Status s = StreamScene(client, &session, *req, *scene, a, timeout_s, &walk); !s.ok())
     return Fail(s);
   if (!a.posterior.empty()) {
     absl::StatusOr<v1::GetPosteriorResponse> r = client.GetPosterior(session);

@@ -8,7 +8,8 @@ set(FLOC_PROTO_FILES
   floc/v1/types.proto
   floc/v1/options.proto
   floc/v1/floorplan_admin.proto
-  floc/v1/localization.proto)
+  floc/v1/localization.proto
+  floc/v1/resume.proto)
 set(FLOC_PROTO_SERVICES floc/v1/floorplan_admin.proto floc/v1/localization.proto)
 set(FLOC_PROTO_OUT ${CMAKE_CURRENT_BINARY_DIR}/gen)
 file(MAKE_DIRECTORY ${FLOC_PROTO_OUT})

@@ -15,6 +15,7 @@ add_library(floc_server_lib
   motion_carry.cc
   options.cc
   posterior.cc
+  resume_token.cc
   server.cc
   services.cc
   session.cc
@@ -54,6 +55,7 @@ floc_cc_test(NAME floc_server_test
     conversions_test.cc
     motion_carry_test.cc
     session_id_test.cc
+    resume_token_test.cc
     session_spec_test.cc
     handlers/frame_from_proto_test.cc
     handlers/localization_handlers_test.cc

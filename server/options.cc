@@ -66,6 +66,10 @@ v1::ServerOptions DefaultServerOptions() {
   sessions->set_idle_timeout_s(600.0);
   sessions->set_sweep_interval_s(5.0);
   sessions->set_max_sessions_per_principal(0);
+  auto* resume = o.mutable_resume();
+  resume->set_enabled(true);
+  resume->set_key_file("");
+  resume->set_max_age_s(600.0);
   auto* workers = o.mutable_workers();
   workers->set_num_workers(4);
   workers->set_queue_capacity(64);
@@ -191,6 +195,9 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& o) {
                  "must be >= 0 (0 = no quota)"),
            Field(l.max_floorplan_bytes_per_principal() >= 0,
                  "limits.max_floorplan_bytes_per_principal", "must be >= 0 (0 = no quota)"),
+           Field(Finite(o.resume().max_age_s()) && o.resume().max_age_s() > 0 &&
+                     o.resume().max_age_s() <= 86400,
+                 "resume.max_age_s", "must be in (0, 86400] seconds"),
            Field(o.sessions().max_sessions() >= 1, "sessions.max_sessions", "must be >= 1"),
            Field(o.sessions().max_sessions_per_principal() >= 0 &&
                      o.sessions().max_sessions_per_principal() <= o.sessions().max_sessions(),

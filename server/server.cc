@@ -7,6 +7,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <filesystem>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -93,6 +94,17 @@ absl::StatusOr<std::unique_ptr<FlocServer>> FlocServer::Start(const v1::ServerOp
   f.ctx_.precompute_pool = f.precompute_pool_.get();
   f.ctx_.metrics = f.metrics_.get();
   f.ctx_.streams = &f.streams_;
+  if (options.resume().enabled()) {
+    const bool own_key = options.resume().key_file().empty();
+    const std::string key_file =
+        own_key ? (std::filesystem::path(options.data_dir()) / "resume.key").string()
+                : options.resume().key_file();
+    absl::StatusOr<std::unique_ptr<ResumeSigner>> signer =
+        ResumeSigner::FromKeyFile(key_file, /*create_if_missing=*/own_key);
+    if (!signer.ok()) return signer.status();
+    f.resume_ = std::move(*signer);
+    f.ctx_.resume = f.resume_.get();
+  }
   if (!options.auth().token_file().empty()) {
     absl::StatusOr<std::unique_ptr<TokenStore>> auth =
         TokenStore::Open(options.auth().token_file());

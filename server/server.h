@@ -68,6 +68,7 @@ class FlocServer {
   std::unique_ptr<core::ThreadPool> pool_;
   std::unique_ptr<core::ThreadPool> precompute_pool_;  // floorplan commits only
   std::unique_ptr<TokenStore> auth_;                   // null = auth off
+  std::unique_ptr<ResumeSigner> resume_;               // null = resume off
   StreamRegistry streams_;  // open Localize streams, drained by Shutdown()
   HandlerContext ctx_;
   std::unique_ptr<FloorplanAdminService> admin_service_;

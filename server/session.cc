@@ -98,6 +98,11 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(
     calibrator = std::move(*c);
   }
   absl::MutexLock lock(&session->mu_);
+  if (effective.resume.has_value()) {
+    session->last_sequence_ = effective.resume->last_sequence;
+    session->last_gravity_ = effective.resume->last_gravity;
+    session->has_previous_ = true;
+  }
   session->localizer_ = std::move(*localizer);
   session->calibrator_ = std::move(calibrator);
   if (rgb && model != core::ObservationModel::kMono)
@@ -220,7 +225,7 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
   }
   const Eigen::Vector3d g = frame.gravity.value_or(Eigen::Vector3d(0, 1, 0));
   std::optional<core::Pose2> motion;
-  if (frame.relative_pose.has_value() && frames_ > 0) {
+  if (frame.relative_pose.has_value() && has_previous_) {
     motion = core::ProjectMotionToFloor(*frame.relative_pose, last_gravity_, g);
   }
   if (calibrator_ != nullptr && frames_ > 0 && !motion.has_value()) {
@@ -242,8 +247,11 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
   ++frames_;
   last_sequence_ = frame.sequence;
   last_gravity_ = g;
+  has_previous_ = true;
   last_estimate_ = result->estimate;
+  out.floorplan_id = spec_.floorplan_id;
   out.sequence = frame.sequence;
+  out.gravity = g;
   out.timestamp_s = frame.timestamp_s;
   out.result = std::move(*result);
   out.floorplan_version = floorplan_->version;

@@ -59,6 +59,16 @@ struct SessionSpec {
   std::string owner;
   // Plan-scale calibration (CreateSessionRequest.scale_calibration).
   std::optional<core::ScaleCalibrationOptions> scale_calibration;
+  // The id to use (client-chosen or a resumed session's); empty = drawn.
+  std::string session_id;
+  // Resuming (CreateSessionRequest.resume_token): frames continue above
+  // 'last_sequence', and the first frame's relative_pose is projected with
+  // the old session's last gravity.
+  struct Resume {
+    uint64_t last_sequence = 0;
+    Eigen::Vector3d last_gravity{0, 1, 0};
+  };
+  std::optional<Resume> resume;
 };
 
 // An RGB session's spec with the encoder's calibrated matching applied: its
@@ -66,7 +76,9 @@ struct SessionSpec {
 SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatching& matching);
 
 struct FrameResult {
+  std::string floorplan_id;
   uint64_t sequence = 0;
+  Eigen::Vector3d gravity{0, 1, 0};  // the frame's (camera frame, normalised)
   double timestamp_s = 0;
   core::LocalizationResult result;  // world frame
   double queue_ms = 0, decode_ms = 0, rays_ms = 0, total_ms = 0;
@@ -162,6 +174,9 @@ class Session {
   uint64_t frames_ ABSL_GUARDED_BY(mu_) = 0;
   uint64_t last_sequence_ ABSL_GUARDED_BY(mu_) = 0;
   Eigen::Vector3d last_gravity_ ABSL_GUARDED_BY(mu_){0, 1, 0};
+  // A frame precedes the next one (an accepted frame, or the resumed
+  // session's last), so its relative_pose moves the belief from there.
+  bool has_previous_ ABSL_GUARDED_BY(mu_) = false;
   std::optional<core::PoseEstimate> last_estimate_ ABSL_GUARDED_BY(mu_);  // world frame
   absl::Time last_active_ ABSL_GUARDED_BY(mu_);
   // The encoder's per-session state (multi-frame models), dropped with the session.

@@ -73,7 +73,7 @@ std::string SessionManager::NewSessionId() {
   std::string id;
   do {
     id = RandomSessionId();
-  } while (sessions_.contains(id));
+  } while (sessions_.contains(id) || creating_ids_.contains(id));
   return id;
 }
 
@@ -100,9 +100,20 @@ absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec&
           " sessions (sessions.max_sessions_per_principal); close one or wait for idle ones to "
           "expire"));
     }
+    if (!spec.session_id.empty()) {
+      if (sessions_.contains(spec.session_id) || creating_ids_.contains(spec.session_id)) {
+        return absl::AlreadyExistsError(absl::StrCat(
+            "session '", spec.session_id.substr(0, 80),
+            "' exists on this server: reopen its Localize stream (to resume it) or choose "
+            "another id"));
+      }
+      id = spec.session_id;
+    } else {
+      id = NewSessionId();
+    }
     ++creating_;
     ++creating_by_owner_[spec.owner];
-    id = NewSessionId();
+    creating_ids_.insert(id);
   }
   // Building the filter allocates the belief; do it outside the manager lock.
   absl::StatusOr<std::unique_ptr<Session>> session =
@@ -112,6 +123,7 @@ absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec&
     absl::MutexLock lock(&mu_);
     --creating_;
     if (--creating_by_owner_[spec.owner] == 0) creating_by_owner_.erase(spec.owner);
+    creating_ids_.erase(id);
     if (!session.ok()) return session.status();
     shared = std::move(*session);
     sessions_[id] = shared;

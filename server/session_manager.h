@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "absl/container/flat_hash_map.h"
+#include "absl/container/flat_hash_set.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
 #include "core/parallel.h"
@@ -100,6 +101,8 @@ class SessionManager : public SessionManagerInterface {
   int creating_ ABSL_GUARDED_BY(mu_) = 0;  // reserved slots of sessions being built
   // The same reservations per owner (SessionSpec.owner).
   absl::flat_hash_map<std::string, int> creating_by_owner_ ABSL_GUARDED_BY(mu_);
+  // Ids of sessions being built, so two creates cannot take one id.
+  absl::flat_hash_set<std::string> creating_ids_ ABSL_GUARDED_BY(mu_);
   bool stopping_ ABSL_GUARDED_BY(mu_) = false;
   std::thread sweeper_;
 };

@@ -42,8 +42,9 @@ grpc::Status DrainingStatus() {
   return grpc::Status(
       grpc::StatusCode::UNAVAILABLE,
       "server draining: this flocd is shutting down. Reconnect (another replica or this one "
-      "after restart) and resume: CreateSession with initial_pose = the last Estimate's pose "
-      "(sigma_xy_m = its horizontal_radius_68_m, at least 0.3), then stream the next frame");
+      "after restart) and resume: CreateSession with resume_token = the last Estimate's "
+      "resume_token (or, without one, initial_pose = its pose, sigma_xy_m = its "
+      "horizontal_radius_68_m, at least 0.3), then stream the frame after its sequence");
 }
 
 }  // namespace floc::server

@@ -21,8 +21,9 @@ floc_cc_test(NAME floc_integration_test
     integration/synth_determinism_test.cc
     integration/tls_test.cc
     integration/auth_test.cc
+    integration/resume_test.cc
     integration/test_env.cc
-  DEPS floc_server_lib floc_sdk floc_sim
+  DEPS floc_server_lib floc_sdk floc_sim floc_cli_lib
   LABELS integration)
 floc_uses_service_binaries(floc_integration_test)
 

@@ -70,6 +70,62 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
     }
     spec.scale_calibration = co;
   }
+  if (!request.session_id().empty()) {
+    if (absl::Status s = ValidateClientSessionId(request.session_id()); !s.ok()) return s;
+    spec.session_id = request.session_id();
+  }
+  return spec;
+}
+
+absl::Status ValidateClientSessionId(const std::string& id) {
+  bool ok = id.size() >= 22 && id.size() <= 64;
+  for (char c : id) {
+    ok = ok && ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+                c == '_' || c == '-');
+  }
+  if (ok) return absl::OkStatus();
+  return absl::InvalidArgumentError(
+      "session_id must be 22-64 characters of [A-Za-z0-9_-] (at least 128 random bits), or "
+      "empty for one the server draws");
+}
+
+absl::StatusOr<SessionSpec> ResumedSessionSpec(const v1::CreateSessionRequest& request,
+                                               const ResumeSigner* signer,
+                                               const std::string& principal,
+                                               const v1::ServerOptions& options) {
+  if (signer == nullptr) {
+    return absl::FailedPreconditionError(
+        "resume is off on this server (resume.enabled: false); create a fresh session with "
+        "initial_pose = the last pose");
+  }
+  if (request.has_initial_pose() || request.scale_calibration().enabled()) {
+    return absl::InvalidArgumentError(
+        "resume_token cannot be combined with initial_pose or scale_calibration");
+  }
+  absl::StatusOr<ResumeState> state = signer->Verify(request.resume_token(), absl::Now(),
+                                                     absl::Seconds(options.resume().max_age_s()));
+  if (!state.ok()) return state.status();
+  if (state->owner != principal) {
+    return absl::PermissionDeniedError("resume_token was issued to another principal");
+  }
+  if (!request.floorplan_id().empty() && request.floorplan_id() != state->floorplan_id) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "floorplan_id '", request.floorplan_id().substr(0, 80),
+        "' differs from the resume_token's '", state->floorplan_id, "' (leave it empty)"));
+  }
+  if (!request.floorplan_version().empty() &&
+      request.floorplan_version() != state->floorplan_version) {
+    return absl::InvalidArgumentError("floorplan_version differs from the resume_token's");
+  }
+  v1::CreateSessionRequest fresh = request;
+  fresh.set_floorplan_id(state->floorplan_id);
+  fresh.set_floorplan_version(state->floorplan_version);
+  fresh.clear_resume_token();
+  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(fresh, options);
+  if (!spec.ok()) return spec.status();
+  spec->hint = state->hint;
+  spec->resume = SessionSpec::Resume{state->sequence, state->gravity};
+  if (spec->session_id.empty()) spec->session_id = state->session_id;
   return spec;
 }
 
@@ -83,12 +139,16 @@ grpc::ServerUnaryReactor* HandleCreateSession(const HandlerContext& ctx,
     FinishUnary(ctx, reactor, kMethod, DrainingStatus());
     return reactor;
   }
-  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(*request, ctx.options);
+  const std::string principal = PrincipalOf(ctx, context);
+  absl::StatusOr<SessionSpec> spec =
+      request->resume_token().empty()
+          ? SessionSpecFromProto(*request, ctx.options)
+          : ResumedSessionSpec(*request, ctx.resume, principal, ctx.options);
   if (!spec.ok()) {
     FinishUnary(ctx, reactor, kMethod, ToGrpcStatus(spec.status()));
     return reactor;
   }
-  spec->owner = PrincipalOf(ctx, context);
+  spec->owner = principal;
   const HandlerContext* c = &ctx;
   RunOnPool(ctx, reactor, kMethod, [c, spec = std::move(*spec), response] {
     absl::StatusOr<SessionSnapshot> snapshot = c->sessions->CreateSession(spec);

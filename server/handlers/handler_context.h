@@ -17,6 +17,7 @@
 #include "server/auth.h"
 #include "server/floorplan_registry.h"
 #include "server/metrics.h"
+#include "server/resume_token.h"
 #include "server/session_manager.h"
 #include "server/stream_registry.h"
 
@@ -33,6 +34,9 @@ struct HandlerContext {
   // Bearer-token auth (server/auth.h); null = off (every caller allowed, and
   // sessions have no owner).
   const TokenStore* auth = nullptr;
+  // Signs Estimate.resume_token and verifies CreateSessionRequest's
+  // (server/resume_token.h); null = resume off.
+  const ResumeSigner* resume = nullptr;
   v1::ServerOptions options;
 };
 

@@ -287,6 +287,10 @@ class LocalizeReactor : public grpc::ServerBidiReactor<grpc::ByteBuffer, grpc::B
       } else if (!done_) {
         v1::Estimate estimate;
         EstimateToProto(*result, &estimate);
+        if (ctx_.resume != nullptr) {
+          estimate.set_resume_token(
+              ctx_.resume->Sign(ResumeStateAfter(id, principal_, *result, absl::Now())));
+        }
         SerializeEstimate(estimate);
         writing_ = true;
         ++starting_;

@@ -766,7 +766,7 @@ TEST_F(ServiceTest, ShutdownDrainsWithThePortOpen) {
   // The open, idle stream is ended by the drain itself, without another frame.
   absl::Status end = (*stream)->Receive().status();
   EXPECT_EQ(end.code(), absl::StatusCode::kUnavailable) << end;
-  EXPECT_THAT(std::string(end.message()), ::testing::HasSubstr("CreateSession with initial_pose"));
+  EXPECT_THAT(std::string(end.message()), ::testing::HasSubstr("CreateSession with resume_token"));
   auto serving = client_->CheckHealth();
   ASSERT_TRUE(serving.ok()) << serving.status();  // the port is still open
   EXPECT_FALSE(*serving);

@@ -1,0 +1,257 @@
+// Session resume across replicas (CreateSessionRequest.resume_token) and
+// client-chosen session ids, against real in-process flocd servers. Two
+// servers with separate data directories and one shared resume key stand for
+// two replicas behind a proxy.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "client/commands.h"
+#include "core/file_util.h"
+#include "sdk/dataset_frames.h"
+#include "sdk/floc_client.h"
+#include "tests/integration/test_env.h"
+
+namespace floc::testing {
+namespace {
+
+using sdk::FlocClient;
+using ::testing::HasSubstr;
+constexpr auto kTimeout = std::chrono::seconds(30);
+// The bound on the pose error right after a resume.
+constexpr double kResumedErrorM = 0.3;
+
+class ResumeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto scene = LoadFirstScene(TestDataset());
+    ASSERT_TRUE(scene.ok()) << scene.status();
+    scene_ = std::move(*scene);
+  }
+  // A replica on its own data directory 'name' with the shared key.
+  std::unique_ptr<server::FlocServer> Replica(const std::string& name,
+                                              const std::string& key_file = "",
+                                              double max_age_s = 600, bool enabled = true) {
+    v1::ServerOptions o = TestServerOptions(absl::StrCat(dir_.path(), "/", name));
+    o.mutable_resume()->set_key_file(key_file.empty() ? KeyFile() : key_file);
+    o.mutable_resume()->set_max_age_s(max_age_s);
+    o.mutable_resume()->set_enabled(enabled);
+    return StartServer(o);
+  }
+  std::string KeyFile() const { return dir_.path() + "/shared.key"; }
+  void SetUpKey() {
+    ASSERT_TRUE(core::WriteFileAtomic(KeyFile(), std::string(64, 'a') + "\n").ok());
+  }
+  v1::CreateSessionRequest Request() const {
+    return SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH);
+  }
+  double Error(const v1::Estimate& e, size_t frame) const {
+    return std::hypot(e.pose().x_m() - scene_.frames[frame].pose.x,
+                      e.pose().y_m() - scene_.frames[frame].pose.y);
+  }
+  // Streams frames [begin, end) and returns their estimates (stops at the
+  // first error, which it returns).
+  absl::StatusOr<std::vector<v1::Estimate>> Stream(FlocClient& c, const std::string& session,
+                                                   size_t begin, size_t end) {
+    auto stream = c.OpenLocalize(session, kTimeout);
+    if (!stream.ok()) return stream.status();
+    std::vector<v1::Estimate> out;
+    for (size_t i = begin; i < end; ++i) {
+      auto frame = sdk::BuildFrame(scene_, i, sdk::FrameBuildOptions{});
+      if (!frame.ok()) return frame.status();
+      auto e = (*stream)->Step(*frame);
+      if (!e.ok()) return e.status();
+      out.push_back(*e);
+    }
+    if (absl::Status s = (*stream)->Finish(); !s.ok()) return s;
+    return out;
+  }
+
+  TempDir dir_;
+  sim::F3LocScene scene_;
+};
+
+TEST_F(ResumeTest, ASessionResumesOnAnotherReplicaWithItsPoseAndNumbering) {
+  SetUpKey();
+  auto a = Replica("a");
+  ASSERT_NE(a, nullptr);
+  FlocClient ca(a->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(ca, scene_, "bldg").ok());
+  auto session = ca.CreateSession(Request());
+  ASSERT_TRUE(session.ok()) << session.status();
+  const std::string id = session->session_id();
+  // Track until converged, a few frames more, then lose the replica.
+  const size_t total = scene_.frames.size();
+  auto before = Stream(ca, id, 0, total / 2 + total / 4);
+  ASSERT_TRUE(before.ok()) << before.status();
+  const v1::Estimate& last = before->back();
+  ASSERT_EQ(last.status(), v1::TRACK_STATUS_TRACKING) << "the scene should converge by then";
+  const std::string token = last.resume_token();
+  ASSERT_FALSE(token.empty());
+  EXPECT_LT(token.size(), 256u);
+  const size_t cut = before->size();
+  a.reset();
+
+  auto b = Replica("b");
+  ASSERT_NE(b, nullptr);
+  FlocClient cb(b->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(cb, scene_, "bldg").ok());  // same content: same version
+  v1::CreateSessionRequest resume = Request();
+  resume.clear_floorplan_id();  // the token's
+  resume.set_resume_token(token);
+  auto resumed = cb.CreateSession(resume);
+  ASSERT_TRUE(resumed.ok()) << resumed.status();
+  EXPECT_EQ(resumed->session_id(), id);  // routable by the same x-floc-session
+  EXPECT_EQ(resumed->last_sequence(), last.sequence());
+
+  // Numbering continues: an old sequence number is refused...
+  auto stale = Stream(cb, id, cut - 1, cut);
+  EXPECT_EQ(stale.status().code(), absl::StatusCode::kInvalidArgument);
+  // (the refused frame ends that stream; the session keeps its state)
+  // ...and the next frames pick up where the old replica left off.
+  auto after = Stream(cb, id, cut, total);
+  ASSERT_TRUE(after.ok()) << after.status();
+  for (size_t i = 0; i < after->size(); ++i) {
+    EXPECT_LT(Error((*after)[i], cut + i), kResumedErrorM) << "frame " << cut + i;
+  }
+  EXPECT_EQ(after->front().status(), v1::TRACK_STATUS_TRACKING);
+}
+
+TEST_F(ResumeTest, TokensAreCheckedBeforeAnythingResumes) {
+  SetUpKey();
+  auto a = Replica("a");
+  ASSERT_NE(a, nullptr);
+  FlocClient ca(a->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(ca, scene_, "bldg").ok());
+  auto session = ca.CreateSession(Request());
+  ASSERT_TRUE(session.ok());
+  auto first = Stream(ca, session->session_id(), 0, 1);
+  ASSERT_TRUE(first.ok()) << first.status();
+  const std::string token = first->back().resume_token();
+  ASSERT_FALSE(token.empty());
+  auto with = [&](const std::string& t) {
+    v1::CreateSessionRequest r = Request();
+    r.set_resume_token(t);
+    return r;
+  };
+  const auto kInvalid = absl::StatusCode::kInvalidArgument;
+
+  // The session still lives here: reopen its stream instead.
+  auto here = ca.CreateSession(with(token));
+  EXPECT_EQ(here.status().code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_THAT(std::string(here.status().message()), HasSubstr("reopen"));
+  // Altered, truncated or garbage tokens.
+  std::string altered = token;
+  altered[altered.size() / 2] ^= 0x01;
+  auto forged = ca.CreateSession(with(altered));
+  EXPECT_EQ(forged.status().code(), kInvalid);
+  EXPECT_THAT(std::string(forged.status().message()), HasSubstr("signature"));
+  EXPECT_EQ(ca.CreateSession(with(token.substr(0, 10))).status().code(), kInvalid);
+  EXPECT_EQ(ca.CreateSession(with(std::string(2000, 'x'))).status().code(), kInvalid);
+  // Mixed with a pose hint, or for another floorplan.
+  v1::CreateSessionRequest hinted = with(token);
+  hinted.mutable_initial_pose()->set_sigma_xy_m(1);
+  hinted.mutable_initial_pose()->set_sigma_yaw_rad(1);
+  EXPECT_EQ(ca.CreateSession(hinted).status().code(), kInvalid);
+  v1::CreateSessionRequest other = with(token);
+  other.set_floorplan_id("elsewhere");
+  EXPECT_EQ(ca.CreateSession(other).status().code(), kInvalid);
+
+  // A replica with another key cannot be fooled into resuming it.
+  const std::string other_key = dir_.path() + "/other.key";
+  ASSERT_TRUE(core::WriteFileAtomic(other_key, std::string(64, 'b') + "\n").ok());
+  auto c = Replica("c", other_key);
+  ASSERT_NE(c, nullptr);
+  FlocClient cc(c->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(cc, scene_, "bldg").ok());
+  EXPECT_EQ(cc.CreateSession(with(token)).status().code(), kInvalid);
+  c.reset();
+  // Resume turned off.
+  auto d = Replica("d", "", 600, /*enabled=*/false);
+  ASSERT_NE(d, nullptr);
+  FlocClient cd(d->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(cd, scene_, "bldg").ok());
+  EXPECT_EQ(cd.CreateSession(with(token)).status().code(), absl::StatusCode::kFailedPrecondition);
+  auto no_token = Stream(cd, cd.CreateSession(Request())->session_id(), 0, 1);
+  ASSERT_TRUE(no_token.ok());
+  EXPECT_TRUE(no_token->back().resume_token().empty());
+  d.reset();
+  // Expired.
+  auto e = Replica("e", "", /*max_age_s=*/0.05);
+  ASSERT_NE(e, nullptr);
+  FlocClient ce(e->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(ce, scene_, "bldg").ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  auto expired = ce.CreateSession(with(token));
+  EXPECT_EQ(expired.status().code(), kInvalid);
+  EXPECT_THAT(std::string(expired.status().message()), HasSubstr("expired"));
+}
+
+// The floc CLI's walk survives its server being replaced mid-stream (a
+// drain, then a new process on the same address and data directory): it
+// resumes from the last token and ends tracking, close to the truth.
+TEST_F(ResumeTest, TheCliResumesItsWalkWhenTheServerIsReplaced) {
+  SetUpKey();
+  auto a = Replica("a");
+  ASSERT_NE(a, nullptr);
+  const int port = a->port();
+  {
+    FlocClient c(a->address(), kTimeout);
+    ASSERT_TRUE(UploadScene(c, scene_, "bldg").ok());
+  }
+  client::LocalizeArgs args;
+  args.session_flags.floorplan = "bldg";
+  args.session_flags.kind = "depth";
+  args.dataset = TestDataset();
+  args.rate_hz = 20;  // 2 s for the 40 frames: the replacement lands mid-walk
+  args.quiet = true;
+  args.max_resumes = 3;
+  FlocClient cli(absl::StrCat("127.0.0.1:", port), kTimeout);
+  int rc = -1;
+  ::testing::internal::CaptureStdout();
+  std::thread walk([&] { rc = client::RunLocalize(cli, args, /*timeout_s=*/10); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  a.reset();  // drains its streams (they are told to resume), then exits
+  v1::ServerOptions o = TestServerOptions(dir_.path() + "/a");
+  o.set_listen_address(absl::StrCat("127.0.0.1:", port));
+  o.mutable_resume()->set_key_file(KeyFile());
+  auto b = StartServer(o);
+  walk.join();
+  const std::string out = ::testing::internal::GetCapturedStdout();
+  ASSERT_NE(b, nullptr) << "could not rebind port " << port;
+  EXPECT_EQ(rc, 0) << out;
+  EXPECT_THAT(out, HasSubstr("resumed session")) << out;
+  double final_error = -1;
+  const size_t at = out.find("final error ");
+  ASSERT_NE(at, std::string::npos) << out;
+  ASSERT_EQ(std::sscanf(out.c_str() + at, "final error %lf", &final_error), 1);
+  EXPECT_LT(final_error, kResumedErrorM) << out;
+}
+
+TEST_F(ResumeTest, ClientsMayChooseTheSessionId) {
+  auto a = Replica("a", "", 600, /*enabled=*/false);
+  ASSERT_NE(a, nullptr);
+  FlocClient c(a->address(), kTimeout);
+  ASSERT_TRUE(UploadScene(c, scene_, "bldg").ok());
+  v1::CreateSessionRequest r = Request();
+  r.set_session_id("c-4f1d2b6a9e8c7d3f0a1b2c3d");
+  auto s = c.CreateSession(r);
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_EQ(s->session_id(), r.session_id());
+  EXPECT_TRUE(Stream(c, r.session_id(), 0, 2).ok());
+  EXPECT_EQ(c.CreateSession(r).status().code(), absl::StatusCode::kAlreadyExists);
+  for (const char* bad : {"short", "has/slash-0123456789abcdef", "has space 0123456789abcdef"}) {
+    r.set_session_id(bad);
+    EXPECT_EQ(c.CreateSession(r).status().code(), absl::StatusCode::kInvalidArgument) << bad;
+  }
+}
+
+}  // namespace
+}  // namespace floc::testing
