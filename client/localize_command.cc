@@ -158,7 +158,10 @@ absl::Status StreamScene(sdk::FlocClient& client, std::string* session,
     for (int attempt = 0; attempt < 8; ++attempt) {
       std::this_thread::sleep_for(std::chrono::milliseconds(std::min(200 << attempt, 3000)));
       last = Reattach(client, session, request, token, draining);
-      if (last.ok() || !absl::IsUnavailable(last.status())) break;
+      // A server going away answers UNAVAILABLE, or CANCELLED when its
+      // drain ends under the call: another will answer.
+      if (last.ok() || !(absl::IsUnavailable(last.status()) || absl::IsCancelled(last.status())))
+        break;
     }
     if (!last.ok()) {
       return absl::Status(last.status().code(),

@@ -12,7 +12,13 @@ key_file), plaintext otherwise (flocd allows that on loopback only unless its
 config says allow_plaintext). A token is sent on every call as
 "authorization: Bearer <token>". Stubs come from protoc and
 grpc_python_plugin over proto/floc/v1 (tests/CMakeLists.txt builds them).
+
+localize() streams frames and, when the stream breaks (the server drains or
+dies), resumes the session from the last Estimate.resume_token on whichever
+server answers (docs/service.md "Resume"), as the floc CLI does.
 """
+import time
+
 import grpc
 
 
@@ -82,3 +88,84 @@ def connect(address, ca_file=None, cert_file=None, key_file=None, token=None):
     if token:
         channel = grpc.intercept_channel(channel, _BearerToken(token))
     return channel
+
+
+# Stream ends worth resuming: a draining or dead server (or the proxy in
+# front of it) reports UNAVAILABLE, INTERNAL or a CANCELLED we did not ask for.
+_RESUMABLE = (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.INTERNAL, grpc.StatusCode.CANCELLED)
+
+
+def _reattach(stub, lz, session_id, create_request, token, draining, sleep):
+    """(session_id, last processed sequence) after a break, retrying while
+    no server answers."""
+    error = None
+    for attempt in range(8):
+        sleep(min(0.2 * 2 ** attempt, 3.0))
+        try:
+            if not draining:
+                try:
+                    info = stub.GetSession(lz.GetSessionRequest(session_id=session_id), timeout=10)
+                    return session_id, info.last_sequence
+                except grpc.RpcError as e:
+                    if e.code() != grpc.StatusCode.NOT_FOUND:
+                        raise
+            if not token:
+                raise RuntimeError("session %s is gone and no resume token was received" % session_id)
+            request = lz.CreateSessionRequest()
+            request.CopyFrom(create_request)
+            request.ClearField("floorplan_id")  # the token's
+            request.ClearField("initial_pose")
+            request.resume_token = token
+            info = stub.CreateSession(request, timeout=30)
+            return info.session_id, info.last_sequence
+        except grpc.RpcError as e:
+            # A server going away answers UNAVAILABLE, or CANCELLED when its
+            # drain ends under the call: try again, another will answer.
+            if e.code() not in (grpc.StatusCode.UNAVAILABLE, grpc.StatusCode.CANCELLED):
+                raise
+            error = e
+    raise error
+
+
+def localize(stub, lz, session_id, frame_at, count, create_request, max_resumes=5, timeout=None,
+             sleep=time.sleep):
+    """Streams frame_at(0) .. frame_at(count - 1) through the session and
+    yields each floc.v1.Estimate.
+
+    stub: a LocalizationStub; lz: the localization_pb2 module.
+    frame_at(k) must return the floc.v1.Frame whose sequence is k + 1 (its
+    relative_pose relative to frame k - 1), so that after a resume the walk
+    goes on from the frame after the session's last processed sequence.
+    create_request: the CreateSessionRequest the session was made with (its
+    camera and kind make the resumed session).
+    When the stream breaks with UNAVAILABLE, INTERNAL or CANCELLED, up to
+    max_resumes times: reopens the stream if the session still lives (not
+    after a drain), else creates it again from the latest resume token; the
+    session id stays the same. Other errors, and a break past max_resumes,
+    raise grpc.RpcError.
+    """
+    token = b""
+    next_index = 0
+    resumes = 0
+    while True:
+        def frames(start, sid):
+            for k in range(start, count):
+                frame = frame_at(k)
+                frame.session_id = sid
+                yield frame
+        try:
+            stream = stub.Localize(frames(next_index, session_id),
+                                   metadata=(("x-floc-session", session_id),), timeout=timeout)
+            for estimate in stream:
+                if estimate.resume_token:
+                    token = estimate.resume_token
+                next_index = estimate.sequence
+                yield estimate
+            return
+        except grpc.RpcError as e:
+            if e.code() not in _RESUMABLE or resumes >= max_resumes:
+                raise
+            draining = "draining" in (e.details() or "")
+            session_id, last = _reattach(stub, lz, session_id, create_request, token, draining, sleep)
+            next_index = min(last, count)
+            resumes += 1

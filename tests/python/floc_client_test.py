@@ -75,10 +75,12 @@ def read_table(path):
     return rows
 
 
-def start_flocd(flocd, tmp, name, extra):
-    """flocd on 127.0.0.1:0 with its own data dir; returns (process, port)."""
+def start_flocd(flocd, tmp, name, extra, listen="127.0.0.1:0"):
+    """flocd on 'listen' with its own data dir; returns (process, port)."""
     port_file = os.path.join(tmp, name + ".port")
-    server = subprocess.Popen([flocd, "--listen", "127.0.0.1:0", "--data_dir", os.path.join(tmp, name),
+    if os.path.exists(port_file):
+        os.remove(port_file)  # a previous server's on this data dir
+    server = subprocess.Popen([flocd, "--listen", listen, "--data_dir", os.path.join(tmp, name),
                                "--metrics", "off", "--port_file", port_file, "--log_level", "warn",
                                "--shutdown_grace_s", "1"] + extra)
     for _ in range(200):
@@ -172,6 +174,54 @@ def check_tls_and_tokens(flocd, tmp, fa, fa_grpc):
         stop(server)
 
 
+def check_resume(flocd, tmp, server, port, loc, lz, types, frame_at, names, poses, create):
+    """floc_client.localize() keeps a walk going while its flocd drains and
+    a new one takes its address: one resume, the session id kept, tracking
+    and close to the truth at the end. Returns the running server."""
+    info = loc.CreateSession(create, timeout=30)
+    sid = info.session_id
+    switched = []
+
+    def switch_server():
+        stop(server)  # SIGTERM: the stream is told to resume elsewhere
+        switched.append(start_flocd(flocd, tmp, "data", [], listen="127.0.0.1:" + port)[0])
+
+    estimates = []
+
+    def frame_then_switch(k):
+        # gRPC pulls frames ahead of the answers: switch once 15 are answered
+        # (the session is tracking by then, so the token carries its pose).
+        if k == 15 and not switched:
+            for _ in range(600):
+                if len(estimates) >= 15:
+                    break
+                time.sleep(0.05)
+            switch_server()
+        return frame_at(k)
+
+    try:
+        for est in floc_client.localize(loc, lz, sid, frame_then_switch, len(names), create,
+                                        max_resumes=3, timeout=120):
+            estimates.append(est)
+    except BaseException:
+        for s in switched:
+            stop(s)
+        raise
+    assert switched, "the server was never replaced"
+    last = estimates[-1]
+    truth = poses[len(names) - 1]
+    err = math.hypot(last.pose.x_m - truth[0], last.pose.y_m - truth[1])
+    resumed = loc.GetSession(lz.GetSessionRequest(session_id=sid), timeout=30)
+    print("resume: %d estimates, last seq %d, status %s, error %.2f m, new server holds %d frames" % (
+        len(estimates), last.sequence, types.TrackStatus.Name(last.status), err, resumed.frames))
+    assert last.sequence == len(names), last
+    assert last.status == types.TRACK_STATUS_TRACKING, last
+    assert err < 0.3, err
+    assert 0 < resumed.frames <= len(names) - 15, resumed  # the new server took over mid-walk
+    assert estimates[14].status == types.TRACK_STATUS_TRACKING, estimates[14]
+    return switched[0]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--stubs", required=True)
@@ -244,10 +294,10 @@ def main():
 
         fx, fy, cx, cy, w, h = read_table(os.path.join(sdir, "intrinsics.txt"))[0]
         loc = lz_grpc.LocalizationStub(channel)
-        info = loc.CreateSession(lz.CreateSessionRequest(
+        create = lz.CreateSessionRequest(
             floorplan_id="py-building", observation_kind=types.OBSERVATION_KIND_DEPTH,
-            intrinsics=types.CameraIntrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=int(w), height=int(h))),
-            timeout=deadline)
+            intrinsics=types.CameraIntrinsics(fx=fx, fy=fy, cx=cx, cy=cy, width=int(w), height=int(h)))
+        info = loc.CreateSession(create, timeout=deadline)
         sid = info.session_id
 
         # F3Loc files are mirrored (y and yaw negated) relative to floc's world frame.
@@ -256,19 +306,25 @@ def main():
         grav = read_table(os.path.join(sdir, "gravity.txt"))
         names = sorted(os.listdir(os.path.join(sdir, "depth")))
 
+        def frame_at(i):
+            name = names[i]
+            f = lz.Frame(session_id=sid, sequence=i + 1, timestamp_s=i * 0.1,
+                         gravity=types.Vector3(x=grav[i][0], y=grav[i][1], z=grav[i][2]),
+                         depth=lz.DepthImage(encoding=lz.DepthImage.ENCODING_PNG16_MM,
+                                             data=open(os.path.join(sdir, "depth", name), "rb").read()))
+            if i > 0:
+                r, t = camera_motion(relative(odo[i - 1], odo[i]), grav[i - 1], grav[i])
+                qw, qx, qy, qz = quaternion(r)
+                f.relative_pose.CopyFrom(types.Pose3(
+                    translation_m=types.Vector3(x=t[0], y=t[1], z=t[2]),
+                    rotation=types.Quaternion(w=qw, x=qx, y=qy, z=qz)))
+            return f
+
+        frames_for = frame_at
+
         def frames():
-            for i, name in enumerate(names):
-                f = lz.Frame(session_id=sid, sequence=i + 1, timestamp_s=i * 0.1,
-                             gravity=types.Vector3(x=grav[i][0], y=grav[i][1], z=grav[i][2]),
-                             depth=lz.DepthImage(encoding=lz.DepthImage.ENCODING_PNG16_MM,
-                                                 data=open(os.path.join(sdir, "depth", name), "rb").read()))
-                if i > 0:
-                    r, t = camera_motion(relative(odo[i - 1], odo[i]), grav[i - 1], grav[i])
-                    qw, qx, qy, qz = quaternion(r)
-                    f.relative_pose.CopyFrom(types.Pose3(
-                        translation_m=types.Vector3(x=t[0], y=t[1], z=t[2]),
-                        rotation=types.Quaternion(w=qw, x=qx, y=qy, z=qz)))
-                yield f
+            for i in range(len(names)):
+                yield frame_at(i)
 
         last = None
         for est in loc.Localize(frames(), metadata=(("x-floc-session", sid),), timeout=120):
@@ -284,6 +340,8 @@ def main():
         assert got.frames == len(names)
         loc.CloseSession(lz.CloseSessionRequest(session_id=sid), timeout=deadline)
         print("python client: OK")
+        server = check_resume(args.flocd, tmp, server, port, loc, lz, types, frames_for, names,
+                              poses, create)
         check_tls_and_tokens(args.flocd, tmp, fa, fa_grpc)
         return 0
     finally:
