@@ -126,8 +126,12 @@ std::string ResumeSigner::Sign(const ResumeState& s) const {
   p.set_gravity_x(s.gravity.x());
   p.set_gravity_y(s.gravity.y());
   p.set_gravity_z(s.gravity.z());
+  return SignSerialized(p.SerializeAsString());
+}
+
+std::string ResumeSigner::SignSerialized(const std::string& serialized_state) const {
   std::string token(1, kFormat);
-  token += p.SerializeAsString();
+  token += serialized_state;
   token += Tag(token);
   return token;
 }

@@ -60,6 +60,9 @@ class ResumeSigner {
                                                                    bool create_if_missing);
 
   std::string Sign(const ResumeState& state) const;
+  // A token around an already serialized floc.v1.ResumeState (what Sign()
+  // does after serializing; for tests and fuzzing of Verify's parsing).
+  std::string SignSerialized(const std::string& serialized_state) const;
   // InvalidArgument naming what is wrong: malformed, forged (bad tag),
   // issued in the future, or older than 'max_age'.
   absl::StatusOr<ResumeState> Verify(absl::string_view token, absl::Time now,

@@ -117,11 +117,11 @@ TEST(ResumeTokenTest, OnlyItsPrincipalResumesAndTheSpecCarriesTheState) {
   request.set_observation_kind(v1::OBSERVATION_KIND_DEPTH);
   request.set_resume_token(signer->Sign(in));
   const v1::ServerOptions options = DefaultServerOptions();
-  EXPECT_EQ(ResumedSessionSpec(request, signer.get(), "bob", options).status().code(),
+  EXPECT_EQ(ResumedSessionSpec(request, signer.get(), "bob", options, absl::Now()).status().code(),
             absl::StatusCode::kPermissionDenied);
-  EXPECT_EQ(ResumedSessionSpec(request, nullptr, "alice", options).status().code(),
+  EXPECT_EQ(ResumedSessionSpec(request, nullptr, "alice", options, absl::Now()).status().code(),
             absl::StatusCode::kFailedPrecondition);
-  auto spec = ResumedSessionSpec(request, signer.get(), "alice", options);
+  auto spec = ResumedSessionSpec(request, signer.get(), "alice", options, absl::Now());
   ASSERT_TRUE(spec.ok()) << spec.status();
   EXPECT_EQ(spec->floorplan_id, "bldg");
   EXPECT_EQ(spec->floorplan_version, in.floorplan_version);

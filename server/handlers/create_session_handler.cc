@@ -92,7 +92,7 @@ absl::Status ValidateClientSessionId(const std::string& id) {
 absl::StatusOr<SessionSpec> ResumedSessionSpec(const v1::CreateSessionRequest& request,
                                                const ResumeSigner* signer,
                                                const std::string& principal,
-                                               const v1::ServerOptions& options) {
+                                               const v1::ServerOptions& options, absl::Time now) {
   if (signer == nullptr) {
     return absl::FailedPreconditionError(
         "resume is off on this server (resume.enabled: false); create a fresh session with "
@@ -102,8 +102,8 @@ absl::StatusOr<SessionSpec> ResumedSessionSpec(const v1::CreateSessionRequest& r
     return absl::InvalidArgumentError(
         "resume_token cannot be combined with initial_pose or scale_calibration");
   }
-  absl::StatusOr<ResumeState> state = signer->Verify(request.resume_token(), absl::Now(),
-                                                     absl::Seconds(options.resume().max_age_s()));
+  absl::StatusOr<ResumeState> state =
+      signer->Verify(request.resume_token(), now, absl::Seconds(options.resume().max_age_s()));
   if (!state.ok()) return state.status();
   if (state->owner != principal) {
     return absl::PermissionDeniedError("resume_token was issued to another principal");
@@ -143,7 +143,7 @@ grpc::ServerUnaryReactor* HandleCreateSession(const HandlerContext& ctx,
   absl::StatusOr<SessionSpec> spec =
       request->resume_token().empty()
           ? SessionSpecFromProto(*request, ctx.options)
-          : ResumedSessionSpec(*request, ctx.resume, principal, ctx.options);
+          : ResumedSessionSpec(*request, ctx.resume, principal, ctx.options, absl::Now());
   if (!spec.ok()) {
     FinishUnary(ctx, reactor, kMethod, ToGrpcStatus(spec.status()));
     return reactor;

@@ -20,12 +20,12 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
 absl::Status ValidateClientSessionId(const std::string& id);
 
 // The spec of a session resumed from request.resume_token, for the caller
-// 'principal'; 'signer' null = resume off. Errors as documented on
-// CreateSessionRequest.resume_token.
+// 'principal', judging the token's age at 'now'; 'signer' null = resume
+// off. Errors as documented on CreateSessionRequest.resume_token.
 absl::StatusOr<SessionSpec> ResumedSessionSpec(const v1::CreateSessionRequest& request,
                                                const ResumeSigner* signer,
                                                const std::string& principal,
-                                               const v1::ServerOptions& options);
+                                               const v1::ServerOptions& options, absl::Time now);
 
 grpc::ServerUnaryReactor* HandleCreateSession(const HandlerContext& ctx,
                                               grpc::CallbackServerContext* context,

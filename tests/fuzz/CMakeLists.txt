@@ -24,5 +24,6 @@ foreach(t IN LISTS FLOC_FUZZ_TARGETS)
 endforeach()
 
 add_executable(floc_fuzz_seeds make_seeds.cc)
-target_link_libraries(floc_fuzz_seeds PRIVATE floc_core floc_proto opencv_imgcodecs opencv_imgproc)
+target_link_libraries(floc_fuzz_seeds PRIVATE floc_core floc_proto floc_server_lib opencv_imgcodecs
+                                              opencv_imgproc)
 floc_target_options(floc_fuzz_seeds)

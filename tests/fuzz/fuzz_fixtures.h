@@ -4,6 +4,7 @@
 #ifndef FLOC_TESTS_FUZZ_FUZZ_FIXTURES_H_
 #define FLOC_TESTS_FUZZ_FUZZ_FIXTURES_H_
 
+#include <string>
 #include <vector>
 
 #include "core/floorplan.h"
@@ -42,6 +43,12 @@ inline core::PinholeIntrinsics FuzzCamera() {
   k.cx = 16, k.cy = 12;
   return k;
 }
+
+// The resume key the proto target signs and verifies with (32 bytes), and
+// the clock it verifies at: the seeds' tokens are issued 1 s before it, so
+// they stay valid however old the corpus is.
+inline std::string FuzzResumeKey() { return std::string(32, 'f'); }
+inline constexpr int64_t kFuzzNowUnixMs = 1'800'000'001'000;
 
 }  // namespace floc::fuzz
 

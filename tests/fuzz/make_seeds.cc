@@ -14,6 +14,8 @@
 #include "core/gravity.h"
 #include "core/image_io.h"
 #include "floc/v1/localization.pb.h"
+#include "floc/v1/resume.pb.h"
+#include "server/resume_token.h"
 #include "tests/fuzz/fuzz_fixtures.h"
 
 namespace {
@@ -120,6 +122,25 @@ int main(int argc, char** argv) {
   request.mutable_initial_pose()->set_sigma_xy_m(0.5);
   request.mutable_initial_pose()->set_sigma_yaw_rad(0.3);
   ok &= Write(root / "proto", "create-session", 1, request.SerializeAsString());
+  // Resume: a state as a server signs it, and a request carrying a token of
+  // it under the fuzz key (the target verifies with the same key).
+  floc::v1::ResumeState state;
+  state.set_session_id("s-0123456789abcdef0123456789abcdef");
+  state.set_floorplan_id("plan");
+  state.set_floorplan_version(std::string(64, 'a'));
+  state.mutable_pose()->set_x_m(1.0);
+  state.set_sigma_xy_m(0.3);
+  state.set_sigma_yaw_rad(0.1);
+  state.set_sequence(7);
+  state.set_issued_unix_ms(floc::fuzz::kFuzzNowUnixMs - 1000);
+  state.set_gravity_y(1.0);
+  ok &= Write(root / "proto", "resume-state", 3, state.SerializeAsString());
+  auto signer = floc::server::ResumeSigner::FromKey(floc::fuzz::FuzzResumeKey());
+  floc::v1::CreateSessionRequest resumed = request;
+  resumed.clear_floorplan_id();
+  resumed.clear_initial_pose();
+  resumed.set_resume_token(signer.ok() ? (*signer)->SignSerialized(state.SerializeAsString()) : "");
+  ok &= signer.ok() && Write(root / "proto", "create-resumed", 2, resumed.SerializeAsString());
   // The seeds must pass the parsers they are for, or fuzzing starts shallow.
   floc::core::FloorplanLimits limits;
   limits.max_pixels = 1 << 16;
