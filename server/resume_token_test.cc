@@ -24,7 +24,7 @@ ResumeState Sample() {
   s.owner = "alice";
   s.floorplan_id = "bldg";
   s.floorplan_version = std::string(64, 'c');
-  s.hint = PoseHintSpec{core::Pose2(3.25, -1.5, 0.75), 0.4, 0.12};
+  s.hint = PoseHintSpec{core::Pose2{3.25, -1.5, 0.75}, 0.4, 0.12};
   s.sequence = 42;
   s.issued = absl::FromUnixMillis(1'800'000'000'000);
   s.gravity = Eigen::Vector3d(0.1, 0.99, 0.05).normalized();
