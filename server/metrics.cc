@@ -1,5 +1,7 @@
 #include "server/metrics.h"
 
+#include <prometheus/text_serializer.h>
+
 #include <exception>
 
 #include "absl/strings/str_cat.h"
@@ -38,6 +40,11 @@ Metrics::Metrics()
       sessions_created_(prometheus::BuildCounter()
                             .Name("floc_sessions_created_total")
                             .Help("Sessions created")
+                            .Register(*registry_)
+                            .Add({})),
+      sessions_resumed_(prometheus::BuildCounter()
+                            .Name("floc_sessions_resumed_total")
+                            .Help("Sessions created from a resume token (counted in created too)")
                             .Register(*registry_)
                             .Add({})),
       sessions_active_(prometheus::BuildGauge()
@@ -94,6 +101,11 @@ void Metrics::RecordFrame(const std::string& kind, const FrameResult& r) {
 }
 
 void Metrics::SessionCreated() { sessions_created_.Increment(); }
+void Metrics::SessionResumed() { sessions_resumed_.Increment(); }
+
+std::string Metrics::Text() const {
+  return prometheus::TextSerializer().Serialize(registry_->Collect());
+}
 void Metrics::SessionClosed(const std::string& reason) {
   sessions_closed_.Add({{"reason", reason}}).Increment();
 }

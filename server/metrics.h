@@ -2,6 +2,7 @@
 // /metrics on ServerOptions.metrics_address. Names:
 //   floc_sessions_active                  gauge
 //   floc_sessions_created_total           counter
+//   floc_sessions_resumed_total           counter: created from a resume token (of the above)
 //   floc_sessions_closed_total{reason}    counter (client | idle | floorplan_deleted)
 //   floc_frames_total{kind}               counter (depth | rays | rgb)
 //   floc_stage_latency_seconds{stage}     histogram (queue, decode, rays, likelihood,
@@ -40,11 +41,14 @@ class Metrics {
 
   // Starts the HTTP endpoint on 'address' (host:port; port 0 = any free).
   absl::Status Serve(const std::string& address);
+  // The Prometheus text exposition of every metric (what /metrics serves).
+  std::string Text() const;
   int port() const;  // bound port, 0 when not serving
 
   void RecordRpc(const std::string& method, grpc::StatusCode code);
   void RecordFrame(const std::string& kind, const FrameResult& result);
   void SessionCreated();
+  void SessionResumed();
   void SessionClosed(const std::string& reason);
   void SetActiveSessions(int n);
   void WorkerRejected();
@@ -60,6 +64,7 @@ class Metrics {
   prometheus::Family<prometheus::Histogram>& stage_;
   prometheus::Family<prometheus::Counter>& sessions_closed_;
   prometheus::Counter& sessions_created_;
+  prometheus::Counter& sessions_resumed_;
   prometheus::Gauge& sessions_active_;
   prometheus::Counter& rejections_;
   prometheus::Gauge& floorplans_;

@@ -129,11 +129,13 @@ absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec&
     sessions_[id] = shared;
     if (metrics_ != nullptr) {
       metrics_->SessionCreated();
+      if (spec.resume.has_value()) metrics_->SessionResumed();
       metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
     }
   }
-  spdlog::info("event=session_created session={} floorplan={} version={} kind={}", id,
-               spec.floorplan_id, (*entry)->version.substr(0, 12), ObservationKindName(spec.kind));
+  spdlog::info("event=session_created session={} floorplan={} version={} kind={} resumed={}", id,
+               spec.floorplan_id, (*entry)->version.substr(0, 12), ObservationKindName(spec.kind),
+               spec.resume.has_value());
   return shared->Snapshot();
 }
 

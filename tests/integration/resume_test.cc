@@ -122,6 +122,7 @@ TEST_F(ResumeTest, ASessionResumesOnAnotherReplicaWithItsPoseAndNumbering) {
     EXPECT_LT(Error((*after)[i], cut + i), kResumedErrorM) << "frame " << cut + i;
   }
   EXPECT_EQ(after->front().status(), v1::TRACK_STATUS_TRACKING);
+  EXPECT_THAT(b->metrics()->Text(), HasSubstr("floc_sessions_resumed_total 1"));
 }
 
 TEST_F(ResumeTest, TokensAreCheckedBeforeAnythingResumes) {
