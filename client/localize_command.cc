@@ -93,6 +93,7 @@ absl::StatusOr<uint64_t> Reattach(sdk::FlocClient& client, std::string* session,
   resume.clear_initial_pose();
   resume.clear_scale_calibration();
   resume.set_resume_token(token);
+  resume.set_session_id(*session);  // the token's id, sent so a hashing proxy routes the call
   absl::StatusOr<v1::SessionInfo> created = client.CreateSession(resume);
   if (!created.ok()) return created.status();
   *session = created->session_id();

@@ -84,6 +84,10 @@ void FlocClient::SetDeadline(grpc::ClientContext* context) const {
   context->set_deadline(std::chrono::system_clock::now() + timeout_);
 }
 
+void FlocClient::AddSessionRouting(grpc::ClientContext* context, const std::string& session_id) {
+  if (!session_id.empty()) context->AddMetadata("x-floc-session", session_id);
+}
+
 absl::Status FlocClient::Convert(const grpc::Status& status) const {
   return ClientStatus(status, address_);
 }
@@ -159,6 +163,8 @@ absl::StatusOr<v1::DeleteFloorplanResponse> FlocClient::DeleteFloorplan(const st
 absl::StatusOr<v1::SessionInfo> FlocClient::CreateSession(const v1::CreateSessionRequest& request) {
   grpc::ClientContext context;
   SetDeadline(&context);
+  // A chosen (or resumed) id routes the create like the session's later calls.
+  AddSessionRouting(&context, request.session_id());
   v1::SessionInfo response;
   grpc::Status status = localization_->CreateSession(&context, request, &response);
   if (!status.ok()) return Convert(status);
@@ -168,6 +174,7 @@ absl::StatusOr<v1::SessionInfo> FlocClient::CreateSession(const v1::CreateSessio
 absl::StatusOr<v1::SessionInfo> FlocClient::GetSession(const std::string& session_id) {
   grpc::ClientContext context;
   SetDeadline(&context);
+  AddSessionRouting(&context, session_id);
   v1::GetSessionRequest request;
   request.set_session_id(session_id);
   v1::SessionInfo response;
@@ -179,6 +186,7 @@ absl::StatusOr<v1::SessionInfo> FlocClient::GetSession(const std::string& sessio
 absl::StatusOr<v1::CloseSessionResponse> FlocClient::CloseSession(const std::string& session_id) {
   grpc::ClientContext context;
   SetDeadline(&context);
+  AddSessionRouting(&context, session_id);
   v1::CloseSessionRequest request;
   request.set_session_id(session_id);
   v1::CloseSessionResponse response;
@@ -191,6 +199,7 @@ absl::StatusOr<v1::GetPosteriorResponse> FlocClient::GetPosterior(const std::str
                                                                   uint32_t max_side_px) {
   grpc::ClientContext context;
   SetDeadline(&context);
+  AddSessionRouting(&context, session_id);
   v1::GetPosteriorRequest request;
   request.set_session_id(session_id);
   request.set_max_side_px(max_side_px);
@@ -204,7 +213,7 @@ absl::StatusOr<std::unique_ptr<FlocClient::LocalizeStream>> FlocClient::OpenLoca
     const std::string& session_id, std::chrono::milliseconds stream_timeout) {
   auto stream = std::unique_ptr<LocalizeStream>(new LocalizeStream());
   stream->address_ = address_;
-  stream->context_.AddMetadata("x-floc-session", session_id);
+  AddSessionRouting(&stream->context_, session_id);
   AddToken(&stream->context_);
   stream->context_.set_deadline(std::chrono::system_clock::now() + stream_timeout);
   stream->stream_ = localization_->Localize(&stream->context_);

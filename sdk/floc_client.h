@@ -101,6 +101,9 @@ class FlocClient {
   // The per-call deadline and the bearer token.
   void SetDeadline(grpc::ClientContext* context) const;
   void AddToken(grpc::ClientContext* context) const;
+  // x-floc-session metadata on every call about one session, so a proxy
+  // that hashes it routes them all to the session's replica.
+  static void AddSessionRouting(grpc::ClientContext* context, const std::string& session_id);
   absl::Status Convert(const grpc::Status& status) const;
 
   std::string address_;

@@ -104,7 +104,8 @@ def _reattach(stub, lz, session_id, create_request, token, draining, sleep):
         try:
             if not draining:
                 try:
-                    info = stub.GetSession(lz.GetSessionRequest(session_id=session_id), timeout=10)
+                    info = stub.GetSession(lz.GetSessionRequest(session_id=session_id), timeout=10,
+                                           metadata=(("x-floc-session", session_id),))
                     return session_id, info.last_sequence
                 except grpc.RpcError as e:
                     if e.code() != grpc.StatusCode.NOT_FOUND:
@@ -116,7 +117,9 @@ def _reattach(stub, lz, session_id, create_request, token, draining, sleep):
             request.ClearField("floorplan_id")  # the token's
             request.ClearField("initial_pose")
             request.resume_token = token
-            info = stub.CreateSession(request, timeout=30)
+            request.session_id = session_id  # the token's; routes like its later calls
+            info = stub.CreateSession(request, timeout=30,
+                                      metadata=(("x-floc-session", session_id),))
             return info.session_id, info.last_sequence
         except grpc.RpcError as e:
             # A server going away answers UNAVAILABLE, or CANCELLED when its
