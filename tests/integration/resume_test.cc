@@ -34,6 +34,8 @@ class ResumeTest : public ::testing::Test {
     auto scene = LoadFirstScene(TestDataset());
     ASSERT_TRUE(scene.ok()) << scene.status();
     scene_ = std::move(*scene);
+    // The resume key the replicas share (Replica's default key_file).
+    ASSERT_TRUE(core::WriteFileAtomic(KeyFile(), std::string(64, 'a') + "\n").ok());
   }
   // A replica on its own data directory 'name' with the shared key.
   std::unique_ptr<server::FlocServer> Replica(const std::string& name,
@@ -45,10 +47,18 @@ class ResumeTest : public ::testing::Test {
     o.mutable_resume()->set_enabled(enabled);
     return StartServer(o);
   }
-  std::string KeyFile() const { return dir_.path() + "/shared.key"; }
-  void SetUpKey() {
-    ASSERT_TRUE(core::WriteFileAtomic(KeyFile(), std::string(64, 'a') + "\n").ok());
+  // A replica (as Replica) with the scene's floorplan uploaded as "bldg"
+  // (the same content on every replica: the same version); null on failure.
+  std::unique_ptr<server::FlocServer> ReplicaWithPlan(const std::string& name,
+                                                      const std::string& key_file = "",
+                                                      double max_age_s = 600, bool enabled = true) {
+    auto r = Replica(name, key_file, max_age_s, enabled);
+    if (r == nullptr) return r;
+    FlocClient c(r->address(), kTimeout);
+    if (!UploadScene(c, scene_, "bldg").ok()) return nullptr;
+    return r;
   }
+  std::string KeyFile() const { return dir_.path() + "/shared.key"; }
   v1::CreateSessionRequest Request() const {
     return SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_DEPTH);
   }
@@ -79,11 +89,9 @@ class ResumeTest : public ::testing::Test {
 };
 
 TEST_F(ResumeTest, ASessionResumesOnAnotherReplicaWithItsPoseAndNumbering) {
-  SetUpKey();
-  auto a = Replica("a");
+  auto a = ReplicaWithPlan("a");
   ASSERT_NE(a, nullptr);
   FlocClient ca(a->address(), kTimeout);
-  ASSERT_TRUE(UploadScene(ca, scene_, "bldg").ok());
   auto session = ca.CreateSession(Request());
   ASSERT_TRUE(session.ok()) << session.status();
   const std::string id = session->session_id();
@@ -99,10 +107,9 @@ TEST_F(ResumeTest, ASessionResumesOnAnotherReplicaWithItsPoseAndNumbering) {
   const size_t cut = before->size();
   a.reset();
 
-  auto b = Replica("b");
+  auto b = ReplicaWithPlan("b");  // same content: same version
   ASSERT_NE(b, nullptr);
   FlocClient cb(b->address(), kTimeout);
-  ASSERT_TRUE(UploadScene(cb, scene_, "bldg").ok());  // same content: same version
   v1::CreateSessionRequest resume = Request();
   resume.clear_floorplan_id();  // the token's
   resume.set_resume_token(token);
@@ -126,11 +133,9 @@ TEST_F(ResumeTest, ASessionResumesOnAnotherReplicaWithItsPoseAndNumbering) {
 }
 
 TEST_F(ResumeTest, TokensAreCheckedBeforeAnythingResumes) {
-  SetUpKey();
-  auto a = Replica("a");
+  auto a = ReplicaWithPlan("a");
   ASSERT_NE(a, nullptr);
   FlocClient ca(a->address(), kTimeout);
-  ASSERT_TRUE(UploadScene(ca, scene_, "bldg").ok());
   auto session = ca.CreateSession(Request());
   ASSERT_TRUE(session.ok());
   auto first = Stream(ca, session->session_id(), 0, 1);
@@ -168,27 +173,24 @@ TEST_F(ResumeTest, TokensAreCheckedBeforeAnythingResumes) {
   // A replica with another key cannot be fooled into resuming it.
   const std::string other_key = dir_.path() + "/other.key";
   ASSERT_TRUE(core::WriteFileAtomic(other_key, std::string(64, 'b') + "\n").ok());
-  auto c = Replica("c", other_key);
+  auto c = ReplicaWithPlan("c", other_key);
   ASSERT_NE(c, nullptr);
   FlocClient cc(c->address(), kTimeout);
-  ASSERT_TRUE(UploadScene(cc, scene_, "bldg").ok());
   EXPECT_EQ(cc.CreateSession(with(token)).status().code(), kInvalid);
   c.reset();
   // Resume turned off.
-  auto d = Replica("d", "", 600, /*enabled=*/false);
+  auto d = ReplicaWithPlan("d", "", 600, /*enabled=*/false);
   ASSERT_NE(d, nullptr);
   FlocClient cd(d->address(), kTimeout);
-  ASSERT_TRUE(UploadScene(cd, scene_, "bldg").ok());
   EXPECT_EQ(cd.CreateSession(with(token)).status().code(), absl::StatusCode::kFailedPrecondition);
   auto no_token = Stream(cd, cd.CreateSession(Request())->session_id(), 0, 1);
   ASSERT_TRUE(no_token.ok());
   EXPECT_TRUE(no_token->back().resume_token().empty());
   d.reset();
   // Expired.
-  auto e = Replica("e", "", /*max_age_s=*/0.05);
+  auto e = ReplicaWithPlan("e", "", /*max_age_s=*/0.05);
   ASSERT_NE(e, nullptr);
   FlocClient ce(e->address(), kTimeout);
-  ASSERT_TRUE(UploadScene(ce, scene_, "bldg").ok());
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   auto expired = ce.CreateSession(with(token));
   EXPECT_EQ(expired.status().code(), kInvalid);
@@ -199,14 +201,9 @@ TEST_F(ResumeTest, TokensAreCheckedBeforeAnythingResumes) {
 // drain, then a new process on the same address and data directory): it
 // resumes from the last token and ends tracking, close to the truth.
 TEST_F(ResumeTest, TheCliResumesItsWalkWhenTheServerIsReplaced) {
-  SetUpKey();
-  auto a = Replica("a");
+  auto a = ReplicaWithPlan("a");
   ASSERT_NE(a, nullptr);
   const int port = a->port();
-  {
-    FlocClient c(a->address(), kTimeout);
-    ASSERT_TRUE(UploadScene(c, scene_, "bldg").ok());
-  }
   client::LocalizeArgs args;
   args.session_flags.floorplan = "bldg";
   args.session_flags.kind = "depth";
@@ -237,10 +234,9 @@ TEST_F(ResumeTest, TheCliResumesItsWalkWhenTheServerIsReplaced) {
 }
 
 TEST_F(ResumeTest, ClientsMayChooseTheSessionId) {
-  auto a = Replica("a", "", 600, /*enabled=*/false);
+  auto a = ReplicaWithPlan("a", "", 600, /*enabled=*/false);
   ASSERT_NE(a, nullptr);
   FlocClient c(a->address(), kTimeout);
-  ASSERT_TRUE(UploadScene(c, scene_, "bldg").ok());
   v1::CreateSessionRequest r = Request();
   r.set_session_id("c-4f1d2b6a9e8c7d3f0a1b2c3d");
   auto s = c.CreateSession(r);
