@@ -22,6 +22,7 @@ floc_cc_test(NAME floc_integration_test
     integration/tls_test.cc
     integration/auth_test.cc
     integration/resume_test.cc
+    integration/proxy_test.cc
     integration/test_env.cc
   DEPS floc_server_lib floc_sdk floc_sim floc_cli_lib
   LABELS integration)
