@@ -1,8 +1,8 @@
-// The shipped nginx config (deploy/nginx/floc.conf) in front of two real
-// flocd replicas: sessions are routed by x-floc-session consistently, each
-// stays on one replica, and when its replica leaves a session resumes on the
-// other through the proxy while the rest never move. Skips without nginx
-// (scripts/setup.sh installs nginx-light).
+// The shipped proxy configs (deploy/nginx/floc.conf, deploy/haproxy/floc.cfg)
+// in front of two real flocd replicas: sessions are routed by x-floc-session
+// consistently, each stays on one replica, and when its replica leaves a
+// session resumes on the other through the proxy while the rest never move.
+// Skips a proxy that is not installed (scripts/setup.sh installs both).
 #include <arpa/inet.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <regex>
 #include <string>
 #include <thread>
@@ -33,9 +34,9 @@ namespace fs = std::filesystem;
 using sdk::FlocClient;
 constexpr auto kTimeout = std::chrono::seconds(30);
 
-std::string NginxBinary() {
-  for (const char* p : {"/usr/sbin/nginx", "/usr/bin/nginx"}) {
-    if (fs::exists(p)) return p;
+std::string Binary(const std::string& name) {
+  for (const std::string dir : {"/usr/sbin/", "/usr/bin/"}) {
+    if (fs::exists(dir + name)) return dir + name;
   }
   return "";
 }
@@ -56,21 +57,40 @@ int FreePort() {
   return port;
 }
 
-// The shipped config with loopback replicas, a plaintext loopback listener
-// and every path nginx writes under 'dir'; routing directives untouched.
-absl::StatusOr<std::string> TestConfig(const std::vector<std::string>& replicas, int port,
-                                       const std::string& dir) {
+// Replaces the 'pattern' matches (the shipped replica lines, in order) with
+// 'line(i, replica, options)' for each replica, 'options' being the shipped
+// line's capture 1 (kept as shipped); extra lines are dropped.
+absl::StatusOr<std::string> SwapReplicas(
+    std::string conf, const std::regex& pattern, const std::vector<std::string>& replicas,
+    const std::function<std::string(size_t, const std::string&, const std::string&)>& line) {
+  std::smatch m;
+  std::string out;
+  size_t i = 0;
+  while (std::regex_search(conf, m, pattern)) {
+    out += m.prefix().str();
+    if (i < replicas.size()) out += line(i, replicas[i], m[1].str());
+    ++i;
+    conf = m.suffix().str();
+  }
+  if (i < replicas.size()) return absl::InternalError("fewer server lines than replicas");
+  return out + conf;
+}
+
+// The shipped nginx config with loopback replicas, a plaintext loopback
+// listener and every path nginx writes under 'dir'; routing untouched.
+absl::StatusOr<std::string> NginxConfig(const std::vector<std::string>& replicas, int port,
+                                        const std::string& dir) {
   absl::StatusOr<std::string> text =
       core::ReadFile(std::string(FLOC_SOURCE_DIR) + "/deploy/nginx/floc.conf");
   if (!text.ok()) return text.status();
-  std::string conf = std::regex_replace(*text, std::regex(R"(\n\s*server 10\.0\.0\.\d+:50051 )"),
-                                        "\n    server REPLICA ");
-  for (const std::string& r : replicas) {
-    const size_t at = conf.find("server REPLICA ");
-    if (at == std::string::npos) return absl::InternalError("fewer server lines than replicas");
-    conf.replace(at, 15, "server " + r + " ");
-  }
-  conf = std::regex_replace(conf, std::regex(R"(\n\s*server REPLICA [^\n]*)"), "");
+  // A dropped slot leaves its options behind: match the whole line.
+  absl::StatusOr<std::string> swapped =
+      SwapReplicas(*text, std::regex(R"(\n\s*server 10\.0\.0\.\d+:50051 ([^\n]*))"), replicas,
+                   [](size_t, const std::string& r, const std::string& options) {
+                     return "\n    server " + r + " " + options;
+                   });
+  if (!swapped.ok()) return swapped.status();
+  std::string conf = *swapped;
   conf = std::regex_replace(conf, std::regex(R"(listen 443 ssl http2;)"),
                             absl::StrCat("listen 127.0.0.1:", port, " http2;"));
   conf = std::regex_replace(conf, std::regex(R"(\n\s*ssl_certificate[^\n]*)"), "");
@@ -85,11 +105,46 @@ absl::StatusOr<std::string> TestConfig(const std::vector<std::string>& replicas,
   return conf;
 }
 
-class ProxyTest : public ::testing::Test {
+// The shipped HAProxy config with loopback replicas and a plaintext h2
+// loopback listener; routing untouched.
+absl::StatusOr<std::string> HaproxyConfig(const std::vector<std::string>& replicas, int port,
+                                          const std::string&) {
+  absl::StatusOr<std::string> text =
+      core::ReadFile(std::string(FLOC_SOURCE_DIR) + "/deploy/haproxy/floc.cfg");
+  if (!text.ok()) return text.status();
+  absl::StatusOr<std::string> swapped =
+      SwapReplicas(*text, std::regex(R"(\n\s*server r\d+ 10\.0\.0\.\d+:50051 ([^\n]*))"), replicas,
+                   [](size_t i, const std::string& r, const std::string& options) {
+                     return absl::StrCat("\n  server r", i + 1, " ", r, " ", options);
+                   });
+  if (!swapped.ok()) return swapped.status();
+  return std::regex_replace(*swapped, std::regex(R"(bind :443 ssl [^\n]*)"),
+                            absl::StrCat("bind 127.0.0.1:", port, " proto h2"));
+}
+
+struct Proxy {
+  const char* binary;
+  absl::StatusOr<std::string> (*config)(const std::vector<std::string>&, int, const std::string&);
+  // argv after the binary, for a config at 'conf' and a work dir 'dir'.
+  std::vector<std::string> (*args)(const std::string& conf, const std::string& dir);
+};
+
+const Proxy kNginx{"nginx", NginxConfig, [](const std::string& conf, const std::string& dir) {
+                     return std::vector<std::string>{
+                         "-e", dir + "/error.log", "-p", dir, "-c", conf, "-g", "daemon off;"};
+                   }};
+const Proxy kHaproxy{"haproxy", HaproxyConfig, [](const std::string& conf, const std::string&) {
+                       return std::vector<std::string>{"-db", "-f", conf};  // foreground
+                     }};
+
+class ProxyTest : public ::testing::TestWithParam<const Proxy*> {
  protected:
   void SetUp() override {
-    nginx_ = NginxBinary();
-    if (nginx_.empty()) GTEST_SKIP() << "nginx is not installed (scripts/setup.sh installs it)";
+    const Proxy& proxy = *GetParam();
+    binary_ = Binary(proxy.binary);
+    if (binary_.empty()) {
+      GTEST_SKIP() << proxy.binary << " is not installed (scripts/setup.sh installs it)";
+    }
     auto scene = LoadFirstScene(TestDataset());
     ASSERT_TRUE(scene.ok()) << scene.status();
     scene_ = std::move(*scene);
@@ -107,15 +162,20 @@ class ProxyTest : public ::testing::Test {
     }
     const int port = FreePort();
     ASSERT_GT(port, 0);
-    const std::string ndir = dir_.path() + "/nginx";
+    const std::string ndir = dir_.path() + "/proxy";
     fs::create_directories(ndir);
-    auto conf = TestConfig(addresses, port, ndir);
+    auto conf = proxy.config(addresses, port, ndir);
     ASSERT_TRUE(conf.ok()) << conf.status();
-    ASSERT_TRUE(core::WriteFileAtomic(ndir + "/nginx.conf", *conf).ok());
+    const std::string conf_file = ndir + "/proxy.conf";
+    ASSERT_TRUE(core::WriteFileAtomic(conf_file, *conf).ok());
+    std::vector<std::string> args = proxy.args(conf_file, ndir);
+    args.insert(args.begin(), binary_);
+    std::vector<char*> argv;
+    for (std::string& arg : args) argv.push_back(arg.data());
+    argv.push_back(nullptr);
     pid_ = fork();
     if (pid_ == 0) {
-      execl(nginx_.c_str(), nginx_.c_str(), "-e", (ndir + "/error.log").c_str(), "-p", ndir.c_str(),
-            "-c", (ndir + "/nginx.conf").c_str(), "-g", "daemon off;", static_cast<char*>(nullptr));
+      execv(binary_.c_str(), argv.data());
       _exit(127);
     }
     ASSERT_GT(pid_, 0);
@@ -125,10 +185,10 @@ class ProxyTest : public ::testing::Test {
       FlocClient c(proxy_, std::chrono::seconds(1));
       if (c.CheckHealth("").ok()) return;
       ASSERT_EQ(waitpid(pid_, nullptr, WNOHANG), 0)
-          << "nginx exited: " << core::ReadFile(ndir + "/error.log").value_or("");
+          << binary_ << " exited: " << core::ReadFile(ndir + "/error.log").value_or("");
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    FAIL() << "nginx did not come up: " << core::ReadFile(ndir + "/error.log").value_or("");
+    FAIL() << binary_ << " did not come up: " << core::ReadFile(ndir + "/error.log").value_or("");
   }
   void TearDown() override {
     if (pid_ > 0) {
@@ -154,13 +214,13 @@ class ProxyTest : public ::testing::Test {
   }
 
   TempDir dir_;
-  std::string nginx_, proxy_;
+  std::string binary_, proxy_;
   pid_t pid_ = -1;
   sim::F3LocScene scene_;
   std::vector<std::unique_ptr<server::FlocServer>> replicas_;
 };
 
-TEST_F(ProxyTest, SessionsStayOnTheirReplicaAndResumeOnAnotherWhenItLeaves) {
+TEST_P(ProxyTest, SessionsStayOnTheirReplicaAndResumeOnAnotherWhenItLeaves) {
   FlocClient via(proxy_, kTimeout);
   std::vector<std::string> ids;
   std::vector<int> owners;
@@ -221,6 +281,11 @@ TEST_F(ProxyTest, SessionsStayOnTheirReplicaAndResumeOnAnotherWhenItLeaves) {
     EXPECT_TRUE(via.GetSession(ids[i]).ok()) << ids[i];
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Proxies, ProxyTest, ::testing::Values(&kNginx, &kHaproxy),
+                         [](const ::testing::TestParamInfo<const Proxy*>& param) {
+                           return std::string(param.param->binary);
+                         });
 
 }  // namespace
 }  // namespace floc::testing
