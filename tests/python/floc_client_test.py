@@ -175,15 +175,19 @@ def check_tls_and_tokens(flocd, tmp, fa, fa_grpc):
 
 
 def check_resume(flocd, tmp, server, port, loc, lz, types, frame_at, names, poses, create):
-    """floc_client.localize() keeps a walk going while its flocd drains and
-    a new one takes its address: one resume, the session id kept, tracking
-    and close to the truth at the end. Returns the running server."""
+    """floc_client.localize() keeps a walk going while its flocd is killed
+    (SIGKILL) and a new one takes its address and data directory (so its
+    resume key): one resume, the session id kept, tracking and close to the
+    truth at the end. Returns the running server."""
     info = loc.CreateSession(create, timeout=30)
     sid = info.session_id
     switched = []
 
     def switch_server():
-        stop(server)  # SIGTERM: the stream is told to resume elsewhere
+        # kill -9: no drain, no goodbye; the stream just breaks (the CLI's
+        # test in resume_test.cc covers the drain).
+        server.kill()
+        server.wait()
         switched.append(start_flocd(flocd, tmp, "data", [], listen="127.0.0.1:" + port)[0])
 
     estimates = []
