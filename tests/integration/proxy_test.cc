@@ -260,7 +260,14 @@ TEST_P(ProxyTest, SessionsStayOnTheirReplicaAndResumeOnAnotherWhenItLeaves) {
   v1::CreateSessionRequest resume = Request(walker);
   resume.clear_floorplan_id();
   resume.set_resume_token(last.resume_token());
-  auto resumed = via.CreateSession(resume);
+  // As the clients do (client/localize_command.cc, floc_client.py): retry
+  // while the proxy still answers UNAVAILABLE for the replica that left
+  // (e.g. a pooled connection to it that it has not yet seen closed).
+  absl::StatusOr<v1::SessionInfo> resumed = absl::UnavailableError("not tried");
+  for (int attempt = 0; attempt < 4 && absl::IsUnavailable(resumed.status()); ++attempt) {
+    if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(200 << attempt));
+    resumed = via.CreateSession(resume);
+  }
   ASSERT_TRUE(resumed.ok()) << resumed.status();
   EXPECT_EQ(Owner(walker), 1 - gone);
   auto after = via.OpenLocalize(walker, kTimeout);
