@@ -149,7 +149,7 @@ absl::Status StreamScene(sdk::FlocClient& client, std::string* session,
     }
     if (broke.ok()) broke = (*stream)->Finish();
     if (broke.ok() || !Resumable(broke) || resumes >= a.max_resumes) return broke;
-    stream->reset();
+    if (stream.ok()) stream->reset();  // a failed open has no stream
     // A draining server says so (server/stream_registry.cc): its sessions
     // end with it, so resume elsewhere rather than reopen there.
     const bool draining = absl::StrContains(broke.message(), "draining");

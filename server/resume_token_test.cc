@@ -41,6 +41,8 @@ TEST(ResumeTokenTest, RoundTripsWhatWasSigned) {
   const ResumeState in = Sample();
   auto signer = Signer('k');
   const std::string token = signer->Sign(in);
+  // Compact (docs/service.md: about 230 bytes for a tracking session).
+  EXPECT_LE(token.size(), 240u);
   auto out = signer->Verify(token, in.issued + absl::Seconds(5), absl::Seconds(600));
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_EQ(out->session_id, in.session_id);

@@ -115,7 +115,8 @@ def _reattach(stub, lz, session_id, create_request, token, draining, sleep):
             request = lz.CreateSessionRequest()
             request.CopyFrom(create_request)
             request.ClearField("floorplan_id")  # the token's
-            request.ClearField("initial_pose")
+            request.ClearField("initial_pose")  # the token's pose instead
+            request.ClearField("scale_calibration")  # a resumed session does not calibrate
             request.resume_token = token
             request.session_id = session_id  # the token's; routes like its later calls
             info = stub.CreateSession(request, timeout=30,
