@@ -63,11 +63,11 @@ absl::StatusOr<std::string> ReadFile(const std::string& path, int64_t max_bytes)
 }
 
 absl::Status WriteFileAtomic(const std::string& path, std::string_view contents,
-                             Durability durability) {
+                             Durability durability, unsigned mode) {
   // A per-call random suffix keeps concurrent writers of the same path apart.
   std::random_device rd;
   const std::string tmp = absl::StrCat(path, ".tmp.", getpid(), ".", rd());
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode);
   if (fd < 0) {
     return absl::InternalError(absl::StrCat("cannot create '", tmp, "': ", std::strerror(errno)));
   }

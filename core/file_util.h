@@ -27,10 +27,12 @@ absl::StatusOr<std::string> ReadPemFile(const std::string& path, const std::stri
 // one, never a torn one. kNoSync skips the fsync (the data may be lost on
 // power failure): for regenerable bulk output such as floc-synth datasets,
 // where an fsync per frame would dominate. The temporary is removed on
-// failure.
+// failure. 'mode' is the file's permission bits (before the umask), set when
+// the temporary is created, so a secret written with 0600 is never readable
+// by others, not even briefly.
 enum class Durability { kFsync, kNoSync };
 absl::Status WriteFileAtomic(const std::string& path, std::string_view contents,
-                             Durability durability = Durability::kFsync);
+                             Durability durability = Durability::kFsync, unsigned mode = 0644);
 
 // A whole file mapped read-only and shared (MAP_SHARED): its pages live in
 // the page cache, so every process and every object mapping the same file

@@ -1,15 +1,12 @@
 #include "server/resume_token.h"
 
-#include <fcntl.h>
 #include <openssl/crypto.h>
 #include <openssl/hmac.h>
 #include <openssl/rand.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
+#include <cctype>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 
 #include "absl/strings/escaping.h"
@@ -27,24 +24,6 @@ constexpr size_t kTagBytes = 32;  // HMAC-SHA256
 // The prior's floors: the client keeps moving while it reconnects.
 constexpr double kMinSigmaM = 0.3;
 constexpr double kMinSigmaRad = 0.1;
-
-// Writes 'contents' to 'path' readable by the owner only: a temporary
-// created 0600 (never wider, not even briefly), fsynced, then renamed.
-absl::Status WritePrivateFileAtomic(const std::string& path, const std::string& contents) {
-  const std::string tmp = absl::StrCat(path, ".tmp-", getpid());
-  const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-  if (fd < 0) return absl::InternalError(absl::StrCat("creating ", tmp, ": ", strerror(errno)));
-  const bool ok =
-      write(fd, contents.data(), contents.size()) == static_cast<ssize_t>(contents.size()) &&
-      fsync(fd) == 0;
-  close(fd);
-  if (!ok || rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string why = strerror(errno);
-    unlink(tmp.c_str());
-    return absl::InternalError(absl::StrCat("writing ", path, ": ", why));
-  }
-  return absl::OkStatus();
-}
 
 }  // namespace
 
@@ -84,7 +63,11 @@ absl::StatusOr<std::unique_ptr<ResumeSigner>> ResumeSigner::FromKeyFile(const st
     }
     const std::string hex =
         absl::BytesToHexString(absl::string_view(reinterpret_cast<const char*>(raw), sizeof(raw)));
-    if (absl::Status s = WritePrivateFileAtomic(path, hex + "\n"); !s.ok()) return s;
+    // Owner-only from its creation on: the key signs every token.
+    if (absl::Status s =
+            core::WriteFileAtomic(path, hex + "\n", core::Durability::kFsync, /*mode=*/0600);
+        !s.ok())
+      return s;
   }
   absl::StatusOr<std::string> text = core::ReadFile(path, 4096);
   if (!text.ok()) {
