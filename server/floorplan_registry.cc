@@ -304,8 +304,9 @@ absl::Status FloorplanRegistry::LoadAll() {
       spdlog::error("event=floorplan_meta_unreadable id={} version={}", id, version);
       continue;
     }
+    absl::StatusOr<SourceFiles> src = ReadSources(meta.format(), vdir.string());
     absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry =
-        Materialize(meta, vdir.string(), /*owner=*/nullptr);
+        src.ok() ? Materialize(meta, *src, /*owner=*/nullptr) : src.status();
     if (!entry.ok()) {
       spdlog::error("event=floorplan_load_failed id={} error=\"{}\"", id,
                     entry.status().ToString());
@@ -392,24 +393,30 @@ absl::StatusOr<std::unique_ptr<FloorplanRegistry::Upload>> FloorplanRegistry::Be
   return upload;
 }
 
-absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
-    const v1::UploadMetadata& meta, const std::string& dir, const std::string* owner) {
+absl::StatusOr<FloorplanRegistry::SourceFiles> FloorplanRegistry::ReadSources(
+    v1::FloorplanFormat format, const std::string& dir) const {
+  SourceFiles src;
   absl::StatusOr<std::string> image =
       core::ReadFile((fs::path(dir) / kImageFile).string(), options_.max_upload_bytes);
   if (!image.ok()) return WithContext(image.status(), "floorplan image");
-  absl::StatusOr<core::ImageHeader> header = CheckImageSize(*image, options_.limits);
-  if (!header.ok()) return header.status();
-  std::string yaml_text;
-  if (meta.format() == v1::FLOORPLAN_FORMAT_ROS_YAML) {
+  src.image = std::move(*image);
+  if (format == v1::FLOORPLAN_FORMAT_ROS_YAML) {
     absl::StatusOr<std::string> yaml =
         core::ReadFile((fs::path(dir) / kYamlFile).string(), options_.max_upload_bytes);
     if (!yaml.ok()) return WithContext(yaml.status(), "floorplan yaml");
-    yaml_text = std::move(*yaml);
+    src.yaml = std::move(*yaml);
   }
+  return src;
+}
+
+absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
+    const v1::UploadMetadata& meta, const SourceFiles& src, const std::string* owner) {
+  absl::StatusOr<core::ImageHeader> header = CheckImageSize(src.image, options_.limits);
+  if (!header.ok()) return header.status();
   // The precompute's cost is bounded from the header and the declared
   // resolution, before decoding: a small PNG of a huge free area must not
   // keep a worker busy for minutes.
-  absl::StatusOr<double> resolution = DeclaredResolution(meta, yaml_text);
+  absl::StatusOr<double> resolution = DeclaredResolution(meta, src.yaml);
   if (!resolution.ok()) return resolution.status();
   // A drawing is cropped to its building first (the import is linear in the
   // sheet, which the pixel limit bounds), so its table cost is checked on
@@ -426,15 +433,15 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   v1::DrawingImportReport drawing_report;
   switch (meta.format()) {
     case v1::FLOORPLAN_FORMAT_ROS_YAML: {
-      fp = core::ParseRosMap(yaml_text, *image, options_.limits);
+      fp = core::ParseRosMap(src.yaml, src.image, options_.limits);
       break;
     }
     case v1::FLOORPLAN_FORMAT_F3LOC_PNG:
-      fp = core::DecodeF3LocMap(*image, options_.limits, F3LocResolution(meta));
+      fp = core::DecodeF3LocMap(src.image, options_.limits, F3LocResolution(meta));
       break;
     case v1::FLOORPLAN_FORMAT_DRAWING: {
       absl::StatusOr<cv::Mat> img =
-          core::DecodeImage(*image, options_.limits.max_pixels, cv::IMREAD_GRAYSCALE);
+          core::DecodeImage(src.image, options_.limits.max_pixels, cv::IMREAD_GRAYSCALE);
       if (!img.ok()) return WithContext(img.status(), "floorplan image");
       absl::StatusOr<core::ImportedDrawing> imported =
           core::ImportDrawing(*img, meta.resolution_m(), FromProto(meta.origin()),
@@ -452,7 +459,7 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
     }
     case v1::FLOORPLAN_FORMAT_RAW_IMAGE: {
       absl::StatusOr<cv::Mat> img =
-          core::DecodeImage(*image, options_.limits.max_pixels, cv::IMREAD_GRAYSCALE);
+          core::DecodeImage(src.image, options_.limits.max_pixels, cv::IMREAD_GRAYSCALE);
       if (!img.ok()) return WithContext(img.status(), "floorplan image");
       fp = core::Floorplan::FromImage(*img, meta.resolution_m(), FromProto(meta.origin()),
                                       /*row0_is_top=*/!meta.row0_is_bottom(), {}, options_.limits);
@@ -466,7 +473,7 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
     // limits (ResourceExhausted/InvalidArgument) and name the stage.
     return WithContext(fp.status(), "floorplan does not parse");
   }
-  const int64_t stored_bytes = static_cast<int64_t>(image->size() + yaml_text.size()) +
+  const int64_t stored_bytes = static_cast<int64_t>(src.image.size() + src.yaml.size()) +
                                core::RayTable::MemoryBytesFor(*fp, options_.ray_table);
   if (owner != nullptr) {
     // Before the table is built: its size is known from the parsed plan.
@@ -521,8 +528,9 @@ absl::StatusOr<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::Commit(
   if (upload->image_.fail() || (has_yaml && upload->yaml_.fail())) {
     return absl::InternalError("closing upload files failed");
   }
-  absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry =
-      Materialize(meta, upload->temp_dir_, &upload->owner_);
+  absl::StatusOr<SourceFiles> src = ReadSources(meta.format(), upload->temp_dir_);
+  if (!src.ok()) return src.status();
+  absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry = Materialize(meta, *src, &upload->owner_);
   if (!entry.ok()) return entry.status();
   (*entry)->created_unix_ms = NowUnixMs();
   (*entry)->owner = upload->owner_;
@@ -537,16 +545,8 @@ absl::StatusOr<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::Commit(
     stored.id = meta.id();
     stored.version = (*entry)->version;
     stored.metadata_json = MetadataJson(meta);
-    absl::StatusOr<std::string> image =
-        core::ReadFile((fs::path(upload->temp_dir_) / kImageFile).string(), meta.image_bytes());
-    if (!image.ok()) return WithContext(image.status(), "floorplan image");
-    stored.image = std::move(*image);
-    if (has_yaml) {
-      absl::StatusOr<std::string> yaml =
-          core::ReadFile((fs::path(upload->temp_dir_) / kYamlFile).string(), meta.yaml_bytes());
-      if (!yaml.ok()) return WithContext(yaml.status(), "floorplan yaml");
-      stored.yaml = std::move(*yaml);
-    }
+    stored.image = std::move(src->image);
+    stored.yaml = std::move(src->yaml);
     stored.owner = (*entry)->owner;
     stored.stored_bytes = (*entry)->stored_bytes;
     stored.created_unix_ms = (*entry)->created_unix_ms;
@@ -648,19 +648,19 @@ std::vector<std::shared_ptr<const FloorplanEntry>> FloorplanRegistry::List() con
 
 absl::Status FloorplanRegistry::Delete(const std::string& id) {
   if (absl::Status s = ValidateFloorplanId(id); !s.ok()) return s;
+  // With a store, the store first; a NotFound there (deleted elsewhere, not
+  // yet synced here) still removes the local copy. NotFound only when
+  // neither held it.
   std::optional<absl::MutexLock> sync_lock;
+  absl::Status in_store = absl::OkStatus();
   if (options_.shared != nullptr) {
     sync_lock.emplace(&sync_mu_);
-    absl::Status s = options_.shared->Delete(id);
-    // Gone from the store but still here (a sync had not run yet): remove
-    // the local copy too.
-    if (absl::IsNotFound(s) && Get(id).ok()) s = absl::OkStatus();
-    if (!s.ok()) return s;
+    in_store = options_.shared->Delete(id);
+    if (!in_store.ok() && !absl::IsNotFound(in_store)) return in_store;
   }
   absl::MutexLock lock(&mu_);
   if (!entries_.contains(id)) {
-    // Deleted from the store, not yet installed here: done.
-    if (options_.shared != nullptr) return absl::OkStatus();
+    if (options_.shared != nullptr && in_store.ok()) return absl::OkStatus();
     return absl::NotFoundError(absl::StrCat("floorplan '", id, "' not found"));
   }
   return RemoveLocked(id);
@@ -735,7 +735,8 @@ absl::Status FloorplanRegistry::InstallFromShared(const std::string& id) {
       return s;
   }
   // Re-parsed and re-hashed here: a replica serves only what it verified.
-  absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry = Materialize(meta, dir, nullptr);
+  absl::StatusOr<std::shared_ptr<FloorplanEntry>> entry =
+      Materialize(meta, SourceFiles{std::move(fp->image), std::move(fp->yaml)}, nullptr);
   if (!entry.ok()) return entry.status();
   if ((*entry)->version != fp->version) {
     return absl::DataLossError(absl::StrCat("shared floorplan '", id, "' hashes to ",
@@ -809,16 +810,10 @@ absl::Status FloorplanRegistry::MigrateToShared(const FloorplanEntry& entry) {
   stored.id = entry.id;
   stored.version = entry.version;
   stored.metadata_json = j["metadata"].dump();
-  absl::StatusOr<std::string> image =
-      core::ReadFile((vdir / kImageFile).string(), options_.max_upload_bytes);
-  if (!image.ok()) return image.status();
-  stored.image = std::move(*image);
-  if (entry.format == v1::FLOORPLAN_FORMAT_ROS_YAML) {
-    absl::StatusOr<std::string> yaml =
-        core::ReadFile((vdir / kYamlFile).string(), options_.max_upload_bytes);
-    if (!yaml.ok()) return yaml.status();
-    stored.yaml = std::move(*yaml);
-  }
+  absl::StatusOr<SourceFiles> src = ReadSources(entry.format, vdir.string());
+  if (!src.ok()) return src.status();
+  stored.image = std::move(src->image);
+  stored.yaml = std::move(src->yaml);
   stored.owner = entry.owner;
   stored.stored_bytes = entry.stored_bytes;
   stored.created_unix_ms = entry.created_unix_ms;

@@ -165,12 +165,19 @@ class FloorplanRegistry {
  private:
   FloorplanRegistry(Options options, core::ThreadPool* compute);
   absl::Status LoadAll();
-  // Parses the source files in 'dir' per 'meta' and prepares the ray table.
+  // A floorplan version's source bytes, as uploaded (yaml empty unless
+  // ROS_YAML). Read once and passed on: an upload may be 256 MB.
+  struct SourceFiles {
+    std::string image;
+    std::string yaml;
+  };
+  absl::StatusOr<SourceFiles> ReadSources(v1::FloorplanFormat format, const std::string& dir) const;
+  // Parses 'src' per 'meta' and prepares the ray table.
   // 'owner' (null when loading at start: stored versions are not re-judged)
   // is checked against the quotas once the ray table's size is known, before
   // it is built.
   absl::StatusOr<std::shared_ptr<FloorplanEntry>> Materialize(const v1::UploadMetadata& meta,
-                                                              const std::string& dir,
+                                                              const SourceFiles& src,
                                                               const std::string* owner);
   // OK unless 'owner' holding 'id' at 'stored_bytes' (in place of any
   // current version of 'id') exceeds a per-principal quota.

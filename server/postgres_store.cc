@@ -165,194 +165,171 @@ absl::StatusOr<std::unique_ptr<PostgresFloorplanStore>> PostgresFloorplanStore::
   return store;
 }
 
-absl::Status PostgresFloorplanStore::EnsureConnected() {
-  if (conn_ != nullptr && PQstatus(conn_) == CONNECTION_OK) return absl::OkStatus();
-  if (conn_ != nullptr) {
-    PQfinish(conn_);
-    conn_ = nullptr;
+absl::Status PostgresFloorplanStore::Reopen(pg_conn** slot, bool listen) const {
+  if (*slot != nullptr && PQstatus(*slot) == CONNECTION_OK) return absl::OkStatus();
+  if (*slot != nullptr) {
+    PQfinish(*slot);
+    *slot = nullptr;
   }
   absl::StatusOr<pg_conn*> conn = Open();
   if (!conn.ok()) return conn.status();
-  conn_ = *conn;
+  if (listen) {
+    absl::StatusOr<ResultPtr> res = Exec(*conn, "LISTEN", "LISTEN floc_floorplans");
+    if (!res.ok()) {
+      PQfinish(*conn);
+      return res.status();
+    }
+  }
+  *slot = *conn;
   return absl::OkStatus();
 }
 
-absl::Status PostgresFloorplanStore::EnsureListening() {
-  if (listen_conn_ != nullptr && PQstatus(listen_conn_) == CONNECTION_OK) return absl::OkStatus();
-  if (listen_conn_ != nullptr) {
-    PQfinish(listen_conn_);
-    listen_conn_ = nullptr;
-  }
-  absl::StatusOr<pg_conn*> conn = Open();
-  if (!conn.ok()) return conn.status();
-  absl::StatusOr<ResultPtr> res = Exec(*conn, "LISTEN", "LISTEN floc_floorplans");
-  if (!res.ok()) {
-    PQfinish(*conn);
-    return res.status();
-  }
-  listen_conn_ = *conn;
-  return absl::OkStatus();
-}
+absl::Status PostgresFloorplanStore::EnsureConnected() { return Reopen(&conn_, false); }
 
-absl::StatusOr<int64_t> PostgresFloorplanStore::Publish(const StoredFloorplan& fp,
-                                                        const OwnerQuota& quota) {
-  absl::MutexLock lock(&mu_);
-  absl::Status last;
-  // One retry on a fresh connection when the old one had broken (a server
-  // restart, an idle connection cut by a proxy). A publish is idempotent.
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    if (absl::Status s = EnsureConnected(); !s.ok()) return s;
-    PGconn* const conn = conn_;  // this attempt's connection (mu_ held throughout)
-    auto run = [&]() -> absl::StatusOr<int64_t> {
-      if (absl::StatusOr<ResultPtr> r = Exec(conn, "BEGIN", "BEGIN"); !r.ok()) return r.status();
-      if (quota.max_floorplans > 0 || quota.max_bytes > 0) {
-        // Serialises one owner's publishes store-wide, so two replicas
-        // cannot both pass the check against the state before the other.
-        absl::StatusOr<ResultPtr> locked =
-            Exec(conn, "locking the owner",
-                 "SELECT pg_advisory_xact_lock(1718382435, hashtext($1))", {{&fp.owner}});
-        if (!locked.ok()) return locked.status();
-        absl::StatusOr<ResultPtr> held =
-            Exec(conn, "reading the owner's floorplans",
-                 "SELECT id, stored_bytes FROM floc_floorplans WHERE owner = $1", {{&fp.owner}});
-        if (!held.ok()) return held.status();
-        std::vector<OwnerHolding> holdings;
-        for (int i = 0; i < PQntuples(held->get()); ++i) {
-          holdings.push_back({Field(held->get(), i, 0), Int64Field(held->get(), i, 1)});
-        }
-        if (absl::Status s = CheckOwnerQuota(holdings, fp.id, fp.stored_bytes, quota); !s.ok())
-          return s;
-      }
-      absl::StatusOr<ResultPtr> v =
-          Exec(conn, "storing the version",
-               "INSERT INTO floc_floorplan_versions (id, version, metadata, image, yaml) "
-               "VALUES ($1, $2, $3, $4, $5) "
-               "ON CONFLICT (id, version) DO UPDATE SET metadata = EXCLUDED.metadata",
-               {{&fp.id}, {&fp.version}, {&fp.metadata_json}, {&fp.image, true}, {&fp.yaml, true}});
-      if (!v.ok()) return v.status();
-      const std::string stored = absl::StrCat(fp.stored_bytes);
-      const std::string created = absl::StrCat(fp.created_unix_ms);
-      absl::StatusOr<ResultPtr> head = Exec(
-          conn, "making the version current",
-          "INSERT INTO floc_floorplans (id, version, owner, stored_bytes, created_unix_ms, "
-          "generation) VALUES ($1, $2, $3, $4::bigint, $5::bigint, nextval('floc_generation')) "
-          "ON CONFLICT (id) DO UPDATE SET version = EXCLUDED.version, owner = EXCLUDED.owner, "
-          "stored_bytes = EXCLUDED.stored_bytes, created_unix_ms = EXCLUDED.created_unix_ms, "
-          "generation = EXCLUDED.generation RETURNING generation",
-          {{&fp.id}, {&fp.version}, {&fp.owner}, {&stored}, {&created}});
-      if (!head.ok()) return head.status();
-      const int64_t generation = Int64Field(head->get(), 0, 0);
-      absl::StatusOr<ResultPtr> old =
-          Exec(conn, "removing replaced versions",
-               "DELETE FROM floc_floorplan_versions WHERE id = $1 AND version <> $2",
-               {{&fp.id}, {&fp.version}});
-      if (!old.ok()) return old.status();
-      absl::StatusOr<ResultPtr> notify =
-          Exec(conn, "notifying", "SELECT pg_notify('floc_floorplans', $1)", {{&fp.id}});
-      if (!notify.ok()) return notify.status();
-      if (absl::StatusOr<ResultPtr> r = Exec(conn, "COMMIT", "COMMIT"); !r.ok()) return r.status();
-      return generation;
-    };
-    absl::StatusOr<int64_t> generation = run();
-    if (generation.ok()) return generation;
-    if (PQstatus(conn_) == CONNECTION_OK) Rollback(conn_);
-    last = generation.status();
-    if (!absl::IsUnavailable(last)) return last;
-  }
-  return last;
-}
+absl::Status PostgresFloorplanStore::EnsureListening() { return Reopen(&listen_conn_, true); }
 
-absl::Status PostgresFloorplanStore::Delete(const std::string& id) {
-  absl::MutexLock lock(&mu_);
+absl::Status PostgresFloorplanStore::WithRetry(bool transaction,
+                                               absl::FunctionRef<absl::Status(pg_conn*)> fn) {
   absl::Status last;
   for (int attempt = 0; attempt < 2; ++attempt) {
     if (absl::Status s = EnsureConnected(); !s.ok()) return s;
     PGconn* const conn = conn_;  // this attempt's connection (mu_ held throughout)
-    auto run = [&]() -> absl::Status {
+    absl::Status s = [&]() -> absl::Status {
+      if (!transaction) return fn(conn);
       if (absl::StatusOr<ResultPtr> r = Exec(conn, "BEGIN", "BEGIN"); !r.ok()) return r.status();
-      absl::StatusOr<ResultPtr> head = Exec(conn, "deleting the floorplan",
-                                            "DELETE FROM floc_floorplans WHERE id = $1", {{&id}});
-      if (!head.ok()) return head.status();
-      if (std::string(PQcmdTuples(head->get())) == "0") {
-        return absl::NotFoundError(
-            absl::StrCat("floorplan '", id, "' not found in the shared registry"));
-      }
-      absl::StatusOr<ResultPtr> versions =
-          Exec(conn, "deleting its versions", "DELETE FROM floc_floorplan_versions WHERE id = $1",
-               {{&id}});
-      if (!versions.ok()) return versions.status();
-      absl::StatusOr<ResultPtr> notify =
-          Exec(conn, "notifying", "SELECT pg_notify('floc_floorplans', $1)", {{&id}});
-      if (!notify.ok()) return notify.status();
-      if (absl::StatusOr<ResultPtr> r = Exec(conn, "COMMIT", "COMMIT"); !r.ok()) return r.status();
-      return absl::OkStatus();
-    };
-    absl::Status s = run();
+      if (absl::Status body = fn(conn); !body.ok()) return body;
+      return Exec(conn, "COMMIT", "COMMIT").status();
+    }();
     if (s.ok()) return s;
-    if (PQstatus(conn_) == CONNECTION_OK) Rollback(conn_);
+    if (transaction && PQstatus(conn) == CONNECTION_OK) Rollback(conn);
     last = s;
     if (!absl::IsUnavailable(last)) return last;
   }
   return last;
 }
 
+absl::StatusOr<int64_t> PostgresFloorplanStore::Publish(const StoredFloorplan& fp,
+                                                        const OwnerQuota& quota) {
+  absl::MutexLock lock(&mu_);
+  int64_t generation = 0;
+  absl::Status s = WithRetry(/*transaction=*/true, [&](PGconn* conn) -> absl::Status {
+    if (quota.max_floorplans > 0 || quota.max_bytes > 0) {
+      // Serialises one owner's publishes store-wide, so two replicas
+      // cannot both pass the check against the state before the other.
+      absl::StatusOr<ResultPtr> locked =
+          Exec(conn, "locking the owner", "SELECT pg_advisory_xact_lock(1718382435, hashtext($1))",
+               {{&fp.owner}});
+      if (!locked.ok()) return locked.status();
+      absl::StatusOr<ResultPtr> held =
+          Exec(conn, "reading the owner's floorplans",
+               "SELECT id, stored_bytes FROM floc_floorplans WHERE owner = $1", {{&fp.owner}});
+      if (!held.ok()) return held.status();
+      std::vector<OwnerHolding> holdings;
+      for (int i = 0; i < PQntuples(held->get()); ++i) {
+        holdings.push_back({Field(held->get(), i, 0), Int64Field(held->get(), i, 1)});
+      }
+      if (absl::Status q = CheckOwnerQuota(holdings, fp.id, fp.stored_bytes, quota); !q.ok()) {
+        return q;
+      }
+    }
+    absl::StatusOr<ResultPtr> v =
+        Exec(conn, "storing the version",
+             "INSERT INTO floc_floorplan_versions (id, version, metadata, image, yaml) "
+             "VALUES ($1, $2, $3, $4, $5) "
+             "ON CONFLICT (id, version) DO UPDATE SET metadata = EXCLUDED.metadata",
+             {{&fp.id}, {&fp.version}, {&fp.metadata_json}, {&fp.image, true}, {&fp.yaml, true}});
+    if (!v.ok()) return v.status();
+    const std::string stored = absl::StrCat(fp.stored_bytes);
+    const std::string created = absl::StrCat(fp.created_unix_ms);
+    absl::StatusOr<ResultPtr> head =
+        Exec(conn, "making the version current",
+             "INSERT INTO floc_floorplans (id, version, owner, stored_bytes, created_unix_ms, "
+             "generation) VALUES ($1, $2, $3, $4::bigint, $5::bigint, nextval('floc_generation')) "
+             "ON CONFLICT (id) DO UPDATE SET version = EXCLUDED.version, owner = EXCLUDED.owner, "
+             "stored_bytes = EXCLUDED.stored_bytes, created_unix_ms = EXCLUDED.created_unix_ms, "
+             "generation = EXCLUDED.generation RETURNING generation",
+             {{&fp.id}, {&fp.version}, {&fp.owner}, {&stored}, {&created}});
+    if (!head.ok()) return head.status();
+    generation = Int64Field(head->get(), 0, 0);
+    absl::StatusOr<ResultPtr> old =
+        Exec(conn, "removing replaced versions",
+             "DELETE FROM floc_floorplan_versions WHERE id = $1 AND version <> $2",
+             {{&fp.id}, {&fp.version}});
+    if (!old.ok()) return old.status();
+    return Exec(conn, "notifying", "SELECT pg_notify('floc_floorplans', $1)", {{&fp.id}}).status();
+  });
+  if (!s.ok()) return s;
+  return generation;
+}
+
+absl::Status PostgresFloorplanStore::Delete(const std::string& id) {
+  absl::MutexLock lock(&mu_);
+  return WithRetry(/*transaction=*/true, [&](PGconn* conn) -> absl::Status {
+    absl::StatusOr<ResultPtr> head =
+        Exec(conn, "deleting the floorplan", "DELETE FROM floc_floorplans WHERE id = $1", {{&id}});
+    if (!head.ok()) return head.status();
+    if (std::string(PQcmdTuples(head->get())) == "0") {
+      return absl::NotFoundError(
+          absl::StrCat("floorplan '", id, "' not found in the shared registry"));
+    }
+    absl::StatusOr<ResultPtr> versions =
+        Exec(conn, "deleting its versions", "DELETE FROM floc_floorplan_versions WHERE id = $1",
+             {{&id}});
+    if (!versions.ok()) return versions.status();
+    return Exec(conn, "notifying", "SELECT pg_notify('floc_floorplans', $1)", {{&id}}).status();
+  });
+}
+
 absl::StatusOr<std::vector<StoredHead>> PostgresFloorplanStore::ListHeads() {
   absl::MutexLock lock(&mu_);
-  absl::Status last;
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    if (absl::Status s = EnsureConnected(); !s.ok()) return s;
+  std::vector<StoredHead> heads;
+  absl::Status s = WithRetry(/*transaction=*/false, [&](PGconn* conn) -> absl::Status {
     absl::StatusOr<ResultPtr> res =
-        Exec(conn_, "listing floorplans",
+        Exec(conn, "listing floorplans",
              "SELECT id, version, generation FROM floc_floorplans ORDER BY id");
-    if (res.ok()) {
-      std::vector<StoredHead> heads;
-      for (int i = 0; i < PQntuples(res->get()); ++i) {
-        heads.push_back(
-            {Field(res->get(), i, 0), Field(res->get(), i, 1), Int64Field(res->get(), i, 2)});
-      }
-      return heads;
+    if (!res.ok()) return res.status();
+    heads.clear();
+    for (int i = 0; i < PQntuples(res->get()); ++i) {
+      heads.push_back(
+          {Field(res->get(), i, 0), Field(res->get(), i, 1), Int64Field(res->get(), i, 2)});
     }
-    last = res.status();
-    if (!absl::IsUnavailable(last)) return last;
-  }
-  return last;
+    return absl::OkStatus();
+  });
+  if (!s.ok()) return s;
+  return heads;
 }
 
 absl::StatusOr<StoredFloorplan> PostgresFloorplanStore::Fetch(const std::string& id) {
   absl::MutexLock lock(&mu_);
-  absl::Status last;
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    if (absl::Status s = EnsureConnected(); !s.ok()) return s;
+  StoredFloorplan fp;
+  absl::Status s = WithRetry(/*transaction=*/false, [&](PGconn* conn) -> absl::Status {
     // Binary results (the bytea columns come as raw bytes); the integers are
     // cast to text so they need no binary decoding.
     absl::StatusOr<ResultPtr> res = Exec(
-        conn_, "fetching the floorplan",
+        conn, "fetching the floorplan",
         "SELECT f.version, v.metadata, v.image, v.yaml, f.owner, f.stored_bytes::text, "
         "f.created_unix_ms::text, f.generation::text FROM floc_floorplans f "
         "JOIN floc_floorplan_versions v ON v.id = f.id AND v.version = f.version WHERE f.id = $1",
         {{&id}}, /*binary_result=*/true);
-    if (res.ok()) {
-      PGresult* r = res->get();
-      if (PQntuples(r) == 0) {
-        return absl::NotFoundError(
-            absl::StrCat("floorplan '", id, "' not found in the shared registry"));
-      }
-      StoredFloorplan fp;
-      fp.id = id;
-      fp.version = Field(r, 0, 0);
-      fp.metadata_json = Field(r, 0, 1);
-      fp.image = Field(r, 0, 2);
-      fp.yaml = Field(r, 0, 3);
-      fp.owner = Field(r, 0, 4);
-      fp.stored_bytes = Int64Field(r, 0, 5);
-      fp.created_unix_ms = Int64Field(r, 0, 6);
-      fp.generation = Int64Field(r, 0, 7);
-      return fp;
+    if (!res.ok()) return res.status();
+    PGresult* r = res->get();
+    if (PQntuples(r) == 0) {
+      return absl::NotFoundError(
+          absl::StrCat("floorplan '", id, "' not found in the shared registry"));
     }
-    last = res.status();
-    if (!absl::IsUnavailable(last)) return last;
-  }
-  return last;
+    fp.id = id;
+    fp.version = Field(r, 0, 0);
+    fp.metadata_json = Field(r, 0, 1);
+    fp.image = Field(r, 0, 2);
+    fp.yaml = Field(r, 0, 3);
+    fp.owner = Field(r, 0, 4);
+    fp.stored_bytes = Int64Field(r, 0, 5);
+    fp.created_unix_ms = Int64Field(r, 0, 6);
+    fp.generation = Int64Field(r, 0, 7);
+    return absl::OkStatus();
+  });
+  if (!s.ok()) return s;
+  return fp;
 }
 
 absl::StatusOr<bool> PostgresFloorplanStore::WaitForChange(absl::Duration timeout) {

@@ -21,6 +21,7 @@
 #include <memory>
 #include <string>
 
+#include "absl/functional/function_ref.h"
 #include "absl/synchronization/mutex.h"
 #include "server/shared_store.h"
 
@@ -54,9 +55,18 @@ class PostgresFloorplanStore : public SharedFloorplanStore {
   PostgresFloorplanStore(std::string url, absl::Duration connect_timeout);
   // Opens a connection; Unavailable with libpq's message on failure.
   absl::StatusOr<pg_conn*> Open() const;
-  // The request connection, reset when it broke.
+  // Keeps '*slot' a working connection: returns at once when it is one,
+  // else closes it and opens a new one (LISTENing when 'listen').
+  absl::Status Reopen(pg_conn** slot, bool listen) const;
   absl::Status EnsureConnected() ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
   absl::Status EnsureListening();
+  // Runs 'fn' on the request connection, inside BEGIN/COMMIT when
+  // 'transaction' (rolled back when fn or COMMIT fails). When the
+  // connection had broken (Unavailable), runs it once more on a fresh one:
+  // a server restart or an idle connection a proxy cut costs no request.
+  // Every caller's statements are idempotent, so the retry is safe.
+  absl::Status WithRetry(bool transaction, absl::FunctionRef<absl::Status(pg_conn*)> fn)
+      ABSL_EXCLUSIVE_LOCKS_REQUIRED(mu_);
 
   const std::string url_;
   const absl::Duration connect_timeout_;
