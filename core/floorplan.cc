@@ -14,6 +14,14 @@
 #include "core/image_io.h"
 
 namespace floc::core {
+
+bool SameWorldFrame(const WorldFrame& a, const WorldFrame& b) {
+  constexpr double kMetres = 1e-6, kRadians = 1e-9;
+  return std::abs(a.resolution_m - b.resolution_m) <= 1e-12 &&
+         std::abs(a.world_from_map.x - b.world_from_map.x) <= kMetres &&
+         std::abs(a.world_from_map.y - b.world_from_map.y) <= kMetres &&
+         std::abs(WrapAngle(a.world_from_map.yaw - b.world_from_map.yaw)) <= kRadians;
+}
 namespace {
 
 enum class RosMode { kTrinary, kScale, kRaw };

@@ -28,6 +28,18 @@ namespace floc::core {
 
 enum class Occupancy : uint8_t { kFree = 0, kOccupied = 1, kUnknown = 2 };
 
+// How a floorplan's pixels sit in its world frame: the grid's resolution
+// (metres per pixel) and the pose of the map frame in the world.
+struct WorldFrame {
+  double resolution_m = 0.0;
+  Pose2 world_from_map;
+};
+
+// True when 'a' and 'b' place every pixel at the same world pose (within
+// 1 um and 1e-9 rad): two versions of one floorplan that agree on this keep
+// their world frame, so a world pose means the same place in both.
+bool SameWorldFrame(const WorldFrame& a, const WorldFrame& b);
+
 // Limits applied when loading, so that a hostile or broken file cannot make a
 // process allocate without bound.
 struct FloorplanLimits {
@@ -74,6 +86,7 @@ class Floorplan {
   double width_m() const { return width_ * resolution_; }
   double height_m() const { return height_ * resolution_; }
   const Pose2& world_from_map() const { return world_from_map_; }
+  WorldFrame world_frame() const { return {resolution_, world_from_map_}; }
 
   Occupancy at(int ix, int iy) const { return cells_[static_cast<size_t>(iy) * width_ + ix]; }
   bool InBounds(int ix, int iy) const { return ix >= 0 && iy >= 0 && ix < width_ && iy < height_; }

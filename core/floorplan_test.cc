@@ -111,6 +111,15 @@ TEST_F(FloorplanFilesTest, BadInputsGiveClearErrors) {
               StatusIs(absl::StatusCode::kInvalidArgument));
 }
 
+TEST(FloorplanTest, SameWorldFrameComparesResolutionAndOrigin) {
+  const WorldFrame a{0.05, Pose2{-7.45, -8.0, 0.0}};
+  EXPECT_TRUE(SameWorldFrame(a, a));
+  EXPECT_TRUE(SameWorldFrame(a, WorldFrame{0.05, Pose2{-7.45 + 1e-9, -8.0, 2 * M_PI}}));
+  EXPECT_FALSE(SameWorldFrame(a, WorldFrame{0.05, Pose2{-6.45, -8.0, 0.0}}));
+  EXPECT_FALSE(SameWorldFrame(a, WorldFrame{0.05, Pose2{-7.45, -8.0, 1e-3}}));
+  EXPECT_FALSE(SameWorldFrame(a, WorldFrame{0.025, Pose2{-7.45, -8.0, 0.0}}));
+}
+
 TEST(FloorplanTest, RejectsEmptyAndAllOccupied) {
   EXPECT_THAT(Floorplan::FromImage(cv::Mat(), 0.1, {}, true),
               StatusIs(absl::StatusCode::kInvalidArgument));

@@ -47,6 +47,13 @@ Metrics::Metrics()
                             .Help("Sessions created from a resume token (counted in created too)")
                             .Register(*registry_)
                             .Add({})),
+      sessions_resumed_new_version_(
+          prometheus::BuildCounter()
+              .Name("floc_sessions_resumed_onto_new_version_total")
+              .Help("Resumed sessions whose token's floorplan version had been replaced by one "
+                    "in the same world frame (counted in resumed too)")
+              .Register(*registry_)
+              .Add({})),
       sessions_active_(prometheus::BuildGauge()
                            .Name("floc_sessions_active")
                            .Help("Open sessions")
@@ -106,7 +113,10 @@ void Metrics::RecordFrame(const std::string& kind, const FrameResult& r) {
 }
 
 void Metrics::SessionCreated() { sessions_created_.Increment(); }
-void Metrics::SessionResumed() { sessions_resumed_.Increment(); }
+void Metrics::SessionResumed(bool onto_new_version) {
+  sessions_resumed_.Increment();
+  if (onto_new_version) sessions_resumed_new_version_.Increment();
+}
 
 void Metrics::RecordRegistrySync(bool listed, int failed) {
   registry_syncs_.Add({{"result", !listed ? "error" : failed > 0 ? "partial" : "ok"}}).Increment();

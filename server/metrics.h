@@ -3,6 +3,9 @@
 //   floc_sessions_active                  gauge
 //   floc_sessions_created_total           counter
 //   floc_sessions_resumed_total           counter: created from a resume token (of the above)
+//   floc_sessions_resumed_onto_new_version_total
+//                                         counter: of those, onto a newer version of the
+//                                         floorplan in the same world frame
 //   floc_sessions_closed_total{reason}    counter (client | idle | floorplan_deleted)
 //   floc_frames_total{kind}               counter (depth | rays | rgb)
 //   floc_stage_latency_seconds{stage}     histogram (queue, decode, rays, likelihood,
@@ -48,7 +51,7 @@ class Metrics {
   void RecordRpc(const std::string& method, grpc::StatusCode code);
   void RecordFrame(const std::string& kind, const FrameResult& result);
   void SessionCreated();
-  void SessionResumed();
+  void SessionResumed(bool onto_new_version);
   void SessionClosed(const std::string& reason);
   void SetActiveSessions(int n);
   void WorkerRejected();
@@ -68,6 +71,7 @@ class Metrics {
   prometheus::Family<prometheus::Counter>& sessions_closed_;
   prometheus::Counter& sessions_created_;
   prometheus::Counter& sessions_resumed_;
+  prometheus::Counter& sessions_resumed_new_version_;
   prometheus::Gauge& sessions_active_;
   prometheus::Counter& rejections_;
   prometheus::Gauge& floorplans_;

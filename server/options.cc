@@ -71,6 +71,7 @@ v1::ServerOptions DefaultServerOptions() {
   resume->set_enabled(true);
   resume->set_key_file("");
   resume->set_max_age_s(600.0);
+  resume->set_follow_new_versions(true);
   auto* registry = o.mutable_registry();
   registry->set_url("");
   registry->set_reconcile_interval_s(30.0);

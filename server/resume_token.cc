@@ -34,6 +34,7 @@ ResumeState ResumeStateAfter(const std::string& id, const std::string& owner,
   s.owner = owner;
   s.floorplan_id = frame.floorplan_id;
   s.floorplan_version = frame.floorplan_version;
+  s.floorplan_frame = frame.floorplan_frame;
   s.sequence = frame.sequence;
   s.issued = now;
   s.gravity = frame.gravity;
@@ -99,6 +100,10 @@ std::string ResumeSigner::Sign(const ResumeState& s) const {
   p.set_owner(s.owner);
   p.set_floorplan_id(s.floorplan_id);
   p.set_floorplan_version(s.floorplan_version);
+  if (s.floorplan_frame.has_value()) {
+    p.set_floorplan_resolution_m(s.floorplan_frame->resolution_m);
+    ToProto(s.floorplan_frame->world_from_map, p.mutable_floorplan_world_from_map());
+  }
   if (s.hint.has_value()) {
     ToProto(s.hint->pose, p.mutable_pose());
     p.set_sigma_xy_m(s.hint->sigma_m);
@@ -150,6 +155,15 @@ absl::StatusOr<ResumeState> ResumeSigner::Verify(absl::string_view token, absl::
   s.owner = p.owner();
   s.floorplan_id = p.floorplan_id();
   s.floorplan_version = p.floorplan_version();
+  if (p.floorplan_resolution_m() != 0) {
+    absl::StatusOr<core::Pose2> origin =
+        Pose2FromProto(p.floorplan_world_from_map(), "resume_token.floorplan_world_from_map");
+    if (!origin.ok()) return origin.status();
+    if (!(p.floorplan_resolution_m() > 0) || !std::isfinite(p.floorplan_resolution_m())) {
+      return absl::InvalidArgumentError("resume_token carries an invalid floorplan resolution");
+    }
+    s.floorplan_frame = core::WorldFrame{p.floorplan_resolution_m(), *origin};
+  }
   s.sequence = p.sequence();
   // Signed by us, so these are the values we wrote; checked anyway, as
   // every input is.

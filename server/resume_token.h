@@ -34,6 +34,8 @@ struct ResumeState {
   std::string owner;  // principal ("" with auth off)
   std::string floorplan_id;
   std::string floorplan_version;
+  // That version's world frame; unset in tokens from older servers.
+  std::optional<core::WorldFrame> floorplan_frame;
   std::optional<PoseHintSpec> hint;  // set when the frame was tracking
   uint64_t sequence = 0;             // the last processed frame's
   absl::Time issued;

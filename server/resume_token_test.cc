@@ -24,6 +24,7 @@ ResumeState Sample() {
   s.owner = "alice";
   s.floorplan_id = "bldg";
   s.floorplan_version = std::string(64, 'c');
+  s.floorplan_frame = core::WorldFrame{0.05, core::Pose2{-7.45, -8.0, 0.1}};
   s.hint = PoseHintSpec{core::Pose2{3.25, -1.5, 0.75}, 0.4, 0.12};
   s.sequence = 42;
   s.issued = absl::FromUnixMillis(1'800'000'000'000);
@@ -41,13 +42,15 @@ TEST(ResumeTokenTest, RoundTripsWhatWasSigned) {
   const ResumeState in = Sample();
   auto signer = Signer('k');
   const std::string token = signer->Sign(in);
-  // Compact (docs/service.md: about 230 bytes for a tracking session).
-  EXPECT_LE(token.size(), 240u);
+  // Compact (docs/service.md: about 260 bytes for a tracking session).
+  EXPECT_LE(token.size(), 280u);
   auto out = signer->Verify(token, in.issued + absl::Seconds(5), absl::Seconds(600));
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_EQ(out->session_id, in.session_id);
   EXPECT_EQ(out->owner, in.owner);
   EXPECT_EQ(out->floorplan_version, in.floorplan_version);
+  ASSERT_TRUE(out->floorplan_frame.has_value());
+  EXPECT_TRUE(core::SameWorldFrame(*out->floorplan_frame, *in.floorplan_frame));
   EXPECT_EQ(out->sequence, 42u);
   ASSERT_TRUE(out->hint.has_value());
   EXPECT_DOUBLE_EQ(out->hint->pose.x, 3.25);

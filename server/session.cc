@@ -255,6 +255,7 @@ absl::StatusOr<FrameResult> Session::ProcessFrame(const FrameInput& frame) {
   out.timestamp_s = frame.timestamp_s;
   out.result = std::move(*result);
   out.floorplan_version = floorplan_->version;
+  out.floorplan_frame = floorplan_->floorplan->world_frame();
   out.model_version = model_version_;
   out.total_ms = MsSince(start) + out.queue_ms;
   return out;

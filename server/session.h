@@ -67,6 +67,10 @@ struct SessionSpec {
   struct Resume {
     uint64_t last_sequence = 0;
     Eigen::Vector3d last_gravity{0, 1, 0};
+    // Set when the session may start on a newer version of the floorplan
+    // than floorplan_version: the token's world frame, which that version
+    // must share (options resume.follow_new_versions).
+    std::optional<core::WorldFrame> follow_frame;
   };
   std::optional<Resume> resume;
 };
@@ -83,6 +87,7 @@ struct FrameResult {
   core::LocalizationResult result;  // world frame
   double queue_ms = 0, decode_ms = 0, rays_ms = 0, total_ms = 0;
   std::string floorplan_version;
+  core::WorldFrame floorplan_frame;  // the version's
   std::string model_version;
   // RGB sessions: what produced the rays and why it is not the session's model.
   std::optional<core::ObservationModel> observation_model;

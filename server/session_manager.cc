@@ -80,10 +80,24 @@ std::string SessionManager::NewSessionId() {
 absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec& spec) {
   absl::StatusOr<std::shared_ptr<const FloorplanEntry>> entry = registry_->Get(spec.floorplan_id);
   if (!entry.ok()) return entry.status();
+  // A resume onto a newer version: the token's pose is a world pose, so it
+  // carries over exactly when the world frame did.
+  bool onto_new_version = false;
   if (!spec.floorplan_version.empty() && spec.floorplan_version != (*entry)->version) {
-    return absl::NotFoundError(absl::StrCat("floorplan '", spec.floorplan_id, "' version ",
-                                            spec.floorplan_version, " is not loaded (current is ",
-                                            (*entry)->version, ")"));
+    const bool same_frame =
+        spec.resume.has_value() && spec.resume->follow_frame.has_value() &&
+        core::SameWorldFrame(*spec.resume->follow_frame, (*entry)->floorplan->world_frame());
+    if (!same_frame) {
+      const bool resuming = spec.resume.has_value();
+      return absl::NotFoundError(absl::StrCat(
+          "floorplan '", spec.floorplan_id, "' version ", spec.floorplan_version,
+          " is not loaded (current is ", (*entry)->version, ")",
+          resuming && spec.resume->follow_frame.has_value()
+              ? "; the current version has another world frame (resolution or origin), so the "
+                "token's pose does not carry over: create a fresh session"
+              : ""));
+    }
+    onto_new_version = true;
   }
   std::string id;
   {
@@ -129,13 +143,15 @@ absl::StatusOr<SessionSnapshot> SessionManager::CreateSession(const SessionSpec&
     sessions_[id] = shared;
     if (metrics_ != nullptr) {
       metrics_->SessionCreated();
-      if (spec.resume.has_value()) metrics_->SessionResumed();
+      if (spec.resume.has_value()) metrics_->SessionResumed(onto_new_version);
       metrics_->SetActiveSessions(static_cast<int>(sessions_.size()));
     }
   }
-  spdlog::info("event=session_created session={} floorplan={} version={} kind={} resumed={}", id,
-               spec.floorplan_id, (*entry)->version.substr(0, 12), ObservationKindName(spec.kind),
-               spec.resume.has_value());
+  spdlog::info(
+      "event=session_created session={} floorplan={} version={} kind={} resumed={} "
+      "from_version={}",
+      id, spec.floorplan_id, (*entry)->version.substr(0, 12), ObservationKindName(spec.kind),
+      spec.resume.has_value(), onto_new_version ? spec.floorplan_version.substr(0, 12) : "-");
   return shared->Snapshot();
 }
 

@@ -124,7 +124,8 @@ absl::StatusOr<SessionSpec> ResumedSessionSpec(const v1::CreateSessionRequest& r
   absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(fresh, options);
   if (!spec.ok()) return spec.status();
   spec->hint = state->hint;
-  spec->resume = SessionSpec::Resume{state->sequence, state->gravity};
+  spec->resume = SessionSpec::Resume{state->sequence, state->gravity, std::nullopt};
+  if (options.resume().follow_new_versions()) spec->resume->follow_frame = state->floorplan_frame;
   if (spec->session_id.empty()) spec->session_id = state->session_id;
   return spec;
 }

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <opencv2/imgcodecs.hpp>  // the IMREAD_* flags only
 #include <string>
 #include <thread>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "absl/strings/str_cat.h"
 #include "client/commands.h"
 #include "core/file_util.h"
+#include "core/image_io.h"
 #include "sdk/dataset_frames.h"
 #include "sdk/floc_client.h"
 #include "tests/integration/test_env.h"
@@ -195,6 +197,95 @@ TEST_F(ResumeTest, TokensAreCheckedBeforeAnythingResumes) {
   auto expired = ce.CreateSession(with(token));
   EXPECT_EQ(expired.status().code(), kInvalid);
   EXPECT_THAT(std::string(expired.status().message()), HasSubstr("expired"));
+}
+
+// A new version of the floorplan (an edit) replaced the token's on every
+// replica. In the same world frame the session resumes onto it and keeps
+// tracking; with another origin, or with follow_new_versions off, the token
+// is refused as NOT_FOUND (the client then starts afresh).
+TEST_F(ResumeTest, AResumeFollowsANewVersionOnlyInTheSameWorldFrame) {
+  auto a = ReplicaWithPlan("a");
+  ASSERT_NE(a, nullptr);
+  FlocClient ca(a->address(), kTimeout);
+  auto session = ca.CreateSession(Request());
+  ASSERT_TRUE(session.ok()) << session.status();
+  const std::string id = session->session_id();
+  const size_t total = scene_.frames.size();
+  auto before = Stream(ca, id, 0, total / 2 + total / 4);
+  ASSERT_TRUE(before.ok()) << before.status();
+  const v1::Estimate& last = before->back();
+  ASSERT_EQ(last.status(), v1::TRACK_STATUS_TRACKING);
+  const std::string token = last.resume_token();
+  const std::string old_version = session->floorplan_version();
+  const size_t cut = before->size();
+  a.reset();
+
+  // The edit: one corner pixel of the plan changes class (new content, new
+  // version); the YAML, so the world frame, is the same.
+  auto png = core::ReadFile(scene_.path + "/map_ros.png");
+  auto yaml = core::ReadFile(scene_.path + "/map_ros.yaml");
+  ASSERT_TRUE(png.ok() && yaml.ok());
+  auto image = core::DecodeImage(*png, 1 << 26, cv::IMREAD_GRAYSCALE);
+  ASSERT_TRUE(image.ok()) << image.status();
+  image->at<uint8_t>(0, 0) = image->at<uint8_t>(0, 0) == 0 ? 205 : 0;
+  auto edited = core::EncodePng(*image);
+  ASSERT_TRUE(edited.ok()) << edited.status();
+  // The same edit with the origin 1 m further along x.
+  const size_t at = yaml->find("origin: [");
+  ASSERT_NE(at, std::string::npos) << *yaml;
+  const size_t x_begin = at + 9, x_end = yaml->find(',', x_begin);
+  ASSERT_NE(x_end, std::string::npos) << *yaml;
+  const double x = std::stod(yaml->substr(x_begin, x_end - x_begin));
+  const std::string shifted_yaml =
+      absl::StrCat(yaml->substr(0, x_begin), x + 1.0, yaml->substr(x_end));
+  v1::UploadMetadata meta;
+  meta.set_id("bldg");
+  meta.set_format(v1::FLOORPLAN_FORMAT_ROS_YAML);
+  auto replica = [&](const std::string& name, const std::string& plan_yaml,
+                     bool follow) -> std::unique_ptr<server::FlocServer> {
+    v1::ServerOptions o = TestServerOptions(absl::StrCat(dir_.path(), "/", name));
+    o.mutable_resume()->set_key_file(KeyFile());
+    o.mutable_resume()->set_follow_new_versions(follow);
+    auto r = StartServer(o);
+    if (r == nullptr) return r;
+    FlocClient c(r->address(), kTimeout);
+    auto up = c.UploadFloorplan(meta, *edited, plan_yaml, 64 << 10);
+    if (!up.ok()) return nullptr;
+    return r;
+  };
+  v1::CreateSessionRequest resume = Request();
+  resume.set_resume_token(token);
+
+  // Another origin: the token's pose would land elsewhere.
+  auto moved = replica("moved", shifted_yaml, /*follow=*/true);
+  ASSERT_NE(moved, nullptr);
+  auto refused = FlocClient(moved->address(), kTimeout).CreateSession(resume);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(std::string(refused.status().message()), HasSubstr("world frame"));
+  moved.reset();
+  // Following turned off: the token pins its version.
+  auto pinned = replica("pinned", *yaml, /*follow=*/false);
+  ASSERT_NE(pinned, nullptr);
+  EXPECT_EQ(FlocClient(pinned->address(), kTimeout).CreateSession(resume).status().code(),
+            absl::StatusCode::kNotFound);
+  pinned.reset();
+
+  // Same frame: resumes onto the edit and keeps tracking.
+  auto b = replica("b", *yaml, /*follow=*/true);
+  ASSERT_NE(b, nullptr);
+  FlocClient cb(b->address(), kTimeout);
+  auto resumed = cb.CreateSession(resume);
+  ASSERT_TRUE(resumed.ok()) << resumed.status();
+  EXPECT_EQ(resumed->session_id(), id);
+  EXPECT_NE(resumed->floorplan_version(), old_version);
+  auto after = Stream(cb, id, cut, total);
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_EQ(after->front().status(), v1::TRACK_STATUS_TRACKING);
+  EXPECT_EQ(after->front().floorplan_version(), resumed->floorplan_version());
+  for (size_t i = 0; i < after->size(); ++i) {
+    EXPECT_LT(Error((*after)[i], cut + i), kResumedErrorM) << "frame " << cut + i;
+  }
+  EXPECT_THAT(b->metrics()->Text(), HasSubstr("floc_sessions_resumed_onto_new_version_total 1"));
 }
 
 // The floc CLI's walk survives its server being replaced mid-stream (a
