@@ -125,7 +125,10 @@ absl::StatusOr<SessionSpec> ResumedSessionSpec(const v1::CreateSessionRequest& r
   if (!spec.ok()) return spec.status();
   spec->hint = state->hint;
   spec->resume = SessionSpec::Resume{state->sequence, state->gravity, std::nullopt};
-  if (options.resume().follow_new_versions()) spec->resume->follow_frame = state->floorplan_frame;
+  // A request that names the version keeps it, as a fresh session would.
+  if (options.resume().follow_new_versions() && request.floorplan_version().empty()) {
+    spec->resume->follow_frame = state->floorplan_frame;
+  }
   if (spec->session_id.empty()) spec->session_id = state->session_id;
   return spec;
 }

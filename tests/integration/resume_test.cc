@@ -268,6 +268,14 @@ TEST_F(ResumeTest, AResumeFollowsANewVersionOnlyInTheSameWorldFrame) {
   ASSERT_NE(pinned, nullptr);
   EXPECT_EQ(FlocClient(pinned->address(), kTimeout).CreateSession(resume).status().code(),
             absl::StatusCode::kNotFound);
+  // As does a resume request that names the version itself.
+  auto named = replica("named", *yaml, /*follow=*/true);
+  ASSERT_NE(named, nullptr);
+  v1::CreateSessionRequest named_request = resume;
+  named_request.set_floorplan_version(old_version);
+  EXPECT_EQ(FlocClient(named->address(), kTimeout).CreateSession(named_request).status().code(),
+            absl::StatusCode::kNotFound);
+  named.reset();
   pinned.reset();
 
   // Same frame: resumes onto the edit and keeps tracking.
