@@ -4,7 +4,11 @@
 # x-floc-session, no ClientIP/SourceIP affinity and no bounded-load hashing,
 # gRPC health probes, a numeric non-root user, and a pod grace period longer
 # than flocd's drain. Exit 77 (skipped) when kubectl is not installed.
+# Then, only when FLOC_K8S_SCHEMAS names a directory of API schemas (CRD
+# YAML, Kubernetes OpenAPI v3 JSON), scripts/check_k8s_schemas.py validates
+# the rendered objects against them; otherwise that step is skipped.
 set -euo pipefail
+schemas=${FLOC_K8S_SCHEMAS:+$(realpath -m -- "$FLOC_K8S_SCHEMAS")}
 cd "$(dirname "$0")/.."
 KUBECTL=${KUBECTL:-kubectl}
 if ! command -v "$KUBECTL" >/dev/null; then
@@ -58,3 +62,14 @@ if errors:
     sys.exit(1)
 print(f"check_k8s: {len(docs)} objects rendered; routing, probes and security invariants hold")
 PY
+if [[ -n "$schemas" && -d "$schemas" ]]; then
+  rc=0
+  /usr/bin/python3 scripts/check_k8s_schemas.py --schemas "$schemas" "$rendered" || rc=$?
+  if [[ $rc -eq 77 ]]; then
+    echo "check_k8s: schema check skipped"
+  elif [[ $rc -ne 0 ]]; then
+    exit 1
+  fi
+else
+  echo "check_k8s: schema check skipped (FLOC_K8S_SCHEMAS=${schemas:-unset}: no such directory of CRD/OpenAPI schemas)"
+fi

@@ -16,7 +16,7 @@ BUILD_PACKAGES=(
 PACKAGES=("${BUILD_PACKAGES[@]}"
   openssl clang-format clang-tidy nginx-light haproxy postgresql
   python3 python3-grpcio python3-protobuf python3-numpy
-  python3-torch python3-torchvision python3-onnx python3-opencv python3-tqdm python3-yaml python3-matplotlib
+  python3-torch python3-torchvision python3-onnx python3-opencv python3-tqdm python3-yaml python3-jsonschema python3-matplotlib
   libopenblas0-pthread
 )
 if [ "${1:-}" = "--build-only" ]; then PACKAGES=("${BUILD_PACKAGES[@]}"); fi

@@ -5,8 +5,9 @@
 # Never SourceIP hashing, and no bounded-load hashing (it moves live
 # sessions off a busy replica, which loses them). Calls without the header
 # (uploads, lists, health) hash the empty value.
-# Field names as in Envoy Gateway's v1alpha1 API; releases before the
-# "Headers" type use `type: Header` with `header: {name: x-floc-session}`.
+# Field names as in Envoy Gateway's v1alpha1 API (schema-checked against
+# v1.9.0); `type: Headers` exists since v1.6.0: older releases need
+# `type: Header` with `header: {name: x-floc-session}` (deprecated since).
 apiVersion: gateway.envoyproxy.io/v1alpha1
 kind: BackendTrafficPolicy
 metadata:
