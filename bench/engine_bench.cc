@@ -138,7 +138,10 @@ void BM_LocalizerFrame(benchmark::State& state) {
   auto map = std::make_shared<const core::Floorplan>(*w.map);
   auto table = std::make_shared<const core::RayTable>(*w.table);
   core::LocalizerOptions options;
+  // range(1): 0 dense, 1 windowed (defaults), 2 windowed with the
+  // re-examination uncapped (every reexamine_every-th row of any map).
   options.filter.window.enabled = state.range(1) != 0;
+  if (state.range(1) == 2) options.filter.window.reexamine_max_cells = 0;
   auto loc = *core::Localizer::Create(map, table, options, &Pool());
   Pose2 truth{7.3, 6.1, 0.4};
   const auto bearings = core::EquiangularBearings(11, 0.17);
@@ -153,11 +156,13 @@ void BM_LocalizerFrame(benchmark::State& state) {
   loc->ResetToPose(truth, 1.0, 0.3);
   for (int i = 0; i < 10; ++i)
     (void)loc->Step(i ? std::optional<Pose2>(Pose2{}) : std::nullopt, rays_at(truth));
-  const Pose2 step{0.02, 0.0, 0.0};
+  // 2 cm a frame, 0.8 m forth and back: the walk stays in the room (a
+  // camera walked through a wall sees nothing the map explains).
   int tracking = 0, frames = 0, windowed = 0;
   double window_cells = 0, stage_ms[3] = {0, 0, 0};
   for (auto _ : state) {
     state.PauseTiming();
+    const Pose2 step{(frames / 40) % 2 == 0 ? 0.02 : -0.02, 0.0, 0.0};
     truth = truth * step;
     const core::Rays r = rays_at(truth);
     state.ResumeTiming();
@@ -182,12 +187,20 @@ void BM_LocalizerFrame(benchmark::State& state) {
   state.counters["update_ms"] = frames ? stage_ms[1] / frames : 0;
   state.counters["estimate_ms"] = frames ? stage_ms[2] / frames : 0;
 }
+// Windowed runs walk a fixed 120 frames (2.4 m), so every variant and
+// repetition sees the same walk; the dense reference runs as long as the
+// library decides (it costs up to 0.6 s a frame).
 BENCHMARK(BM_LocalizerFrame)
     ->Args({20, 1})
-    ->Args({50, 0})
     ->Args({50, 1})
-    ->Args({200, 0})
     ->Args({200, 1})
+    ->Args({200, 2})
+    ->Iterations(120)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+BENCHMARK(BM_LocalizerFrame)
+    ->Args({50, 0})
+    ->Args({200, 0})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

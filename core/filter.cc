@@ -199,6 +199,10 @@ absl::Status FilterWindowOptions::Validate() const {
   if (reexamine_every < 1 || reexamine_every > 1000) {
     return absl::InvalidArgumentError("FilterOptions.window.reexamine_every must be in [1, 1000]");
   }
+  if (reexamine_max_cells != 0 && reexamine_max_cells < 1024) {
+    return absl::InvalidArgumentError(
+        "FilterOptions.window.reexamine_max_cells must be 0 (no cap) or >= 1024");
+  }
   if (!(escape_mass > 0 && escape_mass < 1)) {
     return absl::InvalidArgumentError("FilterOptions.window.escape_mass must be in (0, 1)");
   }
@@ -230,6 +234,13 @@ HistogramFilter::HistogramFilter(const RayTable& table, const FilterOptions& opt
                               options.ambiguous_mode_mass, options.mode_separation_m,
                               options.lost_log_evidence, options.lost_frames}) {
   grid_moments_ = MomentsOf(table.grid(), nullptr);
+  int64_t stride = options.window.reexamine_every;
+  if (options.window.reexamine_max_cells > 0) {
+    const int64_t cells = int64_t{width_} * height_;
+    stride = std::max(stride, (cells + options.window.reexamine_max_cells - 1) /
+                                  options.window.reexamine_max_cells);
+  }
+  reexamine_stride_ = static_cast<int>(std::clamp<int64_t>(stride, 1, std::max(1, height_)));
 }
 
 size_t HistogramFilter::memory_bytes() const {
@@ -759,9 +770,9 @@ absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodO
   // poorly (a kidnapped or drifting camera). One heading sample: this pass
   // only has to notice evidence elsewhere, and it runs on every frame.
   const bool whole = log_evidence() < options_.window.suspicious_log_evidence;
-  const int step = whole ? 1 : std::min(options_.window.reexamine_every, height_);
+  const int step = whole ? 1 : reexamine_stride_;
   const int phase = whole ? 0 : next_strip_ % step;
-  next_strip_ = (next_strip_ + 1) % options_.window.reexamine_every;
+  next_strip_ = (next_strip_ + 1) % reexamine_stride_;
   {
     ++reexaminations_;
     LikelihoodOptions coarse = options;

@@ -20,12 +20,12 @@
 // (by default as much as the uniform floor adds per update). The rest of
 // the map is re-examined without a belief: each update matches every
 // reexamine_every-th row (read-only, one heading sample, a different phase
-// each time), so the whole map is seen every reexamine_every updates at a
-// constant cost per frame, and the whole map at once when the window
-// explains an observation poorly (suspicious_log_evidence). When the observation puts escape_mass
-// or more outside the box, or the evidence is bad (lost-track rule), the filter goes dense for that
-// update, and stays dense while updates are bad (and for reexamine_every updates after), so a
-// kidnapped or lost camera relocalizes as it would without a window (at worst
+// each time; a wider stride on maps over reexamine_max_cells cells), so the
+// whole map is seen every stride updates at a bounded cost per frame, and the whole map at once
+// when the window explains an observation poorly (suspicious_log_evidence). When the observation
+// puts escape_mass or more outside the box, or the evidence is bad (lost-track rule), the filter
+// goes dense for that update, and stays dense while updates are bad (and for reexamine_every
+// updates after), so a kidnapped or lost camera relocalizes as it would without a window (at worst
 // reexamine_every updates later: a window whose every cell explains the
 // observation equally badly is only caught by the rows that hold a better
 // place). Estimates account for the background exactly (its
@@ -63,7 +63,13 @@ struct FilterWindowOptions {
   bool enabled = true;
   double max_area_fraction = 0.25;  // (0, 1]: window while the box is at most this part of the grid
   double dropped_mass = 1e-6;       // (0, 0.01]: mass of least likely cells a shrink discards
-  int reexamine_every = 16;   // [1, 1000]: the map is re-examined 1 row in this many per update
+  int reexamine_every = 16;  // [1, 1000]: the map is re-examined 1 row in this many per update
+  // 0 (no cap) or >= 1024: at most this many cells re-examined per update.
+  // On a larger map the row stride grows past reexamine_every (the filter's
+  // reexamine_stride()), so a tracking frame's cost stays bounded on any map
+  // and the whole map is seen every stride updates (at 0.1 m, a 200 m floor:
+  // every 62 updates; a 50 m one: every 16, as reexamine_every says).
+  int64_t reexamine_max_cells = 65536;
   double escape_mass = 1e-3;  // (0, 1): outside mass after a re-examination that goes dense
   // < 0: a window update whose evidence (against the window's best) is below
   // this re-examines the whole map at once. Above lost_log_evidence, so that
@@ -181,6 +187,9 @@ class HistogramFilter {
   bool windowed() const { return !(box_ == table_.grid()); }
   // Matching passes outside the window (row subsets or the whole map) so far.
   int64_t reexaminations() const { return reexaminations_; }
+  // Rows between re-examined rows (FilterWindowOptions): the whole map is
+  // re-examined every this many windowed updates.
+  int reexamine_stride() const { return reexamine_stride_; }
   int width() const { return width_; }
   int height() const { return height_; }
   int num_headings() const { return num_headings_; }
@@ -262,6 +271,7 @@ class HistogramFilter {
   FreeMoments grid_moments_, box_moments_;
   double background_ = 0;  // probability of each free pose outside box_
   int next_strip_ = 0;
+  int reexamine_stride_ = 1;
   int dense_hold_ = 0;  // updates to stay dense after the window gave way
   int64_t reexaminations_ = 0;
   double last_log_evidence_ = 0;

@@ -191,6 +191,36 @@ TEST_F(FilterWindowTest, KidnappedWindowedFilterRelocalizesWithin30Frames) {
   EXPECT_GT((*windowed)->reexaminations(), 0);
 }
 
+// A capped re-examination (a big map's bounded per-frame cost) widens the
+// row stride; a kidnap is still found, at worst one (longer) period later.
+TEST_F(FilterWindowTest, ACappedReexaminationWidensTheStrideAndStillFindsAKidnap) {
+  const int64_t cells = int64_t{table_->width()} * table_->height();
+  auto standard = HistogramFilter::Create(*table_, {}, &pool_);
+  ASSERT_THAT(standard, IsOk());
+  FilterOptions capped;
+  capped.window.reexamine_max_cells = 1024;
+  const int64_t expected = std::max<int64_t>(16, (cells + 1023) / 1024);
+  ASSERT_GT(expected, 16) << "the test table is too small to widen the stride";
+  auto wide = HistogramFilter::Create(*table_, capped, &pool_);
+  ASSERT_THAT(wide, IsOk());
+  EXPECT_EQ((*wide)->reexamine_stride(), std::min<int64_t>(expected, table_->height()));
+  if (cells <= 65536) {
+    EXPECT_EQ((*standard)->reexamine_stride(), 16);
+  }
+
+  const std::vector<Pose2> walk = Walk({6.1, 5.3, 0.3}, 60, 5);
+  const std::vector<Pose2> there = Walk({23.2, 22.4, -2.0}, 81, 9);
+  auto observe = [&](const Pose2& p, std::mt19937* rng) { return Observe(p, rng); };
+  auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
+  ASSERT_THAT(dense, IsOk());
+  std::mt19937 rng_a(13), rng_b(13);
+  const int dense_frames = FramesToRelocalize(dense->get(), walk, there, &rng_a, observe);
+  const int wide_frames = FramesToRelocalize(wide->get(), walk, there, &rng_b, observe);
+  ASSERT_GT(dense_frames, 0);
+  EXPECT_GT(wide_frames, 0) << "dense took " << dense_frames;
+  EXPECT_LE(wide_frames, dense_frames + (*wide)->reexamine_stride());
+}
+
 TEST_F(FilterWindowTest, APoseHintStartsWindowed) {
   auto f = HistogramFilter::Create(*table_, {}, &pool_);
   ASSERT_THAT(f, IsOk());
@@ -222,6 +252,9 @@ TEST_F(FilterWindowTest, RejectsBadWindowOptions) {
   EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
   o = {};
   o.window.dropped_mass = 0.5;
+  EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
+  o = {};
+  o.window.reexamine_max_cells = 100;
   EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
 }
 

@@ -651,7 +651,7 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,
 
 Pose2 RefinePose(const RayCaster& caster, double max_range_m,
                  const std::vector<RefineFrame>& frames, const LikelihoodOptions& options,
-                 const Pose2& initial, const RefineOptions& refine) {
+                 const Pose2& initial, const RefineOptions& refine, ThreadPool* pool) {
   auto score = [&](const Pose2& p) {
     double s = 0;
     for (const RefineFrame& f : frames) {
@@ -671,19 +671,29 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m,
   double best_score = score(best);
   double rm = refine.radius_m, ra = refine.radius_rad;
   const int steps = std::max(1, refine.steps);
+  const int side = 2 * steps + 1;
+  std::vector<Pose2> candidates(static_cast<size_t>(side) * side * side);
+  std::vector<double> scores(candidates.size());
   for (int level = 0; level < std::max(1, refine.levels); ++level) {
     const double dm = rm / steps, da = ra / steps;
     const Pose2 centre = best;
+    size_t n = 0;
     for (int i = -steps; i <= steps; ++i) {
       for (int j = -steps; j <= steps; ++j) {
         for (int k = -steps; k <= steps; ++k) {
-          const Pose2 p{centre.x + i * dm, centre.y + j * dm, WrapAngle(centre.yaw + k * da)};
-          const double s = score(p);
-          if (s > best_score) {
-            best_score = s;
-            best = p;
-          }
+          candidates[n++] = {centre.x + i * dm, centre.y + j * dm, WrapAngle(centre.yaw + k * da)};
         }
+      }
+    }
+    // Scored apart (in parallel when there is a pool), then taken in order:
+    // the first best wins, as a sequential scan would choose.
+    ParallelFor(pool, static_cast<int64_t>(n), 8, [&](int64_t b, int64_t e) {
+      for (int64_t c = b; c < e; ++c) scores[c] = score(candidates[c]);
+    });
+    for (size_t c = 0; c < n; ++c) {
+      if (scores[c] > best_score) {
+        best_score = scores[c];
+        best = candidates[c];
       }
     }
     rm *= 0.5;

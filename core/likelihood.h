@@ -179,9 +179,12 @@ struct RefineFrame {
   const Rays* rays;
   Pose2 body_from_frame;
 };
+// 'pool' (optional) scores each level's candidates in parallel; the result
+// is the same with or without it (ties go to the first candidate either way).
 Pose2 RefinePose(const RayCaster& caster, double max_range_m,
                  const std::vector<RefineFrame>& frames, const LikelihoodOptions& options,
-                 const Pose2& initial, const RefineOptions& refine = {});
+                 const Pose2& initial, const RefineOptions& refine = {},
+                 ThreadPool* pool = nullptr);
 
 }  // namespace floc::core
 

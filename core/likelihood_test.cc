@@ -235,6 +235,12 @@ TEST_F(LikelihoodTest, RefinementRecoversSubCellPose) {
   const RayCaster caster = *RayCaster::Create(*map_);
   const Pose2 refined = RefinePose(caster, 10.0, rays, {}, start, {0.1, 0.0873, 5, 2});
   EXPECT_THAT(refined, PoseNear(truth, 0.03, 0.02));
+  // On a pool: the very same pose (candidates scored apart, taken in order).
+  const Pose2 pooled =
+      RefinePose(caster, 10.0, {{&rays, Pose2{}}}, {}, start, {0.1, 0.0873, 5, 2}, &pool_);
+  EXPECT_EQ(pooled.x, refined.x);
+  EXPECT_EQ(pooled.y, refined.y);
+  EXPECT_EQ(pooled.yaw, refined.yaw);
 }
 
 TEST_F(LikelihoodTest, RejectsBadInput) {

@@ -165,7 +165,7 @@ void Localizer::Refine(const Rays& rays, PoseEstimate* est) const {
   }
   frames.push_back({&rays, Pose2{}});
   est->pose = RefinePose(*caster_, table_->options().max_range_m, frames, options_.likelihood,
-                         est->pose, refine);
+                         est->pose, refine, pool_);
   if (!est->modes.empty()) est->modes.front().pose = est->pose;
 }
 
