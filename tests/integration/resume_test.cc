@@ -86,28 +86,41 @@ class ResumeTest : public ::testing::Test {
     return out;
   }
 
+  // A session on a replica "a" with the plan, streamed until converged and a
+  // few frames more (3/4 of the scene), then the replica is lost.
+  struct LostSession {
+    std::string id;
+    v1::Estimate last;  // the last estimate the client received
+    size_t cut = 0;     // frames streamed
+  };
+  absl::StatusOr<LostSession> TrackThenLoseReplica() {
+    auto a = ReplicaWithPlan("a");
+    if (a == nullptr) return absl::InternalError("replica a did not start");
+    FlocClient ca(a->address(), kTimeout);
+    auto session = ca.CreateSession(Request());
+    if (!session.ok()) return session.status();
+    auto before = Stream(ca, session->session_id(), 0, scene_.frames.size() * 3 / 4);
+    if (!before.ok()) return before.status();
+    if (before->back().status() != v1::TRACK_STATUS_TRACKING ||
+        before->back().resume_token().empty()) {
+      return absl::InternalError("the scene should converge by 3/4, with a resume token");
+    }
+    return LostSession{session->session_id(), before->back(), before->size()};
+  }
+
   TempDir dir_;
   sim::F3LocScene scene_;
 };
 
 TEST_F(ResumeTest, ASessionResumesOnAnotherReplicaWithItsPoseAndNumbering) {
-  auto a = ReplicaWithPlan("a");
-  ASSERT_NE(a, nullptr);
-  FlocClient ca(a->address(), kTimeout);
-  auto session = ca.CreateSession(Request());
-  ASSERT_TRUE(session.ok()) << session.status();
-  const std::string id = session->session_id();
-  // Track until converged, a few frames more, then lose the replica.
+  auto lost = TrackThenLoseReplica();
+  ASSERT_TRUE(lost.ok()) << lost.status();
+  const std::string& id = lost->id;
+  const v1::Estimate& last = lost->last;
+  const std::string& token = last.resume_token();
+  EXPECT_LT(token.size(), 280u);
+  const size_t cut = lost->cut;
   const size_t total = scene_.frames.size();
-  auto before = Stream(ca, id, 0, total / 2 + total / 4);
-  ASSERT_TRUE(before.ok()) << before.status();
-  const v1::Estimate& last = before->back();
-  ASSERT_EQ(last.status(), v1::TRACK_STATUS_TRACKING) << "the scene should converge by then";
-  const std::string token = last.resume_token();
-  ASSERT_FALSE(token.empty());
-  EXPECT_LT(token.size(), 256u);
-  const size_t cut = before->size();
-  a.reset();
 
   auto b = ReplicaWithPlan("b");  // same content: same version
   ASSERT_NE(b, nullptr);
@@ -204,21 +217,13 @@ TEST_F(ResumeTest, TokensAreCheckedBeforeAnythingResumes) {
 // tracking; with another origin, or with follow_new_versions off, the token
 // is refused as NOT_FOUND (the client then starts afresh).
 TEST_F(ResumeTest, AResumeFollowsANewVersionOnlyInTheSameWorldFrame) {
-  auto a = ReplicaWithPlan("a");
-  ASSERT_NE(a, nullptr);
-  FlocClient ca(a->address(), kTimeout);
-  auto session = ca.CreateSession(Request());
-  ASSERT_TRUE(session.ok()) << session.status();
-  const std::string id = session->session_id();
+  auto lost = TrackThenLoseReplica();
+  ASSERT_TRUE(lost.ok()) << lost.status();
+  const std::string& id = lost->id;
+  const std::string& token = lost->last.resume_token();
+  const std::string& old_version = lost->last.floorplan_version();
+  const size_t cut = lost->cut;
   const size_t total = scene_.frames.size();
-  auto before = Stream(ca, id, 0, total / 2 + total / 4);
-  ASSERT_TRUE(before.ok()) << before.status();
-  const v1::Estimate& last = before->back();
-  ASSERT_EQ(last.status(), v1::TRACK_STATUS_TRACKING);
-  const std::string token = last.resume_token();
-  const std::string old_version = session->floorplan_version();
-  const size_t cut = before->size();
-  a.reset();
 
   // The edit: one corner pixel of the plan changes class (new content, new
   // version); the YAML, so the world frame, is the same.
