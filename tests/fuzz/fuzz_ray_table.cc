@@ -8,15 +8,31 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <system_error>
 
 #include "core/file_util.h"
 #include "tests/fuzz/fuzz_fixtures.h"
 
+namespace {
+
+// The per-process input file, removed when the process exits (a fuzz run
+// or a corpus replay would otherwise leave one in /tmp per run).
+struct TempFile {
+  std::string path;
+  ~TempFile() {
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+  }
+};
+
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const std::string hash = floc::fuzz::TinyFloorplan().content_hash();
-  static const std::string path =
+  static const TempFile file{
       (std::filesystem::temp_directory_path() / ("floc-fuzz-table-" + std::to_string(getpid())))
-          .string();
+          .string()};
+  const std::string& path = file.path;
   const std::string bytes(reinterpret_cast<const char*>(data), size);
   if (!floc::core::WriteFileAtomic(path, bytes, floc::core::Durability::kNoSync).ok()) return 0;
   absl::StatusOr<floc::core::RayTable> table =
