@@ -32,7 +32,7 @@ target_include_directories(floc_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(floc_core
   PUBLIC Eigen3::Eigen opencv_core opencv_imgproc absl::status absl::statusor absl::strings
          absl::synchronization
-  PRIVATE absl::str_format opencv_dnn PNG::PNG JPEG::JPEG yaml-cpp spdlog::spdlog Threads::Threads OpenSSL::Crypto
+  PRIVATE absl::str_format absl::inlined_vector opencv_dnn PNG::PNG JPEG::JPEG yaml-cpp spdlog::spdlog Threads::Threads OpenSSL::Crypto
           nlohmann_json::nlohmann_json)
 floc_target_options(floc_core)
 # Hot kernels: target_clones (see simd.h) adds AVX2/FMA and AVX-512 versions.
@@ -66,6 +66,7 @@ floc_cc_test(NAME floc_core_test
     raymap_test.cc
     observation_test.cc
     likelihood_test.cc
+    ray_caster_test.cc
     filter_test.cc
     filter_window_test.cc
     track_status_test.cc

@@ -10,6 +10,7 @@
 #include <limits>
 #include <mutex>
 
+#include "absl/container/inlined_vector.h"
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "core/parallel.h"
@@ -612,7 +613,7 @@ double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options,
   for (size_t k = 0; k < rays.size(); ++k) {
     if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
     const double w = f3loc ? 1.0 : rays.weight(k);
-    const double predicted = predict(rays.bearings[k]);
+    const double predicted = predict(k);
     for (int j = 0; j < n; ++j) {
       const double observed = std::min(rays.ranges[k] * scale[j], max_range);
       const double rho = beam ? BeamRhoMetres(options, observed, predicted, max_range)
@@ -630,16 +631,26 @@ double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options,
 
 double PoseLogLikelihood(const RayTable& table, const Rays& rays, const LikelihoodOptions& options,
                          const Pose2& map_pose) {
-  return PoseLogLikelihoodImpl(rays, options, table.options().max_range_m, [&](double bearing) {
-    return table.Interpolate(map_pose.translation(), map_pose.yaw + bearing);
+  return PoseLogLikelihoodImpl(rays, options, table.options().max_range_m, [&](size_t k) {
+    return table.Interpolate(map_pose.translation(), map_pose.yaw + rays.bearings[k]);
   });
 }
 
 double PoseLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
                          const LikelihoodOptions& options, const Pose2& map_pose) {
-  return PoseLogLikelihoodImpl(rays, options, max_range_m, [&](double bearing) {
-    return caster.Cast(map_pose.translation(), map_pose.yaw + bearing, max_range_m);
-  });
+  // Every ray the score uses, cast together (RayCaster::CastMany).
+  absl::InlinedVector<double, 64> headings, predicted(rays.size(), 0.0);
+  absl::InlinedVector<size_t, 64> index;
+  for (size_t k = 0; k < rays.size(); ++k) {
+    if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+    headings.push_back(map_pose.yaw + rays.bearings[k]);
+    index.push_back(k);
+  }
+  absl::InlinedVector<double, 64> cast(headings.size());
+  caster.CastMany(map_pose.translation(), headings.data(), static_cast<int>(headings.size()),
+                  max_range_m, cast.data());
+  for (size_t i = 0; i < index.size(); ++i) predicted[index[i]] = cast[i];
+  return PoseLogLikelihoodImpl(rays, options, max_range_m, [&](size_t k) { return predicted[k]; });
 }
 
 Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,

@@ -40,38 +40,93 @@ absl::StatusOr<RayCaster> RayCaster::Create(const Floorplan& floorplan) {
   return c;
 }
 
-double RayCaster::Cast(const Eigen::Vector2d& p, double heading, double max_range_m) const {
-  // Snap cos/sin of axis headings (cos(3 pi / 2) = -1.8e-16) to exact zeros.
+namespace {
+
+// cos/sin of a heading with axis headings snapped to exact zeros
+// (cos(3 pi / 2) = -1.8e-16), as CastDirection requires.
+Eigen::Vector2d UnitDirection(double heading) {
   const double c = std::cos(heading), s = std::sin(heading);
-  return CastDirection(p, std::abs(c) < 1e-12 ? 0.0 : c, std::abs(s) < 1e-12 ? 0.0 : s,
-                       max_range_m);
+  return {std::abs(c) < 1e-12 ? 0.0 : c, std::abs(s) < 1e-12 ? 0.0 : s};
+}
+
+}  // namespace
+
+double RayCaster::Cast(const Eigen::Vector2d& p, double heading, double max_range_m) const {
+  const Eigen::Vector2d d = UnitDirection(heading);
+  return CastDirection(p, d.x(), d.y(), max_range_m);
+}
+
+bool RayCaster::Step(double px, double py, double dx, double dy, double max_t, double* t,
+                     double* range_m) const {
+  constexpr double kMargin = 1.41421356237309515;
+  if (!(*t < max_t)) {
+    *range_m = max_t * resolution_;
+    return true;
+  }
+  const double qx = px + *t * dx, qy = py + *t * dy;
+  const int ix = static_cast<int>(std::floor(qx)), iy = static_cast<int>(std::floor(qy));
+  if (ix < 0 || iy < 0 || ix >= width_ || iy >= height_) {
+    *range_m = *t * resolution_;
+    return true;
+  }
+  const double clearance = edt_.at<float>(iy + 1, ix + 1) - kMargin;
+  if (clearance >= 1.0) {
+    *t += clearance;
+    return false;
+  }
+  // Four pixels after the start lie at least (4 - 2) / sqrt(2) pixels
+  // along the ray, so each round of exact traversal makes progress.
+  double resume = 0.0;
+  const double hit = TraversePixels(
+      qx, qy, dx, dy, max_t - *t, /*max_cells=*/4, [this](int x, int y) { return Occupied(x, y); },
+      &resume);
+  if (hit >= 0.0) {
+    *range_m = std::min(max_t, *t + hit) * resolution_;
+    return true;
+  }
+  *t += resume;
+  return false;
 }
 
 double RayCaster::CastDirection(const Eigen::Vector2d& p, double dx, double dy,
                                 double max_range_m) const {
-  constexpr double kMargin = 1.41421356237309515;
   const double px = p.x() / resolution_, py = p.y() / resolution_;
   const double max_t = max_range_m / resolution_;
-  double t = 0.0;
-  while (t < max_t) {
-    const double qx = px + t * dx, qy = py + t * dy;
-    const int ix = static_cast<int>(std::floor(qx)), iy = static_cast<int>(std::floor(qy));
-    if (ix < 0 || iy < 0 || ix >= width_ || iy >= height_) return t * resolution_;
-    const double clearance = edt_.at<float>(iy + 1, ix + 1) - kMargin;
-    if (clearance >= 1.0) {
-      t += clearance;
-      continue;
-    }
-    // Four pixels after the start lie at least (4 - 2) / sqrt(2) pixels
-    // along the ray, so each round of exact traversal makes progress.
-    double resume = 0.0;
-    const double hit = TraversePixels(
-        qx, qy, dx, dy, max_t - t, /*max_cells=*/4, [this](int x, int y) { return Occupied(x, y); },
-        &resume);
-    if (hit >= 0.0) return std::min(max_t, t + hit) * resolution_;
-    t += resume;
+  double t = 0.0, range = 0.0;
+  while (!Step(px, py, dx, dy, max_t, &t, &range)) {
   }
-  return max_range_m;
+  // Rays that run out of range end at exactly max_range_m.
+  return t < max_t ? range : max_range_m;
+}
+
+void RayCaster::CastMany(const Eigen::Vector2d& p, const double* headings, int n,
+                         double max_range_m, double* out) const {
+  constexpr int kLanes = 8;
+  const double px = p.x() / resolution_, py = p.y() / resolution_;
+  const double max_t = max_range_m / resolution_;
+  for (int base = 0; base < n; base += kLanes) {
+    const int m = std::min(kLanes, n - base);
+    double dx[kLanes], dy[kLanes], t[kLanes];
+    bool done[kLanes];
+    for (int i = 0; i < m; ++i) {
+      const Eigen::Vector2d d = UnitDirection(headings[base + i]);
+      dx[i] = d.x();
+      dy[i] = d.y();
+      t[i] = 0.0;
+      done[i] = false;
+    }
+    for (int left = m; left > 0;) {
+      for (int i = 0; i < m; ++i) {
+        if (done[i]) continue;
+        double range = 0.0;
+        if (Step(px, py, dx[i], dy[i], max_t, &t[i], &range)) {
+          out[base + i] = t[i] < max_t ? range : max_range_m;
+          done[i] = true;
+          --left;
+        }
+      }
+    }
+  }
 }
 
 }  // namespace floc::core

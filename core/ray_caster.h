@@ -28,12 +28,23 @@ class RayCaster {
   // The same along a unit direction (dx, dy), for callers that cast many
   // rays per heading (axis directions must have exact zero components).
   double CastDirection(const Eigen::Vector2d& p, double dx, double dy, double max_range_m) const;
+  // out[i] = Cast(p, headings[i], max_range_m) for i < n, bit for bit. The
+  // rays advance together, a few at a time, so one ray's EDT lookups overlap
+  // the others' instead of each step waiting for the last (a sphere-traced
+  // ray is a chain of dependent loads): what the refinement, which casts
+  // every candidate pose's rays from one point, spends most of its time on.
+  void CastMany(const Eigen::Vector2d& p, const double* headings, int n, double max_range_m,
+                double* out) const;
 
   double resolution() const { return resolution_; }
   size_t memory_bytes() const { return occupied_.size() + edt_.total() * sizeof(float); }
 
  private:
   RayCaster() = default;
+  // One step of a ray from pixel coordinates (px, py) along (dx, dy), at t
+  // pixels: true with *range_m set when the ray ended, else *t advanced.
+  bool Step(double px, double py, double dx, double dy, double max_t, double* t,
+            double* range_m) const;
   bool Occupied(int ix, int iy) const {
     return ix < 0 || iy < 0 || ix >= width_ || iy >= height_ ||
            occupied_[static_cast<size_t>(iy) * width_ + ix] != 0;
