@@ -56,11 +56,11 @@ double RayCaster::Cast(const Eigen::Vector2d& p, double heading, double max_rang
   return CastDirection(p, d.x(), d.y(), max_range_m);
 }
 
-bool RayCaster::Step(double px, double py, double dx, double dy, double max_t, double* t,
-                     double* range_m) const {
+bool RayCaster::Step(double px, double py, double dx, double dy, double max_range_m, double max_t,
+                     double* t, double* range_m) const {
   constexpr double kMargin = 1.41421356237309515;
   if (!(*t < max_t)) {
-    *range_m = max_t * resolution_;
+    *range_m = max_range_m;  // exactly, not max_t * resolution_
     return true;
   }
   const double qx = px + *t * dx, qy = py + *t * dy;
@@ -93,10 +93,9 @@ double RayCaster::CastDirection(const Eigen::Vector2d& p, double dx, double dy,
   const double px = p.x() / resolution_, py = p.y() / resolution_;
   const double max_t = max_range_m / resolution_;
   double t = 0.0, range = 0.0;
-  while (!Step(px, py, dx, dy, max_t, &t, &range)) {
+  while (!Step(px, py, dx, dy, max_range_m, max_t, &t, &range)) {
   }
-  // Rays that run out of range end at exactly max_range_m.
-  return t < max_t ? range : max_range_m;
+  return range;
 }
 
 void RayCaster::CastMany(const Eigen::Vector2d& p, const double* headings, int n,
@@ -118,9 +117,7 @@ void RayCaster::CastMany(const Eigen::Vector2d& p, const double* headings, int n
     for (int left = m; left > 0;) {
       for (int i = 0; i < m; ++i) {
         if (done[i]) continue;
-        double range = 0.0;
-        if (Step(px, py, dx[i], dy[i], max_t, &t[i], &range)) {
-          out[base + i] = t[i] < max_t ? range : max_range_m;
+        if (Step(px, py, dx[i], dy[i], max_range_m, max_t, &t[i], &out[base + i])) {
           done[i] = true;
           --left;
         }

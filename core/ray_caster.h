@@ -42,8 +42,9 @@ class RayCaster {
  private:
   RayCaster() = default;
   // One step of a ray from pixel coordinates (px, py) along (dx, dy), at t
-  // pixels: true with *range_m set when the ray ended, else *t advanced.
-  bool Step(double px, double py, double dx, double dy, double max_t, double* t,
+  // pixels (max_t = max_range_m in pixels): true with *range_m set when the
+  // ray ended, else *t advanced.
+  bool Step(double px, double py, double dx, double dy, double max_range_m, double max_t, double* t,
             double* range_m) const;
   bool Occupied(int ix, int iy) const {
     return ix < 0 || iy < 0 || ix >= width_ || iy >= height_ ||
