@@ -104,6 +104,30 @@ BENCHMARK_CAPTURE(BM_Match, general_40rays_1sample, core::MatchMode::kGeneral, 4
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
+// The whole-map measurement update of a fused pass: arg 1 = 1, the table's
+// cells (MultiplyByLikelihood); f > 1, blocks of f x f cells scored by their
+// best cell (MultiplyByPooledLikelihood), what a large map's global search runs.
+void BM_WholeMapUpdate(benchmark::State& state) {
+  const World& w = GetWorld(state.range(0));
+  const int f = static_cast<int>(state.range(1));
+  const core::Rays r = MakeRays(w, 11, 0.17);
+  const int64_t blocks =
+      int64_t{(w.table->width() + f - 1) / f} * ((w.table->height() + f - 1) / f);
+  std::vector<float> belief(static_cast<size_t>(blocks) * w.table->num_headings(), 1.0f);
+  for (auto _ : state) {
+    auto s = f == 1 ? core::MultiplyByLikelihood(*w.table, r, {}, &belief, &Pool())
+                    : core::MultiplyByPooledLikelihood(*w.table, f, r, {}, belief.data(), &Pool());
+    benchmark::DoNotOptimize(s);
+  }
+  state.counters["belief_MB"] = belief.size() * sizeof(float) / 1e6;
+}
+BENCHMARK(BM_WholeMapUpdate)
+    ->Args({50, 1})
+    ->Args({200, 1})
+    ->Args({200, 4})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 // One filter step: motion update (predict) + measurement update.
 void BM_FilterStep(benchmark::State& state) {
   const World& w = GetWorld(state.range(0));
@@ -210,7 +234,11 @@ void BM_UniformPriorFrame(benchmark::State& state) {
   const World& w = GetWorld(state.range(0));
   auto map = std::make_shared<const core::Floorplan>(*w.map);
   auto table = std::make_shared<const core::RayTable>(*w.table);
-  auto loc = *core::Localizer::Create(map, table, {}, &Pool());
+  // range(1): 1 the default belief budget (a 200 m floor is searched on
+  // 0.4 m blocks), 0 no budget (the dense belief, 576 MB at 200 m).
+  core::LocalizerOptions options;
+  if (state.range(1) == 0) options.filter.window.max_belief_bytes = 0;
+  auto loc = *core::Localizer::Create(map, table, options, &Pool());
   const core::Rays r = MakeRays(w, 11, 0.17);
   for (auto _ : state) {
     state.PauseTiming();
@@ -220,8 +248,14 @@ void BM_UniformPriorFrame(benchmark::State& state) {
     benchmark::DoNotOptimize(result);
   }
   state.counters["filter_MB"] = loc->filter().memory_bytes() / 1e6;
+  state.counters["block_cells"] = loc->filter().block_factor();
 }
-BENCHMARK(BM_UniformPriorFrame)->Arg(50)->Arg(200)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_UniformPriorFrame)
+    ->Args({50, 1})
+    ->Args({200, 1})
+    ->Args({200, 0})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace floc::bench

@@ -209,6 +209,10 @@ absl::Status FilterWindowOptions::Validate() const {
   if (!(suspicious_log_evidence < 0) || !std::isfinite(suspicious_log_evidence)) {
     return absl::InvalidArgumentError("FilterOptions.window.suspicious_log_evidence must be < 0");
   }
+  if (max_belief_bytes != 0 && max_belief_bytes < 65536) {
+    return absl::InvalidArgumentError(
+        "FilterOptions.window.max_belief_bytes must be 0 (no limit) or >= 65536");
+  }
   return absl::OkStatus();
 }
 
@@ -226,36 +230,78 @@ HistogramFilter::HistogramFilter(const RayTable& table, const FilterOptions& opt
     : table_(table),
       options_(options),
       pool_(pool),
-      width_(table.width()),
-      height_(table.height()),
       num_headings_(table.num_headings()),
-      num_free_(table.num_free_cells()),
       track_(TrackStatusRules{options.tracking_radius_m, options.tracking_mode_mass,
                               options.ambiguous_mode_mass, options.mode_separation_m,
                               options.lost_log_evidence, options.lost_frames}) {
-  grid_moments_ = MomentsOf(table.grid(), nullptr);
+  fine_.width = table.width();
+  fine_.height = table.height();
+  fine_.cell_size = table.cell_size();
+  fine_.free = table.free_mask().data();
+  fine_.num_free = table.num_free_cells();
+  fine_.moments = MomentsOf(fine_.all(), nullptr);
+  coarse_.factor = 1;
+  const int64_t limit = options.window.max_belief_bytes;
+  auto bytes = [&](int f) {
+    const int64_t w = (fine_.width + f - 1) / f, h = (fine_.height + f - 1) / f;
+    return w * h * num_headings_ * int64_t{sizeof(float)};
+  };
+  if (options.window.enabled && limit > 0 && bytes(1) > limit) {
+    int f = 2;
+    while (bytes(f) > limit && f < 255) ++f;
+    MakeBlocks(f);
+  }
   int64_t stride = options.window.reexamine_every;
   if (options.window.reexamine_max_cells > 0) {
-    const int64_t cells = int64_t{width_} * height_;
+    const int64_t cells = fine_.cells();
     stride = std::max(stride, (cells + options.window.reexamine_max_cells - 1) /
                                   options.window.reexamine_max_cells);
   }
-  reexamine_stride_ = static_cast<int>(std::clamp<int64_t>(stride, 1, std::max(1, height_)));
+  reexamine_stride_ = static_cast<int>(std::clamp<int64_t>(stride, 1, std::max(1, fine_.height)));
+}
+
+void HistogramFilter::MakeBlocks(int f) {
+  Grid& g = coarse_;
+  g.factor = f;
+  g.width = (fine_.width + f - 1) / f;
+  g.height = (fine_.height + f - 1) / f;
+  g.cell_size = fine_.cell_size * f;
+  g.free_cells.assign(static_cast<size_t>(g.cells()), 0);
+  for (int y = 0; y < fine_.height; ++y) {
+    const uint8_t* row = fine_.free + static_cast<size_t>(y) * fine_.width;
+    uint16_t* counts = g.free_cells.data() + static_cast<size_t>(y / f) * g.width;
+    for (int x = 0; x < fine_.width; ++x) counts[x / f] += row[x] != 0;
+  }
+  g.own_free.resize(g.free_cells.size());
+  for (size_t i = 0; i < g.free_cells.size(); ++i) g.own_free[i] = g.free_cells[i] > 0;
+  g.free = g.own_free.data();
+  g.num_free = std::count(g.own_free.begin(), g.own_free.end(), 1);
+  const Grid* saved = grid_;
+  grid_ = &coarse_;
+  g.moments = MomentsOf(g.all(), nullptr);
+  grid_ = saved;
 }
 
 size_t HistogramFilter::memory_bytes() const {
   return belief_.capacity() * sizeof(float) + box_free_.capacity() +
-         marginal_.capacity() * sizeof(float);
+         marginal_.capacity() * sizeof(float) + coarse_.own_free.capacity() +
+         coarse_.free_cells.capacity() * sizeof(uint16_t);
+}
+
+bool HistogramFilter::BoxFits(const CellBox& box) const {
+  const int64_t limit = options_.window.max_belief_bytes;
+  return box.cells() <= options_.window.max_area_fraction * double(fine_.cells()) &&
+         (limit == 0 || box.cells() * num_headings_ * int64_t{sizeof(float)} <= limit);
 }
 
 HistogramFilter::FreeMoments HistogramFilter::MomentsOf(const CellBox& box,
                                                         std::vector<uint8_t>* mask) const {
   FreeMoments m;
   if (mask != nullptr) mask->assign(static_cast<size_t>(box.cells()), 0);
-  const double cell = table_.cell_size();
-  const uint8_t* free = table_.free_mask().data();
+  const double cell = grid_->cell_size;
+  const uint8_t* free = grid_->free;
   for (int y = 0; y < box.height; ++y) {
-    const uint8_t* row = free + static_cast<size_t>(box.y0 + y) * width_ + box.x0;
+    const uint8_t* row = free + static_cast<size_t>(box.y0 + y) * grid_->width + box.x0;
     const double cy = (box.y0 + y + 0.5) * cell;
     double n = 0, sx = 0, sxx = 0;
     for (int x = 0; x < box.width; ++x) {
@@ -273,7 +319,8 @@ HistogramFilter::FreeMoments HistogramFilter::MomentsOf(const CellBox& box,
 }
 
 void HistogramFilter::SetBox(CellBox nb) {
-  const int x1 = std::min(width_, nb.x0 + nb.width), y1 = std::min(height_, nb.y0 + nb.height);
+  const int x1 = std::min(grid_->width, nb.x0 + nb.width);
+  const int y1 = std::min(grid_->height, nb.y0 + nb.height);
   nb.x0 = std::max(0, nb.x0), nb.y0 = std::max(0, nb.y0);
   nb.width = x1 - nb.x0, nb.height = y1 - nb.y0;
   if (nb == box_ || nb.empty()) return;
@@ -325,7 +372,7 @@ void HistogramFilter::SetBox(CellBox nb) {
   }
 }
 
-void HistogramFilter::Rebox() {
+void HistogramFilter::Rebox(const BoxLikelihood& spread) {
   // While updates are bad (a kidnap or a lost track being confirmed) the
   // whole map stays in play, as the lost-track rule needs it.
   if (!options_.window.enabled || track_.in_bad_streak()) return;
@@ -369,20 +416,150 @@ void HistogramFilter::Rebox() {
     x0 = std::min(x0, first), x1 = std::max(x1, last);
     y0 = std::min(y0, y), y1 = std::max(y1, y);
   }
-  CellBox nb = table_.grid();
-  if (x1 >= 0) {
-    const CellBox tight{box_.x0 + x0 - 1, box_.y0 + y0 - 1, x1 - x0 + 3, y1 - y0 + 3};
-    if (tight.cells() <= options_.window.max_area_fraction * double(table_.num_cells())) {
-      nb = tight;
-    }
+  if (x1 < 0) {  // no mass anywhere in the box
+    if (!blocks()) GoWide();
+    return;
   }
-  SetBox(nb);
+  const CellBox tight{box_.x0 + x0 - 1, box_.y0 + y0 - 1, x1 - x0 + 3, y1 - y0 + 3};
+  if (blocks()) {
+    // The blocks' table cells, clipped to the grid (which keeps the box
+    // aligned to blocks: the last ones end at the grid's edge).
+    const int f = coarse_.factor;
+    const int bx0 = std::max(0, tight.x0) * f, by0 = std::max(0, tight.y0) * f;
+    const CellBox cells{bx0, by0, std::min(fine_.width, (tight.x0 + tight.width) * f) - bx0,
+                        std::min(fine_.height, (tight.y0 + tight.height) * f) - by0};
+    if (!cells.empty() && BoxFits(cells)) ToFine(cells, spread);
+    return;
+  }
+  if (BoxFits(tight)) {
+    SetBox(tight);
+  } else {
+    GoWide();
+  }
+}
+
+void HistogramFilter::GoWide() {
+  if (coarse_.factor > 1) {
+    if (!blocks()) ToBlocks();
+  } else {
+    SetBox(fine_.all());
+  }
+}
+
+void HistogramFilter::ToBlocks() {
+  const int f = coarse_.factor, cw = coarse_.width;
+  const int64_t n = box_.cells(), cn = coarse_.cells();
+  std::vector<float> next(static_cast<size_t>(cn) * num_headings_, 0.0f);
+  // The background's share of each block: its free cells outside the box.
+  std::vector<float> outside(static_cast<size_t>(cn));
+  for (int64_t b = 0; b < cn; ++b) outside[b] = coarse_.free_cells[b];
+  for (int y = 0; y < box_.height; ++y) {
+    const uint8_t* fr = box_free_.data() + static_cast<size_t>(y) * box_.width;
+    float* row = outside.data() + static_cast<size_t>((box_.y0 + y) / f) * cw;
+    for (int x = 0; x < box_.width; ++x) row[(box_.x0 + x) / f] -= fr[x] != 0;
+  }
+  const float bg = free_outside() > 0 ? static_cast<float>(background_) : 0.0f;
+  ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
+    for (int64_t o = b; o < e; ++o) {
+      float* dst = next.data() + o * cn;
+      for (int64_t c = 0; c < cn; ++c) dst[c] = bg * outside[c];
+      const float* src = belief_.data() + o * n;
+      for (int y = 0; y < box_.height; ++y) {
+        float* row = dst + static_cast<size_t>((box_.y0 + y) / f) * cw;
+        const float* from = src + static_cast<size_t>(y) * box_.width;
+        for (int x = 0; x < box_.width; ++x) row[(box_.x0 + x) / f] += from[x];
+      }
+    }
+  });
+  grid_ = &coarse_;
+  box_ = coarse_.all();
+  box_moments_ = MomentsOf(box_, &box_free_);
+  background_ = 0;
+  belief_.swap(next);
+}
+
+void HistogramFilter::ToFine(const CellBox& box, const BoxLikelihood& spread) {
+  const int f = coarse_.factor, cw = coarse_.width;
+  const int64_t n = box.cells(), cn = coarse_.cells();
+  grid_ = &fine_;
+  std::vector<uint8_t> nfree;
+  const FreeMoments nm = MomentsOf(box, &nfree);
+  // Each block's mass spread evenly over its free cells ...
+  std::vector<float> next(static_cast<size_t>(n) * num_headings_, 0.0f);
+  ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
+    for (int64_t o = b; o < e; ++o) {
+      const float* src = belief_.data() + o * cn;
+      float* dst = next.data() + o * n;
+      for (int y = 0; y < box.height; ++y) {
+        const size_t brow = static_cast<size_t>((box.y0 + y) / f) * cw;
+        for (int x = 0; x < box.width; ++x) {
+          const size_t i = static_cast<size_t>(y) * box.width + x, bi = brow + (box.x0 + x) / f;
+          if (nfree[i]) dst[i] = src[bi] / coarse_.free_cells[bi];
+        }
+      }
+    }
+  });
+  if (spread) {
+    // ... then by this frame's likelihood relative to the block's best cell,
+    // which is what scored the block: the block's value was prior x max L, a
+    // cell's is now prior / n x L (the exact posterior, for a prior even
+    // over the block). next *= E, then each block's cells are divided by
+    // their largest E (= largest next / the block's even share).
+    std::vector<float> scaled = next;
+    spread(box, scaled.data());
+    const int bw = (box.width + f - 1) / f + 1, bh = (box.height + f - 1) / f + 1;
+    const int bx0 = box.x0 / f, by0 = box.y0 / f;
+    ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
+      std::vector<float> best(static_cast<size_t>(bw) * bh);
+      for (int64_t o = b; o < e; ++o) {
+        std::fill(best.begin(), best.end(), 0.0f);
+        const float* even = next.data() + o * n;
+        float* v = scaled.data() + o * n;
+        auto block = [&](int y, int x) {
+          return static_cast<size_t>((box.y0 + y) / f - by0) * bw + (box.x0 + x) / f - bx0;
+        };
+        for (int y = 0; y < box.height; ++y) {
+          for (int x = 0; x < box.width; ++x) {
+            const size_t i = static_cast<size_t>(y) * box.width + x;
+            if (even[i] > 0) best[block(y, x)] = std::max(best[block(y, x)], v[i] / even[i]);
+          }
+        }
+        for (int y = 0; y < box.height; ++y) {
+          for (int x = 0; x < box.width; ++x) {
+            const size_t i = static_cast<size_t>(y) * box.width + x;
+            const float m = best[block(y, x)];
+            v[i] = m > 0 ? v[i] / m : 0.0f;
+          }
+        }
+      }
+    });
+    next.swap(scaled);
+  }
+  box_ = box;
+  box_free_.swap(nfree);
+  box_moments_ = nm;
+  background_ = 0;  // the floor's level returns with the next update
+  belief_.swap(next);
+  belief_.shrink_to_fit();
+  Normalize();
 }
 
 std::vector<float> HistogramFilter::DenseBelief() const {
-  const int64_t n = table_.num_cells(), bn = box_.cells();
+  const int64_t n = fine_.cells(), bn = box_.cells();
   std::vector<float> out(static_cast<size_t>(n) * num_headings_, 0.0f);
-  const uint8_t* free = table_.free_mask().data();
+  const uint8_t* free = fine_.free;
+  if (blocks()) {
+    // Each block's mass, even over its free cells.
+    for (int o = 0; o < num_headings_; ++o) {
+      for (int64_t c = 0; c < n; ++c) {
+        if (!free[c]) continue;
+        const size_t b = BlockOf(c);
+        out[static_cast<size_t>(o) * n + c] =
+            belief_[static_cast<size_t>(o) * bn + b] / coarse_.free_cells[b];
+      }
+    }
+    return out;
+  }
   const float bg = static_cast<float>(background_);
   for (int o = 0; o < num_headings_; ++o) {
     float* slice = out.data() + static_cast<size_t>(o) * n;
@@ -391,16 +568,28 @@ std::vector<float> HistogramFilter::DenseBelief() const {
     }
     for (int y = 0; y < box_.height; ++y) {
       std::copy_n(belief_.data() + o * bn + static_cast<int64_t>(y) * box_.width, box_.width,
-                  slice + static_cast<int64_t>(box_.y0 + y) * width_ + box_.x0);
+                  slice + static_cast<int64_t>(box_.y0 + y) * fine_.width + box_.x0);
     }
   }
   return out;
 }
 
 std::vector<float> HistogramFilter::CellMaxima() const {
-  const int64_t n = table_.num_cells(), bn = box_.cells();
+  const int64_t n = fine_.cells(), bn = box_.cells();
   std::vector<float> out(static_cast<size_t>(n), 0.0f);
-  const uint8_t* free = table_.free_mask().data();
+  const uint8_t* free = fine_.free;
+  if (blocks()) {
+    std::vector<float> block_max(static_cast<size_t>(bn), 0.0f);
+    for (int o = 0; o < num_headings_; ++o) {
+      for (int64_t b = 0; b < bn; ++b) {
+        block_max[b] = std::max(block_max[b], belief_[static_cast<size_t>(o) * bn + b]);
+      }
+    }
+    for (int64_t c = 0; c < n; ++c) {
+      if (free[c]) out[c] = block_max[BlockOf(c)] / coarse_.free_cells[BlockOf(c)];
+    }
+    return out;
+  }
   const float bg = static_cast<float>(background_);
   if (bg > 0) {
     for (int64_t c = 0; c < n; ++c) out[c] = free[c] ? bg : 0.0f;
@@ -408,7 +597,7 @@ std::vector<float> HistogramFilter::CellMaxima() const {
   for (int o = 0; o < num_headings_; ++o) {
     for (int y = 0; y < box_.height; ++y) {
       const float* src = belief_.data() + o * bn + static_cast<int64_t>(y) * box_.width;
-      float* dst = out.data() + static_cast<int64_t>(box_.y0 + y) * width_ + box_.x0;
+      float* dst = out.data() + static_cast<int64_t>(box_.y0 + y) * fine_.width + box_.x0;
       for (int x = 0; x < box_.width; ++x) dst[x] = o == 0 ? src[x] : std::max(dst[x], src[x]);
     }
   }
@@ -416,20 +605,26 @@ std::vector<float> HistogramFilter::CellMaxima() const {
 }
 
 void HistogramFilter::ResetUniform() {
-  if (!(box_ == table_.grid())) {
-    box_ = table_.grid();
-    box_moments_ = MomentsOf(box_, &box_free_);
-  } else if (box_free_.empty()) {
+  // On a large map the whole-map search runs on blocks.
+  const Grid* g = coarse_.factor > 1 ? &coarse_ : &fine_;
+  if (grid_ != g || !(box_ == g->all()) || box_free_.empty()) {
+    grid_ = g;
+    box_ = g->all();
     box_moments_ = MomentsOf(box_, &box_free_);
   }
   background_ = 0;
-  const float p = static_cast<float>(1.0 / (double(num_free_) * num_headings_));
-  const int64_t n = table_.num_cells();
+  // Uniform over the table's free poses: a block holds its cells' share.
+  const double p = 1.0 / (double(fine_.num_free) * num_headings_);
+  const int64_t n = g->cells();
   belief_.assign(static_cast<size_t>(n) * num_headings_, 0.0f);
   belief_.shrink_to_fit();
   for (int o = 0; o < num_headings_; ++o) {
     float* slice = belief_.data() + static_cast<size_t>(o) * n;
-    for (int64_t c = 0; c < n; ++c) slice[c] = box_free_[c] ? p : 0.0f;
+    for (int64_t c = 0; c < n; ++c) {
+      slice[c] = !box_free_[c] ? 0.0f
+                 : blocks()    ? static_cast<float>(p * coarse_.free_cells[c])
+                               : static_cast<float>(p);
+    }
   }
   track_.Reset();
   steps_ = 0;
@@ -438,18 +633,20 @@ void HistogramFilter::ResetUniform() {
 void HistogramFilter::ResetToPose(const Pose2& map_pose, double sigma_m, double sigma_rad) {
   sigma_m = std::max(sigma_m, 0.25 * table_.cell_size());
   sigma_rad = std::max(sigma_rad, 0.25 * table_.heading_step());
-  // The cells within 3 sigma, as a window when that is small enough.
+  // The cells within 3 sigma, as a window when that is small enough, else
+  // the whole map (on blocks for a large one).
   const double cell = table_.cell_size();
   const double r = 3.0 * sigma_m;
-  CellBox nb = table_.grid();
+  grid_ = coarse_.factor > 1 ? &coarse_ : &fine_;
+  CellBox nb = grid_->all();
   if (options_.window.enabled) {
     const int x0 = std::max(0, static_cast<int>(std::floor((map_pose.x - r) / cell)) - 1);
     const int y0 = std::max(0, static_cast<int>(std::floor((map_pose.y - r) / cell)) - 1);
-    const int x1 = std::min(width_, static_cast<int>(std::ceil((map_pose.x + r) / cell)) + 1);
-    const int y1 = std::min(height_, static_cast<int>(std::ceil((map_pose.y + r) / cell)) + 1);
+    const int x1 = std::min(fine_.width, static_cast<int>(std::ceil((map_pose.x + r) / cell)) + 1);
+    const int y1 = std::min(fine_.height, static_cast<int>(std::ceil((map_pose.y + r) / cell)) + 1);
     const CellBox disc{x0, y0, x1 - x0, y1 - y0};
-    if (!disc.empty() &&
-        disc.cells() <= options_.window.max_area_fraction * double(table_.num_cells())) {
+    if (!disc.empty() && BoxFits(disc)) {
+      grid_ = &fine_;
       nb = disc;
     }
   }
@@ -467,7 +664,7 @@ void HistogramFilter::ResetToPose(const Pose2& map_pose, double sigma_m, double 
   double total = 0;
   for (int64_t i = 0; i < n; ++i) {
     if (!box_free_[i]) continue;
-    const Eigen::Vector2d p = table_.CellCentre(box_.x0 + static_cast<int>(i % box_.width),
+    const Eigen::Vector2d p = grid_->CellCentre(box_.x0 + static_cast<int>(i % box_.width),
                                                 box_.y0 + static_cast<int>(i / box_.width));
     const double d2 = (p - map_pose.translation()).squaredNorm();
     if (d2 > r * r) continue;
@@ -510,7 +707,8 @@ void HistogramFilter::ScaleAndFloor(double scale, double outside_factor) {
   const int64_t n = box_.cells();
   const double floor = options_.uniform_floor;
   const float keep = static_cast<float>(scale * (1.0 - floor));
-  const double add = floor / (double(num_free_) * num_headings_);
+  // (On blocks the floor is even over blocks, not cells: a regulariser.)
+  const double add = floor / (double(grid_->num_free) * num_headings_);
   const uint8_t* free = box_free_.data();
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
     for (int64_t o = b; o < e; ++o) {
@@ -524,7 +722,7 @@ double HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
   const int bw = box_.width, bh = box_.height;
   const int64_t n = box_.cells();
   std::vector<double> slice_mass(num_headings_, 0.0);
-  const double cell = table_.cell_size();
+  const double cell = grid_->cell_size;
   const double sigma_cells = sigma_m / cell;
   const uint8_t* free = box_free_.data();
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
@@ -623,11 +821,11 @@ absl::Status HistogramFilter::Predict(const Pose2& m) {
         static_cast<int>(std::ceil((dist + 4.0 * sigma_xy) / table_.cell_size())) + 3;
     CellBox grown{box_.x0 - margin, box_.y0 - margin, box_.width + 2 * margin,
                   box_.height + 2 * margin};
-    if (double(grown.width) * grown.height >
-        options_.window.max_area_fraction * double(table_.num_cells())) {
-      grown = table_.grid();
+    if (BoxFits(grown)) {
+      SetBox(grown);
+    } else {
+      GoWide();
     }
-    SetBox(grown);
   }
   const double total = TranslateSlices(m, sigma_xy) + outside_mass();
   if (!(total > 1e-30) || !std::isfinite(total)) {
@@ -643,12 +841,25 @@ absl::Status HistogramFilter::Predict(const Pose2& m) {
 }
 
 std::pair<double, double> HistogramFilter::ApplyLikelihood(const LikelihoodVolume& lik) {
-  const int64_t n = table_.num_cells();
+  const int64_t n = fine_.cells();
   std::vector<double> before(num_headings_), after(num_headings_);
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
+    std::vector<float> best;
     for (int64_t o = b; o < e; ++o) {
-      MultiplyExpSums(belief_.data() + o * n, lik.log_likelihood.data() + o * n,
-                      lik.max_log_likelihood, n, &before[o], &after[o]);
+      const float* l = lik.log_likelihood.data() + o * n;
+      if (!blocks()) {
+        MultiplyExpSums(belief_.data() + o * n, l, lik.max_log_likelihood, n, &before[o],
+                        &after[o]);
+        continue;
+      }
+      // Blocks: scored by their best cell, as MultiplyByPooledLikelihood.
+      const int64_t bn = coarse_.cells();
+      best.assign(static_cast<size_t>(bn), -std::numeric_limits<float>::infinity());
+      for (int64_t c = 0; c < n; ++c) {
+        if (fine_.free[c]) best[BlockOf(c)] = std::max(best[BlockOf(c)], l[c]);
+      }
+      MultiplyExpSums(belief_.data() + o * bn, best.data(), lik.max_log_likelihood, bn, &before[o],
+                      &after[o]);
     }
   });
   return {std::accumulate(before.begin(), before.end(), 0.0),
@@ -656,8 +867,8 @@ std::pair<double, double> HistogramFilter::ApplyLikelihood(const LikelihoodVolum
 }
 
 absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
-  if (lik.width != width_ || lik.height != height_ || lik.num_headings != num_headings_ ||
-      lik.log_likelihood.size() != static_cast<size_t>(table_.num_cells()) * num_headings_) {
+  if (lik.width != fine_.width || lik.height != fine_.height || lik.num_headings != num_headings_ ||
+      lik.log_likelihood.size() != static_cast<size_t>(fine_.cells()) * num_headings_) {
     return absl::InvalidArgumentError("likelihood volume does not match the filter's grid");
   }
   if (!std::isfinite(lik.max_log_likelihood)) {
@@ -665,13 +876,25 @@ absl::Status HistogramFilter::Update(const LikelihoodVolume& lik) {
   }
   relocalized_ = false;
   UpdateWithVolume(lik);
-  Rebox();
+  Rebox([&](const CellBox& box, float* v) {
+    const int64_t n = box.cells();
+    for (int o = 0; o < num_headings_; ++o) {
+      for (int y = 0; y < box.height; ++y) {
+        const float* l = lik.log_likelihood.data() + static_cast<size_t>(o) * fine_.cells() +
+                         static_cast<size_t>(box.y0 + y) * fine_.width + box.x0;
+        float* dst = v + o * n + static_cast<int64_t>(y) * box.width;
+        for (int x = 0; x < box.width; ++x) {
+          dst[x] *= std::isfinite(l[x]) ? std::exp(l[x] - lik.max_log_likelihood) : 0.0f;
+        }
+      }
+    }
+  });
   return absl::OkStatus();
 }
 
 void HistogramFilter::UpdateWithVolume(const LikelihoodVolume& lik) {
   // A volume covers the whole map anyway: update densely.
-  SetBox(table_.grid());
+  GoWide();
   const auto [mass_before, mass_after] = ApplyLikelihood(lik);
   FinishUpdate(mass_before, mass_after, 0.0, 1.0, [&] {
     ApplyLikelihood(lik);
@@ -688,12 +911,44 @@ absl::Status HistogramFilter::UpdateWithRays(const Rays& rays, const LikelihoodO
   if (auto s = rays.Validate(); !s.ok()) return s;
   relocalized_ = false;
   absl::Status status = windowed() ? UpdateWindowed(rays, options) : UpdateDense(rays, options);
-  if (status.ok()) Rebox();
+  if (status.ok()) Rebox(RaysInBox(rays, options));
   return status;
 }
 
+absl::StatusOr<FusedUpdateStats> HistogramFilter::MultiplyWide(const Rays& rays,
+                                                               const LikelihoodOptions& options,
+                                                               std::optional<double> log_bound) {
+  if (!blocks()) {
+    return MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_, log_bound);
+  }
+  if (!log_bound.has_value() && !CostIsBounded(options, table_.options().max_range_m)) {
+    // An unbounded cost could underflow everywhere relative to its bound: a
+    // first read-only pass finds the map's best log L to work relative to.
+    auto summary = SummarizeLikelihood(table_, rays, options, table_.grid(), CellBox{}, pool_);
+    if (!summary.ok()) return summary.status();
+    if (std::isfinite(summary->max_log_likelihood)) log_bound = summary->max_log_likelihood;
+  }
+  return MultiplyByPooledLikelihood(table_, coarse_.factor, rays, options, belief_.data(), pool_,
+                                    log_bound);
+}
+
+HistogramFilter::BoxLikelihood HistogramFilter::RaysInBox(const Rays& rays,
+                                                          const LikelihoodOptions& options) const {
+  return [this, &rays, &options](const CellBox& box, float* v) {
+    const std::vector<float> even(v, v + box.cells() * num_headings_);
+    auto stats = MultiplyByLikelihood(table_, rays, options, box, v, pool_);
+    if (stats.ok() && std::isfinite(stats->max_log_likelihood) &&
+        stats->max_log_likelihood < stats->log_bound - 60.0) {
+      // Underflow risk (an unbounded cost): again relative to the box's best.
+      std::copy(even.begin(), even.end(), v);
+      stats = MultiplyByLikelihood(table_, rays, options, box, v, pool_, stats->max_log_likelihood);
+    }
+    if (!stats.ok()) std::copy(even.begin(), even.end(), v);  // (validated already)
+  };
+}
+
 absl::Status HistogramFilter::UpdateDense(const Rays& rays, const LikelihoodOptions& options) {
-  if (!CostIsBounded(options, table_.options().max_range_m)) {
+  if (!blocks() && !CostIsBounded(options, table_.options().max_range_m)) {
     // The fused pass could underflow everywhere (exp of the cost relative to
     // a bound of 0): take the volume's true maximum instead.
     LikelihoodVolume volume;
@@ -704,7 +959,7 @@ absl::Status HistogramFilter::UpdateDense(const Rays& rays, const LikelihoodOpti
     UpdateWithVolume(volume);
     return absl::OkStatus();
   }
-  auto stats = MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
+  auto stats = MultiplyWide(rays, options);
   if (!stats.ok()) return stats.status();
   if (!std::isfinite(stats->max_log_likelihood)) {
     // Unreachable with validated inputs: every free cell's cost is finite and
@@ -725,8 +980,8 @@ absl::Status HistogramFilter::UpdateDense(const Rays& rays, const LikelihoodOpti
 void HistogramFilter::ReapplyToUniform(const Rays& rays, const LikelihoodOptions& options) {
   // After ResetUniform the belief is dense: an unbounded cost needs the
   // volume's true maximum there, as in UpdateDense.
-  if (CostIsBounded(options, table_.options().max_range_m)) {
-    (void)MultiplyByLikelihood(table_, rays, options, box_, belief_.data(), pool_);
+  if (blocks() || CostIsBounded(options, table_.options().max_range_m)) {
+    (void)MultiplyWide(rays, options);
   } else {
     LikelihoodVolume volume;
     if (ComputeLikelihood(table_, rays, options, &volume, pool_).ok() &&
@@ -786,7 +1041,7 @@ absl::Status HistogramFilter::UpdateWindowed(const Rays& rays, const LikelihoodO
     const bool bad = track_.armed() && log_evidence() < options_.lost_log_evidence;
     if (!(mass_after > 0) || outside_after > options_.window.escape_mass * mass_after || bad) {
       // The map outside the window matters now: update the whole of it.
-      SetBox(table_.grid());
+      GoWide();
       dense_hold_ = options_.window.reexamine_every;
       return UpdateDense(rays, options);
     }
@@ -850,12 +1105,12 @@ struct HistogramFilter::SliceStats {
 std::vector<HistogramFilter::SliceStats> HistogramFilter::SummarizeSlices() const {
   const int bw = box_.width, bh = box_.height;
   const int64_t n = box_.cells();
-  const double cell = table_.cell_size();
+  const double cell = grid_->cell_size;
   marginal_.assign(static_cast<size_t>(n), 0.0f);
   // Every free pose outside the box holds 'bg'; 'out' are the moments of
   // those cells, so the background's share of every sum is exact.
   const double bg = free_outside() > 0 ? background_ : 0.0;
-  const FreeMoments out = grid_moments_ - box_moments_;
+  const FreeMoments out = grid_->moments - box_moments_;
   std::vector<float> xc(bw);
   for (int x = 0; x < bw; ++x) xc[x] = static_cast<float>((box_.x0 + x + 0.5) * cell);
   std::vector<SliceStats> stats(num_headings_);
@@ -893,7 +1148,7 @@ Pose2 HistogramFilter::LocalMean(int lx, int ly, int bo) const {
   constexpr int kR = 2;
   const int bw = box_.width, bh = box_.height;
   const int64_t n = box_.cells();
-  const double cell = table_.cell_size();
+  const double cell = grid_->cell_size;
   const double step = table_.heading_step();
   double sw = 0, sx = 0, sy = 0, sc = 0, ss = 0;
   for (int dy = -kR; dy <= kR; ++dy) {
@@ -919,16 +1174,16 @@ Pose2 HistogramFilter::LocalMean(int lx, int ly, int bo) const {
 void HistogramFilter::Spread(const std::vector<SliceStats>& stats, PoseEstimate* est) const {
   const int bw = box_.width;
   const int64_t n = box_.cells();
-  const double cell = table_.cell_size();
+  const double cell = grid_->cell_size;
   const double step = table_.heading_step();
   const double bg = free_outside() > 0 ? background_ : 0.0;
-  const FreeMoments out = grid_moments_ - box_moments_;
+  const FreeMoments out = grid_->moments - box_moments_;
   const Pose2& pose = est->pose;
   // Covariance (whole posterior, about the estimate), with the spread of a
   // uniform cell / bin added so a point mass is not reported as exact.
   double sxx = 0, syy = 0, sxy = 0;
   const double hist_step = 0.01;  // metres per radius bin
-  const double diag = std::hypot(width_ * cell, height_ * cell);
+  const double diag = std::hypot(grid_->width * cell, grid_->height * cell);
   std::vector<double> dist_hist(static_cast<size_t>(diag / hist_step) + 2, 0.0);
   // The 68% radius of a uniform square cell of side c about its centre is
   // 0.465 c; each cell's distance is smeared to sqrt(d^2 + (0.465 c)^2).
@@ -995,7 +1250,7 @@ void HistogramFilter::Spread(const std::vector<SliceStats>& stats, PoseEstimate*
 std::vector<PoseMode> HistogramFilter::Modes(int64_t map_cell, const Pose2& pose) const {
   const int bw = box_.width, bh = box_.height;
   const int64_t n = box_.cells();
-  const double cell = table_.cell_size();
+  const double cell = grid_->cell_size;
   const double step = table_.heading_step();
   // Window sums of the position marginal over a square of side
   // mode_separation_m, then greedy non-maximum suppression. (The background
@@ -1048,7 +1303,7 @@ std::vector<PoseMode> HistogramFilter::Modes(int64_t map_cell, const Pose2& pose
   const double sep2 = options_.mode_separation_m * options_.mode_separation_m;
   for (const auto& [mass, c] : candidates) {
     if (static_cast<int>(modes.size()) >= options_.max_modes) break;
-    const Eigen::Vector2d p = table_.CellCentre(box_.x0 + c % bw, box_.y0 + c / bw);
+    const Eigen::Vector2d p = grid_->CellCentre(box_.x0 + c % bw, box_.y0 + c / bw);
     bool far = true;
     for (const PoseMode& m : modes) {
       if ((p - m.pose.translation()).squaredNorm() < sep2) far = false;
@@ -1064,7 +1319,7 @@ PoseEstimate HistogramFilter::Summarize() const {
   PoseEstimate est;
   const int64_t n = box_.cells();
   const int bw = box_.width;
-  const double cell = table_.cell_size();
+  const double cell = grid_->cell_size;
   const std::vector<SliceStats> stats = SummarizeSlices();
   // The joint argmax: the first maximum in (heading, row, column) order.
   float best = -1.0f;

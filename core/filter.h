@@ -30,6 +30,15 @@
 // observation equally badly is only caught by the rows that hold a better
 // place). Estimates account for the background exactly (its
 // moments are known from the free cells), so they match the dense filter's.
+// Blocks: on a map whose dense belief would exceed window.max_belief_bytes
+// (a 200 m floor: 576 MB), the filter never stores it. Whenever the whole map
+// is in play (no hint, a lost track, a window that gave way) the belief lives
+// on blocks of f x f cells, f the smallest that fits, each holding the mass
+// of its poses and scored by its best cell (MultiplyByPooledLikelihood: a
+// block's score is never below that of the best pose in it, so the search
+// keeps too many places rather than losing the true one); as soon as the
+// block belief's mass fits a window, it is handed to a window at full
+// resolution, spread over each block's cells by that frame's likelihood.
 // Frames: map frame of the table (metres, radians CCW from +x).
 // Thread-safety: not thread-safe; one owner (a session) at a time.
 #ifndef FLOC_CORE_FILTER_H_
@@ -39,6 +48,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -76,6 +86,11 @@ struct FilterWindowOptions {
   // a kidnap is seen before the window's own belief has spread out of
   // "tracking" (the lost-track rule only runs while tracking).
   double suspicious_log_evidence = -3.0;
+  // 0 (no limit) or >= 65536: the most bytes the belief may take, a window's
+  // too. A map whose dense belief (cells x headings x 4 B) is larger is
+  // searched on blocks (see the file comment): 48 MiB keeps a 0.1 m grid
+  // dense up to ~58 m x 58 m and puts a 200 m floor on 0.4 m blocks (36 MB).
+  int64_t max_belief_bytes = int64_t{48} << 20;
   absl::Status Validate() const;
 };
 
@@ -182,16 +197,22 @@ class HistogramFilter {
   // Per cell of the grid (row-major), the largest belief over headings: what
   // posterior pictures show. O(grid cells), not O(grid x headings) memory.
   std::vector<float> CellMaxima() const;
-  // The cells the filter stores and works on: the whole grid unless windowed.
-  const CellBox& window() const { return box_; }
-  bool windowed() const { return !(box_ == table_.grid()); }
+  // The table cells the filter stores and works on: the whole grid unless
+  // windowed (blocks cover the whole grid).
+  CellBox window() const { return blocks() ? fine_.all() : box_; }
+  bool windowed() const { return !blocks() && !(box_ == fine_.all()); }
+  // Table cells per block side of the whole-map search: 1 when the map's
+  // dense belief fits max_belief_bytes (or windowing is off).
+  int block_factor() const { return coarse_.factor; }
+  // Whether the belief is on blocks now (a whole-map search on a large map).
+  bool blocks() const { return grid_ != &fine_; }
   // Matching passes outside the window (row subsets or the whole map) so far.
   int64_t reexaminations() const { return reexaminations_; }
   // Rows between re-examined rows (FilterWindowOptions): the whole map is
   // re-examined every this many windowed updates.
   int reexamine_stride() const { return reexamine_stride_; }
-  int width() const { return width_; }
-  int height() const { return height_; }
+  int width() const { return fine_.width; }  // table cells
+  int height() const { return fine_.height; }
   int num_headings() const { return num_headings_; }
   const RayTable& table() const { return table_; }
   size_t memory_bytes() const;
@@ -211,16 +232,63 @@ class HistogramFilter {
     }
   };
 
+  // The cells a belief lives on: the table's (factor 1) or blocks of
+  // factor x factor of them (free when any of their cells is).
+  struct Grid {
+    int factor = 1;
+    int width = 0, height = 0;
+    double cell_size = 0;              // metres
+    const uint8_t* free = nullptr;     // row-major
+    std::vector<uint8_t> own_free;     // blocks: the storage of 'free'
+    std::vector<uint16_t> free_cells;  // blocks: free table cells in each
+    int64_t num_free = 0;
+    FreeMoments moments;
+    CellBox all() const { return {0, 0, width, height}; }
+    int64_t cells() const { return int64_t{width} * height; }
+    Eigen::Vector2d CellCentre(int cx, int cy) const {
+      return {(cx + 0.5) * cell_size, (cy + 0.5) * cell_size};
+    }
+  };
+  // Multiplies a belief-shaped buffer over the table cells of a box by
+  // exp(log L - c) of this frame's observation (c: any constant, 0 outside
+  // free space): what a hand-over from blocks spreads each block's mass by.
+  // nullptr: spread evenly.
+  using BoxLikelihood = std::function<void(const CellBox&, float*)>;
+
   HistogramFilter(const RayTable& table, const FilterOptions& options, ThreadPool* pool);
-  int64_t free_outside() const { return num_free_ - static_cast<int64_t>(box_moments_.n); }
+  int64_t free_outside() const { return grid_->num_free - static_cast<int64_t>(box_moments_.n); }
   double outside_mass() const { return background_ * double(free_outside()) * num_headings_; }
   // Re-stores the belief over 'box' (clamped to the grid): cells entering
   // take the background, the mass of cells leaving is discarded and the
   // rest renormalised (the total is conserved).
   void SetBox(CellBox box);
-  // The box around the cells above the background threshold, or the grid
-  // when that is too large (or windowing is off).
-  void Rebox();
+  // The box around the cells above the background threshold, or the whole
+  // map when that is too large (or windowing is off); from blocks, a hand-over
+  // to a window when their mass fits one.
+  void Rebox(const BoxLikelihood& spread);
+  // The block holding table cell c (flat, row-major).
+  size_t BlockOf(int64_t c) const {
+    const int f = coarse_.factor;
+    return static_cast<size_t>((c / fine_.width) / f) * coarse_.width + (c % fine_.width) / f;
+  }
+  // Sets coarse_ to blocks of f x f table cells.
+  void MakeBlocks(int f);
+  // Whether a window of table cells may be stored (max_area_fraction,
+  // max_belief_bytes).
+  bool BoxFits(const CellBox& box) const;
+  // Puts the whole map in play: the table's grid, or blocks on a large map.
+  void GoWide();
+  // Fine window -> blocks (mass summed, background included) and back (each
+  // block's mass spread over its free cells in 'box', a block-aligned box of
+  // table cells, by 'spread').
+  void ToBlocks();
+  void ToFine(const CellBox& box, const BoxLikelihood& spread);
+  // The matching pass over the whole map in play: the table's grid, or
+  // blocks scored by their best cell; 'log_bound' as MultiplyByLikelihood's.
+  absl::StatusOr<FusedUpdateStats> MultiplyWide(const Rays& rays, const LikelihoodOptions& options,
+                                                std::optional<double> log_bound = std::nullopt);
+  // The spread a hand-over from blocks uses for this frame's rays.
+  BoxLikelihood RaysInBox(const Rays& rays, const LikelihoodOptions& options) const;
   // Moments of the free cells in 'box'; their mask (row-major) into 'mask'.
   FreeMoments MomentsOf(const CellBox& box, std::vector<uint8_t>* mask) const;
   // Scales the belief to sum 1; returns the sum before scaling.
@@ -263,12 +331,14 @@ class HistogramFilter {
   const RayTable& table_;
   const FilterOptions options_;
   ThreadPool* const pool_;
-  const int width_, height_, num_headings_;
-  const int64_t num_free_;         // free cells of the grid
-  CellBox box_;                    // the stored cells; the grid when dense
+  const int num_headings_;
+  Grid fine_;                      // the table's cells
+  Grid coarse_;                    // blocks; factor 1 (unused) when the dense belief fits
+  const Grid* grid_ = &fine_;      // the one the belief is on
+  CellBox box_;                    // the stored cells of grid_; all of it when dense
   std::vector<float> belief_;      // box_.cells() per heading, heading-major
   std::vector<uint8_t> box_free_;  // free mask of box_, row-major
-  FreeMoments grid_moments_, box_moments_;
+  FreeMoments box_moments_;
   double background_ = 0;  // probability of each free pose outside box_
   int next_strip_ = 0;
   int reexamine_stride_ = 1;

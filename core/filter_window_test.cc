@@ -72,6 +72,10 @@ class FilterWindowTest : public ::testing::Test {
   }
 
   void ExpectWindowedMatchesDense(const LikelihoodOptions& lik);
+  // A filter on blocks (OnBlocks) and a dense one over the same 100 frames
+  // from a uniform start: the blocks hand over to a window, and from then on
+  // the two agree.
+  void ExpectBlocksHandOverToTheDenseBelief(const LikelihoodOptions& lik);
 
   ThreadPool pool_{1};
   std::unique_ptr<Floorplan> map_;
@@ -256,6 +260,9 @@ TEST_F(FilterWindowTest, RejectsBadWindowOptions) {
   o = {};
   o.window.reexamine_max_cells = 100;
   EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
+  o = {};
+  o.window.max_belief_bytes = 1000;
+  EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
 }
 
 // The box-restricted update and the read-only summary against the volume.
@@ -305,6 +312,168 @@ TEST_F(FilterWindowTest, BoxMatchingAndSummaryAgreeWithTheVolume) {
     EXPECT_NEAR(post[c] / post[a], std::exp(vol.log_likelihood[c] - vol.log_likelihood[a]),
                 1e-3 * std::exp(vol.log_likelihood[c] - vol.log_likelihood[a]));
   }
+}
+
+// A belief budget that puts the 30 m map (300 x 300 cells, 13 MB dense) on
+// 3 x 3 blocks (1.44 MB) for whole-map searches, as 48 MiB does a 200 m floor.
+FilterOptions OnBlocks() {
+  FilterOptions o;
+  o.window.max_belief_bytes = 2 << 20;
+  return o;
+}
+
+TEST_F(FilterWindowTest, PooledMatchingScoresEachBlockByItsBestCell) {
+  std::mt19937 rng(19);
+  const Rays rays = Observe({8.0, 9.0, 1.0}, &rng);
+  LikelihoodVolume vol;
+  ASSERT_THAT(ComputeLikelihood(*table_, rays, {}, &vol, &pool_), IsOk());
+  const int f = 4, w = table_->width(), h = table_->height(), num_o = table_->num_headings();
+  const int bw = (w + f - 1) / f, bh = (h + f - 1) / f;  // 75 x 75: the last blocks are whole
+  const int64_t n = table_->num_cells(), bn = int64_t{bw} * bh;
+  std::vector<float> belief(static_cast<size_t>(bn) * num_o, 0.5f);
+  auto stats = MultiplyByPooledLikelihood(*table_, f, rays, {}, belief.data(), &pool_);
+  ASSERT_THAT(stats, IsOk());
+  int empty_blocks = 0;
+  for (int o = 0; o < num_o; ++o) {
+    for (int by = 0; by < bh; ++by) {
+      for (int bx = 0; bx < bw; ++bx) {
+        double best = 0;
+        for (int y = by * f; y < std::min(h, by * f + f); ++y) {
+          for (int x = bx * f; x < std::min(w, bx * f + f); ++x) {
+            const float l = vol.log_likelihood[o * n + int64_t{y} * w + x];
+            if (std::isfinite(l)) best = std::max(best, std::exp(l - stats->log_bound));
+          }
+        }
+        empty_blocks += best == 0;
+        const float got = belief[o * bn + int64_t{by} * bw + bx];
+        ASSERT_NEAR(got, 0.5 * best, 1e-4 * best + 1e-30)
+            << "o " << o << " block " << bx << "," << by;
+      }
+    }
+  }
+  EXPECT_GT(empty_blocks, 0);  // walls and outside: blocks without a free cell stay 0
+  EXPECT_NEAR(stats->max_log_likelihood, vol.max_log_likelihood, 1e-4);
+  EXPECT_NEAR(stats->mass_before, 0.5 * bn * num_o, 1e-3 * bn);
+  EXPECT_FALSE(MultiplyByPooledLikelihood(*table_, 0, rays, {}, belief.data()).ok());
+  // Rays that kF3Loc matching refuses leave the belief as it was.
+  LikelihoodOptions f3loc;
+  f3loc.mode = MatchMode::kF3Loc;
+  const std::vector<float> before = belief;
+  EXPECT_FALSE(MultiplyByPooledLikelihood(*table_, f, rays, f3loc, belief.data()).ok());
+  EXPECT_EQ(belief, before);
+}
+
+void FilterWindowTest::ExpectBlocksHandOverToTheDenseBelief(const LikelihoodOptions& lik) {
+  auto blocks = HistogramFilter::Create(*table_, OnBlocks(), &pool_);
+  auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
+  ASSERT_THAT(blocks, IsOk());
+  ASSERT_THAT(dense, IsOk());
+  HistogramFilter& b = **blocks;
+  EXPECT_EQ(b.block_factor(), 3);
+  EXPECT_TRUE(b.blocks());
+  EXPECT_FALSE(b.windowed());
+  EXPECT_LE(b.memory_bytes(), size_t{2} << 20);
+  EXPECT_GT((*dense)->memory_bytes(), size_t{12} << 20);
+  double sum = 0;
+  for (float p : b.DenseBelief()) sum += p;
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+
+  const std::vector<Pose2> walk = Walk({6.1, 5.3, 0.3}, 100, 3);
+  std::mt19937 rng(11);
+  int handover = -1, dense_tracking = -1;
+  size_t peak = 0;
+  for (size_t i = 0; i < walk.size(); ++i) {
+    if (i > 0) {
+      const Pose2 odom = walk[i - 1].Inverse() * walk[i];
+      ASSERT_THAT(b.Predict(odom), IsOk());
+      ASSERT_THAT((*dense)->Predict(odom), IsOk());
+    }
+    const Rays rays = Observe(walk[i], &rng);
+    ASSERT_THAT(b.UpdateWithRays(rays, lik), IsOk());
+    ASSERT_THAT((*dense)->UpdateWithRays(rays, lik), IsOk());
+    const PoseEstimate eb = b.Estimate();
+    const PoseEstimate ed = (*dense)->Estimate();
+    peak = std::max(peak, b.memory_bytes());
+    if (handover < 0 && !b.blocks()) {
+      handover = static_cast<int>(i);
+      // The hand-over kept the true pose in the window.
+      const CellBox wb = b.window();
+      const int cx = static_cast<int>(walk[i].x / table_->cell_size());
+      const int cy = static_cast<int>(walk[i].y / table_->cell_size());
+      EXPECT_TRUE(wb.Contains(cx, cy)) << "frame " << i;
+      EXPECT_TRUE(b.windowed());
+    }
+    if (dense_tracking < 0 && ed.status == TrackStatus::kTracking) {
+      dense_tracking = static_cast<int>(i);
+    }
+    if (i >= 10) {
+      EXPECT_LT((eb.pose.translation() - walk[i].translation()).norm(), 0.5) << "frame " << i;
+    }
+    if (i >= 50) {
+      // Long after the hand-over, the same belief as the dense filter's.
+      ASSERT_THAT(eb.pose, PoseNear(ed.pose, 0.02, 0.01)) << "frame " << i;
+      ASSERT_EQ(eb.status, ed.status) << "frame " << i;
+      ASSERT_NEAR(eb.horizontal_radius_68_m, ed.horizontal_radius_68_m, 0.02) << "frame " << i;
+    }
+  }
+  ASSERT_GE(dense_tracking, 0);
+  EXPECT_GE(handover, 0) << "never left the blocks";
+  EXPECT_LT(handover, 30);
+  // Blocks, then a window: never the 13 MB dense belief (the hand-over holds
+  // the blocks and the new window for a moment).
+  EXPECT_LE(peak, size_t{4} << 20);
+}
+
+TEST_F(FilterWindowTest, ALargeMapIsSearchedOnBlocksAndHandedToAWindow) {
+  ExpectBlocksHandOverToTheDenseBelief({});
+}
+
+// Plain L1 is unbounded: the blocks are matched relative to the map's best.
+TEST_F(FilterWindowTest, BlocksWorkWithAnUnboundedCost) {
+  LikelihoodOptions l1;
+  l1.cost = RobustCost::kL1;
+  ExpectBlocksHandOverToTheDenseBelief(l1);
+}
+
+TEST_F(FilterWindowTest, OnBlocksAPoseHintStartsWindowedAndAVagueOneOnBlocks) {
+  auto f = HistogramFilter::Create(*table_, OnBlocks(), &pool_);
+  ASSERT_THAT(f, IsOk());
+  (*f)->ResetToPose({6.1, 5.3, 0.3}, 0.5, 0.2);
+  EXPECT_TRUE((*f)->windowed());
+  EXPECT_THAT((*f)->Estimate().pose, PoseNear(Pose2{6.1, 5.3, 0.3}, 0.1, 0.05));
+  (*f)->ResetToPose({15.0, 15.0, 0.3}, 20.0, 0.2);  // the whole map
+  EXPECT_TRUE((*f)->blocks());
+  double sum = 0;
+  for (float p : (*f)->DenseBelief()) sum += p;
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+  const std::vector<float> maxima = (*f)->CellMaxima();
+  EXPECT_EQ(maxima.size(), static_cast<size_t>(table_->num_cells()));
+  (*f)->ResetUniform();
+  EXPECT_TRUE((*f)->blocks());
+  // Without the budget (or without windows) the map is small enough: dense.
+  FilterOptions unlimited;
+  unlimited.window.max_belief_bytes = 0;
+  EXPECT_EQ((*HistogramFilter::Create(*table_, unlimited))->block_factor(), 1);
+  EXPECT_EQ((*HistogramFilter::Create(*table_, {}))->block_factor(), 1);
+  FilterOptions dense = Dense();
+  dense.window.max_belief_bytes = 2 << 20;
+  EXPECT_EQ((*HistogramFilter::Create(*table_, dense))->block_factor(), 1);
+}
+
+TEST_F(FilterWindowTest, AKidnappedFilterOnBlocksRelocalizesWithin30Frames) {
+  const std::vector<Pose2> walk = Walk({6.1, 5.3, 0.3}, 60, 5);
+  const std::vector<Pose2> there = Walk({23.2, 22.4, -2.0}, 41, 9);
+  auto observe = [&](const Pose2& p, std::mt19937* rng) { return Observe(p, rng); };
+  auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
+  auto blocks = HistogramFilter::Create(*table_, OnBlocks(), &pool_);
+  ASSERT_THAT(dense, IsOk());
+  ASSERT_THAT(blocks, IsOk());
+  std::mt19937 rng_a(13), rng_b(13);
+  const int dense_frames = FramesToRelocalize(dense->get(), walk, there, &rng_a, observe);
+  const int block_frames = FramesToRelocalize(blocks->get(), walk, there, &rng_b, observe);
+  EXPECT_GT(dense_frames, 0);
+  EXPECT_GT(block_frames, 0) << "dense took " << dense_frames;
+  EXPECT_LE(block_frames, 30) << "dense took " << dense_frames;
 }
 
 }  // namespace

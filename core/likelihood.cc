@@ -533,7 +533,108 @@ FLOC_HOT_CLONES double ExpCosts(const float* __restrict cost, const uint8_t* __r
   return s;
 }
 
+// best[c] = min(best[c], cost[c]) over free cells, costs as int bits (they
+// are >= 0, so their bit patterns order like them; kInfBits: none yet).
+FLOC_HOT_CLONES void MinFreeCostInto(const float* __restrict cost, const uint8_t* __restrict free,
+                                     int n, int32_t* __restrict best) {
+  for (int c = 0; c < n; ++c) {
+    const int32_t b = free[c] ? std::bit_cast<int32_t>(cost[c]) : kInfBits;
+    best[c] = b < best[c] ? b : best[c];
+  }
+}
+
 }  // namespace
+
+absl::StatusOr<FusedUpdateStats> MultiplyByPooledLikelihood(const RayTable& table, int factor,
+                                                            const Rays& rays,
+                                                            const LikelihoodOptions& options,
+                                                            float* belief, ThreadPool* pool,
+                                                            std::optional<double> log_bound) {
+  if (auto s = options.Validate(); !s.ok()) return s;
+  if (auto s = rays.Validate(); !s.ok()) return s;
+  if (factor < 1) return absl::InvalidArgumentError("pooling factor must be >= 1");
+  // Everything that can reject the rays is checked before the belief changes.
+  if (auto prepared = Prepare(table, rays, options); !prepared.ok()) return prepared.status();
+  const int w = table.width(), h = table.height();
+  const int cw = (w + factor - 1) / factor, ch = (h + factor - 1) / factor;
+  const int64_t cn = int64_t{cw} * ch;
+  const int num_o = table.num_headings();
+  const float bound =
+      static_cast<float>(log_bound.value_or(LogLikelihoodBound(table, rays, options)));
+  // log L = -cost_scale * cost, as ForEachTileRow scores it.
+  const float cost_scale = static_cast<float>(
+      (options.mode == MatchMode::kF3Loc ? 1.0 / options.f3loc_temperature : options.scale) *
+      RayTable::kMetresPerUnit);
+  // Per block row, so that the sums do not depend on how rows were split.
+  std::vector<double> before(ch, 0.0), after(ch, 0.0);
+  std::vector<float> max_log(ch, kNegInf);
+  std::vector<absl::Status> errors(ch);
+  struct Band {};
+  ParallelFor(pool, ch, 1, [&](int64_t yb, int64_t ye) {
+    // Per heading, the least cost (as int bits) of each column of the band,
+    // then of each block.
+    std::vector<int32_t> column_best(static_cast<size_t>(num_o) * w);
+    std::vector<int32_t> best_cost(static_cast<size_t>(num_o) * cw);
+    for (int64_t by = yb; by < ye; ++by) {
+      std::fill(column_best.begin(), column_best.end(), kInfBits);
+      const int y0 = static_cast<int>(by) * factor;
+      const CellBox band{0, y0, w, std::min(factor, h - y0)};
+      auto states = ForEachTileRow<Band>(
+          table, rays, options, BoxSpans(table, band), nullptr,
+          [&](int o, int64_t c0, int len, const float* cost, const uint8_t* free, float, Band&) {
+            if (cost == nullptr) return;
+            // The least cost of each column's free cells over the band's
+            // rows (L is monotone in the cost). A span may run over several
+            // table rows of the band: row piece by row piece.
+            int32_t* col = column_best.data() + static_cast<size_t>(o) * w;
+            for (int c = 0; c < len;) {
+              const int x = static_cast<int>((c0 + c) % w);
+              const int n = std::min(len - c, w - x);
+              MinFreeCostInto(cost + c, free + c, n, col + x);
+              c += n;
+            }
+          });
+      if (!states.ok()) {
+        errors[by] = states.status();
+        continue;
+      }
+      for (int o = 0; o < num_o; ++o) {
+        const int32_t* col = column_best.data() + static_cast<size_t>(o) * w;
+        int32_t* blk = best_cost.data() + static_cast<size_t>(o) * cw;
+        for (int bx = 0; bx < cw; ++bx) {
+          const int32_t* first = col + bx * factor;
+          blk[bx] = *std::min_element(first, col + std::min(w, (bx + 1) * factor));
+        }
+      }
+      const int32_t least = *std::min_element(best_cost.begin(), best_cost.end());
+      if (least != kInfBits) max_log[by] = -cost_scale * std::bit_cast<float>(least);
+      double sb = 0, sa = 0;
+      for (int o = 0; o < num_o; ++o) {
+        float* bel = belief + static_cast<size_t>(o) * cn + by * cw;
+        const int32_t* m = best_cost.data() + static_cast<size_t>(o) * cw;
+        for (int x = 0; x < cw; ++x) {
+          sb += bel[x];
+          bel[x] = m[x] == kInfBits
+                       ? 0.0f
+                       : bel[x] * FastExp(-cost_scale * std::bit_cast<float>(m[x]) - bound);
+          sa += bel[x];
+        }
+      }
+      before[by] = sb, after[by] = sa;
+    }
+  });
+  for (const absl::Status& e : errors) {
+    if (!e.ok()) return e;
+  }
+  FusedUpdateStats stats;
+  stats.log_bound = bound;
+  for (int by = 0; by < ch; ++by) {
+    stats.mass_before += before[by];
+    stats.mass_after += after[by];
+    stats.max_log_likelihood = std::max<double>(stats.max_log_likelihood, max_log[by]);
+  }
+  return stats;
+}
 
 absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, const Rays& rays,
                                                       const LikelihoodOptions& options,

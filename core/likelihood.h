@@ -122,6 +122,22 @@ absl::StatusOr<FusedUpdateStats> MultiplyByLikelihood(
     const RayTable& table, const Rays& rays, const LikelihoodOptions& options, const CellBox& box,
     float* belief, ThreadPool* pool = nullptr, std::optional<double> log_bound = std::nullopt);
 
+// The measurement update of a belief over blocks of factor x factor table
+// cells (a large map's global search; see FilterOptions::max_belief_bytes):
+// block (X, Y) covers table cells [X f, X f + f) x [Y f, Y f + f), clipped at
+// the grid's edge, and 'belief' holds ceil(W / f) x ceil(H / f) blocks per
+// heading, heading-major and row-major like the table. Each block's value is
+// multiplied by the largest exp(log L - log_bound) of its free cells (0 when
+// it has none), so a block is never scored below the best pose inside it:
+// the search can only keep too many places, never lose the true one. Work
+// and scratch follow the table (every cell is matched); the belief is f^2
+// times smaller. log_bound as in MultiplyByLikelihood (a bounded cost's
+// bound when not given). InvalidArgument as MultiplyByLikelihood, or for a
+// factor < 1.
+absl::StatusOr<FusedUpdateStats> MultiplyByPooledLikelihood(
+    const RayTable& table, int factor, const Rays& rays, const LikelihoodOptions& options,
+    float* belief, ThreadPool* pool = nullptr, std::optional<double> log_bound = std::nullopt);
+
 // Read-only pass over the cells of 'region' (no volume, no belief): the
 // largest log-likelihood of any free pose there, and the sum over its free
 // poses outside 'exclude' (which may be empty) of exp(log L - log_bound),

@@ -119,10 +119,13 @@ absl::Status Localizer::PredictAndUpdate(const std::optional<Pose2>& relative_mo
   timings->predict_ms = MsSince(t0);
   // Bounded costs update the belief tile by tile (no volume in memory);
   // others need the volume's true maximum for a stable update. A windowed
-  // filter matches its window from the rays whatever the cost.
+  // filter matches its window from the rays whatever the cost, and so does
+  // one searching a large map on blocks (a volume would be the map's size).
   t0 = std::chrono::steady_clock::now();
-  if (options_.likelihood.mode == MatchMode::kGeneral &&
-      (CostIsBounded(options_.likelihood, table_->options().max_range_m) || filter_->windowed())) {
+  if ((options_.likelihood.mode == MatchMode::kGeneral &&
+       (CostIsBounded(options_.likelihood, table_->options().max_range_m) ||
+        filter_->windowed())) ||
+      filter_->block_factor() > 1) {
     if (auto s = filter_->UpdateWithRays(rays, options_.likelihood); !s.ok()) return s;
     timings->likelihood_ms = MsSince(t0);  // matching and update are one pass
   } else {

@@ -8,7 +8,9 @@
 //  * hall: one large open space per wing, optional side rooms and a grid of
 //    structural pillars (pillars are walls: they are in the floorplan);
 //  * mall: a wide concourse per wing with shops (wide shop fronts) and back
-//    rooms on both sides, optional concourse pillars.
+//    rooms on both sides, optional concourse pillars;
+//  * terminal: concourses 6-12 m wide every 35-70 m along both axes, the
+//    blocks between them laid out as offices, malls or halls.
 #include "sim/building.h"
 
 #include <algorithm>
@@ -64,6 +66,7 @@ class Generator {
   void LayoutOffice(const IRect& z);
   void LayoutHall(const IRect& z);
   void LayoutMall(const IRect& z);
+  void LayoutTerminal(const IRect& z);
   void SplitRecursive(const IRect& r, RoomKind kind, double target_area_cm2, int min_side);
   // Cuts 'r' along its axis 'along_x' into pieces of widths in [lo, hi].
   void CutStrip(const IRect& r, bool along_x, int lo, int hi, RoomKind kind);
@@ -329,6 +332,50 @@ void Generator::LayoutMall(const IRect& z) {
   }
 }
 
+void Generator::LayoutTerminal(const IRect& z) {
+  const int cw = Snap(rng_.Uniform(600, 1200), 10);
+  // Blocks along one axis: [begin, end) offsets, a concourse between each two.
+  auto blocks_along = [&](int len) {
+    std::vector<std::pair<int, int>> out;
+    int pos = 0;
+    for (;;) {
+      const int b = Snap(rng_.Uniform(3500, 7000), 10);
+      if (len - pos - b - cw < 2500) {
+        out.push_back({pos, len});
+        return out;
+      }
+      out.push_back({pos, pos + b});
+      pos += b + cw;
+    }
+  };
+  const auto xs = blocks_along(z.w()), ys = blocks_along(z.h());
+  // Concourses: whole strips between the columns of blocks, and between
+  // rows of blocks the pieces between those strips (rooms never overlap;
+  // MakeDoors opens touching halls into each other).
+  for (size_t i = 0; i + 1 < xs.size(); ++i) {
+    rooms_.push_back({{z.x0 + xs[i].second, z.y0, z.x0 + xs[i + 1].first, z.y1}, RoomKind::kHall});
+  }
+  for (size_t j = 0; j + 1 < ys.size(); ++j) {
+    for (const auto& [x0, x1] : xs) {
+      rooms_.push_back(
+          {{z.x0 + x0, z.y0 + ys[j].second, z.x0 + x1, z.y0 + ys[j + 1].first}, RoomKind::kHall});
+    }
+  }
+  for (const auto& [x0, x1] : xs) {
+    for (const auto& [y0, y1] : ys) {
+      const IRect block{z.x0 + x0, z.y0 + y0, z.x0 + x1, z.y0 + y1};
+      const double u = rng_.Uniform();
+      if (u < 0.4) {
+        LayoutOffice(block);
+      } else if (u < 0.75) {
+        LayoutMall(block);
+      } else {
+        LayoutHall(block);
+      }
+    }
+  }
+}
+
 void Generator::LayoutZone(const IRect& z) {
   switch (style_) {
     case BuildingStyle::kApartment:
@@ -342,6 +389,9 @@ void Generator::LayoutZone(const IRect& z) {
       break;
     case BuildingStyle::kMall:
       LayoutMall(z);
+      break;
+    case BuildingStyle::kTerminal:
+      LayoutTerminal(z);
       break;
   }
 }
@@ -542,6 +592,9 @@ absl::Status Generator::Run(Building* out) {
     case BuildingStyle::kMall:
       slo = 30, shi = 60, clo = 3.0, chi = 3.5;
       break;
+    case BuildingStyle::kTerminal:
+      slo = 100, shi = 200, clo = 3.0, chi = 3.5;
+      break;
   }
   if (std::max(lo, slo) <= std::min(hi, shi)) lo = std::max(lo, slo), hi = std::min(hi, shi);
   clo = std::clamp(clo, options_.min_ceiling_m, options_.max_ceiling_m);
@@ -622,17 +675,19 @@ const char* BuildingStyleName(BuildingStyle style) {
       return "hall";
     case BuildingStyle::kMall:
       return "mall";
+    case BuildingStyle::kTerminal:
+      return "terminal";
   }
   return "?";
 }
 
 absl::StatusOr<BuildingStyle> ParseBuildingStyle(const std::string& name) {
   for (BuildingStyle s : {BuildingStyle::kApartment, BuildingStyle::kOffice, BuildingStyle::kHall,
-                          BuildingStyle::kMall}) {
+                          BuildingStyle::kMall, BuildingStyle::kTerminal}) {
     if (name == BuildingStyleName(s)) return s;
   }
-  return absl::InvalidArgumentError(
-      absl::StrCat("unknown building style '", name, "' (apartment, office, hall, mall)"));
+  return absl::InvalidArgumentError(absl::StrCat("unknown building style '", name,
+                                                 "' (apartment, office, hall, mall, terminal)"));
 }
 
 bool Building::InsideFootprint(const Eigen::Vector2d& p) const {
@@ -654,10 +709,10 @@ bool Building::InWall(const Eigen::Vector2d& p) const {
 }
 
 absl::Status BuildingOptions::Validate() const {
-  if (!(min_size_m >= 6 && min_size_m <= 120))
-    return absl::InvalidArgumentError("BuildingOptions.min_size_m must be in [6, 120]");
-  if (!(max_size_m >= min_size_m && max_size_m <= 120))
-    return absl::InvalidArgumentError("BuildingOptions.max_size_m must be in [min_size_m, 120]");
+  if (!(min_size_m >= 6 && min_size_m <= 200))
+    return absl::InvalidArgumentError("BuildingOptions.min_size_m must be in [6, 200]");
+  if (!(max_size_m >= min_size_m && max_size_m <= 200))
+    return absl::InvalidArgumentError("BuildingOptions.max_size_m must be in [min_size_m, 200]");
   if (!(min_ceiling_m >= 2.0 && max_ceiling_m >= min_ceiling_m && max_ceiling_m <= 10.0))
     return absl::InvalidArgumentError(
         "BuildingOptions.min_ceiling_m / max_ceiling_m must satisfy 2 <= min <= max <= 10");

@@ -21,7 +21,10 @@
 
 namespace floc::sim {
 
-enum class BuildingStyle { kApartment, kOffice, kHall, kMall };
+// kTerminal: a very large floor (100-200 m: an airport terminal, a mall's
+// wings, a campus building) with a network of wide concourses and blocks of
+// offices, shops and halls between them.
+enum class BuildingStyle { kApartment, kOffice, kHall, kMall, kTerminal };
 const char* BuildingStyleName(BuildingStyle style);
 absl::StatusOr<BuildingStyle> ParseBuildingStyle(const std::string& name);
 
@@ -82,7 +85,7 @@ struct Building {
 };
 
 struct BuildingOptions {
-  double min_size_m = 8.0;   // larger side of the footprint, [6, 120]
+  double min_size_m = 8.0;   // larger side of the footprint, [6, 200]
   double max_size_m = 60.0;  // >= min_size_m; each style draws in its own range within these
   double min_ceiling_m = 2.4;
   double max_ceiling_m = 3.5;

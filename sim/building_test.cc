@@ -41,6 +41,36 @@ TEST(SimBuildingTest, EveryStyleAndSeedIsConnectedAndInRange) {
   EXPECT_GT(non_rectangular, 3);
 }
 
+// Issue 14's very large floors: 100-200 m, several concourses and halls,
+// every room reachable.
+TEST(SimBuildingTest, TerminalFloorsAreLargeConnectedAndHaveConcourses) {
+  BuildingOptions options;
+  options.max_size_m = 200;
+  for (uint64_t seed = 1; seed <= 3; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    auto b = GenerateBuilding(seed, BuildingStyle::kTerminal, options);
+    ASSERT_TRUE(b.ok()) << b.status();
+    const double across = std::max(b->bounds.width(), b->bounds.height());
+    EXPECT_GE(across, 100.0);
+    EXPECT_LE(across, 201.0);
+    int concourses = 0;
+    for (const Room& r : b->rooms) {
+      concourses += r.kind == RoomKind::kHall && std::min(r.rect.width(), r.rect.height()) >= 5.9 &&
+                    std::max(r.rect.width(), r.rect.height()) >= 30.0;
+    }
+    EXPECT_GE(concourses, 2);
+    EXPECT_GE(b->rooms.size(), 50u);
+    auto fp = RasterizeBuilding(*b, 0.05);
+    ASSERT_TRUE(fp.ok()) << fp.status();
+    EXPECT_TRUE(CheckAllRoomsReachable(*b, *fp).ok()) << CheckAllRoomsReachable(*b, *fp);
+  }
+  // The default options keep every style, this one too, at most 60 m.
+  auto small = GenerateBuilding(1, BuildingStyle::kTerminal);
+  ASSERT_TRUE(small.ok()) << small.status();
+  EXPECT_LE(std::max(small->bounds.width(), small->bounds.height()), 61.0);
+  EXPECT_EQ(*ParseBuildingStyle("terminal"), BuildingStyle::kTerminal);
+}
+
 TEST(SimBuildingTest, CheckAllRoomsReachableDetectsAWalledOffRoom) {
   auto b = GenerateBuilding(3, BuildingStyle::kApartment);
   ASSERT_TRUE(b.ok());

@@ -128,7 +128,9 @@ void AddOptions(CLI::App& app, Args& a) {
   app.add_option("--sequences", a.sequences, "Sequences per building")->check(CLI::Range(1, 1000));
   app.add_option("--frames", a.frames, "Frames per sequence (multiple of 4 for f/g)")
       ->check(CLI::Range(4, 200000));
-  app.add_option("--style", a.style, "mix, or a comma list of apartment, office, hall, mall");
+  app.add_option("--style", a.style,
+                 "mix (the first four), or a comma list of apartment, office, hall, mall, terminal "
+                 "(100-200 m floors; pass --max-size 200)");
   app.add_option("--seed", a.seed, "Seed; the same seed gives byte-identical output");
   app.add_option("--trajectory", a.trajectory,
                  "f (forward 4-frame chunks), g (general chunks), t (long tours)")
@@ -153,9 +155,9 @@ void AddOptions(CLI::App& app, Args& a) {
       ->check(CLI::Range(0.0, 20.0));
   app.add_option("--step", a.step, "Tour step per frame, metres")->check(CLI::Range(0.01, 1.0));
   app.add_option("--min-size", a.min_size, "Smallest building size, metres")
-      ->check(CLI::Range(6.0, 120.0));
+      ->check(CLI::Range(6.0, 200.0));
   app.add_option("--max-size", a.max_size, "Largest building size, metres")
-      ->check(CLI::Range(6.0, 120.0));
+      ->check(CLI::Range(6.0, 200.0));
   app.add_flag("--no-drift", a.no_drift, "Odometry without VIO drift");
   app.add_flag("--no-posters", a.no_posters, "No posters on walls");
   app.add_flag("--surface-ids", a.surface_ids,
@@ -290,7 +292,7 @@ struct BuildingWorld {
   sim::Building building;
   sim::Scene scene;
   sim::WalkGrid grid;
-  std::shared_ptr<const core::Floorplan> map;    // 0.01 m, F3Loc's map.png
+  std::shared_ptr<const core::Floorplan> map;    // 0.01 m, F3Loc's map.png (0.02 m beyond ~99 m)
   std::shared_ptr<const core::Floorplan> map05;  // 0.05 m, the ROS map
 };
 
@@ -336,11 +338,11 @@ class Generator {
                                          : std::string();
     std::fprintf(
         stderr,
-        "floc-synth: %d buildings (apartment %d, office %d, hall %d, mall %d), %d sequences "
-        "each, %lld frames %dx%d (fx %.1f), %.1f s, %.1f frames/s, %.1f MB%s%s\n",
+        "floc-synth: %d buildings (apartment %d, office %d, hall %d, mall %d, terminal %d), %d "
+        "sequences each, %lld frames %dx%d (fx %.1f), %.1f s, %.1f frames/s, %.1f MB%s%s\n",
         a_.buildings, style_counts_[0], style_counts_[1], style_counts_[2], style_counts_[3],
-        a_.sequences, static_cast<long long>(total_frames_), k.width, k.height, k.fx, secs,
-        total_frames_ / std::max(secs, 1e-9), bytes / 1e6, f3.c_str(), sn.c_str());
+        style_counts_[4], a_.sequences, static_cast<long long>(total_frames_), k.width, k.height,
+        k.fx, secs, total_frames_ / std::max(secs, 1e-9), bytes / 1e6, f3.c_str(), sn.c_str());
   }
 
  private:
@@ -357,15 +359,36 @@ class Generator {
     absl::StatusOr<sim::Building> building = sim::GenerateBuilding(w.seed, w.style, plan_.building);
     if (!building.ok()) return in_building(building.status());
     w.building = std::move(*building);
+    // F3Loc's map.png is 0.01 m/px; a floor too large for the floorplan pixel
+    // limit at that scale (beyond ~99 m, e.g. a terminal) is written in the
+    // ScanNet layout only, its point cloud's free-space test on a 0.02 m map.
+    // Checked before the scene is built (minutes for a 200 m floor).
+    const sim::Rect& bb = w.building.bounds;
+    auto pixels_at = [&](double res) {
+      const double hx = std::max(std::abs(bb.x0), std::abs(bb.x1)) + 0.3;
+      const double hy = std::max(std::abs(bb.y0), std::abs(bb.y1)) + 0.3;
+      return (2 * std::ceil(hx / res)) * (2 * std::ceil(hy / res));
+    };
+    const double limit = static_cast<double>(core::FloorplanLimits{}.max_pixels);
+    const double world_res = pixels_at(0.01) <= limit ? 0.01 : 0.02;
+    if (world_res != 0.01 && plan_.f3loc) {
+      return in_building(absl::InvalidArgumentError(absl::StrCat(
+          sim::BuildingStyleName(w.style), " floor of ", std::lround(bb.width()), " m x ",
+          std::lround(bb.height()), " m: F3Loc's 0.01 m/px map.png would have ",
+          std::llround(pixels_at(0.01) / 1e6), " M pixels, over the floorplan limit of ",
+          std::llround(limit / 1e6), " M; write it with --format scannet")));
+    }
     absl::StatusOr<sim::Scene> scene = sim::BuildScene(w.building, w.seed, plan_.scene);
     if (!scene.ok()) return in_building(scene.status());
     w.scene = std::move(*scene);
     absl::StatusOr<sim::WalkGrid> grid = sim::ComputeWalkGrid(w.scene);
     if (!grid.ok()) return grid.status();
     w.grid = std::move(*grid);
-    absl::StatusOr<core::Floorplan> map01 = sim::RasterizeBuilding(w.building, 0.01, 0.3, false);
+    absl::StatusOr<core::Floorplan> map01 =
+        sim::RasterizeBuilding(w.building, world_res, 0.3, false);
     absl::StatusOr<core::Floorplan> map05 = sim::RasterizeBuilding(w.building, 0.05, 0.3, true);
-    if (!map01.ok() || !map05.ok()) return absl::InternalError("rasterising the floorplan failed");
+    if (!map01.ok()) return in_building(map01.status());
+    if (!map05.ok()) return in_building(map05.status());
     w.map = std::make_shared<const core::Floorplan>(std::move(*map01));
     w.map05 = std::make_shared<const core::Floorplan>(std::move(*map05));
     return w;
@@ -519,7 +542,7 @@ class Generator {
   core::ThreadPool pool_;
   Progress progress_;
   std::vector<std::string> train_, val_, test_;  // F3Loc scene names per split
-  int style_counts_[4] = {0, 0, 0, 0};
+  int style_counts_[5] = {0, 0, 0, 0, 0};        // by BuildingStyle
   int64_t total_frames_ = 0, total_points_ = 0;
 };
 

@@ -5,12 +5,17 @@
 //   options: --cache DIR  --cell M  --headings N  --range M  --fov DEG
 //            --poses N (single-frame trials)  --track N (frames of tracking)
 //            --seed S  --dense (no tracking window)  --kidnap-at K
+//            --globals N (global-localization trials)  --belief-mb MB
 //
 // It builds (or loads from --cache) the ray table, then (1) localizes N
 // random free-space poses from exact rays of a camera with --fov, reporting
 // the error of F3Loc's argmax and of floc's refined estimate, and (2) tracks a
 // random walk of --track frames with noisy odometry, reporting the error after
-// convergence. Poses are in the floorplan's world frame: metres, radians, x
+// convergence, and (3) runs --globals trials of global localization (a
+// fresh session without a hint walking up to --global-frames frames),
+// reporting how many converge, how fast, how often a filter searching on
+// blocks handed over to a window that missed the true pose, and any frame
+// reported tracking more than 1 m off. Poses are in the floorplan's world frame: metres, radians, x
 // right, y up, yaw CCW from +x.
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -38,8 +43,9 @@ struct Args {
   bool f3loc = false;
   std::string cache;
   double cell = 0.1, range = 10.0, fov_deg = 90.0;
-  int headings = 36, poses = 20, track = 200, kidnap_at = -1;
-  bool dense = false;
+  int headings = 36, poses = 20, track = 200, kidnap_at = -1, globals = 0, global_frames = 60;
+  double belief_mb = -1;  // < 0: the filter's default budget
+  bool dense = false, verbose = false;
   unsigned seed = 1;
 };
 
@@ -66,9 +72,17 @@ int main(int argc, char** argv) {
   app.add_option("--track", args.track, "frames of tracking")->check(CLI::Range(0, 1000000));
   app.add_option("--seed", args.seed, "random seed");
   app.add_flag("--dense", args.dense, "histogram filter without its tracking window");
+  app.add_flag("--verbose", args.verbose, "tracking: print every frame, not every 25th");
   app.add_option("--kidnap-at", args.kidnap_at,
                  "tracking: teleport the camera to a random pose at this frame")
       ->check(CLI::Range(1, 1000000));
+  app.add_option("--globals", args.globals, "global-localization trials")
+      ->check(CLI::Range(0, 100000));
+  app.add_option("--global-frames", args.global_frames, "frames per global-localization trial")
+      ->check(CLI::Range(1, 100000));
+  app.add_option("--belief-mb", args.belief_mb,
+                 "filter belief budget in MB (0: none; larger maps search on blocks)")
+      ->check(CLI::Range(0.0, 1e6));
   // CLI11 rejects '--headings 4.7' for an int option instead of truncating,
   // and --help prints the options and exits 0.
   CLI11_PARSE(app, argc, argv);
@@ -134,6 +148,26 @@ int main(int argc, char** argv) {
 
   core::LocalizerOptions lopt;
   lopt.filter.window.enabled = !args.dense;
+  if (args.belief_mb >= 0) {
+    lopt.filter.window.max_belief_bytes =
+        args.belief_mb == 0 ? 0
+                            : std::max<int64_t>(65536, static_cast<int64_t>(args.belief_mb * 1e6));
+  }
+  std::normal_distribution<double> n01(0.0, 1.0);
+  // One step of a walk: 0.2 m forward through free space, turning away from
+  // walls; returns the noisy odometry a phone would report.
+  auto walk = [&](Pose2* truth) {
+    Pose2 step{0.2, 0.0, 0.1 * n01(rng)};
+    const Pose2 next = *truth * step;
+    const int cx = static_cast<int>(next.x / topt.cell_size_m);
+    const int cy = static_cast<int>(next.y / topt.cell_size_m);
+    const bool ok = cx >= 0 && cy >= 0 && cx < shared_table->width() &&
+                    cy < shared_table->height() && shared_table->IsFreeCell(cx, cy) &&
+                    caster->Cast(truth->translation(), truth->yaw, 1.0) >= 0.6;
+    if (!ok) step = {0.0, 0.0, 0.6};
+    *truth = *truth * step;
+    return Pose2{step.x * (1 + 0.03 * n01(rng)), 0.01 * n01(rng), step.yaw + 0.01 * n01(rng)};
+  };
   if (args.poses > 0) {
     int good_argmax = 0, good_refined = 0;
     double ms = 0;
@@ -169,7 +203,6 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "error: %s\n", loc.status().ToString().c_str());
       return 1;
     }
-    std::normal_distribution<double> n01(0.0, 1.0);
     Pose2 truth = random_free_pose();
     int first_tracking = -1, kidnapped_at = -1, relocalized_at = -1, windowed = 0;
     double sum_err = 0, worst = 0, ms = 0, max_filter_mb = 0;
@@ -181,19 +214,7 @@ int main(int argc, char** argv) {
         kidnapped_at = i;
       }
       std::optional<Pose2> odom;
-      if (i > 0) {
-        // Walk forward 0.2 m through free space, turning away from walls.
-        Pose2 step{0.2, 0.0, 0.1 * n01(rng)};
-        const Pose2 next = truth * step;
-        const int cx = static_cast<int>(next.x / topt.cell_size_m);
-        const int cy = static_cast<int>(next.y / topt.cell_size_m);
-        const bool ok = cx >= 0 && cy >= 0 && cx < shared_table->width() &&
-                        cy < shared_table->height() && shared_table->IsFreeCell(cx, cy) &&
-                        caster->Cast(truth.translation(), truth.yaw, 1.0) >= 0.6;
-        if (!ok) step = {0.0, 0.0, 0.6};
-        truth = truth * step;
-        odom = Pose2{step.x * (1 + 0.03 * n01(rng)), 0.01 * n01(rng), step.yaw + 0.01 * n01(rng)};
-      }
+      if (i > 0) odom = walk(&truth);
       const core::Rays rays = exact_rays(truth);
       t0 = std::chrono::steady_clock::now();
       auto r = (*loc)->Step(odom, rays);
@@ -221,7 +242,7 @@ int main(int argc, char** argv) {
         worst = std::max(worst, e);
         ++counted;
       }
-      if (i % 25 == 0 || i + 1 == args.track) {
+      if (args.verbose || i % 25 == 0 || i + 1 == args.track) {
         std::printf(
             "frame %4d  true (%7.2f, %7.2f, %6.1f deg)  est (%7.2f, %7.2f, %6.1f deg)  "
             "err %.2f m  r68 %.2f m  %s\n",
@@ -256,6 +277,64 @@ int main(int argc, char** argv) {
         std::printf("kidnapped at frame %d: not relocalized by the last frame\n", kidnapped_at);
       }
     }
+  }
+
+  if (args.globals > 0) {
+    int converged = 0, handovers = 0, missed = 0, wrong_tracking = 0, block_factor = 1;
+    std::vector<int> frames_to_converge;
+    std::vector<double> first_ms;
+    double max_filter_mb = 0;
+    for (int g = 0; g < args.globals; ++g) {
+      auto loc = core::Localizer::Create(floorplan, shared_table, lopt, &pool, caster);
+      if (!loc.ok()) {
+        std::fprintf(stderr, "error: %s\n", loc.status().ToString().c_str());
+        return 1;
+      }
+      const core::HistogramFilter& filter = (*loc)->filter();
+      block_factor = filter.block_factor();
+      Pose2 truth = random_free_pose();
+      bool on_blocks = filter.blocks();
+      for (int i = 0; i < args.global_frames; ++i) {
+        std::optional<Pose2> odom;
+        if (i > 0) odom = walk(&truth);
+        t0 = std::chrono::steady_clock::now();
+        auto r = (*loc)->Step(odom, exact_rays(truth));
+        if (i == 0) first_ms.push_back(Ms(t0));
+        if (!r.ok()) {
+          std::fprintf(stderr, "error: %s\n", r.status().ToString().c_str());
+          return 1;
+        }
+        max_filter_mb = std::max(max_filter_mb, filter.memory_bytes() / 1e6);
+        if (on_blocks && !filter.blocks()) {
+          // A hand-over: the window must hold the true pose's cell.
+          ++handovers;
+          const int cx = static_cast<int>(truth.x / topt.cell_size_m);
+          const int cy = static_cast<int>(truth.y / topt.cell_size_m);
+          missed += !filter.window().Contains(cx, cy);
+        }
+        on_blocks = filter.blocks();
+        const Pose2 t_world = floorplan->MapToWorld(truth);
+        const double e = std::hypot(r->estimate.pose.x - t_world.x, r->estimate.pose.y - t_world.y);
+        if (r->estimate.status != core::TrackStatus::kTracking) continue;
+        if (e > 1.0) ++wrong_tracking;
+        if (e < 0.5) {
+          ++converged;
+          frames_to_converge.push_back(i + 1);
+          break;
+        }
+      }
+    }
+    std::sort(frames_to_converge.begin(), frames_to_converge.end());
+    std::sort(first_ms.begin(), first_ms.end());
+    std::printf(
+        "global localization, %d trials of up to %d frames (blocks of %d x %d cells): tracking "
+        "within 0.5 m in %d (%.0f%%), median after %d frames; hand-overs from blocks %d, of "
+        "which missed the true pose %d; frames tracking > 1 m off %d; first frame median "
+        "%.0f ms; filter state at most %.1f MB\n",
+        args.globals, args.global_frames, block_factor, block_factor, converged,
+        100.0 * converged / args.globals,
+        frames_to_converge.empty() ? -1 : frames_to_converge[frames_to_converge.size() / 2],
+        handovers, missed, wrong_tracking, first_ms[first_ms.size() / 2], max_filter_mb);
   }
   return 0;
 }
