@@ -3,6 +3,8 @@
 #include <cmath>
 #include <vector>
 
+#include "sim/building.h"
+
 namespace floc::bench {
 
 core::Floorplan MakeOfficeGrid(double size_m, double res) {
@@ -29,6 +31,17 @@ core::Floorplan MakeOfficeGrid(double size_m, double res) {
     }
   }
   return *core::Floorplan::FromOccupancy(n, n, res, {}, std::move(cells));
+}
+
+core::Floorplan MakeTerminalFloor() {
+  sim::BuildingOptions options;
+  options.min_size_m = 150;
+  options.max_size_m = 200;
+  const sim::Building building = *sim::GenerateBuilding(3, sim::BuildingStyle::kTerminal, options);
+  const core::Floorplan raster = *sim::RasterizeBuilding(building, 0.05);
+  std::vector<core::Occupancy> cells = raster.cells();
+  return *core::Floorplan::FromOccupancy(raster.width(), raster.height(), raster.resolution(),
+                                         core::Pose2{}, std::move(cells));
 }
 
 }  // namespace floc::bench

@@ -4,6 +4,7 @@
 // both cores of the reference machine.
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <map>
 #include <memory>
 
@@ -27,16 +28,38 @@ core::ThreadPool& Pool() {
 struct World {
   std::unique_ptr<core::Floorplan> map;
   std::unique_ptr<core::RayTable> table;
+  Pose2 start;  // where the camera stands (map = world frame), >= 1.2 m from walls
 };
 
-// Office grids of 20, 50 and 200 m (the last is issue 14's large floor:
-// 2000 x 2000 cells at 0.1 m, 36 headings), built once per size.
+// The first pose on a spiral out of 'centre' that is free with 1.2 m of
+// clearance all round (room for the benchmarks' 0.8 m walk).
+Pose2 ClearPose(const core::Floorplan& map, Eigen::Vector2d centre, double yaw) {
+  for (double r = 0; r < 50; r += 0.1) {
+    for (double a = 0; a < 2 * core::kPi; a += 0.05) {
+      const Eigen::Vector2d p = centre + r * Eigen::Vector2d(std::cos(a), std::sin(a));
+      bool clear = true;
+      for (int k = 0; k < 16 && clear; ++k) {
+        clear = core::CastRay(map, p, k * core::kPi / 8, 2.0) > 1.2;
+      }
+      if (clear) return {p.x(), p.y(), yaw};
+    }
+  }
+  return {centre.x(), centre.y(), yaw};
+}
+
+// Arg 20, 50, 200: office grids of that size (200 m is issue 14's large
+// floor: 2000 x 2000 cells at 0.1 m, 36 headings); arg 0: the procedural
+// terminal floor (180 m x 151 m: 1800 x 1510 cells). Built once each.
 const World& GetWorld(int size_m) {
   static std::map<int, World> worlds;
   World& w = worlds[size_m];
   if (w.map == nullptr) {
-    w.map = std::make_unique<core::Floorplan>(MakeOfficeGrid(size_m));
+    w.map = std::make_unique<core::Floorplan>(size_m == 0 ? MakeTerminalFloor()
+                                                          : MakeOfficeGrid(size_m));
     w.table = std::make_unique<core::RayTable>(*core::RayTable::Build(*w.map, {}, &Pool()));
+    w.start = size_m == 0
+                  ? ClearPose(*w.map, {0.5 * w.map->width_m(), 0.5 * w.map->height_m()}, 0.4)
+                  : Pose2{7.3, 6.1, 0.4};
   }
   return w;
 }
@@ -44,27 +67,36 @@ const World& GetWorld(int size_m) {
 core::Rays MakeRays(const World& w, int n, double spacing) {
   core::Rays r;
   r.bearings = core::EquiangularBearings(n, spacing);
-  const Pose2 p{7.3, 6.1, 0.4};
+  const Pose2& p = w.start;
   for (double b : r.bearings)
     r.ranges.push_back(core::CastRay(*w.map, p.translation(), p.yaw + b, 10));
   return r;
 }
 
 void BM_RayTableBuild(benchmark::State& state) {
-  const core::Floorplan map = MakeOfficeGrid(state.range(0));
+  const core::Floorplan map =
+      state.range(0) == 0 ? MakeTerminalFloor() : MakeOfficeGrid(state.range(0));
+  int64_t free_cells = 0;
   for (auto _ : state) {
     auto table = core::RayTable::Build(map, {}, &Pool());
+    free_cells = table->num_free_cells();
     benchmark::DoNotOptimize(table);
   }
-  const double cells = (state.range(0) / 0.1) * (state.range(0) / 0.1);
+  const double cells = std::ceil(map.width_m() / 0.1) * std::ceil(map.height_m() / 0.1);
+  // Table bytes per free (cell, heading): the table covers the whole grid.
+  state.counters["B_per_free_pose"] = (cells * (36 * 2 + 1)) / (double(free_cells) * 36);
   state.counters["rays/s"] =
       benchmark::Counter(cells * 36, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["map_px"] = map.width() * double(map.height());
+  state.counters["map_w_m"] = map.width_m();
+  state.counters["map_h_m"] = map.height_m();
+  state.counters["free_frac"] = double(free_cells) / cells;
 }
 BENCHMARK(BM_RayTableBuild)
     ->Arg(20)
     ->Arg(50)
     ->Arg(200)
+    ->Arg(0)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
@@ -167,7 +199,7 @@ void BM_LocalizerFrame(benchmark::State& state) {
   options.filter.window.enabled = state.range(1) != 0;
   if (state.range(1) == 2) options.filter.window.reexamine_max_cells = 0;
   auto loc = *core::Localizer::Create(map, table, options, &Pool());
-  Pose2 truth{7.3, 6.1, 0.4};
+  Pose2 truth = w.start;
   const auto bearings = core::EquiangularBearings(11, 0.17);
   auto rays_at = [&](const Pose2& p) {
     core::Rays r;
@@ -219,6 +251,7 @@ BENCHMARK(BM_LocalizerFrame)
     ->Args({50, 1})
     ->Args({200, 1})
     ->Args({200, 2})
+    ->Args({0, 1})
     ->Iterations(120)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
@@ -254,6 +287,7 @@ BENCHMARK(BM_UniformPriorFrame)
     ->Args({50, 1})
     ->Args({200, 1})
     ->Args({200, 0})
+    ->Args({0, 1})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

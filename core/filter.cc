@@ -401,9 +401,14 @@ void HistogramFilter::Rebox(const BoxLikelihood& spread) {
   for (int64_t i = 0; i < n; ++i) {
     if (mass[i] > 0) bin_mass[exponent(mass[i])] += mass[i];
   }
+  // From blocks, a window is taken as soon as it would hold all but
+  // escape_mass, the mass at which a window gives way to the whole map (and
+  // the window's re-examination keeps watching the rest); a window itself
+  // only sheds the floor's dropped_mass, so that it matches the dense filter.
+  const double droppable = blocks() ? options_.window.escape_mass : options_.window.dropped_mass;
   int keep_from = 0;
   double dropped = 0;
-  while (keep_from < 255 && dropped + bin_mass[keep_from] <= options_.window.dropped_mass) {
+  while (keep_from < 255 && dropped + bin_mass[keep_from] <= droppable) {
     dropped += bin_mass[keep_from++];
   }
   int x0 = box_.width, x1 = -1, y0 = box_.height, y1 = -1;

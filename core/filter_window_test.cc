@@ -76,6 +76,10 @@ class FilterWindowTest : public ::testing::Test {
   // from a uniform start: the blocks hand over to a window, and from then on
   // the two agree.
   void ExpectBlocksHandOverToTheDenseBelief(const LikelihoodOptions& lik);
+  // The frames a dense filter and 'f' (tracking at the walk's end) take to
+  // relocalize after the same kidnap: a walk from (6.1, 5.3), then a teleport
+  // to a walk of 'there_frames' from (23.2, 22.4). -1: never.
+  std::pair<int, int> KidnapFrames(HistogramFilter* f, int there_frames = 41);
 
   ThreadPool pool_{1};
   std::unique_ptr<Floorplan> map_;
@@ -175,18 +179,23 @@ int FramesToRelocalize(HistogramFilter* f, const std::vector<Pose2>& walk,
   return -1;
 }
 
-TEST_F(FilterWindowTest, KidnappedWindowedFilterRelocalizesWithin30Frames) {
+std::pair<int, int> FilterWindowTest::KidnapFrames(HistogramFilter* f, int there_frames) {
   // Teleport across the map while the odometry reports the new walk's steps.
   const std::vector<Pose2> walk = Walk({6.1, 5.3, 0.3}, 60, 5);
-  const std::vector<Pose2> there = Walk({23.2, 22.4, -2.0}, 41, 9);
+  const std::vector<Pose2> there = Walk({23.2, 22.4, -2.0}, there_frames, 9);
   auto observe = [&](const Pose2& p, std::mt19937* rng) { return Observe(p, rng); };
   auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
-  auto windowed = HistogramFilter::Create(*table_, {}, &pool_);
-  ASSERT_THAT(dense, IsOk());
-  ASSERT_THAT(windowed, IsOk());
+  EXPECT_THAT(dense, IsOk());
+  if (!dense.ok()) return {-1, -1};
   std::mt19937 rng_a(13), rng_b(13);
   const int dense_frames = FramesToRelocalize(dense->get(), walk, there, &rng_a, observe);
-  const int windowed_frames = FramesToRelocalize(windowed->get(), walk, there, &rng_b, observe);
+  return {dense_frames, FramesToRelocalize(f, walk, there, &rng_b, observe)};
+}
+
+TEST_F(FilterWindowTest, KidnappedWindowedFilterRelocalizesWithin30Frames) {
+  auto windowed = HistogramFilter::Create(*table_, {}, &pool_);
+  ASSERT_THAT(windowed, IsOk());
+  const auto [dense_frames, windowed_frames] = KidnapFrames(windowed->get());
   EXPECT_GT(dense_frames, 0);
   EXPECT_GT(windowed_frames, 0) << "dense took " << dense_frames;
   EXPECT_LE(windowed_frames, 30) << "dense took " << dense_frames;
@@ -212,14 +221,7 @@ TEST_F(FilterWindowTest, ACappedReexaminationWidensTheStrideAndStillFindsAKidnap
     EXPECT_EQ((*standard)->reexamine_stride(), 16);
   }
 
-  const std::vector<Pose2> walk = Walk({6.1, 5.3, 0.3}, 60, 5);
-  const std::vector<Pose2> there = Walk({23.2, 22.4, -2.0}, 81, 9);
-  auto observe = [&](const Pose2& p, std::mt19937* rng) { return Observe(p, rng); };
-  auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
-  ASSERT_THAT(dense, IsOk());
-  std::mt19937 rng_a(13), rng_b(13);
-  const int dense_frames = FramesToRelocalize(dense->get(), walk, there, &rng_a, observe);
-  const int wide_frames = FramesToRelocalize(wide->get(), walk, there, &rng_b, observe);
+  const auto [dense_frames, wide_frames] = KidnapFrames(wide->get(), 81);
   ASSERT_GT(dense_frames, 0);
   EXPECT_GT(wide_frames, 0) << "dense took " << dense_frames;
   EXPECT_LE(wide_frames, dense_frames + (*wide)->reexamine_stride());
@@ -461,16 +463,9 @@ TEST_F(FilterWindowTest, OnBlocksAPoseHintStartsWindowedAndAVagueOneOnBlocks) {
 }
 
 TEST_F(FilterWindowTest, AKidnappedFilterOnBlocksRelocalizesWithin30Frames) {
-  const std::vector<Pose2> walk = Walk({6.1, 5.3, 0.3}, 60, 5);
-  const std::vector<Pose2> there = Walk({23.2, 22.4, -2.0}, 41, 9);
-  auto observe = [&](const Pose2& p, std::mt19937* rng) { return Observe(p, rng); };
-  auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
   auto blocks = HistogramFilter::Create(*table_, OnBlocks(), &pool_);
-  ASSERT_THAT(dense, IsOk());
   ASSERT_THAT(blocks, IsOk());
-  std::mt19937 rng_a(13), rng_b(13);
-  const int dense_frames = FramesToRelocalize(dense->get(), walk, there, &rng_a, observe);
-  const int block_frames = FramesToRelocalize(blocks->get(), walk, there, &rng_b, observe);
+  const auto [dense_frames, block_frames] = KidnapFrames(blocks->get());
   EXPECT_GT(dense_frames, 0);
   EXPECT_GT(block_frames, 0) << "dense took " << dense_frames;
   EXPECT_LE(block_frames, 30) << "dense took " << dense_frames;

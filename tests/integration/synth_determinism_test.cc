@@ -52,5 +52,22 @@ TEST(SynthDeterminismTest, SameArgumentsGiveByteIdenticalFiles) {
   EXPECT_GT(differ, static_cast<int>(ha.size()) / 2);
 }
 
+// A terminal floor beyond ~99 m cannot be an F3Loc map.png at 0.01 m/px
+// under the floorplan pixel limit: refused with the way out, before the
+// (minutes-long) scene is built.
+TEST(SynthDeterminismTest, AVeryLargeFloorInTheF3LocLayoutIsRefusedUpFront) {
+  TempDir dir;
+  const std::string log = dir.path() + "/stderr.txt";
+  const std::string cmd = absl::StrCat(
+      FLOC_SYNTH_BIN, " --out ", dir.path(), "/out --buildings 1 --sequences 1 --frames 4",
+      " --style terminal --min-size 150 --max-size 200 --seed 3 --width 64 --height 48",
+      " --format f3loc --quiet 2> ", log);
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  auto text = core::ReadFile(log);
+  ASSERT_TRUE(text.ok());
+  EXPECT_NE(text->find("terminal floor of"), std::string::npos) << *text;
+  EXPECT_NE(text->find("--format scannet"), std::string::npos) << *text;
+}
+
 }  // namespace
 }  // namespace floc::testing
