@@ -16,7 +16,12 @@
 // with N sessions open (each has localized 3 frames) and after all of them
 // closed (the process holds client and server; the client's share is small).
 //
+// --style (default office): the floc-synth style; terminal with --size 99 is
+// the largest floor the F3Loc test layout holds (issue 14's large buildings:
+// flocd then searches it on blocks until a session tracks).
+//
 //   floc_service_bench [--kind depth|rgb] [--sessions 1,4,8] [--frames 60] [--size 30]
+//                      [--style office|apartment|hall|mall|terminal]
 //                      [--width 320 --height 240] [--model_dir DIR] [--out results.md]
 //                      [--memory_sessions 64]
 #include <spdlog/spdlog.h>
@@ -238,6 +243,7 @@ bool RunMemory(sdk::FlocClient& client, const sim::F3LocScene& scene,
 int main(int argc, char** argv) {
   CLI::App app{"floc service benchmark: gRPC server vs in-process core"};
   std::string sessions_arg = "1,4,8", out, kind_arg = "depth", model_dir = testing::TestModelDir();
+  std::string style = "office";
   int frames = 60, workers = 8, width = 160, height = 120, memory_sessions = 0;
   double size = 30;
   app.add_option("--kind", kind_arg, "depth | rgb (rgb: the learned encoder)");
@@ -246,7 +252,9 @@ int main(int argc, char** argv) {
   app.add_option("--height", height, "image height, pixels")->check(CLI::Range(32, 1920));
   app.add_option("--sessions", sessions_arg, "comma list of concurrent session counts");
   app.add_option("--frames", frames, "frames per session");
-  app.add_option("--size", size, "building size, metres");
+  app.add_option("--size", size, "building size, metres")->check(CLI::Range(6.0, 99.0));
+  app.add_option("--style", style, "floc-synth building style")
+      ->check(CLI::IsMember({"apartment", "office", "hall", "mall", "terminal"}));
   app.add_option("--workers", workers, "server request workers");
   app.add_option("--out", out, "also write a Markdown table here");
   app.add_option("--memory_sessions", memory_sessions,
@@ -273,7 +281,7 @@ int main(int argc, char** argv) {
   testing::DatasetSpec spec;
   spec.frames = frames;
   spec.min_size_m = spec.max_size_m = size;
-  spec.style = "office";
+  spec.style = style;
   spec.seed = 3;
   spec.width = width;
   spec.height = height;
@@ -338,8 +346,8 @@ int main(int argc, char** argv) {
     return ok ? 0 : 1;
   }
   std::string table_md = absl::StrCat(
-      "Building ", up->floorplan().width_m(), " x ", up->floorplan().height_m(), " m, ",
-      up->floorplan().precompute().free_cells(), " free cells x ",
+      "Building (", style, ") ", up->floorplan().width_m(), " x ", up->floorplan().height_m(),
+      " m, ", up->floorplan().precompute().free_cells(), " free cells x ",
       up->floorplan().precompute().ray_table().num_headings(), " headings; ", frames, " ", kind_arg,
       " frames ", scene->intrinsics.width, "x", scene->intrinsics.height, " per session",
       rgb ? absl::StrCat(" (model ", encoder->version(), ")") : "", "; ",
