@@ -102,15 +102,59 @@ struct Placer {
     return true;
   }
 
+  // Whether the room-local check below may stand in for the whole floor's:
+  // every door anchor connected before any item, and a clearance small
+  // enough that an item outside the doors' keep-outs cannot cut a doorway's
+  // channel to its anchor.
+  bool local_ok = false;
+
   // Blocks the item's cells; keeps them blocked if all doors stay connected.
-  bool TryBlock(const Rect& r) {
+  // An item in 'room' blocks only walkable cells of that room (cells within
+  // the clearance of its walls were never walkable, and the keep-outs keep
+  // it from the doorways), so when the anchors of the room's doors stay
+  // connected inside the room, every path that crossed it still can: the
+  // decision is the flood fill of the whole floor's, at the cost of one
+  // room. Otherwise that flood fill decides, as it always did.
+  bool TryBlock(const Rect& r, const Room& room) {
     std::vector<size_t> changed;
     ForCells(grid, r, scene.options.clearance_m, [&](size_t i) {
       if (grid.cells[i]) grid.cells[i] = 0, changed.push_back(i);
     });
+    if (local_ok && ConnectedWithin(room.interior.Expanded(0.1))) return true;
     if (AllConnected(grid, anchors, &stamp, ++tag)) return true;
     for (size_t i : changed) grid.cells[i] = 1;
     return false;
+  }
+
+  // The anchors inside 'region' are connected through walkable cells whose
+  // centres lie in it.
+  bool ConnectedWithin(const Rect& region) {
+    std::vector<size_t> inside;
+    for (size_t a : anchors) {
+      const Eigen::Vector2d c =
+          grid.Centre(static_cast<int>(a % grid.width), static_cast<int>(a / grid.width));
+      if (region.Contains(c)) inside.push_back(a);
+    }
+    if (inside.empty()) return true;
+    for (size_t a : inside)
+      if (!grid.cells[a]) return false;
+    const int tg = ++tag;
+    std::vector<size_t> stack = {inside[0]};
+    stamp[inside[0]] = tg;
+    while (!stack.empty()) {
+      const size_t i = stack.back();
+      stack.pop_back();
+      const int x = static_cast<int>(i % grid.width), y = static_cast<int>(i / grid.width);
+      const int nb[4][2] = {{x + 1, y}, {x - 1, y}, {x, y + 1}, {x, y - 1}};
+      for (const auto& q : nb) {
+        if (!grid.Walkable(q[0], q[1]) || !region.Contains(grid.Centre(q[0], q[1]))) continue;
+        const size_t j = static_cast<size_t>(q[1]) * grid.width + q[0];
+        if (stamp[j] != tg) stamp[j] = tg, stack.push_back(j);
+      }
+    }
+    for (size_t a : inside)
+      if (stamp[a] != tg) return false;
+    return true;
   }
 };
 
@@ -205,6 +249,8 @@ void PlaceFurniture(const Building& b, Scene& s, Rng& rng) {
                                                      d.opening.x1 + 1.0, d.opening.y1 + 0.25});
   }
   if (s.options.clutter_density <= 0) return;
+  pl.local_ok =
+      s.options.clearance_m <= 0.3 && AllConnected(pl.grid, pl.anchors, &pl.stamp, ++pl.tag);
   for (const Room& room : b.rooms) {
     const Rect& in = room.interior;
     if (in.width() < 1.0 || in.height() < 1.0) continue;
@@ -281,7 +327,7 @@ void PlaceFurniture(const Building& b, Scene& s, Rng& rng) {
         it.footprint = {x, y, x + width, y + depth};
       }
       if (!pl.Free(it.footprint, room.id)) continue;
-      if (!pl.TryBlock(it.footprint)) continue;
+      if (!pl.TryBlock(it.footprint, room)) continue;
       AddItemPrimitives(s, it, side, static_cast<int>(s.materials.size()), rng);
       s.materials.push_back(RandomFurnitureMaterial(rng));
       ++placed;
