@@ -59,8 +59,10 @@ void ForCells(const WalkGrid& g, const Rect& r, double clearance, Fn fn) {
     for (int x = x0; x <= x1; ++x) fn(static_cast<size_t>(y) * g.width + x);
 }
 
+// Whether 'anchors' (walkable cells) are connected through walkable cells,
+// within 'region' (cell centres in it) when given.
 bool AllConnected(const WalkGrid& g, const std::vector<size_t>& anchors, std::vector<int>* stamp,
-                  int tag) {
+                  int tag, const Rect* region = nullptr) {
   if (anchors.empty()) return true;
   for (size_t a : anchors)
     if (!g.cells[a]) return false;
@@ -73,6 +75,7 @@ bool AllConnected(const WalkGrid& g, const std::vector<size_t>& anchors, std::ve
     const int nb[4][2] = {{x + 1, y}, {x - 1, y}, {x, y + 1}, {x, y - 1}};
     for (const auto& q : nb) {
       if (!g.Walkable(q[0], q[1])) continue;
+      if (region != nullptr && !region->Contains(g.Centre(q[0], q[1]))) continue;
       const size_t j = static_cast<size_t>(q[1]) * g.width + q[0];
       if ((*stamp)[j] != tag) (*stamp)[j] = tag, stack.push_back(j);
     }
@@ -135,26 +138,7 @@ struct Placer {
           grid.Centre(static_cast<int>(a % grid.width), static_cast<int>(a / grid.width));
       if (region.Contains(c)) inside.push_back(a);
     }
-    if (inside.empty()) return true;
-    for (size_t a : inside)
-      if (!grid.cells[a]) return false;
-    const int tg = ++tag;
-    std::vector<size_t> stack = {inside[0]};
-    stamp[inside[0]] = tg;
-    while (!stack.empty()) {
-      const size_t i = stack.back();
-      stack.pop_back();
-      const int x = static_cast<int>(i % grid.width), y = static_cast<int>(i / grid.width);
-      const int nb[4][2] = {{x + 1, y}, {x - 1, y}, {x, y + 1}, {x, y - 1}};
-      for (const auto& q : nb) {
-        if (!grid.Walkable(q[0], q[1]) || !region.Contains(grid.Centre(q[0], q[1]))) continue;
-        const size_t j = static_cast<size_t>(q[1]) * grid.width + q[0];
-        if (stamp[j] != tg) stamp[j] = tg, stack.push_back(j);
-      }
-    }
-    for (size_t a : inside)
-      if (stamp[a] != tg) return false;
-    return true;
+    return AllConnected(grid, inside, &stamp, ++tag, &region);
   }
 };
 
