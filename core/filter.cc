@@ -239,7 +239,7 @@ HistogramFilter::HistogramFilter(const RayTable& table, const FilterOptions& opt
   fine_.cell_size = table.cell_size();
   fine_.free = table.free_mask().data();
   fine_.num_free = table.num_free_cells();
-  fine_.moments = MomentsOf(fine_.all(), nullptr);
+  fine_.moments = MomentsOf(fine_, fine_.all(), nullptr);
   coarse_.factor = 1;
   const int64_t limit = options.window.max_belief_bytes;
   auto bytes = [&](int f) {
@@ -276,10 +276,7 @@ void HistogramFilter::MakeBlocks(int f) {
   for (size_t i = 0; i < g.free_cells.size(); ++i) g.own_free[i] = g.free_cells[i] > 0;
   g.free = g.own_free.data();
   g.num_free = std::count(g.own_free.begin(), g.own_free.end(), 1);
-  const Grid* saved = grid_;
-  grid_ = &coarse_;
-  g.moments = MomentsOf(g.all(), nullptr);
-  grid_ = saved;
+  g.moments = MomentsOf(g, g.all(), nullptr);
 }
 
 size_t HistogramFilter::memory_bytes() const {
@@ -294,14 +291,13 @@ bool HistogramFilter::BoxFits(const CellBox& box) const {
          (limit == 0 || box.cells() * num_headings_ * int64_t{sizeof(float)} <= limit);
 }
 
-HistogramFilter::FreeMoments HistogramFilter::MomentsOf(const CellBox& box,
-                                                        std::vector<uint8_t>* mask) const {
+HistogramFilter::FreeMoments HistogramFilter::MomentsOf(const Grid& g, const CellBox& box,
+                                                        std::vector<uint8_t>* mask) {
   FreeMoments m;
   if (mask != nullptr) mask->assign(static_cast<size_t>(box.cells()), 0);
-  const double cell = grid_->cell_size;
-  const uint8_t* free = grid_->free;
+  const double cell = g.cell_size;
   for (int y = 0; y < box.height; ++y) {
-    const uint8_t* row = free + static_cast<size_t>(box.y0 + y) * grid_->width + box.x0;
+    const uint8_t* row = g.free + static_cast<size_t>(box.y0 + y) * g.width + box.x0;
     const double cy = (box.y0 + y + 0.5) * cell;
     double n = 0, sx = 0, sxx = 0;
     for (int x = 0; x < box.width; ++x) {
@@ -326,7 +322,7 @@ void HistogramFilter::SetBox(CellBox nb) {
   if (nb == box_ || nb.empty()) return;
   const CellBox old = box_;
   std::vector<uint8_t> nfree;
-  const FreeMoments nm = MomentsOf(nb, &nfree);
+  const FreeMoments nm = MomentsOf(*grid_, nb, &nfree);
   const int64_t on = old.cells(), nn = nb.cells();
   std::vector<float> next(static_cast<size_t>(nn) * num_headings_);
   std::vector<double> total(num_headings_), kept(num_headings_);
@@ -478,7 +474,7 @@ void HistogramFilter::ToBlocks() {
   });
   grid_ = &coarse_;
   box_ = coarse_.all();
-  box_moments_ = MomentsOf(box_, &box_free_);
+  box_moments_ = MomentsOf(*grid_, box_, &box_free_);
   background_ = 0;
   belief_.swap(next);
 }
@@ -488,7 +484,7 @@ void HistogramFilter::ToFine(const CellBox& box, const BoxLikelihood& spread) {
   const int64_t n = box.cells(), cn = coarse_.cells();
   grid_ = &fine_;
   std::vector<uint8_t> nfree;
-  const FreeMoments nm = MomentsOf(box, &nfree);
+  const FreeMoments nm = MomentsOf(fine_, box, &nfree);
   // Each block's mass spread evenly over its free cells ...
   std::vector<float> next(static_cast<size_t>(n) * num_headings_, 0.0f);
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
@@ -509,24 +505,27 @@ void HistogramFilter::ToFine(const CellBox& box, const BoxLikelihood& spread) {
     // which is what scored the block: the block's value was prior x max L, a
     // cell's is now prior / n x L (the exact posterior, for a prior even
     // over the block). next *= E, then each block's cells are divided by
-    // their largest E (= largest next / the block's even share).
-    std::vector<float> scaled = next;
-    spread(box, scaled.data());
+    // their largest E (= largest next / the block's even share, which the
+    // block belief still gives).
+    spread(box, next.data());
     const int bw = (box.width + f - 1) / f + 1, bh = (box.height + f - 1) / f + 1;
     const int bx0 = box.x0 / f, by0 = box.y0 / f;
     ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
       std::vector<float> best(static_cast<size_t>(bw) * bh);
       for (int64_t o = b; o < e; ++o) {
         std::fill(best.begin(), best.end(), 0.0f);
-        const float* even = next.data() + o * n;
-        float* v = scaled.data() + o * n;
+        const float* src = belief_.data() + o * cn;
+        float* v = next.data() + o * n;
         auto block = [&](int y, int x) {
           return static_cast<size_t>((box.y0 + y) / f - by0) * bw + (box.x0 + x) / f - bx0;
         };
         for (int y = 0; y < box.height; ++y) {
+          const size_t brow = static_cast<size_t>((box.y0 + y) / f) * cw;
           for (int x = 0; x < box.width; ++x) {
-            const size_t i = static_cast<size_t>(y) * box.width + x;
-            if (even[i] > 0) best[block(y, x)] = std::max(best[block(y, x)], v[i] / even[i]);
+            const size_t i = static_cast<size_t>(y) * box.width + x, bi = brow + (box.x0 + x) / f;
+            if (!nfree[i]) continue;
+            const float even = src[bi] / coarse_.free_cells[bi];
+            if (even > 0) best[block(y, x)] = std::max(best[block(y, x)], v[i] / even);
           }
         }
         for (int y = 0; y < box.height; ++y) {
@@ -538,7 +537,6 @@ void HistogramFilter::ToFine(const CellBox& box, const BoxLikelihood& spread) {
         }
       }
     });
-    next.swap(scaled);
   }
   box_ = box;
   box_free_.swap(nfree);
@@ -615,7 +613,7 @@ void HistogramFilter::ResetUniform() {
   if (grid_ != g || !(box_ == g->all()) || box_free_.empty()) {
     grid_ = g;
     box_ = g->all();
-    box_moments_ = MomentsOf(box_, &box_free_);
+    box_moments_ = MomentsOf(*grid_, box_, &box_free_);
   }
   background_ = 0;
   // Uniform over the table's free poses: a block holds its cells' share.
@@ -656,7 +654,7 @@ void HistogramFilter::ResetToPose(const Pose2& map_pose, double sigma_m, double 
     }
   }
   box_ = nb;
-  box_moments_ = MomentsOf(box_, &box_free_);
+  box_moments_ = MomentsOf(*grid_, box_, &box_free_);
   background_ = 0;
   const int64_t n = box_.cells();
   belief_.assign(static_cast<size_t>(n) * num_headings_, 0.0f);

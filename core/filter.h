@@ -289,8 +289,9 @@ class HistogramFilter {
                                                 std::optional<double> log_bound = std::nullopt);
   // The spread a hand-over from blocks uses for this frame's rays.
   BoxLikelihood RaysInBox(const Rays& rays, const LikelihoodOptions& options) const;
-  // Moments of the free cells in 'box'; their mask (row-major) into 'mask'.
-  FreeMoments MomentsOf(const CellBox& box, std::vector<uint8_t>* mask) const;
+  // Moments of the free cells of grid 'g' in 'box'; their mask (row-major)
+  // into 'mask'.
+  static FreeMoments MomentsOf(const Grid& g, const CellBox& box, std::vector<uint8_t>* mask);
   // Scales the belief to sum 1; returns the sum before scaling.
   double Normalize();
   // belief *= exp(log L - max log L); returns the sums before and after.
