@@ -77,14 +77,18 @@ void BM_RayTableBuild(benchmark::State& state) {
   const core::Floorplan map =
       state.range(0) == 0 ? MakeTerminalFloor() : MakeOfficeGrid(state.range(0));
   int64_t free_cells = 0;
+  double bytes = 0;
   for (auto _ : state) {
     auto table = core::RayTable::Build(map, {}, &Pool());
     free_cells = table->num_free_cells();
+    bytes = static_cast<double>(table->memory_bytes());
     benchmark::DoNotOptimize(table);
   }
   const double cells = std::ceil(map.width_m() / 0.1) * std::ceil(map.height_m() / 0.1);
-  // Table bytes per free (cell, heading): the table covers the whole grid.
-  state.counters["B_per_free_pose"] = (cells * (36 * 2 + 1)) / (double(free_cells) * 36);
+  // Table bytes (tiles, their index, the free mask) per free (cell, heading).
+  state.counters["B_per_free_pose"] = bytes / (double(free_cells) * 36);
+  state.counters["table_MB"] = bytes / 1e6;
+  // Grid cell-headings per second (tiles away from free space are skipped).
   state.counters["rays/s"] =
       benchmark::Counter(cells * 36, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["map_px"] = map.width() * double(map.height());
@@ -99,6 +103,25 @@ BENCHMARK(BM_RayTableBuild)
     ->Arg(0)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
+
+// Decoding the table into the matcher's float rows (RayTable::ReadRun), all
+// headings of one 2048-cell span of the 50 m floor per iteration, at the
+// start of a row (whole tiles) and at an odd offset (partial ones).
+void BM_TableRead(benchmark::State& state) {
+  const World& w = GetWorld(50);
+  const int len = 2048;
+  const int64_t c0 = int64_t{w.table->width()} * 100 + state.range(0);
+  std::vector<float> rows(static_cast<size_t>(w.table->num_headings()) * len);
+  for (auto _ : state) {
+    for (int o = 0; o < w.table->num_headings(); ++o) {
+      w.table->ReadRun(o, c0, len, rows.data() + static_cast<size_t>(o) * len);
+    }
+    benchmark::DoNotOptimize(rows.data());
+  }
+  state.counters["values/s"] = benchmark::Counter(double(len) * w.table->num_headings(),
+                                                  benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_TableRead)->Arg(0)->Arg(3);
 
 void BM_Match(benchmark::State& state, core::MatchMode mode, int rays, int samples) {
   const World& w = GetWorld(state.range(0));

@@ -1,6 +1,6 @@
-// Full-map matching. The table is heading-major, so for one heading bin and
-// one ray the predicted ranges of a run of cells are a contiguous uint16 row:
-// the kernel below streams tiles of cells (all headings of a tile stay in L2)
+// Full-map matching. For one heading bin the predicted ranges of a run of
+// cells decode from the table into a contiguous float row (RayTable::ReadRun):
+// the kernel below streams spans of cells (all headings of a span stay in L2)
 // and vectorises across cells. Costs are evaluated in millimetres.
 #include "core/likelihood.h"
 
@@ -176,11 +176,6 @@ FLOC_HOT_CLONES void AccumulateRayLut(const float* __restrict a, const float* __
   }
 }
 
-// dst[c] = float(src[c]).
-FLOC_HOT_CLONES void ToFloat(const uint16_t* __restrict src, int n, float* __restrict dst) {
-  for (int c = 0; c < n; ++c) dst[c] = src[c];
-}
-
 // best[c] = min(best[c], acc[c]).
 FLOC_HOT_CLONES void MinInto(const float* __restrict acc, int n, float* __restrict best) {
   for (int c = 0; c < n; ++c) best[c] = acc[c] < best[c] ? acc[c] : best[c];
@@ -334,7 +329,7 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
       const bool any_free = std::any_of(free + c0, free + c0 + len, [](uint8_t f) { return f; });
       if (any_free) {
         for (int o = 0; o < num_o; ++o) {
-          ToFloat(table.raw(o) + c0, len, rows.data() + static_cast<size_t>(o) * kTile);
+          table.ReadRun(o, c0, len, rows.data() + static_cast<size_t>(o) * kTile);
         }
       }
       for (int o = 0; o < num_o; ++o) {

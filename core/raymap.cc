@@ -1,6 +1,7 @@
 // Ray-table construction: every (cell, heading) ray is cast with RayCaster
-// (sphere tracing over a distance transform, exact at the end), in parallel
-// over (heading, row) pairs.
+// (sphere tracing over a distance transform, exact at the end), all headings
+// of a cell together (RayCaster::CastMany overlaps their dependent loads), in
+// parallel over the stored tiles; and the tiles' 12-bit storage.
 #include "core/raymap.h"
 
 #include <algorithm>
@@ -18,6 +19,14 @@
 #include "core/parallel.h"
 #include "core/pixel_traversal.h"
 #include "core/ray_caster.h"
+#include "core/simd.h"
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#include <immintrin.h>
+#define FLOC_RAYMAP_AVX2 1
+#else
+#define FLOC_RAYMAP_AVX2 0
+#endif
 
 namespace floc::core {
 
@@ -45,7 +54,154 @@ absl::Status CheckRayTableCost(int width_px, int height_px, double resolution_m,
 namespace {
 
 constexpr char kMagic[8] = {'F', 'L', 'O', 'C', 'R', 'A', 'Y', 'T'};
-constexpr uint32_t kFormatVersion = 1;
+// 2: 12-bit codes in 16 x 16 tiles (1: dense uint16 millimetres).
+constexpr uint32_t kFormatVersion = 2;
+
+// Which cells are castable (centre pixel not occupied) and which are
+// candidate poses (centre pixel free), row-major over a w x h grid.
+struct CellClasses {
+  std::vector<uint8_t> castable, free;
+  int64_t num_free = 0;
+};
+
+CellClasses ClassifyCells(const Floorplan& floorplan, double cell_size, int w, int h) {
+  CellClasses out;
+  out.castable.assign(static_cast<size_t>(w) * h, 0);
+  out.free.assign(static_cast<size_t>(w) * h, 0);
+  const double res = floorplan.resolution();
+  for (int cy = 0; cy < h; ++cy) {
+    const int iy = static_cast<int>(std::floor((cy + 0.5) * cell_size / res));
+    for (int cx = 0; cx < w; ++cx) {
+      const int ix = static_cast<int>(std::floor((cx + 0.5) * cell_size / res));
+      const size_t i = static_cast<size_t>(cy) * w + cx;
+      out.castable[i] = !floorplan.IsOccupied(ix, iy);
+      out.free[i] = floorplan.IsFree(ix, iy);
+      out.num_free += out.free[i];
+    }
+  }
+  return out;
+}
+
+// Tile (row-major) -> slot in the tile store, in raster order, for the tiles
+// whose cells or surrounding ring of cells hold a free cell; -1 for the
+// others. *stored is the number of slots.
+std::vector<int32_t> AssignSlots(const std::vector<uint8_t>& free, int w, int h, int tile_w,
+                                 int tile_h, int64_t* stored) {
+  const int tx = (w + tile_w - 1) / tile_w, ty = (h + tile_h - 1) / tile_h;
+  std::vector<int32_t> slots(static_cast<size_t>(tx) * ty, -1);
+  for (int cy = 0; cy < h; ++cy) {
+    const int ty0 = std::max(cy - 1, 0) / tile_h, ty1 = std::min(cy + 1, h - 1) / tile_h;
+    for (int cx = 0; cx < w; ++cx) {
+      if (!free[static_cast<size_t>(cy) * w + cx]) continue;
+      const int tx0 = std::max(cx - 1, 0) / tile_w, tx1 = std::min(cx + 1, w - 1) / tile_w;
+      for (int y = ty0; y <= ty1; ++y) {
+        for (int x = tx0; x <= tx1; ++x) slots[static_cast<size_t>(y) * tx + x] = 0;
+      }
+    }
+  }
+  int32_t next = 0;
+  for (int32_t& s : slots) s = s == 0 ? next++ : -1;
+  *stored = next;
+  return slots;
+}
+
+// A segment's kTileWidth 12-bit codes in 1.5 * kTileWidth bytes, planar so
+// that decoding vectorises: the low bytes of codes 0..T-1, then T / 2 bytes
+// of high nibbles, code i's in byte T + i % (T / 2), bits 4 * (i / (T / 2)).
+constexpr int kHalf = RayTable::kTileWidth / 2;
+
+void PackSegment(const uint16_t* codes, uint8_t* out) {
+  for (int i = 0; i < RayTable::kTileWidth; ++i) {
+    out[i] = static_cast<uint8_t>(codes[i] & 0xff);
+    out[RayTable::kTileWidth + i % kHalf] |=
+        static_cast<uint8_t>((codes[i] >> 8) << (4 * (i / kHalf)));
+  }
+}
+
+int UnpackCode(const uint8_t* segment, int i) {
+  return segment[i] |
+         (((segment[RayTable::kTileWidth + i % kHalf] >> (4 * (i / kHalf))) & 0xf) << 8);
+}
+
+// out[i] = unit * code i of the segment, i < kTileWidth.
+inline void DecodeSegment(const uint8_t* __restrict p, float unit, float* __restrict out) {
+  for (int i = 0; i < RayTable::kTileWidth; ++i) {
+    out[i] = static_cast<float>(UnpackCode(p, i)) * unit;
+  }
+}
+
+#if FLOC_RAYMAP_AVX2
+// The same in AVX2: widen the 16 low bytes and the 16 nibbles to 32-bit
+// lanes, combine, convert. Compilers do not find this themselves.
+__attribute__((target("avx2"))) inline void DecodeSegmentAvx2(const uint8_t* __restrict p,
+                                                              __m256 unit, float* __restrict out) {
+  static_assert(RayTable::kTileWidth == 16);
+  const __m128i lo = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+  const __m128i hi = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + 16));
+  const __m128i mask = _mm_set1_epi8(0x0f);
+  const __m128i nibbles =
+      _mm_unpacklo_epi64(_mm_and_si128(hi, mask), _mm_and_si128(_mm_srli_epi16(hi, 4), mask));
+  for (int half = 0; half < 2; ++half) {
+    const __m128i l = half == 0 ? lo : _mm_srli_si128(lo, 8);
+    const __m128i n = half == 0 ? nibbles : _mm_srli_si128(nibbles, 8);
+    const __m256i code =
+        _mm256_or_si256(_mm256_cvtepu8_epi32(l), _mm256_slli_epi32(_mm256_cvtepu8_epi32(n), 8));
+    _mm256_storeu_ps(out + 8 * half, _mm256_mul_ps(_mm256_cvtepi32_ps(code), unit));
+  }
+}
+#endif
+
+// Cells [x_begin, x_end) of one row of one heading: 'slots' is the row's
+// tile slots, 'codes' the tile store, 'offset' the bytes of the row's segment
+// into each tile. The matcher's inner read: per tile, one slot lookup.
+// (Always inlined, so that the AVX2 caller's decode inlines into its loop.)
+template <typename Decode>
+__attribute__((always_inline)) inline void DecodeRowWith(const int32_t* __restrict slots,
+                                                         const uint8_t* __restrict codes,
+                                                         size_t tile_bytes, size_t offset,
+                                                         int x_begin, int x_end,
+                                                         float* __restrict out, Decode decode) {
+  constexpr int kT = RayTable::kTileWidth;
+  for (int x = x_begin; x < x_end;) {
+    const int tx = x / kT, tile_x0 = tx * kT;
+    const int hi = std::min(x_end, tile_x0 + kT);
+    float* dst = out + (x - x_begin);
+    const int32_t slot = slots[tx];
+    if (slot < 0) {
+      std::fill(dst, dst + (hi - x), 0.0f);
+    } else {
+      const uint8_t* segment = codes + static_cast<size_t>(slot) * tile_bytes + offset;
+      if (x == tile_x0 && hi == tile_x0 + kT) {
+        decode(segment, dst);
+      } else {
+        float whole[kT];
+        decode(segment, whole);
+        std::copy(whole + (x - tile_x0), whole + (hi - tile_x0), dst);
+      }
+    }
+    x = hi;
+  }
+}
+
+void DecodeRow(const int32_t* slots, const uint8_t* codes, size_t tile_bytes, size_t offset,
+               int x_begin, int x_end, float unit, float* out) {
+  DecodeRowWith(slots, codes, tile_bytes, offset, x_begin, x_end, out,
+                [unit](const uint8_t* p, float* o) { DecodeSegment(p, unit, o); });
+}
+
+#if FLOC_RAYMAP_AVX2
+__attribute__((target("avx2"))) void DecodeRowAvx2(const int32_t* slots, const uint8_t* codes,
+                                                   size_t tile_bytes, size_t offset, int x_begin,
+                                                   int x_end, float unit, float* out) {
+  const __m256 units = _mm256_set1_ps(unit);
+  DecodeRowWith(
+      slots, codes, tile_bytes, offset, x_begin, x_end,
+      out, [units](const uint8_t* p, float* o) __attribute__((target("avx2"))) {
+        DecodeSegmentAvx2(p, units, o);
+      });
+}
+const bool kHasAvx2 = __builtin_cpu_supports("avx2");
+#endif
 
 }  // namespace
 
@@ -86,7 +242,40 @@ std::pair<int, int> RayTable::GridSize(const Floorplan& floorplan, const RayTabl
 
 int64_t RayTable::MemoryBytesFor(const Floorplan& floorplan, const RayTableOptions& options) {
   const auto [w, h] = GridSize(floorplan, options);
-  return static_cast<int64_t>(BytesPerCell(options.num_headings)) * w * h;
+  const CellClasses cells = ClassifyCells(floorplan, options.cell_size_m, w, h);
+  int64_t stored = 0;
+  const std::vector<int32_t> slots =
+      AssignSlots(cells.free, w, h, kTileWidth, kTileHeight, &stored);
+  return static_cast<int64_t>(slots.size() * sizeof(int32_t)) +
+         stored * static_cast<int64_t>(TileBytes(options.num_headings)) + int64_t{w} * h;
+}
+
+int RayTable::code(int cx, int cy, int o) const {
+  const uint8_t* segment = Segment(o, cy, cx / kTileWidth);
+  return segment == nullptr ? 0 : UnpackCode(segment, cx % kTileWidth);
+}
+
+void RayTable::ReadRun(int o, int64_t c0, int len, float* dst) const {
+  const float unit = static_cast<float>(unit_m() / kMetresPerUnit);
+  const size_t tile_bytes = TileBytes(num_headings());
+  while (len > 0) {
+    const int cy = static_cast<int>(c0 / width_), x_begin = static_cast<int>(c0 % width_);
+    const int n = static_cast<int>(std::min<int64_t>(len, width_ - x_begin));
+    const int32_t* slots = slots_data() + static_cast<size_t>(cy / kTileHeight) * tiles_x();
+    const size_t offset = (static_cast<size_t>(o) * kTileHeight + cy % kTileHeight) * kSegmentBytes;
+#if FLOC_RAYMAP_AVX2
+    if (kHasAvx2) {
+      DecodeRowAvx2(slots, codes_data(), tile_bytes, offset, x_begin, x_begin + n, unit, dst);
+    } else {
+      DecodeRow(slots, codes_data(), tile_bytes, offset, x_begin, x_begin + n, unit, dst);
+    }
+#else
+    DecodeRow(slots, codes_data(), tile_bytes, offset, x_begin, x_begin + n, unit, dst);
+#endif
+    dst += n;
+    c0 += n;
+    len -= n;
+  }
 }
 
 absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTableOptions& options,
@@ -105,49 +294,51 @@ absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTa
   if (n * options.num_headings > (int64_t{1} << 31)) {
     return absl::InvalidArgumentError("ray table would exceed 2^31 entries; use larger cells");
   }
-  table.distances_.assign(static_cast<size_t>(n) * options.num_headings, 0);
-  table.free_.assign(static_cast<size_t>(n), 0);
-
   auto caster = RayCaster::Create(floorplan);
   if (!caster.ok()) return caster.status();
-  const double res = floorplan.resolution();
-
-  // Cell centres in pixel units; a cell is castable if its centre pixel is
-  // not occupied, and a candidate pose if it is free.
-  std::vector<uint8_t> castable(static_cast<size_t>(n), 0);
-  int64_t num_free = 0;
-  for (int cy = 0; cy < table.height_; ++cy) {
-    for (int cx = 0; cx < table.width_; ++cx) {
-      const Eigen::Vector2d c = table.CellCentre(cx, cy) / res;
-      const int ix = static_cast<int>(std::floor(c.x())), iy = static_cast<int>(std::floor(c.y()));
-      const size_t i = static_cast<size_t>(cy) * table.width_ + cx;
-      castable[i] = !floorplan.IsOccupied(ix, iy);
-      table.free_[i] = floorplan.IsFree(ix, iy);
-      num_free += table.free_[i];
-    }
-  }
-  table.num_free_ = num_free;
-  if (num_free == 0) {
+  CellClasses cells = ClassifyCells(floorplan, options.cell_size_m, table.width_, table.height_);
+  if (cells.num_free == 0) {
     return absl::InvalidArgumentError("floorplan has no free cell at this cell size");
+  }
+  table.num_free_ = cells.num_free;
+  table.free_ = std::move(cells.free);
+  table.slots_ = AssignSlots(table.free_, table.width_, table.height_, kTileWidth, kTileHeight,
+                             &table.num_stored_tiles_);
+  const size_t tile_bytes = TileBytes(options.num_headings);
+  table.codes_.assign(static_cast<size_t>(table.num_stored_tiles_) * tile_bytes, 0);
+  std::vector<int64_t> stored_tiles;  // slot -> tile
+  stored_tiles.reserve(static_cast<size_t>(table.num_stored_tiles_));
+  for (int64_t t = 0; t < table.num_tiles(); ++t) {
+    if (table.slots_[t] >= 0) stored_tiles.push_back(t);
   }
 
   const int num_o = options.num_headings;
-  const int64_t rows = int64_t{num_o} * table.height_;
-  ParallelFor(pool, rows, 4, [&](int64_t begin, int64_t end) {
-    for (int64_t r = begin; r < end; ++r) {
-      const int o = static_cast<int>(r / table.height_);
-      const int cy = static_cast<int>(r % table.height_);
-      const double yaw = o * kTwoPi / num_o;
-      const double c = std::cos(yaw), s = std::sin(yaw);
-      const double dx = std::abs(c) < 1e-12 ? 0.0 : c, dy = std::abs(s) < 1e-12 ? 0.0 : s;
-      uint16_t* out = table.distances_.data() + static_cast<size_t>(o) * n +
-                      static_cast<size_t>(cy) * table.width_;
-      const uint8_t* cast_row = castable.data() + static_cast<size_t>(cy) * table.width_;
-      for (int cx = 0; cx < table.width_; ++cx) {
-        if (!cast_row[cx]) continue;
-        const double d =
-            caster->CastDirection(table.CellCentre(cx, cy), dx, dy, options.max_range_m);
-        out[cx] = static_cast<uint16_t>(d / kMetresPerUnit + 0.5);
+  std::vector<double> headings(num_o);
+  for (int o = 0; o < num_o; ++o) headings[o] = o * kTwoPi / num_o;
+  const double unit = table.unit_m();
+  ParallelFor(pool, table.num_stored_tiles_, 1, [&](int64_t begin, int64_t end) {
+    std::vector<uint16_t> codes(static_cast<size_t>(num_o) * kTileHeight * kTileWidth);
+    std::vector<double> ranges(num_o);
+    for (int64_t slot = begin; slot < end; ++slot) {
+      const int tx = static_cast<int>(stored_tiles[slot] % table.tiles_x());
+      const int ty = static_cast<int>(stored_tiles[slot] / table.tiles_x());
+      std::fill(codes.begin(), codes.end(), 0);
+      for (int j = 0; j < kTileHeight && ty * kTileHeight + j < table.height_; ++j) {
+        const int cy = ty * kTileHeight + j;
+        for (int i = 0; i < kTileWidth && tx * kTileWidth + i < table.width_; ++i) {
+          const int cx = tx * kTileWidth + i;
+          if (!cells.castable[static_cast<size_t>(cy) * table.width_ + cx]) continue;
+          caster->CastMany(table.CellCentre(cx, cy), headings.data(), num_o, options.max_range_m,
+                           ranges.data());
+          for (int o = 0; o < num_o; ++o) {
+            codes[(static_cast<size_t>(o) * kTileHeight + j) * kTileWidth + i] =
+                static_cast<uint16_t>(std::min<double>(kMaxCode, ranges[o] / unit + 0.5));
+          }
+        }
+      }
+      uint8_t* out = table.codes_.data() + static_cast<size_t>(slot) * tile_bytes;
+      for (int r = 0; r < num_o * kTileHeight; ++r) {
+        PackSegment(codes.data() + static_cast<size_t>(r) * kTileWidth, out + r * kSegmentBytes);
       }
     }
   });
@@ -166,10 +357,9 @@ double RayTable::Interpolate(const Eigen::Vector2d& p, double heading) const {
   const int o1 = (o0 + 1) % options_.num_headings;
   const double wo = h - std::floor(h);
   auto bilinear = [&](int o) {
-    const uint16_t* d = raw(o);
-    const double a = d[y0 * width_ + x0] * (1 - wx) + d[y0 * width_ + x1] * wx;
-    const double b = d[y1 * width_ + x0] * (1 - wx) + d[y1 * width_ + x1] * wx;
-    return (a * (1 - wy) + b * wy) * kMetresPerUnit;
+    const double a = code(x0, y0, o) * (1 - wx) + code(x1, y0, o) * wx;
+    const double b = code(x0, y1, o) * (1 - wx) + code(x1, y1, o) * wx;
+    return (a * (1 - wy) + b * wy) * unit_m();
   };
   return bilinear(o0) * (1 - wo) + bilinear(o1) * wo;
 }
@@ -202,9 +392,14 @@ absl::Status RayTable::Save(const std::string& path) const {
   Append(&out, int64_t{num_free_});
   if (floorplan_hash_.size() != 64) return absl::InternalError("floorplan hash must be 64 chars");
   out.append(floorplan_hash_);
-  const size_t n = static_cast<size_t>(num_cells());
-  out.append(reinterpret_cast<const char*>(distances_data()), n * num_headings() * 2);
-  out.append(reinterpret_cast<const char*>(free_mask().data()), n);
+  Append(&out, int32_t{kTileWidth});
+  Append(&out, int32_t{kTileHeight});
+  Append(&out, static_cast<int32_t>(num_stored_tiles_));
+  Append(&out, int32_t{0});  // reserved: keeps the tile index 4-byte aligned
+  out.append(reinterpret_cast<const char*>(slots_data()), num_tiles() * sizeof(int32_t));
+  out.append(reinterpret_cast<const char*>(codes_data()),
+             num_stored_tiles_ * TileBytes(num_headings()));
+  out.append(reinterpret_cast<const char*>(free_mask().data()), num_cells());
   out.append(Sha256Hex(out));
   return WriteFileAtomic(path, out);
 }
@@ -250,22 +445,51 @@ absl::StatusOr<RayTable> RayTable::Load(const std::string& path,
     return absl::FailedPreconditionError(
         absl::StrCat("ray table '", path, "' was built with other options"));
   }
-  const int64_t n = int64_t{w} * h;
-  if (w <= 0 || h <= 0 || static_cast<int64_t>(in.size()) != n * o * 2 + n) {
-    return absl::DataLossError(absl::StrCat("ray table '", path, "' has a bad payload size"));
+  int32_t tile_w = 0, tile_h = 0, stored = 0, reserved = 0;
+  if (!Take(&in, &tile_w) || !Take(&in, &tile_h) || !Take(&in, &stored) || !Take(&in, &reserved)) {
+    return absl::DataLossError(absl::StrCat("ray table '", path, "' has a truncated header"));
   }
+  auto bad = [&path](const char* what) {
+    return absl::DataLossError(absl::StrCat("ray table '", path, "' ", what));
+  };
+  if (tile_w != kTileWidth || tile_h != kTileHeight) return bad("has another tile size");
+  if (w <= 0 || h <= 0 || int64_t{w} * h > (int64_t{1} << 34)) return bad("has a bad grid size");
   RayTable table;
   table.options_ = expected_options;
   table.width_ = w;
   table.height_ = h;
+  const int64_t n = table.num_cells(), tiles = table.num_tiles();
+  if (stored < 0 || stored > tiles) return bad("has a bad tile count");
+  const size_t tile_bytes = TileBytes(o);
+  if (in.size() != static_cast<size_t>(tiles * 4 + stored * static_cast<int64_t>(tile_bytes) + n)) {
+    return bad("has a bad payload size");
+  }
+  // The slots follow a 128-byte header, so they are aligned in the
+  // (page-aligned) mapping.
+  static_assert((sizeof(kMagic) + 4 + 3 * 4 + 2 * 8 + 8 + 64 + 4 * 4) % alignof(int32_t) == 0);
+  const auto* slots = reinterpret_cast<const int32_t*>(in.data());
+  const auto* codes = reinterpret_cast<const uint8_t*>(in.data()) + tiles * sizeof(int32_t);
+  const uint8_t* free = codes + stored * tile_bytes;
+  for (int64_t t = 0; t < tiles; ++t) {
+    if (slots[t] < -1 || slots[t] >= stored) return bad("has a bad tile slot");
+  }
+  // Every free cell's tile must be stored: it is read for every pose.
+  int64_t counted_free = 0;
+  for (int64_t c = 0; c < n; ++c) {
+    if (free[c] == 0) continue;
+    ++counted_free;
+    if (slots[(c / w / kTileHeight) * table.tiles_x() + (c % w) / kTileWidth] < 0) {
+      return bad("lacks the tile of a free cell");
+    }
+  }
+  if (counted_free != num_free || num_free == 0) return bad("has a bad free-cell count");
   table.num_free_ = num_free;
+  table.num_stored_tiles_ = stored;
   table.floorplan_hash_ = hash;
-  // The payload follows a 112-byte header, so the uint16 distances are
-  // aligned in the (page-aligned) mapping.
-  static_assert((sizeof(kMagic) + 4 + 3 * 4 + 2 * 8 + 8 + 64) % alignof(uint16_t) == 0);
   table.mapping_ = *std::move(mapped);
-  table.mapped_distances_ = reinterpret_cast<const uint16_t*>(in.data());
-  table.mapped_free_ = reinterpret_cast<const uint8_t*>(in.data()) + n * o * 2;
+  table.mapped_slots_ = slots;
+  table.mapped_codes_ = codes;
+  table.mapped_free_ = free;
   return table;
 }
 

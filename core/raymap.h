@@ -5,10 +5,15 @@
 // Frames: map frame of the Floorplan (metres, x right, y up). Cell (cx, cy)
 // has its centre at ((cx + 0.5) * cell_size, (cy + 0.5) * cell_size); heading
 // o points at yaw o * 2 pi / O, CCW from +x. Distances are in metres, clipped
-// at max_range_m, stored as uint16 millimetres (so max_range_m <= 65 m).
+// at max_range_m, stored as 12-bit codes of max_range_m / 4095 (2.4 mm at
+// 10 m; a cast is exact up to half of that).
 //
-// Layout: heading-major, distances_[o][cy][cx], so that the matcher streams
-// contiguous cells for each heading.
+// Layout: tiles of 16 x 16 cells; a tile is stored only when it or the ring
+// of cells around it holds a free cell (so every cell a pose's bilinear
+// lookup touches is stored), and tiles of walls, of the outside and of
+// unknown space cost nothing. Within a tile, heading-major rows of 16 codes
+// packed in 24 bytes, so that the matcher decodes a run of cells of one
+// heading from consecutive bytes. About 1.5 bytes per stored cell-heading.
 //
 // Thread-safety: immutable after construction; safe for concurrent reads.
 #ifndef FLOC_CORE_RAYMAP_H_
@@ -64,7 +69,12 @@ absl::Status CheckRayTableCost(int width_px, int height_px, double resolution_m,
 
 class RayTable {
  public:
-  static constexpr double kMetresPerUnit = 0.001;  // storage unit: millimetres
+  // The unit of ReadRun's output (millimetres): what the matcher's costs are
+  // evaluated in.
+  static constexpr double kMetresPerUnit = 0.001;
+  static constexpr int kTileWidth = 16;  // cells along x of a tile
+  static constexpr int kTileHeight = 8;  // cells along y of a tile
+  static constexpr int kMaxCode = 4095;  // code of max_range_m
 
   // Builds the table. Work is split over 'pool' when given (else the calling
   // thread). Exact against pixel-traversal ray casting: the distance is where
@@ -83,14 +93,18 @@ class RayTable {
   // The floorplan content hash this table was built from.
   const std::string& floorplan_hash() const { return floorplan_hash_; }
 
-  // Distance in metres from cell (cx, cy) along heading bin o.
+  // Distance in metres from cell (cx, cy) along heading bin o (0 for a cell
+  // whose centre is occupied or whose tile is not stored).
   double distance(int cx, int cy, int o) const {
-    return raw(o)[static_cast<size_t>(cy) * width_ + cx] * kMetresPerUnit;
+    return code(cx, cy, o) * options_.max_range_m / kMaxCode;
   }
-  // Contiguous row-major cells for heading o, in storage units (mm).
-  const uint16_t* raw(int o) const {
-    return distances_data() + static_cast<size_t>(o) * num_cells();
-  }
+  // The storage quantum in metres: distances are multiples of it.
+  double unit_m() const { return options_.max_range_m / kMaxCode; }
+  // The stored code of cell (cx, cy) along heading o.
+  int code(int cx, int cy, int o) const;
+  // dst[i] = distance of flat cell c0 + i (row-major, cy * width() + cx; the
+  // run may span rows) along heading o in kMetresPerUnit, for i < len.
+  void ReadRun(int o, int64_t c0, int len, float* dst) const;
   // 1 where the cell is a candidate pose (free space), row-major.
   absl::Span<const uint8_t> free_mask() const {
     return {mapped_free_ != nullptr ? mapped_free_ : free_.data(),
@@ -104,15 +118,20 @@ class RayTable {
   Eigen::Vector2d CellCentre(int cx, int cy) const {
     return {(cx + 0.5) * options_.cell_size_m, (cy + 0.5) * options_.cell_size_m};
   }
-  // Bytes of the distances and the free mask. A table loaded from a cache
-  // file maps it (see Load): those bytes are then shared pages of the page
-  // cache, not this process's heap, and private_bytes() is ~0.
-  size_t memory_bytes() const { return BytesPerCell(num_headings()) * num_cells(); }
+  // Bytes of the tiles, their index and the free mask. A table loaded from a
+  // cache file maps it (see Load): those bytes are then shared pages of the
+  // page cache, not this process's heap, and private_bytes() is 0.
+  size_t memory_bytes() const {
+    return num_tiles() * sizeof(int32_t) + num_stored_tiles_ * TileBytes(num_headings()) +
+           num_cells();
+  }
   // memory_bytes() of the table Build() would make for 'floorplan', without
   // building it (what storage quotas check first).
   static int64_t MemoryBytesFor(const Floorplan& floorplan, const RayTableOptions& options);
-  size_t private_bytes() const { return distances_.size() * sizeof(uint16_t) + free_.size(); }
+  size_t private_bytes() const { return codes_.size() + slots_.size() * 4 + free_.size(); }
   bool is_mapped() const { return mapping_ != nullptr; }
+  int64_t num_stored_tiles() const { return num_stored_tiles_; }
+  int64_t num_tiles() const { return int64_t{tiles_x()} * tiles_y(); }
 
   // Continuous lookup: distance at map-frame point 'p' along yaw 'heading',
   // trilinear in (x, y, heading). Points outside the grid clamp to the border.
@@ -144,23 +163,43 @@ class RayTable {
  private:
   RayTable() = default;
 
-  RayTableOptions options_;
-  static size_t BytesPerCell(int num_headings) { return num_headings * sizeof(uint16_t) + 1; }
+  static constexpr int kSegmentBytes = kTileWidth * 12 / 8;  // one tile row of one heading
+  static size_t TileBytes(int num_headings) {
+    return static_cast<size_t>(num_headings) * kTileHeight * kSegmentBytes;
+  }
+  int tiles_x() const { return (width_ + kTileWidth - 1) / kTileWidth; }
+  int tiles_y() const { return (height_ + kTileHeight - 1) / kTileHeight; }
   // Cells along x and y of a table over 'floorplan'.
   static std::pair<int, int> GridSize(const Floorplan& floorplan, const RayTableOptions& options);
+  // The 24 bytes of heading o's codes in row (cy % 16) of the tile holding
+  // row cy and tile column tx, or nullptr when that tile is not stored.
+  const uint8_t* Segment(int o, int cy, int tx) const {
+    const int32_t slot = slots_data()[static_cast<size_t>(cy / kTileHeight) * tiles_x() + tx];
+    if (slot < 0) return nullptr;
+    return codes_data() + static_cast<size_t>(slot) * TileBytes(num_headings()) +
+           (static_cast<size_t>(o) * kTileHeight + cy % kTileHeight) * kSegmentBytes;
+  }
 
+  RayTableOptions options_;
   int width_ = 0;
   int height_ = 0;
   int64_t num_free_ = 0;
+  int64_t num_stored_tiles_ = 0;
   std::string floorplan_hash_;
-  const uint16_t* distances_data() const {
-    return mapped_distances_ != nullptr ? mapped_distances_ : distances_.data();
+  const uint8_t* codes_data() const {
+    return mapped_codes_ != nullptr ? mapped_codes_ : codes_.data();
+  }
+  const int32_t* slots_data() const {
+    return mapped_slots_ != nullptr ? mapped_slots_ : slots_.data();
   }
 
-  std::vector<uint16_t> distances_;  // built tables own their data ...
+  // Built tables own their data ...
+  std::vector<uint8_t> codes_;  // stored tiles, TileBytes each
+  std::vector<int32_t> slots_;  // tile (row-major) -> its index in codes_, -1 when absent
   std::vector<uint8_t> free_;
   std::shared_ptr<const MappedFile> mapping_;  // ... loaded ones map it
-  const uint16_t* mapped_distances_ = nullptr;
+  const uint8_t* mapped_codes_ = nullptr;
+  const int32_t* mapped_slots_ = nullptr;
   const uint8_t* mapped_free_ = nullptr;
 };
 

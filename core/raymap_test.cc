@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -18,6 +19,19 @@ namespace {
 
 using ::floc::core::testing::IsOk;
 using ::floc::core::testing::StatusIs;
+
+// Every code of two tables over the same grid is equal.
+bool SameCodes(const RayTable& a, const RayTable& b) {
+  if (a.width() != b.width() || a.height() != b.height()) return false;
+  for (int o = 0; o < a.num_headings(); ++o) {
+    for (int cy = 0; cy < a.height(); ++cy) {
+      for (int cx = 0; cx < a.width(); ++cx) {
+        if (a.code(cx, cy, o) != b.code(cx, cy, o)) return false;
+      }
+    }
+  }
+  return true;
+}
 
 // Independent brute-force reference: march in steps of 1/20 pixel and report
 // the first sample inside an occupied pixel. Agrees with exact traversal to
@@ -62,9 +76,10 @@ TEST_P(RayTableBruteForceTest, MatchesBruteForceWithinOnePixel) {
         const double yaw = o * table->heading_step();
         const double expected = CastRay(map, table->CellCentre(cx, cy), yaw, opt.max_range_m);
         const double got = table->distance(cx, cy, o);
-        // Exact traversal, up to the millimetre storage rounding.
-        EXPECT_NEAR(got, expected, 0.0005 + 1e-9) << "cell " << cx << "," << cy << " o " << o;
-        exact += std::abs(got - expected) <= 0.0005 + 1e-9;
+        // Exact traversal, up to the rounding to the storage quantum.
+        const double tol = table->unit_m() / 2 + 1e-9;
+        EXPECT_NEAR(got, expected, tol) << "cell " << cx << "," << cy << " o " << o;
+        exact += std::abs(got - expected) <= tol;
         const double marched = MarchRay(map, table->CellCentre(cx, cy), yaw, opt.max_range_m);
         far_from_marching += std::abs(got - marched) > c.res + 1e-9;
         ++checked;
@@ -148,6 +163,83 @@ TEST(RayTableTest, InterpolatesBetweenCellsAndHeadings) {
   EXPECT_NEAR(table->Interpolate({1.0, 2.0}, 5.0 * kPi / 180.0), expected, 0.03);
 }
 
+// An L-shaped building in a solid sheet: 20 m x 20 m of which a third is
+// floor.
+Floorplan MakeLShapedBuilding() {
+  return testing::MakeFloorplan(20.0, 20.0, 0.05, [](double x, double y) {
+    const bool inside =
+        (x > 1.0 && x < 7.0 && y > 1.0 && y < 19.0) || (x > 1.0 && x < 19.0 && y > 1.0 && y < 6.0);
+    const bool pillar = x > 3.0 && x < 3.5 && y > 10.0 && y < 12.0;
+    return !inside || pillar;
+  });
+}
+
+// Tiles of walls and of the outside are not stored: the table follows the
+// building, not the sheet, and every stored read still matches the cast.
+TEST(RayTableTest, StoresOnlyTilesNearFreeCells) {
+  const Floorplan map = MakeLShapedBuilding();
+  RayTableOptions opt;
+  ThreadPool pool(2);
+  auto table = RayTable::Build(map, opt, &pool);
+  ASSERT_THAT(table, IsOk());
+  EXPECT_LT(table->num_stored_tiles(), table->num_tiles() * 3 / 4);
+  EXPECT_EQ(RayTable::MemoryBytesFor(map, opt), static_cast<int64_t>(table->memory_bytes()));
+  const double bytes_per_free_pose =
+      static_cast<double>(table->memory_bytes()) / (table->num_free_cells() * opt.num_headings);
+  EXPECT_LE(bytes_per_free_pose, 2.0);
+  // Free cells and the cells around them (what bilinear lookups read) are
+  // stored and exact.
+  int checked = 0;
+  for (int cy = 0; cy < table->height(); ++cy) {
+    for (int cx = 0; cx < table->width(); ++cx) {
+      bool near_free = false;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int x = cx + dx, y = cy + dy;
+          near_free |= x >= 0 && y >= 0 && x < table->width() && y < table->height() &&
+                       table->IsFreeCell(x, y);
+        }
+      }
+      if (!near_free || map.IsOccupied(static_cast<int>(table->CellCentre(cx, cy).x() / 0.05),
+                                       static_cast<int>(table->CellCentre(cx, cy).y() / 0.05))) {
+        continue;
+      }
+      for (int o = 0; o < opt.num_headings; o += 7) {
+        const double expected =
+            CastRay(map, table->CellCentre(cx, cy), o * table->heading_step(), opt.max_range_m);
+        ASSERT_NEAR(table->distance(cx, cy, o), expected, table->unit_m() / 2 + 1e-9);
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 10000);
+}
+
+// ReadRun decodes any run of cells, across tile and row boundaries and
+// through tiles that are not stored (zeros there), as distance() reads them.
+TEST(RayTableTest, ReadRunMatchesDistanceAcrossTilesAndRows) {
+  const Floorplan map = MakeLShapedBuilding();
+  auto table = RayTable::Build(map, {});
+  ASSERT_THAT(table, IsOk());
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int64_t> start(0, table->num_cells() - 1);
+  std::uniform_int_distribution<int> length(1, 3 * table->width());
+  std::vector<float> run;
+  for (int trial = 0; trial < 200; ++trial) {
+    const int64_t c0 = start(rng);
+    const int len = static_cast<int>(std::min<int64_t>(length(rng), table->num_cells() - c0));
+    const int o = trial % table->num_headings();
+    run.assign(len, -1.0f);
+    table->ReadRun(o, c0, len, run.data());
+    for (int i = 0; i < len; ++i) {
+      const int64_t c = c0 + i;
+      const double want = table->distance(static_cast<int>(c % table->width()),
+                                          static_cast<int>(c / table->width()), o);
+      ASSERT_NEAR(run[i] * RayTable::kMetresPerUnit, want, 1e-6) << "cell " << c;
+    }
+  }
+}
+
 class RayTableCacheTest : public ::testing::Test {
  protected:
   testing::ScopedTempDir tmp_{"floc_raymap_test", /*create=*/false};
@@ -164,9 +256,7 @@ TEST_F(RayTableCacheTest, RoundTripAndRebuildOnCorruption) {
   auto second = RayTable::LoadOrBuild(room, opt, dir_.string(), nullptr, &rebuilt);
   ASSERT_THAT(second, IsOk());
   EXPECT_FALSE(rebuilt);
-  for (int o = 0; o < opt.num_headings; ++o) {
-    EXPECT_TRUE(std::equal(first->raw(o), first->raw(o) + first->num_cells(), second->raw(o)));
-  }
+  EXPECT_TRUE(SameCodes(*first, *second));
   EXPECT_EQ(first->free_mask(), second->free_mask());
 
   // Flip one byte in the payload: checksum mismatch -> DataLoss, then rebuilt.
@@ -212,15 +302,39 @@ TEST_F(RayTableCacheTest, LoadedTablesMapTheCacheFileAndShareIt) {
   EXPECT_EQ(a->private_bytes(), 0u);
   EXPECT_EQ(a->memory_bytes(), built->memory_bytes());
   const RayTable copy = *a;  // shares the mapping
-  EXPECT_EQ(copy.raw(0), a->raw(0));
+  EXPECT_TRUE(copy.is_mapped());
+  EXPECT_EQ(copy.private_bytes(), 0u);
   std::filesystem::remove(path);
-  for (int o = 0; o < opt.num_headings; ++o) {
-    ASSERT_TRUE(std::equal(built->raw(o), built->raw(o) + built->num_cells(), copy.raw(o)));
-    ASSERT_TRUE(std::equal(built->raw(o), built->raw(o) + built->num_cells(), b->raw(o)));
-  }
+  EXPECT_TRUE(SameCodes(*built, copy));
+  EXPECT_TRUE(SameCodes(*built, *b));
   EXPECT_EQ(built->free_mask(), copy.free_mask());
   EXPECT_EQ(built->num_free_cells(), copy.num_free_cells());
   EXPECT_DOUBLE_EQ(copy.Interpolate({1.3, 2.1}, 0.4), built->Interpolate({1.3, 2.1}, 0.4));
+}
+
+// A file whose checksum holds but whose tile index is inconsistent (as a
+// writer bug or a crafted file would have it) is refused, never read past.
+TEST_F(RayTableCacheTest, InconsistentTileIndexIsRejected) {
+  const Floorplan room = testing::MakeSingleRoom(4.0, 3.0, 0.05);
+  auto table = RayTable::Build(room, {});
+  ASSERT_THAT(table, IsOk());
+  std::filesystem::create_directories(dir_);
+  const std::string path = (dir_ / "t.bin").string();
+  ASSERT_THAT(table->Save(path), IsOk());
+  const std::string good = *ReadFile(path);
+  constexpr size_t kSlots = 128;  // header bytes before the tile index
+  auto load_with_slot = [&](int32_t slot) {
+    std::string body = good.substr(0, good.size() - 64);
+    std::memcpy(body.data() + kSlots, &slot, sizeof(slot));
+    EXPECT_THAT(WriteFileAtomic(path, body + Sha256Hex(body)), IsOk());
+    return RayTable::Load(path, room.content_hash(), {});
+  };
+  EXPECT_THAT(load_with_slot(static_cast<int32_t>(table->num_stored_tiles())),
+              StatusIs(absl::StatusCode::kDataLoss));
+  EXPECT_THAT(load_with_slot(-2), StatusIs(absl::StatusCode::kDataLoss));
+  // Tile 0 holds free cells: marking it absent is refused too.
+  EXPECT_THAT(load_with_slot(-1), StatusIs(absl::StatusCode::kDataLoss));
+  EXPECT_THAT(load_with_slot(0), IsOk());
 }
 
 TEST_F(RayTableCacheTest, MismatchedFloorplanOrOptionsAreRejected) {
