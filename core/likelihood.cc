@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <unordered_map>
 
 #include "absl/container/inlined_vector.h"
 #include "absl/status/status.h"
@@ -318,10 +319,15 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
   std::mutex states_mu;
   std::vector<State> states;
   ParallelFor(pool, num_tiles, 1, [&](int64_t t_begin, int64_t t_end) {
-    std::vector<float> acc(kTile), best_acc(kTile);
-    // The span's cells of every heading, converted to float once (they are
-    // read once per ray and sample) and kept in L2.
-    std::vector<float> rows(static_cast<size_t>(num_o) * kTile);
+    // Scratch per thread, kept across calls: the rows are 295 KB at 36
+    // headings, which malloc would map and the kernel zero-fill on every
+    // call (every frame). Each is written before it is read.
+    thread_local std::vector<float> acc, best_acc, rows;
+    acc.resize(kTile);
+    best_acc.resize(kTile);
+    // The span's cells of every heading, decoded once (they are read once
+    // per ray and sample) and kept in L2.
+    rows.resize(static_cast<size_t>(num_o) * kTile);
     State state;
     for (int64_t t = t_begin; t < t_end; ++t) {
       const int64_t c0 = spans[t].c0;
@@ -732,21 +738,45 @@ double PoseLogLikelihood(const RayTable& table, const Rays& rays, const Likeliho
   });
 }
 
-double PoseLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
-                         const LikelihoodOptions& options, const Pose2& map_pose) {
-  // Every ray the score uses, cast together (RayCaster::CastMany).
-  absl::InlinedVector<double, 64> headings, predicted(rays.size(), 0.0);
-  absl::InlinedVector<size_t, 64> index;
+namespace {
+
+// The unit directions of a pose's scored rays (valid, weight > 0), in ray
+// order, for a pose of yaw 'yaw': what CastMany would compute from them.
+struct RayDirections {
+  absl::InlinedVector<double, 64> dx, dy;
+  absl::InlinedVector<size_t, 64> index;  // the ray of each direction
+};
+
+RayDirections DirectionsOf(const Rays& rays, double yaw) {
+  RayDirections d;
   for (size_t k = 0; k < rays.size(); ++k) {
     if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
-    headings.push_back(map_pose.yaw + rays.bearings[k]);
-    index.push_back(k);
+    const Eigen::Vector2d u = RayCaster::UnitDirection(yaw + rays.bearings[k]);
+    d.dx.push_back(u.x());
+    d.dy.push_back(u.y());
+    d.index.push_back(k);
   }
-  absl::InlinedVector<double, 64> cast(headings.size());
-  caster.CastMany(map_pose.translation(), headings.data(), static_cast<int>(headings.size()),
-                  max_range_m, cast.data());
-  for (size_t i = 0; i < index.size(); ++i) predicted[index[i]] = cast[i];
+  return d;
+}
+
+// PoseLogLikelihood of the rays cast from 'origin' along 'dirs'.
+double CastLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
+                         const LikelihoodOptions& options, const Eigen::Vector2d& origin,
+                         const RayDirections& dirs) {
+  absl::InlinedVector<double, 64> predicted(rays.size(), 0.0), cast(dirs.index.size());
+  caster.CastManyDirections(origin, dirs.dx.data(), dirs.dy.data(),
+                            static_cast<int>(dirs.index.size()), max_range_m, cast.data());
+  for (size_t i = 0; i < dirs.index.size(); ++i) predicted[dirs.index[i]] = cast[i];
   return PoseLogLikelihoodImpl(rays, options, max_range_m, [&](size_t k) { return predicted[k]; });
+}
+
+}  // namespace
+
+double PoseLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
+                         const LikelihoodOptions& options, const Pose2& map_pose) {
+  // Every ray the score uses, cast together (RayCaster::CastManyDirections).
+  return CastLogLikelihood(caster, max_range_m, rays, options, map_pose.translation(),
+                           DirectionsOf(rays, map_pose.yaw));
 }
 
 Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,
@@ -759,11 +789,8 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,
 Pose2 RefinePose(const RayCaster& caster, double max_range_m,
                  const std::vector<RefineFrame>& frames, const LikelihoodOptions& options,
                  const Pose2& initial, const RefineOptions& refine, ThreadPool* pool) {
-  auto score = [&](const Pose2& p) {
-    double s = 0;
-    for (const RefineFrame& f : frames) {
-      s += PoseLogLikelihood(caster, max_range_m, *f.rays, options, p * f.body_from_frame);
-    }
+  // s (the frames' log-likelihood) less the prior's penalty at p.
+  auto with_prior = [&](const Pose2& p, double s) {
     if (refine.prior_sigma_m > 0) {
       const double dx = p.x - initial.x, dy = p.y - initial.y;
       s -= 0.5 * (dx * dx + dy * dy) / (refine.prior_sigma_m * refine.prior_sigma_m);
@@ -774,39 +801,105 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m,
     }
     return s;
   };
-  Pose2 best = initial;
-  double best_score = score(best);
-  double rm = refine.radius_m, ra = refine.radius_rad;
+  // Every candidate of every level lies on one lattice around 'initial', of
+  // the last level's spacing: level l's grid is the lattice at stride
+  // 2^(levels - 1 - l) around the best so far. A point is scored once: a
+  // level's grid shares its even points with the grid before it (27 of 125
+  // at steps = 2, when the best is inside that grid).
+  const int levels = std::max(1, refine.levels);
   const int steps = std::max(1, refine.steps);
+  const double dm = refine.radius_m / steps / std::ldexp(1.0, levels - 1);
+  const double da = refine.radius_rad / steps / std::ldexp(1.0, levels - 1);
+  struct Lattice {
+    int i = 0, j = 0, k = 0;
+    bool operator==(const Lattice&) const = default;
+  };
+  struct LatticeHash {
+    size_t operator()(const Lattice& l) const {
+      return std::hash<int64_t>()((int64_t{l.i} * 73856093) ^ (int64_t{l.j} * 19349663) ^
+                                  (int64_t{l.k} * 83492791));
+    }
+  };
+  auto pose_at = [&](const Lattice& l) {
+    return Pose2{initial.x + l.i * dm, initial.y + l.j * dm, WrapAngle(initial.yaw + l.k * da)};
+  };
+  // A yaw's cos/sin and each frame's ray directions at it (the values
+  // Pose2::operator* and CastMany would compute), once per lattice yaw.
+  struct YawFrames {
+    double c = 1, s = 0;
+    std::vector<RayDirections> dirs;  // per frame
+  };
+  std::unordered_map<int, YawFrames> yaws;
+  auto score = [&](const Pose2& p, const YawFrames& y) {
+    double s = 0;
+    for (size_t fi = 0; fi < frames.size(); ++fi) {
+      const Pose2& f = frames[fi].body_from_frame;
+      const Eigen::Vector2d origin(p.x + y.c * f.x - y.s * f.y, p.y + y.s * f.x + y.c * f.y);
+      s += CastLogLikelihood(caster, max_range_m, *frames[fi].rays, options, origin, y.dirs[fi]);
+    }
+    return with_prior(p, s);
+  };
+  auto yaw_frames = [&](int k) -> const YawFrames& {
+    auto [it, inserted] = yaws.try_emplace(k);
+    if (inserted) {
+      const double yaw = pose_at({0, 0, k}).yaw;
+      it->second.c = std::cos(yaw);
+      it->second.s = std::sin(yaw);
+      for (const RefineFrame& f : frames) {
+        it->second.dirs.push_back(DirectionsOf(*f.rays, WrapAngle(yaw + f.body_from_frame.yaw)));
+      }
+    }
+    return it->second;
+  };
+
+  std::unordered_map<Lattice, double, LatticeHash> scored;
+  Lattice best{};
+  double best_score = 0;
+  for (const RefineFrame& f : frames) {
+    best_score +=
+        PoseLogLikelihood(caster, max_range_m, *f.rays, options, initial * f.body_from_frame);
+  }
+  best_score = with_prior(initial, best_score);
+  scored.emplace(best, best_score);
   const int side = 2 * steps + 1;
-  std::vector<Pose2> candidates(static_cast<size_t>(side) * side * side);
-  std::vector<double> scores(candidates.size());
-  for (int level = 0; level < std::max(1, refine.levels); ++level) {
-    const double dm = rm / steps, da = ra / steps;
-    const Pose2 centre = best;
+  std::vector<Lattice> grid(static_cast<size_t>(side) * side * side), fresh;
+  std::vector<const YawFrames*> fresh_yaws;
+  std::vector<double> fresh_scores;
+  for (int level = 0; level < levels; ++level) {
+    const int stride = 1 << (levels - 1 - level);
+    const Lattice centre = best;
     size_t n = 0;
+    fresh.clear();
+    fresh_yaws.clear();
     for (int i = -steps; i <= steps; ++i) {
       for (int j = -steps; j <= steps; ++j) {
         for (int k = -steps; k <= steps; ++k) {
-          candidates[n++] = {centre.x + i * dm, centre.y + j * dm, WrapAngle(centre.yaw + k * da)};
+          const Lattice l{centre.i + i * stride, centre.j + j * stride, centre.k + k * stride};
+          grid[n++] = l;
+          if (!scored.contains(l)) {
+            fresh.push_back(l);
+            fresh_yaws.push_back(&yaw_frames(l.k));
+          }
         }
       }
     }
-    // Scored apart (in parallel when there is a pool), then taken in order:
-    // the first best wins, as a sequential scan would choose.
-    ParallelFor(pool, static_cast<int64_t>(n), 8, [&](int64_t b, int64_t e) {
-      for (int64_t c = b; c < e; ++c) scores[c] = score(candidates[c]);
+    // The new points scored apart (in parallel when there is a pool), then
+    // the grid taken in order: the first best wins, as a sequential scan
+    // would choose.
+    fresh_scores.assign(fresh.size(), 0.0);
+    ParallelFor(pool, static_cast<int64_t>(fresh.size()), 8, [&](int64_t b, int64_t e) {
+      for (int64_t c = b; c < e; ++c) fresh_scores[c] = score(pose_at(fresh[c]), *fresh_yaws[c]);
     });
+    for (size_t c = 0; c < fresh.size(); ++c) scored.emplace(fresh[c], fresh_scores[c]);
     for (size_t c = 0; c < n; ++c) {
-      if (scores[c] > best_score) {
-        best_score = scores[c];
-        best = candidates[c];
+      const double s = scored.at(grid[c]);
+      if (s > best_score) {
+        best_score = s;
+        best = grid[c];
       }
     }
-    rm *= 0.5;
-    ra *= 0.5;
   }
-  return best;
+  return best == Lattice{} ? initial : pose_at(best);
 }
 
 }  // namespace floc::core

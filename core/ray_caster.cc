@@ -40,16 +40,10 @@ absl::StatusOr<RayCaster> RayCaster::Create(const Floorplan& floorplan) {
   return c;
 }
 
-namespace {
-
-// cos/sin of a heading with axis headings snapped to exact zeros
-// (cos(3 pi / 2) = -1.8e-16), as CastDirection requires.
-Eigen::Vector2d UnitDirection(double heading) {
+Eigen::Vector2d RayCaster::UnitDirection(double heading) {
   const double c = std::cos(heading), s = std::sin(heading);
   return {std::abs(c) < 1e-12 ? 0.0 : c, std::abs(s) < 1e-12 ? 0.0 : s};
 }
-
-}  // namespace
 
 double RayCaster::Cast(const Eigen::Vector2d& p, double heading, double max_range_m) const {
   const Eigen::Vector2d d = UnitDirection(heading);
@@ -101,23 +95,35 @@ double RayCaster::CastDirection(const Eigen::Vector2d& p, double dx, double dy,
 void RayCaster::CastMany(const Eigen::Vector2d& p, const double* headings, int n,
                          double max_range_m, double* out) const {
   constexpr int kLanes = 8;
-  const double px = p.x() / resolution_, py = p.y() / resolution_;
-  const double max_t = max_range_m / resolution_;
   for (int base = 0; base < n; base += kLanes) {
     const int m = std::min(kLanes, n - base);
-    double dx[kLanes], dy[kLanes], t[kLanes];
-    bool done[kLanes];
+    double dx[kLanes], dy[kLanes];
     for (int i = 0; i < m; ++i) {
       const Eigen::Vector2d d = UnitDirection(headings[base + i]);
       dx[i] = d.x();
       dy[i] = d.y();
+    }
+    CastManyDirections(p, dx, dy, m, max_range_m, out + base);
+  }
+}
+
+void RayCaster::CastManyDirections(const Eigen::Vector2d& p, const double* dx, const double* dy,
+                                   int n, double max_range_m, double* out) const {
+  constexpr int kLanes = 8;
+  const double px = p.x() / resolution_, py = p.y() / resolution_;
+  const double max_t = max_range_m / resolution_;
+  for (int base = 0; base < n; base += kLanes) {
+    const int m = std::min(kLanes, n - base);
+    double t[kLanes];
+    bool done[kLanes];
+    for (int i = 0; i < m; ++i) {
       t[i] = 0.0;
       done[i] = false;
     }
     for (int left = m; left > 0;) {
       for (int i = 0; i < m; ++i) {
         if (done[i]) continue;
-        if (Step(px, py, dx[i], dy[i], max_range_m, max_t, &t[i], &out[base + i])) {
+        if (Step(px, py, dx[base + i], dy[base + i], max_range_m, max_t, &t[i], &out[base + i])) {
           done[i] = true;
           --left;
         }

@@ -35,6 +35,14 @@ class RayCaster {
   // every candidate pose's rays from one point, spends most of its time on.
   void CastMany(const Eigen::Vector2d& p, const double* headings, int n, double max_range_m,
                 double* out) const;
+  // The same along unit directions (dx[i], dy[i]), as UnitDirection gives
+  // them: for callers that cast many rays along the same directions (the
+  // table build, the refinement), which then pay for cos/sin once.
+  void CastManyDirections(const Eigen::Vector2d& p, const double* dx, const double* dy, int n,
+                          double max_range_m, double* out) const;
+  // cos/sin of a heading with axis headings snapped to exact zeros
+  // (cos(3 pi / 2) = -1.8e-16), as CastDirection requires.
+  static Eigen::Vector2d UnitDirection(double heading);
 
   double resolution() const { return resolution_; }
   size_t memory_bytes() const { return occupied_.size() + edt_.total() * sizeof(float); }

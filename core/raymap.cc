@@ -313,8 +313,12 @@ absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTa
   }
 
   const int num_o = options.num_headings;
-  std::vector<double> headings(num_o);
-  for (int o = 0; o < num_o; ++o) headings[o] = o * kTwoPi / num_o;
+  std::vector<double> dx(num_o), dy(num_o);
+  for (int o = 0; o < num_o; ++o) {
+    const Eigen::Vector2d d = RayCaster::UnitDirection(o * kTwoPi / num_o);
+    dx[o] = d.x();
+    dy[o] = d.y();
+  }
   const double unit = table.unit_m();
   ParallelFor(pool, table.num_stored_tiles_, 1, [&](int64_t begin, int64_t end) {
     std::vector<uint16_t> codes(static_cast<size_t>(num_o) * kTileHeight * kTileWidth);
@@ -328,8 +332,8 @@ absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTa
         for (int i = 0; i < kTileWidth && tx * kTileWidth + i < table.width_; ++i) {
           const int cx = tx * kTileWidth + i;
           if (!cells.castable[static_cast<size_t>(cy) * table.width_ + cx]) continue;
-          caster->CastMany(table.CellCentre(cx, cy), headings.data(), num_o, options.max_range_m,
-                           ranges.data());
+          caster->CastManyDirections(table.CellCentre(cx, cy), dx.data(), dy.data(), num_o,
+                                     options.max_range_m, ranges.data());
           for (int o = 0; o < num_o; ++o) {
             codes[(static_cast<size_t>(o) * kTileHeight + j) * kTileWidth + i] =
                 static_cast<uint16_t>(std::min<double>(kMaxCode, ranges[o] / unit + 0.5));
