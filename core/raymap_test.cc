@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
 
 #include "core/file_util.h"
@@ -244,6 +245,23 @@ class RayTableCacheTest : public ::testing::Test {
  protected:
   testing::ScopedTempDir tmp_{"floc_raymap_test", /*create=*/false};
   const std::filesystem::path& dir_ = tmp_.path();
+
+  struct Saved {
+    RayTable table;
+    std::string path;
+  };
+  // The table of 'room' at default options, saved to dir_/t.bin (nullopt,
+  // with the failure recorded, when it cannot be built or saved).
+  std::optional<Saved> BuildAndSave(const Floorplan& room) {
+    auto table = RayTable::Build(room, {});
+    std::filesystem::create_directories(dir_);
+    const std::string path = (dir_ / "t.bin").string();
+    if (!table.ok() || !table->Save(path).ok()) {
+      ADD_FAILURE() << "cannot build and save the table";
+      return std::nullopt;
+    }
+    return Saved{*std::move(table), path};
+  }
 };
 
 TEST_F(RayTableCacheTest, RoundTripAndRebuildOnCorruption) {
@@ -316,11 +334,9 @@ TEST_F(RayTableCacheTest, LoadedTablesMapTheCacheFileAndShareIt) {
 // writer bug or a crafted file would have it) is refused, never read past.
 TEST_F(RayTableCacheTest, InconsistentTileIndexIsRejected) {
   const Floorplan room = testing::MakeSingleRoom(4.0, 3.0, 0.05);
-  auto table = RayTable::Build(room, {});
-  ASSERT_THAT(table, IsOk());
-  std::filesystem::create_directories(dir_);
-  const std::string path = (dir_ / "t.bin").string();
-  ASSERT_THAT(table->Save(path), IsOk());
+  const std::optional<Saved> saved = BuildAndSave(room);
+  ASSERT_TRUE(saved.has_value());
+  const std::string& path = saved->path;
   const std::string good = *ReadFile(path);
   constexpr size_t kSlots = 128;  // header bytes before the tile index
   auto load_with_slot = [&](int32_t slot) {
@@ -329,7 +345,7 @@ TEST_F(RayTableCacheTest, InconsistentTileIndexIsRejected) {
     EXPECT_THAT(WriteFileAtomic(path, body + Sha256Hex(body)), IsOk());
     return RayTable::Load(path, room.content_hash(), {});
   };
-  EXPECT_THAT(load_with_slot(static_cast<int32_t>(table->num_stored_tiles())),
+  EXPECT_THAT(load_with_slot(static_cast<int32_t>(saved->table.num_stored_tiles())),
               StatusIs(absl::StatusCode::kDataLoss));
   EXPECT_THAT(load_with_slot(-2), StatusIs(absl::StatusCode::kDataLoss));
   // Tile 0 holds free cells: marking it absent is refused too.
@@ -339,11 +355,9 @@ TEST_F(RayTableCacheTest, InconsistentTileIndexIsRejected) {
 
 TEST_F(RayTableCacheTest, MismatchedFloorplanOrOptionsAreRejected) {
   const Floorplan room = testing::MakeSingleRoom(4.0, 3.0, 0.05);
-  auto table = RayTable::Build(room, {});
-  ASSERT_THAT(table, IsOk());
-  std::filesystem::create_directories(dir_);
-  const std::string path = (dir_ / "t.bin").string();
-  ASSERT_THAT(table->Save(path), IsOk());
+  const std::optional<Saved> saved = BuildAndSave(room);
+  ASSERT_TRUE(saved.has_value());
+  const std::string& path = saved->path;
   RayTableOptions other;
   other.num_headings = 72;
   EXPECT_THAT(RayTable::Load(path, room.content_hash(), other),
