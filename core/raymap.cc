@@ -1,6 +1,6 @@
 // Ray-table construction: every (cell, heading) ray is cast with RayCaster
 // (sphere tracing over a distance transform, exact at the end), all headings
-// of a cell together (RayCaster::CastMany overlaps their dependent loads), in
+// of a cell together (RayCaster::CastManyDirections overlaps their dependent loads), in
 // parallel over the stored tiles; and the tiles' 12-bit storage.
 #include "core/raymap.h"
 
@@ -54,7 +54,7 @@ absl::Status CheckRayTableCost(int width_px, int height_px, double resolution_m,
 namespace {
 
 constexpr char kMagic[8] = {'F', 'L', 'O', 'C', 'R', 'A', 'Y', 'T'};
-// 2: 12-bit codes in 16 x 16 tiles (1: dense uint16 millimetres).
+// 2: 12-bit codes in 16 x 8-cell tiles (1: dense uint16 millimetres).
 constexpr uint32_t kFormatVersion = 2;
 
 // Which cells are castable (centre pixel not occupied) and which are
@@ -200,7 +200,15 @@ __attribute__((target("avx2"))) void DecodeRowAvx2(const int32_t* slots, const u
         DecodeSegmentAvx2(p, units, o);
       });
 }
-const bool kHasAvx2 = __builtin_cpu_supports("avx2");
+#endif
+
+// The row decoder this CPU runs, chosen once.
+using DecodeRowFn = void (*)(const int32_t*, const uint8_t*, size_t, size_t, int, int, float,
+                             float*);
+#if FLOC_RAYMAP_AVX2
+const DecodeRowFn kDecodeRow = __builtin_cpu_supports("avx2") ? DecodeRowAvx2 : DecodeRow;
+#else
+const DecodeRowFn kDecodeRow = DecodeRow;
 #endif
 
 }  // namespace
@@ -263,15 +271,7 @@ void RayTable::ReadRun(int o, int64_t c0, int len, float* dst) const {
     const int n = static_cast<int>(std::min<int64_t>(len, width_ - x_begin));
     const int32_t* slots = slots_data() + static_cast<size_t>(cy / kTileHeight) * tiles_x();
     const size_t offset = (static_cast<size_t>(o) * kTileHeight + cy % kTileHeight) * kSegmentBytes;
-#if FLOC_RAYMAP_AVX2
-    if (kHasAvx2) {
-      DecodeRowAvx2(slots, codes_data(), tile_bytes, offset, x_begin, x_begin + n, unit, dst);
-    } else {
-      DecodeRow(slots, codes_data(), tile_bytes, offset, x_begin, x_begin + n, unit, dst);
-    }
-#else
-    DecodeRow(slots, codes_data(), tile_bytes, offset, x_begin, x_begin + n, unit, dst);
-#endif
+    kDecodeRow(slots, codes_data(), tile_bytes, offset, x_begin, x_begin + n, unit, dst);
     dst += n;
     c0 += n;
     len -= n;

@@ -8,12 +8,12 @@
 // at max_range_m, stored as 12-bit codes of max_range_m / 4095 (2.4 mm at
 // 10 m; a cast is exact up to half of that).
 //
-// Layout: tiles of 16 x 16 cells; a tile is stored only when it or the ring
+// Layout: tiles of 16 x 8 cells (x by y); a tile is stored only when it or the ring
 // of cells around it holds a free cell (so every cell a pose's bilinear
 // lookup touches is stored), and tiles of walls, of the outside and of
 // unknown space cost nothing. Within a tile, heading-major rows of 16 codes
-// packed in 24 bytes, so that the matcher decodes a run of cells of one
-// heading from consecutive bytes. About 1.5 bytes per stored cell-heading.
+// packed in 24 bytes (planar: 16 low bytes, 8 bytes of high nibbles), so that the matcher decodes a
+// run of cells of one heading from consecutive bytes. About 1.5 bytes per stored cell-heading.
 //
 // Thread-safety: immutable after construction; safe for concurrent reads.
 #ifndef FLOC_CORE_RAYMAP_H_
