@@ -5,6 +5,7 @@
 #include "core/likelihood.h"
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <limits>
@@ -692,41 +693,90 @@ absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, con
 
 namespace {
 
-// Shared body of both PoseLogLikelihood overloads: 'predict(bearing)'
-// returns the predicted range of a ray.
+// One pose's score, accumulated ray by ray in ray order: what both
+// PoseLogLikelihood overloads and the refinement compute. Construction does
+// the per-ray work that does not depend on the pose (the observed range at
+// each range scale), so the refinement, which scores thousands of poses
+// against the same rays, pays for it once per frame.
+class PoseScorer {
+ public:
+  PoseScorer(const Rays& rays, const LikelihoodOptions& options, double max_range)
+      : options_(options),
+        max_range_(max_range),
+        f3loc_(options.mode == MatchMode::kF3Loc),
+        beam_(!f3loc_ && options.cost == RobustCost::kBeamMixture),
+        params_{f3loc_ ? RobustCost::kL1 : options.cost, static_cast<float>(options.truncation_m),
+                static_cast<float>(options.short_ray_factor)},
+        n_(f3loc_ ? 1 : std::clamp(options.range_scale_samples, 1, kMaxScales)) {
+    double scale[kMaxScales] = {1.0};
+    for (int j = 0; j < n_ && n_ > 1; ++j) {
+      scale[j] = options.RangeScale(j);
+      inv_sqrt_[j] = 1.0 / std::sqrt(scale[j]);
+    }
+    for (size_t k = 0; k < rays.size(); ++k) {
+      if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+      const double w = f3loc_ ? 1.0 : rays.weight(k);
+      weight_.push_back(w);
+      for (int j = 0; j < n_; ++j)
+        observed_.push_back(std::min(rays.ranges[k] * scale[j], max_range));
+      weight_total_ += w;
+    }
+  }
+  // Scored rays (valid, weight > 0), in ray order: the i-th is ray 'i' below.
+  size_t size() const { return weight_.size(); }
+
+  static constexpr int kMaxScales = 9;  // Validate bounds range_scale_samples
+  // A pose's running sums; Add(i, predicted) in increasing i.
+  struct Sums {
+    double acc[kMaxScales] = {};
+    double weight = 0;
+  };
+  void Add(Sums* sums, size_t i, double predicted) const {
+    const double w = weight_[i];
+    const double* observed = &observed_[i * n_];
+    for (int j = 0; j < n_; ++j) {
+      const double rho = beam_ ? BeamRhoMetres(options_, observed[j], predicted, max_range_)
+                               : Rho(params_, static_cast<float>(observed[j] - predicted));
+      sums->acc[j] += w * rho * inv_sqrt_[j];
+    }
+    sums->weight += w;
+  }
+  // The log-likelihood once every ray is added.
+  double Value(const Sums& sums) const { return Finish(sums, sums.weight); }
+  // An upper bound of Value once the rest are added: rho >= 0, so every
+  // acc only grows (rounding is monotone, so in floating point too), and the
+  // weight is the total it will reach.
+  double UpperBound(const Sums& sums) const { return Finish(sums, weight_total_); }
+
+ private:
+  double Finish(const Sums& sums, double weight) const {
+    if (weight == 0) return 0.0;
+    const double best = *std::min_element(sums.acc, sums.acc + n_);
+    return f3loc_ ? -best / options_.f3loc_temperature : -options_.scale * best / weight;
+  }
+
+  const LikelihoodOptions& options_;
+  double max_range_;
+  bool f3loc_, beam_;
+  CostParams params_;
+  int n_;
+  double inv_sqrt_[kMaxScales] = {1.0};
+  absl::InlinedVector<double, 64> weight_, observed_;
+  double weight_total_ = 0;
+};
+
+// Shared body of both PoseLogLikelihood overloads: 'predict(k)' returns the
+// predicted range of ray k.
 template <typename Predict>
 double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options, double max_range,
                              Predict predict) {
-  const bool f3loc = options.mode == MatchMode::kF3Loc;
-  const CostParams params{f3loc ? RobustCost::kL1 : options.cost,
-                          static_cast<float>(options.truncation_m),
-                          static_cast<float>(options.short_ray_factor)};
-  const bool beam = !f3loc && options.cost == RobustCost::kBeamMixture;
-  // Refinement scores thousands of poses per frame: no allocation per call
-  // (Validate bounds the search to 9 scales).
-  constexpr int kMaxScales = 9;
-  double scale[kMaxScales] = {1.0}, inv_sqrt[kMaxScales] = {1.0}, acc[kMaxScales] = {};
-  const int n = f3loc ? 1 : std::clamp(options.range_scale_samples, 1, kMaxScales);
-  for (int j = 0; j < n && n > 1; ++j) {
-    scale[j] = options.RangeScale(j);
-    inv_sqrt[j] = 1.0 / std::sqrt(scale[j]);
-  }
-  double weight_sum = 0;
-  for (size_t k = 0; k < rays.size(); ++k) {
+  const PoseScorer scorer(rays, options, max_range);
+  PoseScorer::Sums sums;
+  for (size_t k = 0, i = 0; k < rays.size(); ++k) {
     if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
-    const double w = f3loc ? 1.0 : rays.weight(k);
-    const double predicted = predict(k);
-    for (int j = 0; j < n; ++j) {
-      const double observed = std::min(rays.ranges[k] * scale[j], max_range);
-      const double rho = beam ? BeamRhoMetres(options, observed, predicted, max_range)
-                              : Rho(params, static_cast<float>(observed - predicted));
-      acc[j] += w * rho * inv_sqrt[j];
-    }
-    weight_sum += w;
+    scorer.Add(&sums, i++, predict(k));
   }
-  if (weight_sum == 0) return 0.0;
-  const double best = *std::min_element(acc, acc + n);
-  return f3loc ? -best / options.f3loc_temperature : -options.scale * best / weight_sum;
+  return scorer.Value(sums);
 }
 
 }  // namespace
@@ -744,7 +794,6 @@ namespace {
 // order, for a pose of yaw 'yaw': what CastMany would compute from them.
 struct RayDirections {
   absl::InlinedVector<double, 64> dx, dy;
-  absl::InlinedVector<size_t, 64> index;  // the ray of each direction
 };
 
 RayDirections DirectionsOf(const Rays& rays, double yaw) {
@@ -754,29 +803,39 @@ RayDirections DirectionsOf(const Rays& rays, double yaw) {
     const Eigen::Vector2d u = RayCaster::UnitDirection(yaw + rays.bearings[k]);
     d.dx.push_back(u.x());
     d.dy.push_back(u.y());
-    d.index.push_back(k);
   }
   return d;
 }
 
-// PoseLogLikelihood of the rays cast from 'origin' along 'dirs'.
-double CastLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
-                         const LikelihoodOptions& options, const Eigen::Vector2d& origin,
-                         const RayDirections& dirs) {
-  absl::InlinedVector<double, 64> predicted(rays.size(), 0.0), cast(dirs.index.size());
-  caster.CastManyDirections(origin, dirs.dx.data(), dirs.dy.data(),
-                            static_cast<int>(dirs.index.size()), max_range_m, cast.data());
-  for (size_t i = 0; i < dirs.index.size(); ++i) predicted[dirs.index[i]] = cast[i];
-  return PoseLogLikelihoodImpl(rays, options, max_range_m, [&](size_t k) { return predicted[k]; });
+// PoseLogLikelihood of the rays cast from 'origin' along 'dirs' (scorer's
+// rays, in order), or -inf as soon as 'give_up(bound)' is true of an upper
+// bound of it: the rays are cast a batch at a time, so a hopeless pose costs
+// only the casts that showed it.
+template <typename GiveUp>
+double CastLogLikelihood(const RayCaster& caster, double max_range_m, const PoseScorer& scorer,
+                         const Eigen::Vector2d& origin, const RayDirections& dirs, GiveUp give_up) {
+  constexpr size_t kBatch = 8;  // CastManyDirections' lanes
+  PoseScorer::Sums sums;
+  double cast[kBatch];
+  for (size_t b = 0; b < scorer.size(); b += kBatch) {
+    const size_t m = std::min(kBatch, scorer.size() - b);
+    caster.CastManyDirections(origin, &dirs.dx[b], &dirs.dy[b], static_cast<int>(m), max_range_m,
+                              cast);
+    for (size_t i = 0; i < m; ++i) scorer.Add(&sums, b + i, cast[i]);
+    if (b + m < scorer.size() && give_up(scorer.UpperBound(sums))) {
+      return -std::numeric_limits<double>::infinity();
+    }
+  }
+  return scorer.Value(sums);
 }
 
 }  // namespace
 
 double PoseLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
                          const LikelihoodOptions& options, const Pose2& map_pose) {
-  // Every ray the score uses, cast together (RayCaster::CastManyDirections).
-  return CastLogLikelihood(caster, max_range_m, rays, options, map_pose.translation(),
-                           DirectionsOf(rays, map_pose.yaw));
+  return CastLogLikelihood(caster, max_range_m, PoseScorer(rays, options, max_range_m),
+                           map_pose.translation(), DirectionsOf(rays, map_pose.yaw),
+                           [](double) { return false; });
 }
 
 Pose2 RefinePose(const RayCaster& caster, double max_range_m, const Rays& rays,
@@ -830,12 +889,26 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m,
     std::vector<RayDirections> dirs;  // per frame
   };
   std::unordered_map<int, YawFrames> yaws;
-  auto score = [&](const Pose2& p, const YawFrames& y) {
+  // p's score, or -inf once it is sure to fall below 'floor': a frame's
+  // log-likelihood is never positive (every rho >= 0), so the frames scored
+  // so far plus an upper bound of the one being scored (PoseScorer), less
+  // the prior's penalty, bound the total from above. A pose below a score
+  // already found at its level can never be chosen (the choice is the first
+  // best), so skipping the rest of its casts changes no result.
+  std::vector<PoseScorer> scorers;
+  for (const RefineFrame& f : frames) scorers.emplace_back(*f.rays, options, max_range_m);
+  auto score = [&](const Pose2& p, const YawFrames& y, double floor) {
     double s = 0;
     for (size_t fi = 0; fi < frames.size(); ++fi) {
       const Pose2& f = frames[fi].body_from_frame;
       const Eigen::Vector2d origin(p.x + y.c * f.x - y.s * f.y, p.y + y.s * f.x + y.c * f.y);
-      s += CastLogLikelihood(caster, max_range_m, *frames[fi].rays, options, origin, y.dirs[fi]);
+      const double v =
+          CastLogLikelihood(caster, max_range_m, scorers[fi], origin, y.dirs[fi],
+                            [&](double bound) { return with_prior(p, s + bound) < floor; });
+      s += v;
+      if (fi + 1 < frames.size() && with_prior(p, s) < floor) {
+        return -std::numeric_limits<double>::infinity();
+      }
     }
     return with_prior(p, s);
   };
@@ -886,9 +959,22 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m,
     // The new points scored apart (in parallel when there is a pool), then
     // the grid taken in order: the first best wins, as a sequential scan
     // would choose.
+    // 'floor' is the best score found so far (from the levels before, then
+    // this level's as its points come in): a point cut short below it keeps
+    // -inf in the memo, which is right, as later best scores only exceed it.
+    // The choice is the same whichever points get cut (only those that
+    // cannot be chosen are), so it does not depend on the pool's timing.
     fresh_scores.assign(fresh.size(), 0.0);
+    std::atomic<double> floor{best_score};
     ParallelFor(pool, static_cast<int64_t>(fresh.size()), 8, [&](int64_t b, int64_t e) {
-      for (int64_t c = b; c < e; ++c) fresh_scores[c] = score(pose_at(fresh[c]), *fresh_yaws[c]);
+      for (int64_t c = b; c < e; ++c) {
+        const double v =
+            score(pose_at(fresh[c]), *fresh_yaws[c], floor.load(std::memory_order_relaxed));
+        fresh_scores[c] = v;
+        double f = floor.load(std::memory_order_relaxed);
+        while (v > f && !floor.compare_exchange_weak(f, v, std::memory_order_relaxed)) {
+        }
+      }
     });
     for (size_t c = 0; c < fresh.size(); ++c) scored.emplace(fresh[c], fresh_scores[c]);
     for (size_t c = 0; c < n; ++c) {

@@ -243,6 +243,82 @@ TEST_F(LikelihoodTest, RefinementRecoversSubCellPose) {
   EXPECT_EQ(pooled.yaw, refined.yaw);
 }
 
+// The refinement's search written plainly: every level's 5 x 5 x 5 grid
+// scored in full (no memo, no cut-off), the first best taken. RefinePose
+// must choose exactly this pose.
+Pose2 ReferenceRefine(const RayCaster& caster, const std::vector<RefineFrame>& frames,
+                      const LikelihoodOptions& options, const Pose2& initial,
+                      const RefineOptions& r) {
+  const double dm = r.radius_m / r.steps / std::ldexp(1.0, r.levels - 1);
+  const double da = r.radius_rad / r.steps / std::ldexp(1.0, r.levels - 1);
+  auto score = [&](int i, int j, int k) {
+    const Pose2 p{initial.x + i * dm, initial.y + j * dm, WrapAngle(initial.yaw + k * da)};
+    double s = 0;
+    for (const RefineFrame& f : frames) {
+      s += PoseLogLikelihood(caster, 10.0, *f.rays, options, p * f.body_from_frame);
+    }
+    const double ex = p.x - initial.x, ey = p.y - initial.y, ea = WrapAngle(p.yaw - initial.yaw);
+    s -= 0.5 * (ex * ex + ey * ey) / (r.prior_sigma_m * r.prior_sigma_m);
+    return s - 0.5 * ea * ea / (r.prior_sigma_rad * r.prior_sigma_rad);
+  };
+  int bi = 0, bj = 0, bk = 0;
+  double best = score(0, 0, 0);
+  for (int level = 0; level < r.levels; ++level) {
+    const int stride = 1 << (r.levels - 1 - level);
+    const int ci = bi, cj = bj, ck = bk;
+    for (int i = -r.steps; i <= r.steps; ++i) {
+      for (int j = -r.steps; j <= r.steps; ++j) {
+        for (int k = -r.steps; k <= r.steps; ++k) {
+          const double s = score(ci + i * stride, cj + j * stride, ck + k * stride);
+          if (s > best) {
+            best = s;
+            bi = ci + i * stride, bj = cj + j * stride, bk = ck + k * stride;
+          }
+        }
+      }
+    }
+  }
+  if (bi == 0 && bj == 0 && bk == 0) return initial;
+  return {initial.x + bi * dm, initial.y + bj * dm, WrapAngle(initial.yaw + bk * da)};
+}
+
+TEST_F(LikelihoodTest, MultiFrameRefinementChoosesTheFullSearchsPose) {
+  const RayCaster caster = *RayCaster::Create(*map_);
+  std::mt19937 rng(17);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  std::uniform_real_distribution<double> jitter(-0.12, 0.12);
+  LikelihoodOptions l1;
+  l1.cost = RobustCost::kL1;
+  LikelihoodOptions beam;
+  beam.cost = RobustCost::kBeamMixture;
+  for (const LikelihoodOptions& options : {LikelihoodOptions{}, l1, beam}) {
+    for (int trial = 0; trial < 8; ++trial) {
+      // Four frames a step apart, with noisy and occluded rays, and a start
+      // off the truth: most candidates are cut short, a few are not.
+      const Pose2 truth{3.0 + 0.2 * trial, 2.5, 0.3 + 0.4 * trial};
+      std::vector<Rays> rays;
+      std::vector<RefineFrame> frames;
+      const std::vector<Pose2> offsets = {{-0.6, 0.0, 0.1}, {-0.4, 0.05, 0.05}, {-0.2, 0, 0}, {}};
+      for (const Pose2& o : offsets) {
+        rays.push_back(OracleRays(truth * o, EquiangularBearings(11, 0.1)));
+        for (double& d : rays.back().ranges) d = std::max(0.05, d + noise(rng));
+        rays.back().ranges[trial + 2] *= 0.5;
+      }
+      for (size_t f = 0; f < offsets.size(); ++f) frames.push_back({&rays[f], offsets[f]});
+      const Pose2 start{truth.x + jitter(rng), truth.y + jitter(rng), truth.yaw + jitter(rng)};
+      const RefineOptions refine{0.1, 0.0873, 5, 2, 0.15, 0.1};
+      const Pose2 want = ReferenceRefine(caster, frames, options, start, refine);
+      for (ThreadPool* pool : {static_cast<ThreadPool*>(nullptr), &pool_}) {
+        // The same lattice point (points are >= 2.7 mm or mrad apart; the
+        // arithmetic may round differently where the compiler fuses it).
+        EXPECT_THAT(RefinePose(caster, 10.0, frames, options, start, refine, pool),
+                    PoseNear(want, 1e-9, 1e-9))
+            << "trial " << trial;
+      }
+    }
+  }
+}
+
 TEST_F(LikelihoodTest, RejectsBadInput) {
   LikelihoodVolume vol;
   Rays empty;
