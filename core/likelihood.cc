@@ -535,6 +535,18 @@ FLOC_HOT_CLONES double ExpCosts(const float* __restrict cost, const uint8_t* __r
   return s;
 }
 
+// The least cost over free cells, as int bits (costs are >= 0, so their bit
+// patterns order like them); kInfBits when no cell is free.
+FLOC_HOT_CLONES int32_t MinFreeCostBits(const float* __restrict cost,
+                                        const uint8_t* __restrict free, int n) {
+  int32_t best = kInfBits;
+  for (int c = 0; c < n; ++c) {
+    const int32_t b = free[c] ? std::bit_cast<int32_t>(cost[c]) : kInfBits;
+    best = b < best ? b : best;
+  }
+  return best;
+}
+
 // best[c] = min(best[c], cost[c]) over free cells, costs as int bits (they
 // are >= 0, so their bit patterns order like them; kInfBits: none yet).
 FLOC_HOT_CLONES void MinFreeCostInto(const float* __restrict cost, const uint8_t* __restrict free,
@@ -663,11 +675,7 @@ absl::StatusOr<LikelihoodSummary> SummarizeLikelihood(const RayTable& table, con
           Sums& sums) {
         if (cost == nullptr) return;
         sums.lik.resize(kTile);
-        int32_t best_bits = kInfBits;
-        for (int c = 0; c < len; ++c) {
-          const int32_t b = free[c] ? std::bit_cast<int32_t>(cost[c]) : kInfBits;
-          best_bits = std::min(best_bits, b);
-        }
+        const int32_t best_bits = MinFreeCostBits(cost, free, len);
         if (best_bits != kInfBits) {
           sums.max_log = std::max(sums.max_log, -scale * std::bit_cast<float>(best_bits));
         }
