@@ -11,6 +11,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
+#include "core/filter.h"
 #include "server/credentials.h"
 #include "server/postgres_store.h"
 
@@ -67,6 +68,7 @@ v1::ServerOptions DefaultServerOptions() {
   sessions->set_idle_timeout_s(600.0);
   sessions->set_sweep_interval_s(5.0);
   sessions->set_max_sessions_per_principal(0);
+  sessions->set_max_belief_bytes(core::FilterWindowOptions{}.max_belief_bytes);
   auto* resume = o.mutable_resume();
   resume->set_enabled(true);
   resume->set_key_file("");
@@ -218,6 +220,8 @@ absl::Status ValidateServerOptions(const v1::ServerOptions& o) {
            Field(o.sessions().max_sessions_per_principal() >= 0 &&
                      o.sessions().max_sessions_per_principal() <= o.sessions().max_sessions(),
                  "sessions.max_sessions_per_principal", "must be in [0, sessions.max_sessions]"),
+           Field(o.sessions().max_belief_bytes() == 0 || o.sessions().max_belief_bytes() >= 65536,
+                 "sessions.max_belief_bytes", "must be 0 (no limit) or >= 65536"),
            Field(Finite(o.sessions().idle_timeout_s()) && o.sessions().idle_timeout_s() > 0,
                  "sessions.idle_timeout_s", "must be > 0 seconds"),
            Field(Finite(o.sessions().sweep_interval_s()) && o.sessions().sweep_interval_s() > 0,

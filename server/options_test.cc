@@ -63,6 +63,7 @@ TEST(OptionsTest, FileFieldsOverrideDefaults) {
   ASSERT_TRUE(o.ok()) << o.status();
   EXPECT_EQ(o->sessions().max_sessions(), 5);
   EXPECT_EQ(o->sessions().idle_timeout_s(), 600);  // default kept
+  EXPECT_EQ(o->sessions().max_belief_bytes(), 48 << 20);
   EXPECT_EQ(o->listen_address(), "127.0.0.1:50051");
 }
 
@@ -77,6 +78,8 @@ TEST(OptionsTest, ValidationNamesTheField) {
       {"sessions { max_sessions: 4 max_sessions_per_principal: 5 }",
        "sessions.max_sessions_per_principal"},
       {"sessions { max_sessions_per_principal: -1 }", "sessions.max_sessions_per_principal"},
+      {"sessions { max_belief_bytes: 65535 }", "sessions.max_belief_bytes"},
+      {"sessions { max_belief_bytes: -1 }", "sessions.max_belief_bytes"},
       {"ray_table { num_headings: 0 }", "ray_table"},
       {"workers { queue_capacity: -5 }", "workers.queue_capacity"},
       {"sessions { idle_timeout_s: -1 }", "sessions.idle_timeout_s"},

@@ -49,6 +49,8 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
       ToCoreLocalizerOptions(options.default_filter(), request.filter());
   if (!lo.ok()) return lo.status();
   spec.localizer = *lo;
+  // The operator's bound on a session's memory, never the client's.
+  spec.localizer.filter.window.max_belief_bytes = options.sessions().max_belief_bytes();
   // RGB sessions take the model's calibrated matching (Session::Create); an
   // explicit scale from the request or the operator's defaults wins over it.
   spec.likelihood_scale_set =

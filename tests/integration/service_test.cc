@@ -375,6 +375,36 @@ TEST_F(ServiceTest, RayObservationsConverge) {
   EXPECT_EQ(r.estimates.back().model_version(), "rays-v1");
 }
 
+// sessions.max_belief_bytes reaches every session's filter: under a 64 KiB
+// budget a session without a hint searches on blocks (far less than the
+// dense belief), then tracks in a window and converges as usual.
+TEST_F(ServiceTest, BeliefBudgetPutsTheWholeMapSearchOnBlocks) {
+  server_.reset();
+  v1::ServerOptions o = TestServerOptions(data_.path() + "/data");
+  o.mutable_sessions()->set_max_belief_bytes(65536);
+  server_ = StartServer(o);
+  ASSERT_NE(server_, nullptr);
+  client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
+  auto up = UploadScene(*client_, scene_, "bldg");
+  ASSERT_TRUE(up.ok()) << up.status();
+  const v1::PrecomputeInfo& pre = up->floorplan().precompute();
+  const uint64_t dense =
+      static_cast<uint64_t>(pre.grid_cells()) * pre.ray_table().num_headings() * sizeof(float);
+  ASSERT_GT(dense, 4u * 65536) << "the scene is too small to need blocks";
+  auto session =
+      client_->CreateSession(SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_RAYS));
+  ASSERT_TRUE(session.ok()) << session.status();
+  auto info = client_->GetSession(session->session_id());
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_FALSE(info->belief_windowed());
+  EXPECT_GT(info->belief_bytes(), 0u);
+  EXPECT_LE(info->belief_bytes(), 2u * 65536);  // the blocks' belief plus their masks
+  StreamOutcome r = StreamScene(*client_, session->session_id(), scene_, v1::OBSERVATION_KIND_RAYS);
+  ASSERT_TRUE(r.status.ok()) << r.status;
+  EXPECT_EQ(r.estimates.back().status(), v1::TRACK_STATUS_TRACKING);
+  EXPECT_LT(r.errors.back(), kFinalErrorM);
+}
+
 // A plan uploaded with its resolution stated 20 % small (the building is
 // 1.25 x what the plan says): a calibration session's walk recovers the
 // scale and suggests the right resolution; frames without relative_pose are
