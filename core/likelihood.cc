@@ -730,7 +730,7 @@ class PoseScorer {
       weight_total_ += w;
     }
   }
-  // Scored rays (valid, weight > 0), in ray order: the i-th is ray 'i' below.
+  // The scored rays (valid, weight > 0); Add's 'i' counts them in ray order.
   size_t size() const { return weight_.size(); }
 
   static constexpr int kMaxScales = 9;  // Validate bounds range_scale_samples

@@ -197,6 +197,8 @@ struct RefineFrame {
 };
 // 'pool' (optional) scores each level's candidates in parallel; the result
 // is the same with or without it (ties go to the first candidate either way).
+// A candidate stops being scored once it cannot beat the best so far (its
+// frames' scores are bounded above), which changes no result.
 Pose2 RefinePose(const RayCaster& caster, double max_range_m,
                  const std::vector<RefineFrame>& frames, const LikelihoodOptions& options,
                  const Pose2& initial, const RefineOptions& refine = {},

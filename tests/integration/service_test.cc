@@ -11,6 +11,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -21,8 +23,10 @@
 #include "core/file_util.h"
 #include "core/floorplan.h"
 #include "core/model_manifest.h"
+#include "core/raymap.h"
 #include "sdk/dataset_frames.h"
 #include "server/auth.h"
+#include "server/floorplan_registry.h"
 #include "tests/integration/cluster_env.h"
 #include "tests/integration/test_env.h"
 
@@ -403,6 +407,47 @@ TEST_F(ServiceTest, BeliefBudgetPutsTheWholeMapSearchOnBlocks) {
   ASSERT_TRUE(r.status.ok()) << r.status;
   EXPECT_EQ(r.estimates.back().status(), v1::TRACK_STATUS_TRACKING);
   EXPECT_LT(r.errors.back(), kFinalErrorM);
+}
+
+// N sessions on one floorplan share its ray table (one copy, whatever N):
+// each holds a reference to the registry's table and its own belief, which
+// while tracking from a hint is a window, far smaller than the table. The
+// process's memory therefore grows by the per-session state only
+// (SessionInfo.belief_bytes + encoder_state_bytes; `floc_service_bench
+// --memory_sessions N` measures the resident set).
+TEST_F(ServiceTest, SessionsOnOneFloorplanShareItsRayTable) {
+  auto up = UploadScene(*client_, scene_, "bldg");
+  ASSERT_TRUE(up.ok()) << up.status();
+  auto entry = server_->registry()->Get("bldg");
+  ASSERT_TRUE(entry.ok()) << entry.status();
+  const std::shared_ptr<const core::RayTable> table = (*entry)->table;
+  const long holders_before = table.use_count();
+  const uint64_t table_bytes = up->floorplan().precompute().table_bytes();
+  v1::CreateSessionRequest req =
+      SessionRequest("bldg", scene_.intrinsics, v1::OBSERVATION_KIND_RAYS);
+  const core::Pose2& start = scene_.frames.front().pose;
+  req.mutable_initial_pose()->mutable_pose()->set_x_m(start.x);
+  req.mutable_initial_pose()->mutable_pose()->set_y_m(start.y);
+  req.mutable_initial_pose()->mutable_pose()->set_yaw_rad(start.yaw);
+  req.mutable_initial_pose()->set_sigma_xy_m(0.5);
+  req.mutable_initial_pose()->set_sigma_yaw_rad(0.2);
+  constexpr int kSessions = 6;
+  std::vector<std::string> ids;
+  long per_session = 0;
+  for (int i = 0; i < kSessions; ++i) {
+    auto s = client_->CreateSession(req);
+    ASSERT_TRUE(s.ok()) << s.status();
+    ids.push_back(s->session_id());
+    if (i == 0) per_session = table.use_count() - holders_before;
+    auto info = client_->GetSession(s->session_id());
+    ASSERT_TRUE(info.ok()) << info.status();
+    EXPECT_TRUE(info->belief_windowed());
+    EXPECT_LT(info->belief_bytes() + info->encoder_state_bytes(), table_bytes / 4);
+  }
+  ASSERT_GE(per_session, 1);  // a session holds the table, not a copy
+  EXPECT_EQ(table.use_count(), holders_before + kSessions * per_session);
+  for (const std::string& id : ids) EXPECT_TRUE(client_->CloseSession(id).ok());
+  EXPECT_EQ(table.use_count(), holders_before);
 }
 
 // A plan uploaded with its resolution stated 20 % small (the building is
