@@ -737,7 +737,6 @@ class PoseScorer {
   // A pose's running sums; Add(i, predicted) in increasing i.
   struct Sums {
     double acc[kMaxScales] = {};
-    double weight = 0;
   };
   void Add(Sums* sums, size_t i, double predicted) const {
     const double w = weight_[i];
@@ -747,22 +746,17 @@ class PoseScorer {
                                : Rho(params_, static_cast<float>(observed[j] - predicted));
       sums->acc[j] += w * rho * inv_sqrt_[j];
     }
-    sums->weight += w;
   }
-  // The log-likelihood once every ray is added.
-  double Value(const Sums& sums) const { return Finish(sums, sums.weight); }
-  // An upper bound of Value once the rest are added: rho >= 0, so every
-  // acc only grows (rounding is monotone, so in floating point too), and the
-  // weight is the total it will reach.
-  double UpperBound(const Sums& sums) const { return Finish(sums, weight_total_); }
+  // The log-likelihood once every ray is added; before that, an upper bound
+  // of it: rho >= 0, so every acc only grows (rounding is monotone, so in
+  // floating point too), while the weight is already the total.
+  double Score(const Sums& sums) const {
+    if (weight_total_ == 0) return 0.0;
+    const double best = *std::min_element(sums.acc, sums.acc + n_);
+    return f3loc_ ? -best / options_.f3loc_temperature : -options_.scale * best / weight_total_;
+  }
 
  private:
-  double Finish(const Sums& sums, double weight) const {
-    if (weight == 0) return 0.0;
-    const double best = *std::min_element(sums.acc, sums.acc + n_);
-    return f3loc_ ? -best / options_.f3loc_temperature : -options_.scale * best / weight;
-  }
-
   const LikelihoodOptions& options_;
   double max_range_;
   bool f3loc_, beam_;
@@ -784,7 +778,7 @@ double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options,
     if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
     scorer.Add(&sums, i++, predict(k));
   }
-  return scorer.Value(sums);
+  return scorer.Score(sums);
 }
 
 }  // namespace
@@ -817,8 +811,9 @@ RayDirections DirectionsOf(const Rays& rays, double yaw) {
 
 // PoseLogLikelihood of the rays cast from 'origin' along 'dirs' (scorer's
 // rays, in order), or -inf as soon as 'give_up(bound)' is true of an upper
-// bound of it: the rays are cast a batch at a time, so a hopeless pose costs
-// only the casts that showed it.
+// bound of it (after each batch; after the last, the bound is the value):
+// the rays are cast a batch at a time, so a hopeless pose costs only the
+// casts that showed it.
 template <typename GiveUp>
 double CastLogLikelihood(const RayCaster& caster, double max_range_m, const PoseScorer& scorer,
                          const Eigen::Vector2d& origin, const RayDirections& dirs, GiveUp give_up) {
@@ -830,11 +825,9 @@ double CastLogLikelihood(const RayCaster& caster, double max_range_m, const Pose
     caster.CastManyDirections(origin, &dirs.dx[b], &dirs.dy[b], static_cast<int>(m), max_range_m,
                               cast);
     for (size_t i = 0; i < m; ++i) scorer.Add(&sums, b + i, cast[i]);
-    if (b + m < scorer.size() && give_up(scorer.UpperBound(sums))) {
-      return -std::numeric_limits<double>::infinity();
-    }
+    if (give_up(scorer.Score(sums))) return -std::numeric_limits<double>::infinity();
   }
-  return scorer.Value(sums);
+  return scorer.Score(sums);
 }
 
 }  // namespace
@@ -899,8 +892,8 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m,
   std::unordered_map<int, YawFrames> yaws;
   // p's score, or -inf once it is sure to fall below 'floor': a frame's
   // log-likelihood is never positive (every rho >= 0), so the frames scored
-  // so far plus an upper bound of the one being scored (PoseScorer), less
-  // the prior's penalty, bound the total from above. A pose below a score
+  // so far plus an upper bound of the one being scored (PoseScorer::Score),
+  // less the prior's penalty, bound the total from above. A pose below a score
   // already found at its level can never be chosen (the choice is the first
   // best), so skipping the rest of its casts changes no result.
   std::vector<PoseScorer> scorers;
@@ -910,13 +903,9 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m,
     for (size_t fi = 0; fi < frames.size(); ++fi) {
       const Pose2& f = frames[fi].body_from_frame;
       const Eigen::Vector2d origin(p.x + y.c * f.x - y.s * f.y, p.y + y.s * f.x + y.c * f.y);
-      const double v =
-          CastLogLikelihood(caster, max_range_m, scorers[fi], origin, y.dirs[fi],
-                            [&](double bound) { return with_prior(p, s + bound) < floor; });
-      s += v;
-      if (fi + 1 < frames.size() && with_prior(p, s) < floor) {
-        return -std::numeric_limits<double>::infinity();
-      }
+      s += CastLogLikelihood(caster, max_range_m, scorers[fi], origin, y.dirs[fi],
+                             [&](double bound) { return with_prior(p, s + bound) < floor; });
+      if (s == -std::numeric_limits<double>::infinity()) return s;
     }
     return with_prior(p, s);
   };
