@@ -53,6 +53,8 @@ struct SessionFlags {
   std::string model;            // "" = the server model's default
   double likelihood_scale = 0;  // 0 = the server's default
   std::string cost;             // "" = the server's default
+  double truncation_m = 0;      // robust cost cap, metres; 0 = the server's default
+  double wall_crossing = 0;     // [0, 1]; 0 = the server's default (plan walls impassable)
   void AddTo(CLI::App* cmd);
 };
 // The request for 'flags' and the camera 'k'; InvalidArgument naming the

@@ -81,6 +81,12 @@ void SessionFlags::AddTo(CLI::App* cmd) {
                   "rgb: mono | multi | fused | hard_rule (default: the server model's own)");
   cmd->add_option("--likelihood-scale", likelihood_scale, kScaleHelp);
   cmd->add_option("--cost", cost, "l1 | truncated_l1 | asymmetric | beam_mixture");
+  cmd->add_option("--truncation", truncation_m,
+                  "robust costs' cap, metres (plans that differ from the building: 1 with "
+                  "--cost truncated_l1 --likelihood-scale 1; docs/plans.md)");
+  cmd->add_option("--wall-crossing", wall_crossing,
+                  "probability that the belief walks through a plan wall at most 0.3 m thick (a "
+                  "door the plan draws closed), in [0, 1]");
 }
 
 absl::StatusOr<v1::CreateSessionRequest> MakeSessionRequest(const SessionFlags& f,
@@ -99,6 +105,12 @@ absl::StatusOr<v1::CreateSessionRequest> MakeSessionRequest(const SessionFlags& 
   if (f.likelihood_scale < 0 || !std::isfinite(f.likelihood_scale))
     return absl::InvalidArgumentError("--likelihood-scale must be >= 0");
   req.mutable_filter()->set_likelihood_scale(f.likelihood_scale);
+  if (f.truncation_m < 0 || !std::isfinite(f.truncation_m))
+    return absl::InvalidArgumentError("--truncation must be >= 0");
+  req.mutable_filter()->set_truncation_m(f.truncation_m);
+  if (!(f.wall_crossing >= 0 && f.wall_crossing <= 1))
+    return absl::InvalidArgumentError("--wall-crossing must be in [0, 1]");
+  req.mutable_filter()->set_wall_crossing_probability(f.wall_crossing);
   if (!f.cost.empty()) {
     const std::optional<v1::RobustCost> cost = ParseCost(f.cost);
     if (!cost.has_value()) {

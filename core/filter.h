@@ -94,8 +94,24 @@ struct FilterWindowOptions {
   absl::Status Validate() const;
 };
 
+// Plans draw walls the building lacks (a door drawn closed, a partition
+// since removed); a camera walks through them. By default a step's mass that
+// lands in a plan wall is impossible and deleted, so the belief cannot follow
+// the camera through such a wall. With crossing_probability p > 0 that
+// share p of it continues along the step's direction to the first free cell
+// behind the wall, when the wall is at most max_wall_m thick (thicker walls,
+// and mass that blurs into a wall without crossing it, are deleted as
+// before); the rest is deleted. A prior that plan walls are absent with
+// probability about p.
+struct WallCrossingOptions {
+  double crossing_probability = 0;  // [0, 1]; 0 = plan walls are impassable (F3Loc)
+  double max_wall_m = 0.3;          // (0, 2], metres
+  absl::Status Validate() const;
+};
+
 struct FilterOptions {
   MotionNoise motion;
+  WallCrossingOptions wall_crossing;
   FilterWindowOptions window;
   double uniform_floor = 1e-6;  // mass spread uniformly after every update
   // Status rules (see EstimatePose):

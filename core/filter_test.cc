@@ -184,6 +184,72 @@ TEST_F(FilterTest, RejectedRayUpdateLeavesTheBeliefUntouched) {
   EXPECT_EQ((*f)->DenseBelief(), before);
 }
 
+// The belief's mass beyond x = 'x_m' after walking 'steps' steps of 'step_m'
+// along +x from (3, 1.5) in a corridor that a wall from x = 4 to 4 + 'wall_m'
+// closes, with 'crossing' as the filter's option. Predict does not
+// renormalise, so this is the share of the start's mass that got through
+// (without an update in between, the deleted rest would make any survivor
+// look like all of it).
+double MassBeyondAfterWalkingThroughAWall(double wall_m, double step_m, int steps,
+                                          const WallCrossingOptions& crossing, double x_m) {
+  const Floorplan map = testing::MakeFloorplan(8.0, 3.0, 0.05, [&](double x, double y) {
+    return x < 0.1 || y < 0.1 || x > 7.9 || y > 2.9 || (x >= 4.0 && x < 4.0 + wall_m);
+  });
+  absl::StatusOr<RayTable> table = RayTable::Build(map, {});
+  if (!table.ok()) return -1;
+  FilterOptions options;
+  options.wall_crossing = crossing;
+  options.uniform_floor = 0;
+  auto f = HistogramFilter::Create(*table, options);
+  if (!f.ok()) return -1;
+  (*f)->ResetToPose({3.0, 1.5, 0.0}, 0.1, 0.02);
+  for (int i = 0; i < steps; ++i) {
+    if (!(*f)->Predict({step_m, 0.0, 0.0}).ok()) return -1;
+  }
+  const std::vector<float> belief = (*f)->DenseBelief();
+  const int64_t n = table->num_cells();
+  double beyond = 0;
+  for (size_t i = 0; i < belief.size(); ++i) {
+    const int64_t c = static_cast<int64_t>(i) % n;
+    if (table->CellCentre(c % table->width(), c / table->width()).x() > x_m) beyond += belief[i];
+  }
+  return beyond;
+}
+
+TEST(FilterWallCrossingTest, MassFollowsTheCameraThroughAThinPlanWallOnlyWhenAllowed) {
+  // Steps of 0.15 m never jump a 0.2 m wall: without crossing only the
+  // blur's tail gets behind it (4 % here), the rest walks into the wall and
+  // is deleted.
+  const double closed = MassBeyondAfterWalkingThroughAWall(0.2, 0.15, 14, {}, 4.2);
+  ASSERT_GE(closed, 0);
+  EXPECT_LT(closed, 0.1);
+  WallCrossingOptions open;
+  open.crossing_probability = 0.5;
+  const double crossed = MassBeyondAfterWalkingThroughAWall(0.2, 0.15, 14, open, 4.2);
+  EXPECT_GT(crossed, 0.35);
+  EXPECT_GT(crossed, 5 * closed);
+  // A wall thicker than max_wall_m (0.3 m) is left as it was, even at
+  // probability 1.
+  open.crossing_probability = 1.0;
+  const double thick_open = MassBeyondAfterWalkingThroughAWall(0.5, 0.15, 14, open, 4.5);
+  const double thick_closed = MassBeyondAfterWalkingThroughAWall(0.5, 0.15, 14, {}, 4.5);
+  ASSERT_GE(thick_closed, 0);
+  EXPECT_NEAR(thick_open, thick_closed, 1e-9);
+}
+
+TEST(FilterWallCrossingTest, OptionsAreValidated) {
+  FilterOptions o;
+  o.wall_crossing.crossing_probability = 1.5;
+  absl::Status s = o.Validate();
+  EXPECT_THAT(s, StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(std::string(s.message()), ::testing::HasSubstr("wall_crossing.crossing_probability"));
+  o.wall_crossing.crossing_probability = 0.2;
+  o.wall_crossing.max_wall_m = 0;
+  s = o.Validate();
+  EXPECT_THAT(s, StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(std::string(s.message()), ::testing::HasSubstr("wall_crossing.max_wall_m"));
+}
+
 TEST_F(FilterTest, TwoEqualHypothesesAreAmbiguous) {
   auto f = HistogramFilter::Create(*table_, {}, &pool_);
   ASSERT_THAT(f, IsOk());

@@ -41,6 +41,7 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
                                               "cost",
                                               "scale",
                                               "truncation_m",
+                                              "wall_crossing_probability",
                                               "short_ray_factor",
                                               "range_scale_samples",
                                               "range_scale_max",
@@ -102,6 +103,10 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
   }
   if (j.contains("scale")) l.scale = j["scale"].get<double>();
   if (j.contains("truncation_m")) l.truncation_m = j["truncation_m"].get<double>();
+  if (j.contains("wall_crossing_probability")) {
+    c->localizer.filter.wall_crossing.crossing_probability =
+        j["wall_crossing_probability"].get<double>();
+  }
   if (j.contains("short_ray_factor")) l.short_ray_factor = j["short_ray_factor"].get<double>();
   if (j.contains("range_scale_samples")) {
     l.range_scale_samples = j["range_scale_samples"].get<int>();

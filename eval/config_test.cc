@@ -90,6 +90,10 @@ TEST(ConfigTest, ExperimentJsonAppliesOntoConfig) {
   EXPECT_EQ(c.name, "n");
   EXPECT_EQ(c.localizer.likelihood.mode, core::MatchMode::kF3Loc);
   EXPECT_NEAR(c.oracle.range_noise_m, 0.05, 1e-12);
+  ASSERT_TRUE(
+      ApplyExperimentJson(R"({"truncation_m":1,"wall_crossing_probability":0.3})", &c).ok());
+  EXPECT_EQ(c.localizer.likelihood.truncation_m, 1.0);
+  EXPECT_EQ(c.localizer.filter.wall_crossing.crossing_probability, 0.3);
   EXPECT_FALSE(ApplyExperimentJson(R"({"scenes":["a"]})", &c).ok());
 }
 

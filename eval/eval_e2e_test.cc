@@ -154,8 +154,7 @@ TEST(EvalE2eTest, OracleRaysLocalizeAProceduralBuilding) {
 // door swings, grey partitions, title block, sheet frame) imported with
 // core::ImportDrawing, while the camera sees the real building. It must
 // track as on the exact plan and never report "tracking" while > 1 m off.
-// (Plans with walls missing or added are measured by floc-plan-bench; there
-// the false-tracking goal is not met yet, see docs/plans.md.)
+// (Plans with walls missing or added: the next test, and floc-plan-bench.)
 TEST(EvalE2eTest, APlanImportedFromARawDrawingTracksLikeTheExactPlan) {
   SynthSceneOptions so;
   so.seed = 9'000'011;
@@ -181,6 +180,48 @@ TEST(EvalE2eTest, APlanImportedFromARawDrawingTracksLikeTheExactPlan) {
   EXPECT_EQ(s.sequence.success_rate[0], 1.0);
   EXPECT_LE(s.sequence.rmse_all_m, 0.3);
   EXPECT_EQ(s.false_tracking_rate, 0.0);
+}
+
+// Plan versus reality with a plan that is wrong: walls missing and added,
+// walls shifted, doors drawn closed (floc-plan-bench's "mixed" plan). With
+// the plan-tolerant matching docs/plans.md recommends (truncated L1 at 1/m,
+// 1 m cap, walls crossable with probability 0.3) the localizer may fail to
+// converge, but it must not say "tracking" while more than 1 m off.
+TEST(EvalE2eTest, APerturbedPlanSessionStaysHonestAboutItsStatus) {
+  SynthSceneOptions so;
+  so.seed = 9'000'013;
+  so.style = sim::BuildingStyle::kOffice;
+  so.building.min_size_m = 12;
+  so.building.max_size_m = 20;
+  so.trajectory.frames = 2 * kSegmentLength;
+  so.intrinsics = core::PinholeIntrinsics::FromHorizontalFov(320, 240, 2 * std::atan(4.0 / 3.0));
+  so.plan = {.seed = so.seed,
+             .remove_wall_fraction = 0.1,
+             .add_wall_fraction = 0.05,
+             .shift_m = 0.2,
+             .close_door_fraction = 0.2};
+  absl::StatusOr<std::unique_ptr<SceneInterface>> tour = GenerateSynthScene("mixed", so);
+  ASSERT_TRUE(tour.ok()) << tour.status();
+  ASSERT_NE((*tour)->floorplan()->content_hash(), (*tour)->building_floorplan()->content_hash());
+  core::ThreadPool pool(1);
+  ExperimentConfig c;
+  c.name = "mixed";
+  c.run_single_frame = false;
+  c.localizer.likelihood.cost = core::RobustCost::kTruncatedL1;
+  c.localizer.likelihood.scale = 1.0;
+  c.localizer.likelihood.truncation_m = 1.0;
+  c.localizer.filter.wall_crossing.crossing_probability = 0.3;
+  absl::StatusOr<ExperimentResult> r = RunExperiment(c, {tour->get()}, nullptr, &pool, false);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const ExperimentSummary s = Summarize(*r);
+  ASSERT_EQ(s.sequence.num_segments, 2);
+  EXPECT_EQ(s.false_tracking_rate, 0.0);
+  int64_t tracking = 0;
+  for (const SegmentRecord& seg : r->sequence.segments) {
+    tracking += std::count(seg.statuses.begin(), seg.statuses.end(), core::TrackStatus::kTracking);
+  }
+  // Not vacuous: the session does reach "tracking" on the wrong plan.
+  EXPECT_GT(tracking, 0);
 }
 
 }  // namespace

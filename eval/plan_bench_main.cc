@@ -79,17 +79,72 @@ struct Row {
   int64_t segments = 0, frames = 0;
 };
 
+// One JSON line per tracking segment of 'result': per frame the truth (world
+// frame), the estimate's position error, the status, and the plan's occupancy
+// at the truth and on the straight step from the previous truth ('crossed':
+// the step passes a cell the plan does not have free).
+void AppendSegmentLines(const std::string& variant, const eval::ExperimentResult& result,
+                        std::string* out) {
+  for (const eval::SegmentRecord& seg : result.sequence.segments) {
+    auto it = result.floorplans.find(seg.scene);
+    if (it == result.floorplans.end() || it->second == nullptr) continue;
+    const core::Floorplan& plan = *it->second;
+    auto cell_free = [&](double wx, double wy) {
+      const core::Pose2 m = plan.WorldToMap(core::Pose2{wx, wy, 0});
+      return plan.IsFree(static_cast<int>(std::floor(m.x / plan.resolution())),
+                         static_cast<int>(std::floor(m.y / plan.resolution())));
+    };
+    nlohmann::json frames = nlohmann::json::array();
+    for (size_t i = 0; i < seg.truth.size(); ++i) {
+      const core::Pose2& t = seg.truth[i];
+      bool crossed = false;
+      if (i > 0) {
+        const core::Pose2& p = seg.truth[i - 1];
+        const double len = std::hypot(t.x - p.x, t.y - p.y);
+        const int steps =
+            std::max(1, static_cast<int>(std::ceil(len / (0.25 * plan.resolution()))));
+        for (int k = 1; k < steps && !crossed; ++k) {
+          const double a = double(k) / steps;
+          crossed = !cell_free(p.x + a * (t.x - p.x), p.y + a * (t.y - p.y));
+        }
+      }
+      auto number = [](const std::vector<double>& v, size_t k) {
+        return k < v.size() && std::isfinite(v[k]) ? nlohmann::json(v[k]) : nlohmann::json();
+      };
+      frames.push_back({t.x, t.y, t.yaw, number(seg.errors, i),
+                        i < seg.statuses.size() ? core::TrackStatusName(seg.statuses[i]) : "",
+                        cell_free(t.x, t.y), crossed, number(seg.fit_residuals, i),
+                        number(seg.top_mode_masses, i), number(seg.second_mode_masses, i)});
+    }
+    nlohmann::json line = {
+        {"variant", variant},
+        {"experiment", result.config.name},
+        {"cost", eval::RobustCostName(result.config.localizer.likelihood.cost)},
+        {"scene", seg.scene},
+        {"start_frame", seg.start_frame},
+        {"frame_fields",
+         {"x", "y", "yaw", "error_m", "status", "plan_free", "crossed_plan_obstacle",
+          "fit_residual_m", "top_mode_mass", "second_mode_mass"}},
+        {"frames", frames}};
+    absl::StrAppend(out, line.dump(), "\n");
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"floc-plan-bench: localization when the plan differs from the building"};
-  int buildings = 2, frames = 300;
+  int buildings = 2, frames = 300, first_building = 0;
   std::string out, styles_arg = "apartment,office,hall,mall";
   bool depth = false, no_scale = false;
   std::string variants_arg, costs_arg = "l1,truncated_l1,asymmetric";
-  double likelihood_scale = 0;
-  std::string encoder_dir;
+  double likelihood_scale = 0, truncation_m = 0, wall_crossing = 0;
+  std::string encoder_dir, segments_out;
   app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
+  app.add_option("--first-building", first_building,
+                 "index of each style's first building (a held-out set: e.g. 2 after choosing "
+                 "settings on --buildings 2)")
+      ->check(CLI::Range(0, 900));  // seeds stay within the style's block of 1000
   app.add_option("--frames", frames, "tour frames per building (multiple of 100)")
       ->check(CLI::Range(100, 3000));
   app.add_option("--styles", styles_arg, "comma list of apartment, office, hall, mall");
@@ -104,6 +159,16 @@ int main(int argc, char** argv) {
                  "manifest's calibrated cost and scale)");
   app.add_option("--likelihood-scale", likelihood_scale,
                  "likelihood sharpness, log-likelihood per metre (0 = the engine's default)");
+  app.add_option("--truncation", truncation_m,
+                 "robust costs' truncation, metres (0 = the engine's default)")
+      ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--wall-crossing", wall_crossing,
+                 "probability that the belief walks through a plan wall at most 0.3 m thick "
+                 "(FilterOptions.wall_crossing; 0 = walls impassable)")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--segments-out", segments_out,
+                 "write every tracking segment, frame by frame, as JSON lines here (for failure "
+                 "analysis: truth, error, status, and whether the plan has the truth's cell free)");
   CLI11_PARSE(app, argc, argv);
 
   std::vector<sim::BuildingStyle> styles;
@@ -118,11 +183,12 @@ int main(int argc, char** argv) {
   core::ThreadPool pool(2);
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<Row> rows;
+  std::string segment_lines;
   nlohmann::json scale_runs = nlohmann::json::array();
 
   auto scene_options = [&](sim::BuildingStyle style, int b) {
     eval::SynthSceneOptions so;
-    so.seed = 9'100'001 + 1000 * static_cast<uint64_t>(style) + b;
+    so.seed = 9'100'001 + 1000 * static_cast<uint64_t>(style) + first_building + b;
     so.style = style;
     so.building.min_size_m = 12;
     so.building.max_size_m = 30;
@@ -155,8 +221,8 @@ int main(int argc, char** argv) {
         so.plan = v.plan;
         so.plan.seed = so.seed;
         so.plan_from_drawing = v.drawing;
-        absl::StatusOr<std::unique_ptr<eval::SceneInterface>> sc =
-            eval::GenerateSynthScene(absl::StrCat(sim::BuildingStyleName(style), "-", b), so);
+        absl::StatusOr<std::unique_ptr<eval::SceneInterface>> sc = eval::GenerateSynthScene(
+            absl::StrCat(sim::BuildingStyleName(style), "-", first_building + b), so);
         if (!sc.ok()) {
           std::fprintf(stderr, "floc-plan-bench: %s: %s\n", v.name.c_str(),
                        std::string(sc.status().message()).c_str());
@@ -180,6 +246,8 @@ int main(int argc, char** argv) {
       c.source = s.source;
       c.localizer.likelihood.cost = s.cost;
       if (likelihood_scale > 0) c.localizer.likelihood.scale = likelihood_scale;
+      if (truncation_m > 0) c.localizer.likelihood.truncation_m = truncation_m;
+      c.localizer.filter.wall_crossing.crossing_probability = wall_crossing;
       if (s.source == eval::SourceKind::kEncoder) {
         c.encoder_dir = encoder_dir;
         c.model_matching = true;
@@ -198,6 +266,14 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "floc-plan-bench: %s: %s\n", c.name.c_str(),
                      std::string(r.status().message()).c_str());
         return 1;
+      }
+      if (!segments_out.empty()) {
+        // Rewritten after every experiment, so a long run's analysis can start early.
+        AppendSegmentLines(v.name, *r, &segment_lines);
+        if (absl::Status w = core::WriteFileAtomic(segments_out, segment_lines); !w.ok()) {
+          std::fprintf(stderr, "floc-plan-bench: %s\n", std::string(w.message()).c_str());
+          return 1;
+        }
       }
       const eval::ExperimentSummary sum = eval::Summarize(*r);
       Row row;
@@ -268,15 +344,16 @@ int main(int argc, char** argv) {
                        sim::BuildingStyleName(style), b, stated, true_scale, e.scale, 100 * err,
                        e.interval_low, e.interval_high, e.resolved ? "resolved" : "unresolved",
                        e.travelled_m, used);
-          scale_runs.push_back({{"building", absl::StrCat(sim::BuildingStyleName(style), "-", b)},
-                                {"stated_factor", stated},
-                                {"true_scale", true_scale},
-                                {"estimate", e.scale},
-                                {"relative_error", err},
-                                {"interval", {e.interval_low, e.interval_high}},
-                                {"resolved", e.resolved},
-                                {"travelled_m", e.travelled_m},
-                                {"frames", used}});
+          scale_runs.push_back(
+              {{"building", absl::StrCat(sim::BuildingStyleName(style), "-", first_building + b)},
+               {"stated_factor", stated},
+               {"true_scale", true_scale},
+               {"estimate", e.scale},
+               {"relative_error", err},
+               {"interval", {e.interval_low, e.interval_high}},
+               {"resolved", e.resolved},
+               {"travelled_m", e.travelled_m},
+               {"frames", used}});
         }
       }
     }
@@ -314,6 +391,7 @@ int main(int argc, char** argv) {
     nlohmann::json j;
     j["command"] = absl::StrJoin(std::vector<std::string>(argv, argv + argc), " ");
     j["buildings_per_style"] = buildings;
+    j["first_building"] = first_building;
     j["frames"] = frames;
     j["wall_s"] = wall_s;
     for (const Variant& v : Variants()) j["variants"][v.name] = v.description;

@@ -236,6 +236,9 @@ absl::Status RunSequences(LocalizationBackendInterface& backend, const SceneInte
             have_estimate ? ComputePoseError(guess, frame->world_pose).heading_rad : kNaN);
         rec.argmax_errors.push_back(rec.errors.back());
         rec.statuses.push_back(core::TrackStatus::kConverging);
+        rec.fit_residuals.push_back(kNaN);
+        rec.top_mode_masses.push_back(kNaN);
+        rec.second_mode_masses.push_back(kNaN);
         rec.timings.push_back({});
         rec.round_trip_ms.push_back(round_trip);
         continue;
@@ -251,6 +254,10 @@ absl::Status RunSequences(LocalizationBackendInterface& backend, const SceneInte
       rec.argmax_errors.push_back(
           ComputePoseError(step->estimate.argmax_pose, frame->world_pose).position_m);
       rec.statuses.push_back(step->estimate.status);
+      const std::vector<core::PoseMode>& modes = step->estimate.modes;
+      rec.fit_residuals.push_back(step->estimate.fit_residual_m);
+      rec.top_mode_masses.push_back(modes.empty() ? 0.0 : modes[0].mass);
+      rec.second_mode_masses.push_back(modes.size() < 2 ? 0.0 : modes[1].mass);
       rec.timings.push_back(step->timings);
       rec.round_trip_ms.push_back(round_trip);
       if (want_heatmaps && seg == 0 &&

@@ -103,6 +103,9 @@ struct SegmentRecord {
   std::vector<double> heading_errors;  // radians
   std::vector<double> argmax_errors;   // position error of the raw argmax
   std::vector<core::TrackStatus> statuses;
+  // Diagnostics per frame (NaN without an estimate): the estimate's
+  // fit_residual_m and the masses of its first two modes (0 when absent).
+  std::vector<double> fit_residuals, top_mode_masses, second_mode_masses;
   std::vector<core::StageTimings> timings;
   std::vector<double> round_trip_ms;
 };

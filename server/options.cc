@@ -153,6 +153,12 @@ absl::Status ValidateFilterOptions(const v1::FilterOptions& f, const std::string
           absl::StrCat(prefix, name, " must be finite and >= 0 (0 = default), got ", value));
     }
   }
+  if (!Finite(f.wall_crossing_probability()) || f.wall_crossing_probability() < 0 ||
+      f.wall_crossing_probability() > 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(prefix, "wall_crossing_probability must be in [0, 1], got ",
+                     f.wall_crossing_probability()));
+  }
   if (!v1::RobustCost_IsValid(f.cost())) {
     return absl::InvalidArgumentError(absl::StrCat(prefix, "cost: unknown value ", f.cost()));
   }
@@ -281,6 +287,9 @@ absl::StatusOr<core::LocalizerOptions> ToCoreLocalizerOptions(const v1::FilterOp
     if (f->likelihood_scale() > 0) out.likelihood.scale = f->likelihood_scale();
     if (f->truncation_m() > 0) out.likelihood.truncation_m = f->truncation_m();
     if (f->tracking_radius_m() > 0) out.filter.tracking_radius_m = f->tracking_radius_m();
+    if (f->wall_crossing_probability() > 0) {
+      out.filter.wall_crossing.crossing_probability = f->wall_crossing_probability();
+    }
     if (f->disable_relocalization()) out.filter.relocalize_when_lost = false;
     if (f->disable_refinement()) out.refine_with_observation = false;
     switch (f->cost()) {

@@ -93,6 +93,8 @@ TEST(OptionsTest, ValidationNamesTheField) {
       {"listen_address: \"nowhere\"", "listen_address"},
       {"ray_table { num_headings: 2 }", "ray_table"},
       {"default_filter { truncation_m: -1 }", "default_filter.truncation_m"},
+      {"default_filter { wall_crossing_probability: 1.5 }",
+       "default_filter.wall_crossing_probability"},
   };
   for (const Case& c : cases) {
     auto o = ParseServerOptions(c.text, false);
@@ -109,9 +111,11 @@ TEST(OptionsTest, FilterOverridesLayer) {
   base.set_truncation_m(2);
   session.set_likelihood_scale(5);
   session.set_disable_refinement(true);
+  session.set_wall_crossing_probability(0.25);
   auto lo = ToCoreLocalizerOptions(base, session);
   ASSERT_TRUE(lo.ok());
   EXPECT_EQ(lo->likelihood.scale, 5);
+  EXPECT_EQ(lo->filter.wall_crossing.crossing_probability, 0.25);
   EXPECT_EQ(lo->likelihood.truncation_m, 2);
   EXPECT_FALSE(lo->refine_with_observation);
   EXPECT_EQ(lo->filter.motion.sigma_xy_m, core::MotionNoise{}.sigma_xy_m);
