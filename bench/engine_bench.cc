@@ -197,6 +197,26 @@ void BM_FilterStep(benchmark::State& state) {
 }
 BENCHMARK(BM_FilterStep)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The same step with plan walls crossable (FilterOptions.wall_crossing): the
+// worst case, a dense belief with mass against every wall.
+void BM_FilterStepWallCrossing(benchmark::State& state) {
+  const World& w = GetWorld(state.range(0));
+  core::FilterOptions options;
+  options.wall_crossing.crossing_probability = 0.3;
+  auto filter = *core::HistogramFilter::Create(*w.table, options, &Pool());
+  core::LikelihoodVolume vol;
+  (void)core::ComputeLikelihood(*w.table, MakeRays(w, 11, 0.17), {}, &vol, &Pool());
+  for (auto _ : state) {
+    (void)filter->Predict({0.3, 0.05, 0.1});
+    (void)filter->Update(vol);
+  }
+}
+BENCHMARK(BM_FilterStepWallCrossing)
+    ->Arg(20)
+    ->Arg(50)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
 void BM_FilterEstimate(benchmark::State& state) {
   const World& w = GetWorld(state.range(0));
   auto filter = *core::HistogramFilter::Create(*w.table, {}, &Pool());

@@ -149,6 +149,18 @@ TEST(EvalE2eTest, OracleRaysLocalizeAProceduralBuilding) {
   EXPECT_TRUE(std::filesystem::exists(dir + "/trajectories_oracle-seq.png"));
 }
 
+// A 12-20 m office toured for two segments by a Gibson-FoV camera.
+SynthSceneOptions TwoSegmentOfficeTour(uint64_t seed) {
+  SynthSceneOptions so;
+  so.seed = seed;
+  so.style = sim::BuildingStyle::kOffice;
+  so.building.min_size_m = 12;
+  so.building.max_size_m = 20;
+  so.trajectory.frames = 2 * kSegmentLength;
+  so.intrinsics = core::PinholeIntrinsics::FromHorizontalFov(320, 240, 2 * std::atan(4.0 / 3.0));
+  return so;
+}
+
 // Plan versus reality, end to end: the localizer gets the building's plan
 // as an architect's raw drawing (text, grid and dimension lines, hatching,
 // door swings, grey partitions, title block, sheet frame) imported with
@@ -156,13 +168,7 @@ TEST(EvalE2eTest, OracleRaysLocalizeAProceduralBuilding) {
 // track as on the exact plan and never report "tracking" while > 1 m off.
 // (Plans with walls missing or added: the next test, and floc-plan-bench.)
 TEST(EvalE2eTest, APlanImportedFromARawDrawingTracksLikeTheExactPlan) {
-  SynthSceneOptions so;
-  so.seed = 9'000'011;
-  so.style = sim::BuildingStyle::kOffice;
-  so.building.min_size_m = 12;
-  so.building.max_size_m = 20;
-  so.trajectory.frames = 2 * kSegmentLength;
-  so.intrinsics = core::PinholeIntrinsics::FromHorizontalFov(320, 240, 2 * std::atan(4.0 / 3.0));
+  SynthSceneOptions so = TwoSegmentOfficeTour(9'000'011);
   so.plan_from_drawing = true;
   absl::StatusOr<std::unique_ptr<SceneInterface>> tour = GenerateSynthScene("drawing", so);
   ASSERT_TRUE(tour.ok()) << tour.status();
@@ -188,13 +194,7 @@ TEST(EvalE2eTest, APlanImportedFromARawDrawingTracksLikeTheExactPlan) {
 // 1 m cap, walls crossable with probability 0.3) the localizer may fail to
 // converge, but it must not say "tracking" while more than 1 m off.
 TEST(EvalE2eTest, APerturbedPlanSessionStaysHonestAboutItsStatus) {
-  SynthSceneOptions so;
-  so.seed = 9'000'013;
-  so.style = sim::BuildingStyle::kOffice;
-  so.building.min_size_m = 12;
-  so.building.max_size_m = 20;
-  so.trajectory.frames = 2 * kSegmentLength;
-  so.intrinsics = core::PinholeIntrinsics::FromHorizontalFov(320, 240, 2 * std::atan(4.0 / 3.0));
+  SynthSceneOptions so = TwoSegmentOfficeTour(9'000'013);
   so.plan = {.seed = so.seed,
              .remove_wall_fraction = 0.1,
              .add_wall_fraction = 0.05,

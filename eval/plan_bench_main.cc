@@ -75,7 +75,10 @@ std::vector<Variant> Variants() {
 struct Row {
   std::string variant, cost, source;
   double single_sr1 = 0, track_sr1 = 0, rmse_all = 0, false_tracking_of_tracking = 0,
-         false_tracking_of_all = 0;
+         false_tracking_of_all = 0,
+         // Frames reported kTracking within 1 m, of all frames: what the
+         // honesty costs (a filter that never says tracking is never wrong).
+      right_tracking_of_all = 0;
   int64_t segments = 0, frames = 0;
 };
 
@@ -288,12 +291,15 @@ int main(int argc, char** argv) {
       row.false_tracking_of_tracking = sum.false_tracking_rate;
       row.false_tracking_of_all =
           row.frames > 0 ? sum.false_tracking_rate * sum.tracking_frames / row.frames : 0;
+      row.right_tracking_of_all =
+          row.frames > 0 ? (1 - sum.false_tracking_rate) * sum.tracking_frames / row.frames : 0;
       rows.push_back(row);
       std::fprintf(stderr,
                    "%-18s %-7s %-13s single SR@1m %5.1f %%  tracking SR@1m %5.1f %%  "
-                   "RMSE %.2f m  false tracking %.2f %% of frames\n",
+                   "RMSE %.2f m  false tracking %.2f %% of frames  right tracking %.1f %%\n",
                    v.name.c_str(), row.source.c_str(), row.cost.c_str(), 100 * row.single_sr1,
-                   100 * row.track_sr1, row.rmse_all, 100 * row.false_tracking_of_all);
+                   100 * row.track_sr1, row.rmse_all, 100 * row.false_tracking_of_all,
+                   100 * row.right_tracking_of_all);
     }
   }
 
@@ -361,14 +367,15 @@ int main(int argc, char** argv) {
 
   std::string md = absl::StrFormat(
       "| plan | source | cost | single-frame SR@1m | tracking SR@1m | RMSE(All) | false tracking "
-      "(of all frames) | false tracking (of tracking frames) | segments "
-      "|\n|---|---|---|---|---|---|"
-      "---|---|---|\n");
+      "(of all frames) | false tracking (of tracking frames) | tracking within 1 m (of all frames) "
+      "| segments |\n|---|---|---|---|---|---|"
+      "---|---|---|---|\n");
   for (const Row& r : rows) {
     md += absl::StrFormat(
-        "| %s | %s | %s | %.1f %% | %.1f %% | %.2f m | %.2f %% | %.2f %% | %d |\n", r.variant,
-        r.source, r.cost, 100 * r.single_sr1, 100 * r.track_sr1, r.rmse_all,
-        100 * r.false_tracking_of_all, 100 * r.false_tracking_of_tracking, r.segments);
+        "| %s | %s | %s | %.1f %% | %.1f %% | %.2f m | %.2f %% | %.2f %% | %.1f %% | %d |\n",
+        r.variant, r.source, r.cost, 100 * r.single_sr1, 100 * r.track_sr1, r.rmse_all,
+        100 * r.false_tracking_of_all, 100 * r.false_tracking_of_tracking,
+        100 * r.right_tracking_of_all, r.segments);
   }
   if (!scale_runs.empty()) {
     md +=
@@ -404,6 +411,7 @@ int main(int argc, char** argv) {
                            {"rmse_all_m", r.rmse_all},
                            {"false_tracking_of_all", r.false_tracking_of_all},
                            {"false_tracking_of_tracking", r.false_tracking_of_tracking},
+                           {"right_tracking_of_all", r.right_tracking_of_all},
                            {"segments", r.segments}});
     }
     j["scale"] = scale_runs;
