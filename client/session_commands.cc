@@ -83,7 +83,7 @@ void SessionFlags::AddTo(CLI::App* cmd) {
   cmd->add_option("--cost", cost, "l1 | truncated_l1 | asymmetric | beam_mixture");
   cmd->add_option("--truncation", truncation_m,
                   "robust costs' cap, metres (plans that differ from the building: 1 with "
-                  "--cost truncated_l1 --likelihood-scale 1; docs/plans.md)");
+                  "--cost truncated_l1 --likelihood-scale 1 --wall-crossing 0.3; docs/plans.md)");
   cmd->add_option("--wall-crossing", wall_crossing,
                   "probability that the belief walks through a plan wall at most 0.3 m thick (a "
                   "door the plan draws closed), in [0, 1]");
