@@ -96,8 +96,9 @@ struct FilterWindowOptions {
 
 // Plans draw walls the building lacks (a door drawn closed, a partition
 // since removed); a camera walks through them. By default a step's mass that
-// lands in a plan wall is impossible and deleted, so the belief cannot follow
-// the camera through such a wall. With crossing_probability p > 0 that
+// lands in a plan wall is impossible and deleted, so the belief follows the
+// camera through such a wall only by its blur's tail (a few per cent for a
+// wall thicker than the step). With crossing_probability p > 0 that
 // share p of it continues along the step's direction to the first free cell
 // behind the wall, when the wall is at most max_wall_m thick (thicker walls,
 // and mass that blurs into a wall without crossing it, are deleted as
