@@ -75,10 +75,10 @@ std::vector<Variant> Variants() {
 struct Row {
   std::string variant, cost, source;
   double single_sr1 = 0, track_sr1 = 0, rmse_all = 0, false_tracking_of_tracking = 0,
-         false_tracking_of_all = 0,
-         // Frames reported kTracking within 1 m, of all frames: what the
-         // honesty costs (a filter that never says tracking is never wrong).
-      right_tracking_of_all = 0;
+         false_tracking_of_all = 0;
+  // Frames reported kTracking within 1 m, of all frames: what the honesty
+  // costs (a filter that never says tracking is never wrong).
+  double right_tracking_of_all = 0;
   int64_t segments = 0, frames = 0;
 };
 
@@ -97,6 +97,10 @@ void AppendSegmentLines(const std::string& variant, const eval::ExperimentResult
       return plan.IsFree(static_cast<int>(std::floor(m.x / plan.resolution())),
                          static_cast<int>(std::floor(m.y / plan.resolution())));
     };
+    // A per-frame number, null where absent or not finite.
+    auto number = [](const std::vector<double>& v, size_t k) {
+      return k < v.size() && std::isfinite(v[k]) ? nlohmann::json(v[k]) : nlohmann::json();
+    };
     nlohmann::json frames = nlohmann::json::array();
     for (size_t i = 0; i < seg.truth.size(); ++i) {
       const core::Pose2& t = seg.truth[i];
@@ -111,9 +115,6 @@ void AppendSegmentLines(const std::string& variant, const eval::ExperimentResult
           crossed = !cell_free(p.x + a * (t.x - p.x), p.y + a * (t.y - p.y));
         }
       }
-      auto number = [](const std::vector<double>& v, size_t k) {
-        return k < v.size() && std::isfinite(v[k]) ? nlohmann::json(v[k]) : nlohmann::json();
-      };
       frames.push_back({t.x, t.y, t.yaw, number(seg.errors, i),
                         i < seg.statuses.size() ? core::TrackStatusName(seg.statuses[i]) : "",
                         cell_free(t.x, t.y), crossed, number(seg.fit_residuals, i),
