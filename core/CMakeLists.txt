@@ -78,6 +78,7 @@ floc_cc_test(NAME floc_core_test
     robustness_test.cc
     mono_encoder_test.cc
     plane_sweep_test.cc
+    scratch_pool_test.cc
     multiframe_encoder_test.cc
     drawing_import_test.cc
     scale_calibration_test.cc

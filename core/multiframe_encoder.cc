@@ -192,7 +192,8 @@ absl::StatusOr<std::vector<float>> MultiFrameRayEncoder::MultiViewProbabilities(
   }
   const std::vector<float> xn =
       ColumnXn(frame.intrinsics.fx, frame.intrinsics.cx, frame.intrinsics.width, mv.columns);
-  std::vector<float> cost;
+  ScratchPool::Lease lease = cost_volumes_.Borrow();
+  std::vector<float>& cost = lease.buffer();
   if (absl::Status s =
           PlaneSweepCost(features, src, poses, mv.feature_channels, xn, m.output.depths_m, &cost);
       !s.ok()) {

@@ -39,6 +39,7 @@
 #include "core/model_manifest.h"
 #include "core/mono_encoder.h"
 #include "core/ray_encoder.h"
+#include "core/scratch_pool.h"
 
 namespace floc::core {
 
@@ -106,6 +107,7 @@ class MultiFrameRayEncoder : public RayEncoderInterface {
   const std::unique_ptr<DnnNetPool> frame_pool_;
   const std::unique_ptr<DnnNetPool> cost_pool_;
   mutable std::atomic<int64_t> live_sessions_{0};
+  ScratchPool cost_volumes_;  // the plane sweep's (C + 1) x D x W volume, reused across frames
 };
 
 }  // namespace floc::core

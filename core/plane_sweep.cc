@@ -7,6 +7,42 @@
 
 namespace floc::core {
 
+namespace {
+
+// One source pose's constants, in the float32 the training graph uses.
+struct SweepPose {
+  explicit SweepPose(const Pose2& src)
+      : tx(static_cast<float>(src.x)),
+        ty(static_cast<float>(src.y)),
+        c(std::cos(static_cast<float>(src.yaw))),
+        s(std::sin(static_cast<float>(src.yaw))) {}
+  float tx, ty, c, s;
+};
+
+// Row 'd' (one depth hypothesis) of SweepCoordinates into p[0..W) and
+// v[0..W), which the caller has zeroed.
+void SweepRow(std::span<const float> xn, const SweepPose& sp, float d, float* p, float* v) {
+  const int w = static_cast<int>(xn.size());
+  const float x0 = xn[0];
+  const float dx = (xn[w - 1] - xn[0]) / static_cast<float>(w - 1);
+  const float last = static_cast<float>(w - 1);
+  for (int k = 0; k < w; ++k) {
+    const float px = d;
+    const float py = -d * xn[k];
+    const float qx = sp.c * (px - sp.tx) + sp.s * (py - sp.ty);
+    const float qy = -sp.s * (px - sp.tx) + sp.c * (py - sp.ty);
+    if (!(qx > 0.01f)) continue;
+    const float xs = -qy / qx;
+    const float q = (xs - x0) / dx;
+    if (q >= 0.0f && q <= last) {
+      p[k] = q;
+      v[k] = 1.0f;
+    }
+  }
+}
+
+}  // namespace
+
 // The arithmetic follows multiview.py in float32, operation by operation, so
 // that the cost volume matches the training graph's (this file is compiled
 // without -fassociative-math, see CMakeLists.txt).
@@ -16,29 +52,10 @@ void SweepCoordinates(std::span<const float> xn, const Pose2& src, std::span<con
   const int nd = static_cast<int>(depths.size());
   pos->assign(static_cast<size_t>(nd) * w, 0.0f);
   valid->assign(static_cast<size_t>(nd) * w, 0.0f);
-  const float tx = static_cast<float>(src.x), ty = static_cast<float>(src.y);
-  const float yaw = static_cast<float>(src.yaw);
-  const float c = std::cos(yaw), s = std::sin(yaw);
-  const float x0 = xn[0];
-  const float dx = (xn[w - 1] - xn[0]) / static_cast<float>(w - 1);
-  const float last = static_cast<float>(w - 1);
+  const SweepPose sp(src);
   for (int di = 0; di < nd; ++di) {
-    const float d = static_cast<float>(depths[di]);
-    float* p = pos->data() + static_cast<size_t>(di) * w;
-    float* v = valid->data() + static_cast<size_t>(di) * w;
-    for (int k = 0; k < w; ++k) {
-      const float px = d;
-      const float py = -d * xn[k];
-      const float qx = c * (px - tx) + s * (py - ty);
-      const float qy = -s * (px - tx) + c * (py - ty);
-      if (!(qx > 0.01f)) continue;
-      const float xs = -qy / qx;
-      const float q = (xs - x0) / dx;
-      if (q >= 0.0f && q <= last) {
-        p[k] = q;
-        v[k] = 1.0f;
-      }
-    }
+    const size_t row = static_cast<size_t>(di) * w;
+    SweepRow(xn, sp, static_cast<float>(depths[di]), pos->data() + row, valid->data() + row);
   }
 }
 
@@ -76,57 +93,64 @@ absl::Status PlaneSweepCost(std::span<const float> reference,
       return absl::InvalidArgumentError(absl::StrCat("source ", i, " pose is not finite"));
     }
   }
+  // One depth row at a time: each source's sampling positions for the row,
+  // then every channel's variance straight into the volume. Per cell the sums
+  // run in the training graph's order (the reference, then the sources in
+  // order), and the only large buffer is 'cost' itself, which a caller can
+  // reuse from call to call (a fresh multi-megabyte buffer per frame costs
+  // page faults that dominated the first frames of every worker thread).
   const size_t plane = static_cast<size_t>(nd) * w;
-  std::vector<float> total(static_cast<size_t>(channels) * plane);
-  std::vector<float> total_sq(total.size());
-  std::vector<float> count(plane, 1.0f);
-  for (int c = 0; c < channels; ++c) {
-    const float* r = reference.data() + static_cast<size_t>(c) * w;
-    for (int di = 0; di < nd; ++di) {
-      float* t = total.data() + c * plane + static_cast<size_t>(di) * w;
-      float* t2 = total_sq.data() + c * plane + static_cast<size_t>(di) * w;
+  const size_t ns = sources.size();
+  cost->resize(static_cast<size_t>(channels + 1) * plane);
+  std::vector<SweepPose> sweep_poses;
+  for (const Pose2& p : source_poses) sweep_poses.emplace_back(p);
+  std::vector<float> pos(ns * w), valid(ns * w), frac(ns * w), count(w), t(w), t2(w);
+  std::vector<int> lo(ns * w), hi(ns * w);
+  const float n = static_cast<float>(ns);
+  for (int di = 0; di < nd; ++di) {
+    const size_t row = static_cast<size_t>(di) * w;
+    std::fill(pos.begin(), pos.end(), 0.0f);
+    std::fill(valid.begin(), valid.end(), 0.0f);
+    std::fill(count.begin(), count.end(), 1.0f);
+    for (size_t si = 0; si < ns; ++si) {
+      float* p = pos.data() + si * w;
+      float* v = valid.data() + si * w;
+      SweepRow(xn, sweep_poses[si], static_cast<float>(depths[di]), p, v);
+      for (int k = 0; k < w; ++k) {
+        const float fl = std::clamp(std::floor(p[k]), 0.0f, static_cast<float>(w - 1));
+        lo[si * w + k] = static_cast<int>(fl);
+        hi[si * w + k] = std::min(lo[si * w + k] + 1, w - 1);
+        frac[si * w + k] = p[k] - fl;
+        count[k] = count[k] + v[k];
+      }
+    }
+    for (int c = 0; c < channels; ++c) {
+      const float* r = reference.data() + static_cast<size_t>(c) * w;
       for (int k = 0; k < w; ++k) {
         t[k] = r[k];
         t2[k] = r[k] * r[k];
       }
-    }
-  }
-  std::vector<float> pos, valid;
-  std::vector<int> lo(plane), hi(plane);
-  std::vector<float> frac(plane);
-  for (size_t si = 0; si < sources.size(); ++si) {
-    SweepCoordinates(xn, source_poses[si], depths, &pos, &valid);
-    for (size_t i = 0; i < plane; ++i) {
-      const float fl = std::clamp(std::floor(pos[i]), 0.0f, static_cast<float>(w - 1));
-      lo[i] = static_cast<int>(fl);
-      hi[i] = std::min(lo[i] + 1, w - 1);
-      frac[i] = pos[i] - fl;
-      count[i] = count[i] + valid[i];
-    }
-    for (int c = 0; c < channels; ++c) {
-      const float* f = sources[si].data() + static_cast<size_t>(c) * w;
-      float* t = total.data() + c * plane;
-      float* t2 = total_sq.data() + c * plane;
-      for (size_t i = 0; i < plane; ++i) {
-        const float v = (f[lo[i]] * (1.0f - frac[i]) + f[hi[i]] * frac[i]) * valid[i];
-        t[i] = t[i] + v;
-        t2[i] = t2[i] + v * v;
+      for (size_t si = 0; si < ns; ++si) {
+        const float* f = sources[si].data() + static_cast<size_t>(c) * w;
+        const int* l = lo.data() + si * w;
+        const int* h = hi.data() + si * w;
+        const float* fr = frac.data() + si * w;
+        const float* v = valid.data() + si * w;
+        for (int k = 0; k < w; ++k) {
+          const float x = (f[l[k]] * (1.0f - fr[k]) + f[h[k]] * fr[k]) * v[k];
+          t[k] = t[k] + x;
+          t2[k] = t2[k] + x * x;
+        }
+      }
+      float* out = cost->data() + c * plane + row;
+      for (int k = 0; k < w; ++k) {
+        const float mean = t[k] / count[k];
+        out[k] = std::max(t2[k] / count[k] - mean * mean, 0.0f);
       }
     }
+    float* frac_out = cost->data() + static_cast<size_t>(channels) * plane + row;
+    for (int k = 0; k < w; ++k) frac_out[k] = (count[k] - 1.0f) / n;
   }
-  cost->resize(static_cast<size_t>(channels + 1) * plane);
-  for (int c = 0; c < channels; ++c) {
-    const float* t = total.data() + c * plane;
-    const float* t2 = total_sq.data() + c * plane;
-    float* out = cost->data() + c * plane;
-    for (size_t i = 0; i < plane; ++i) {
-      const float mean = t[i] / count[i];
-      out[i] = std::max(t2[i] / count[i] - mean * mean, 0.0f);
-    }
-  }
-  float* frac_out = cost->data() + static_cast<size_t>(channels) * plane;
-  const float n = static_cast<float>(sources.size());
-  for (size_t i = 0; i < plane; ++i) frac_out[i] = (count[i] - 1.0f) / n;
   return absl::OkStatus();
 }
 

@@ -40,7 +40,8 @@ void SweepCoordinates(std::span<const float> xn, const Pose2& source_in_referenc
                       std::span<const double> depths, std::vector<float>* pos,
                       std::vector<float>* valid);
 
-// The cost volume into 'cost' (resized to (C + 1) * D * W). 'reference' and
+// The cost volume into 'cost' (resized to (C + 1) * D * W; pass the same
+// vector every frame to reuse its memory). 'reference' and
 // each of 'sources' hold C * W floats. InvalidArgument for inconsistent sizes,
 // no sources, fewer than 2 columns or non-finite poses.
 absl::Status PlaneSweepCost(std::span<const float> reference,
