@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -51,6 +52,13 @@ json RecallJson(const SingleFrameRecall& r) {
           {"sr_1m_30deg", r.sr_1m_30deg},
           {"median_position_m", Num(r.median_position_m)},
           {"median_heading_deg", Num(r.median_heading_rad / kDeg)}};
+}
+
+// {"group": recall, ...}.
+json GroupRecallJson(const std::vector<std::pair<std::string, SingleFrameRecall>>& groups) {
+  json j = json::object();
+  for (const auto& [group, recall] : groups) j[group] = RecallJson(recall);
+  return j;
 }
 
 json CurveJson(const RecallCurve& c) {
@@ -137,6 +145,13 @@ ExperimentSummary Summarize(const ExperimentResult& r) {
     }
     s.argmax = ComputeSingleFrameRecall(argmax);
     s.refined = ComputeSingleFrameRecall(refined);
+    std::map<std::string, std::vector<PoseError>> by_group;
+    for (const SingleFrameRecord& f : r.single.frames) {
+      by_group[f.scene.substr(0, f.scene.find('/'))].push_back(f.refined_error);
+    }
+    for (const auto& [group, errors] : by_group) {
+      s.refined_by_group.emplace_back(group, ComputeSingleFrameRecall(errors));
+    }
     s.argmax_curve = ComputeRecallCurve(argmax, thresholds);
     s.refined_curve = ComputeRecallCurve(refined, thresholds);
     s.refined_curve_30deg = ComputeRecallCurve(refined, thresholds, 30.0 * kDeg);
@@ -430,6 +445,7 @@ std::string RenderJson(const std::vector<ExperimentResult>& results,
     if (s.has_single) {
       e["single_frame"] = {{"argmax", RecallJson(s.argmax)},
                            {"refined", RecallJson(s.refined)},
+                           {"refined_by_group", GroupRecallJson(s.refined_by_group)},
                            {"skipped", s.single_skipped},
                            {"curves",
                             {{"argmax", CurveJson(s.argmax_curve)},

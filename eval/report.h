@@ -30,6 +30,10 @@ struct ExperimentSummary {
   bool has_single = false, has_sequences = false;
   // Single frame: F3Loc's argmax and floc's refined estimate.
   SingleFrameRecall argmax, refined;
+  // The refined recall per scene group (a scene "group/name" belongs to
+  // "group"; a name without '/' is its own group), in name order: suites
+  // mix scene groups, and a goal per group must not hide in the pooled figure.
+  std::vector<std::pair<std::string, SingleFrameRecall>> refined_by_group;
   RecallCurve argmax_curve, refined_curve, refined_curve_30deg;
   LatencySummary likelihood_ms, argmax_ms, refine_ms;
   int64_t single_skipped = 0;

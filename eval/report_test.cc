@@ -42,7 +42,7 @@ ExperimentResult MakeResult() {
   const double errs[4][2] = {{0.08, 0.02}, {0.3, 0.05}, {0.7, 0.6}, {3.0, 3.0}};
   for (int i = 0; i < 4; ++i) {
     SingleFrameRecord f;
-    f.scene = "box";
+    f.scene = i < 3 ? "rooms/box" : "halls/box";  // two scene groups
     f.frame = i;
     f.argmax_error = {errs[i][0], 0.01};
     f.refined_error = {errs[i][1], 0.01};
@@ -118,6 +118,14 @@ TEST(ReportTest, MarkdownAndJsonCarryTheFigures) {
   const nlohmann::json j = nlohmann::json::parse(RenderJson(results, summaries, o));
   const nlohmann::json& e = j["experiments"][0];
   EXPECT_DOUBLE_EQ(e["single_frame"]["refined"]["sr_0_1m"].get<double>(), 0.5);
+  // Per group: frames 0-2 (refined errors 0.02, 0.05, 0.6 m) and frame 3 (3 m).
+  const nlohmann::json& g = e["single_frame"]["refined_by_group"];
+  ASSERT_EQ(g.size(), 2u);
+  EXPECT_EQ(g["rooms"]["frames"].get<int>(), 3);
+  EXPECT_NEAR(g["rooms"]["sr_0_1m"].get<double>(), 2.0 / 3.0, 1e-12);
+  EXPECT_DOUBLE_EQ(g["rooms"]["sr_1m"].get<double>(), 1.0);
+  EXPECT_EQ(g["halls"]["frames"].get<int>(), 1);
+  EXPECT_DOUBLE_EQ(g["halls"]["sr_1m"].get<double>(), 0.0);
   EXPECT_DOUBLE_EQ(e["sequences"]["refined"]["success"]["0.2m"].get<double>(), 0.5);
   EXPECT_EQ(e["sequences"]["segments"].size(), 2u);
   EXPECT_EQ(e["sequences"]["segments"][0]["frames_to_converge_1m"].get<int>(), 21);

@@ -232,11 +232,34 @@ def multiframe_section(w, E, sf, sq):
                                                       P(r["sr_0_5m"]), P(r["sr_1m"]),
                                                       P(r["sr_1m_30deg"]), M(r["median_position_m"])))
         got = {n: sf(n)["sr_1m"] for n in chunk}
+        groups = {n: E[n]["single_frame"].get("refined_by_group", {}) for n in chunk}
+        names = sorted(set().union(*[set(g) for g in groups.values()]))
+        if len(names) > 1:
+            w("\nThe same per scene group (each row's frames are that group's chunk reference frames):\n")
+            w("| group | rays | frames | SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | median error |\n"
+              "|---|---|---|---|---|---|---|---|")
+            for g in names:
+                for n in chunk:
+                    r = groups[n].get(g)
+                    if r:
+                        w("| %s | %s | %d | %s | %s | %s | %s | %s |" % (
+                            g, labels[n], r["frames"], P(r["sr_0_1m"]), P(r["sr_0_5m"]),
+                            P(r["sr_1m"]), P(r["sr_1m_30deg"]), M(r["median_position_m"])))
         if all(k in got for k in ("mono-chunks", "multi-chunks", "fused-chunks")):
             best_single = max(got["mono-chunks"], got["multi-chunks"])
             w("\nGoal: fused >= max(mono, multi-view) in single-frame SR@1m: %s vs %s, %s.\n"
               % (P(got["fused-chunks"]), P(best_single),
                  "reached" if got["fused-chunks"] >= best_single else "not reached"))
+            for g in names if len(names) > 1 else []:
+                v = {k: groups[k].get(g, {}).get("sr_1m") for k in ("mono-chunks", "multi-chunks",
+                                                                    "fused-chunks")}
+                if None in v.values():
+                    continue
+                b = max(v["mono-chunks"], v["multi-chunks"])
+                w("* %s: fused %s vs %s, %s." % (g, P(v["fused-chunks"]), P(b),
+                                                 "reached" if v["fused-chunks"] >= b
+                                                 else "not reached"))
+            w("")
     if tours:
         w("| rays (100-frame tracking, tours) | segments | SR@1m | SR@0.5m | SR@0.2m | RMSE(Succ) | RMSE(All) | false tracking |\n"
           "|---|---|---|---|---|---|---|---|")
@@ -246,6 +269,19 @@ def multiframe_section(w, E, sf, sq):
                 labels[n], q["segments"], P(q["success"]["1.0m"]), P(q["success"]["0.5m"]),
                 P(q["success"]["0.2m"]), M(q["rmse_succ_m"]), M(q["rmse_all_m"]),
                 P(E[n]["sequences"]["false_tracking_rate"])))
+        tgroups = sorted({seg["scene"].split("/")[0] for n in tours
+                          for seg in E[n]["sequences"].get("segments", [])})
+        if len(tgroups) > 1:
+            w("\nTracking SR@1m per scene group (segments succeeding / segments):\n")
+            w("| rays | " + " | ".join(tgroups) + " |\n|---|" + "---|" * len(tgroups))
+            for n in tours:
+                cells = []
+                for g in tgroups:
+                    segs = [x for x in E[n]["sequences"].get("segments", [])
+                            if x["scene"].split("/")[0] == g]
+                    ok = sum(1 for x in segs if x["success"].get("1.0m"))
+                    cells.append("%d / %d" % (ok, len(segs)) if segs else "-")
+                w("| %s | %s |" % (labels[n], " | ".join(cells)))
         if "fused" in tours:
             q = sq("fused")
             met = q["success"]["1.0m"] >= 0.98 and q["rmse_all_m"] <= 0.3
@@ -268,7 +304,33 @@ def multiframe_section(w, E, sf, sq):
     lat = "training/results/floc-fused-v1-latency.md"
     if os.path.exists(lat):
         w("### Latency in flocd (fused model)\n")
-        w(open(lat).read().strip() + "\n")
+        text = open(lat).read().strip()
+        w(text + "\n")
+        one = latency_row(text, 1)
+        if one:
+            enc = (one["encoder in flocd p50 ms"], one["encoder p99 ms"])
+            svc = (one["service p50 ms"], one["service p99 ms"])
+            w("Goal: a fused frame in flocd <= 50 ms at 2 threads (p50 / p99, one session): the fused\n"
+              "encoder %.1f / %.1f ms, %s; the whole frame through the service, which adds decoding and\n"
+              "matching on this building, %.1f / %.1f ms%s.\n"
+              % (enc[0], enc[1], "reached" if max(enc) <= 50 else "not reached", svc[0], svc[1],
+                 "" if max(svc) <= 50 else " (over 50 ms)"))
+
+
+def latency_row(md, sessions):
+    """The row of floc_service_bench's table for 'sessions', as {column: float}."""
+    lines = [ln for ln in md.splitlines() if ln.startswith("|")]
+    if len(lines) < 3:
+        return None
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    for ln in lines[2:]:
+        cells = [c.strip().rstrip("%") for c in ln.strip("|").split("|")]
+        if cells and cells[0] == str(sessions):
+            try:
+                return {h: float(c) for h, c in zip(head, cells)}
+            except ValueError:
+                return None
+    return None
 
 
 def main():
