@@ -1,8 +1,9 @@
 // A thread-safe free list of float buffers that per-frame work borrows
-// instead of allocating: a large buffer allocated and freed every frame is
-// handed back to the kernel by malloc and page-faulted in again, which on a
-// 2-core host cost ~18 ms on each worker thread's first multi-view frames
-// (the plane-sweep volume is 2.7 MB).
+// instead of allocating: multi-megabyte buffers allocated and freed every
+// frame come back from malloc as fresh pages that must be faulted in again.
+// With fresh buffers per frame (8 MB), the plane sweep took ~18 ms longer on
+// each flocd worker thread's first multi-view frames on the 2-core
+// development machine; reusing the volume (2.7 MB) removed that.
 //
 // Memory: at most one buffer per concurrent borrower stays alive (the pool
 // never frees while it lives); each keeps the largest size it was resized to.
