@@ -23,6 +23,12 @@
 // the new frame in the previous frame's body frame (x forward, y left, yaw
 // CCW; metres, radians), as EncoderFrame::relative_motion.
 //
+// Memory: a session holds its window (the last frames' column features,
+// ~62 KB for the shipped model), freed with the session. The encoder itself
+// keeps one plane-sweep volume ((C + 1) x D x W floats, 2.7 MB for the
+// shipped model) per frame it has encoded concurrently, reused by every
+// session for its lifetime: at most one per worker thread.
+//
 // Thread-safety: the encoder is safe for concurrent use (each graph has a
 // DnnNetPool); a session (NewSession) is used by one thread at a time.
 #ifndef FLOC_CORE_MULTIFRAME_ENCODER_H_

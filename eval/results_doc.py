@@ -296,8 +296,8 @@ def multiframe_section(w, E, sf, sq):
           "(`training/mv_column_errors.py`, reference frame, 160 columns) the median column-depth\n"
           "error is %s for mono, %s for the multi-view network, %s fused and %s with the hard rule;\n"
           "the selection gives the multi-view network a mean weight of %.2f. At this CPU scale the\n"
-          "multi-view network is the weaker half, so the fusion leans on mono, and a lead of a few\n"
-          "frames in 240 is within noise.\n"
+          "multi-view network is the weaker half, so the fusion leans on mono, and single-frame\n"
+          "differences of a few frames in 240 (or in a group's 120) are within noise.\n"
           % (c["chunks"], M(m["mono"]["median_abs_m"]), M(m["multi"]["median_abs_m"]),
              M(m["fused"]["median_abs_m"]), M(m["hard_rule"]["median_abs_m"]),
              c["selection_weight_mv_mean"]))

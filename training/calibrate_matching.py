@@ -79,15 +79,18 @@ def rows_from(results):
                      "tracking_rmse_all_m": sq["rmse_all_m"], "tracking_rmse_succ_m": sq["rmse_succ_m"],
                      "false_tracking_rate": e["sequences"]["false_tracking_rate"],
                      "segments": sq["segments"], "single_frames": sf["frames"],
-                     "median_frames_to_converge_1m": _median_converge(e["sequences"]["segments"])})
+                     "median_frames_to_converge_1m": _median_frames(e["sequences"]["segments"],
+                                                                     "frames_to_converge_1m"),
+                     "median_frames_to_reported_tracking": _median_frames(
+                         e["sequences"]["segments"], "frames_to_reported_tracking")})
     return rows
 
 
-def _median_converge(segments):
-    """Median frames until the estimate first stays within 1 m (a segment that never
-    converges counts as its length + 1)."""
-    v = sorted(g["frames_to_converge_1m"] if g["frames_to_converge_1m"] is not None
-               else len(g["errors_m"]) + 1 for g in segments)
+def _median_frames(segments, key):
+    """Median over segments of 'key' (frames until the estimate first stays within 1 m,
+    or until the session first reports tracking); a segment that never gets there counts
+    as its length + 1."""
+    v = sorted(g[key] if g.get(key) is not None else len(g["errors_m"]) + 1 for g in segments)
     return v[len(v) // 2] if v else None
 
 
@@ -95,12 +98,20 @@ CONVERGE_SLACK = 1.5
 
 
 def choose(rows):
-    """Among the cells that converge (median frames to 1 m) within CONVERGE_SLACK x the
-    fastest cell's, the highest tracking SR@1m, then the lowest RMSE(All), then the
-    highest single-frame SR@1m, then the wider spacing. The convergence guard keeps a
-    soft likelihood from buying tail accuracy with a user waiting twice as long."""
+    """Among the cells that converge within CONVERGE_SLACK x the fastest cell's, both in
+    median frames until the estimate stays within 1 m and in median frames until the
+    session reports tracking (what a user sees), the highest tracking SR@1m, then the
+    lowest RMSE(All), then the highest single-frame SR@1m, then the wider spacing. The
+    convergence guard keeps a soft likelihood from buying tail accuracy with a user
+    waiting twice as long. Rows without the reported-tracking figure (results cached
+    before it was recorded) are guarded on the first only."""
     fastest = min(r["median_frames_to_converge_1m"] for r in rows)
-    ok = [r for r in rows if r["median_frames_to_converge_1m"] <= CONVERGE_SLACK * fastest]
+    reported = [r["median_frames_to_reported_tracking"] for r in rows
+                if r.get("median_frames_to_reported_tracking") is not None]
+    fastest_reported = min(reported) if reported else None
+    ok = [r for r in rows if r["median_frames_to_converge_1m"] <= CONVERGE_SLACK * fastest and
+          (fastest_reported is None or r.get("median_frames_to_reported_tracking") is None or
+           r["median_frames_to_reported_tracking"] <= CONVERGE_SLACK * fastest_reported)]
     return max(ok, key=lambda r: (r["tracking_sr_1m"], -r["tracking_rmse_all_m"],
                                   r["single_sr_1m"], r["ray_spacing_deg"],
                                   -r["range_scale_samples"]))
@@ -160,9 +171,10 @@ def main():
         matching["range_scale_max"] = best["range_scale_max"]
     matching["calibrated_on"] = f"{suite['name']} ({os.path.relpath(__file__, REPO)})"
     record = {"model": manifest["version"], "suite": suite["name"],
-              "criterion": "among cells with median frames-to-converge(1 m) <= 1.5 x the "
-                           "fastest cell's: max tracking SR@1m, then min tracking RMSE(All), "
-                           "then max single-frame SR@1m, then the wider spacing",
+              "criterion": "among cells with median frames-to-converge(1 m) and median "
+                           "frames-to-reported-tracking each <= 1.5 x the fastest cell's: max "
+                           "tracking SR@1m, then min tracking RMSE(All), then max single-frame "
+                           "SR@1m, then the wider spacing",
               "command": "training/calibrate_matching.py --model " + os.path.relpath(model, REPO) +
                          f" --scales {a.scales} --spacings {a.spacings} --range-scales {a.range_scales}",
               "rows": rows, "chosen": matching}

@@ -2,7 +2,9 @@
 """Writes a fused (multi-frame) model directory's MODEL_CARD.md from the measurements.
 
 Usage: /usr/bin/python3 training/fused_model_card.py --model models/floc-fused-v1 \
-           [--eval out/eval-mv/results.json] [--latency training/results/floc-fused-v1-latency.md]
+           [--eval out/eval/results.json [--eval out/eval-fused/results.json ...]] \
+           [--latency training/results/floc-fused-v1-latency.md]
+(a later --eval's experiments replace an earlier one's of the same name)
 Sources: the manifest (graphs, selection, training provenance), the two training runs'
 result.json (copied to training/results/<name>-{multiview,selection}-result.json), the
 benchmark suite's results.json and the service benchmark's table. No hand-typed figures.
@@ -18,14 +20,23 @@ from model_card import M, P, load  # noqa: E402
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", required=True)
-    ap.add_argument("--eval", default="out/eval-mv/results.json")
+    ap.add_argument("--eval", action="append", default=[])
     ap.add_argument("--latency")
     a = ap.parse_args()
     man = load(os.path.join(a.model, "manifest.json"))
     name = man["name"]
     mv_res = load(f"training/results/{name}-multiview-result.json")
     sel_res = load(f"training/results/{name}-selection-result.json")
-    ev = load(a.eval)
+    ev = None
+    for path in a.eval or ["out/eval/results.json"]:
+        more = load(path)
+        if more:
+            ev = ev or {"experiments": []}
+            names = {e["name"] for e in more["experiments"]}
+            ev["experiments"] = [e for e in ev["experiments"] if e["name"] not in names] + \
+                more["experiments"]
+    calibrated = "calibrated_on" in man.get("matching", {}) and \
+        os.path.exists(f"training/results/{name}-calibration.json")
     mvm = man["multiview"]
     out = [f"# {name}\n",
            f"Version `{man['version']}`. A floc ray encoder of kind `fused` (core/multiframe_encoder.h):",
@@ -39,7 +50,10 @@ def main():
            f"* `{mvm['cost_onnx']}`: the cost network over the plane-sweep volume (built in C++), "
            f"{len(man['output']['depths_m'])} depth hypotheses x {mvm['columns']} columns.",
            f"* `manifest.json`: shapes, hashes, the selection MLP ({len(mvm['selection'])} layers, "
-           "BatchNorm folded) and the matching calibration carried over from the mono model: "
+           "BatchNorm folded) and the matching "
+           + ("calibration of this model (`training/calibrate_matching.py`, "
+              f"training/results/{name}-calibration.json): " if calibrated
+              else "calibration carried over from the mono model: ")
            + ", ".join(f"{k} {v}" for k, v in man.get("matching", {}).items() if k != "calibrated_on") + ".",
            "* `fixtures.json` + `fixtures/`: parity fixtures (two 6-frame tours) that"
            " core/multiframe_encoder_test.cc replays.\n",
@@ -73,6 +87,14 @@ def main():
                 r = E[n]["single_frame"]["refined"]
                 out.append(f"| {l} | {r['frames']} | {P(r['sr_0_5m'])} | {P(r['sr_1m'])} | {P(r['sr_1m_30deg'])} |")
             out.append("")
+            groups = sorted({g for n, _ in rows
+                             for g in E[n]["single_frame"].get("refined_by_group", {})})
+            if len(groups) > 1:
+                out.append("Single-frame SR@1m per chunk group: " + "; ".join(
+                    g + ": " + ", ".join(
+                        f"{l} {P(E[n]['single_frame']['refined_by_group'][g]['sr_1m'])}"
+                        for n, l in rows if g in E[n]["single_frame"].get("refined_by_group", {}))
+                    for g in groups) + ".\n")
         rows = [(n, l) for n, l in (("multi", "multi-view"), ("fused", "fused"), ("hard-rule", "hard rule"))
                 if n in E and E[n].get("sequences")]
         if rows:
@@ -90,7 +112,8 @@ def main():
     out.append("* Trained and measured on synthetic buildings only; real phone images have not been tried.")
     out.append("* The multi-view half needs the relative poses of the 3 previous frames (a phone's VIO);"
                " without them, or until the window fills, the session runs mono.")
-    out.append("* The matching calibration is the mono model's; it was not re-calibrated for the fused rays.")
+    if not calibrated:
+        out.append("* The matching calibration is the mono model's; it was not re-calibrated for the fused rays.")
     with open(os.path.join(a.model, "MODEL_CARD.md"), "w") as f:
         f.write("\n".join(out) + "\n")
     print(f"wrote {os.path.join(a.model, 'MODEL_CARD.md')}")
