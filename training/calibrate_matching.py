@@ -11,8 +11,9 @@ trained on and not the benchmark suite), and stored in the manifest's
 Grid: cost l1 x scales x spacings x range-scale searches (LikelihoodOptions::
 range_scale_samples / range_scale_max, written N@MAX; 1 = off), each a floc-eval
 experiment (single frame + 100-frame tracking segments). Choice (see choose()):
-among the cells whose median convergence is within 1.5 x the fastest cell's, the
-highest tracking SR@1m, then the lowest tracking RMSE(All), then the highest
+among the cells whose median convergence (frames until the estimate stays within
+1 m, and frames until the session reports tracking) is within 1.5 x the fastest
+cell's, the highest tracking SR@1m, then the lowest tracking RMSE(All), then the highest
 single-frame SR@1m, then the wider spacing and the smaller search (cheaper
 matching).
 
