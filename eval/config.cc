@@ -46,6 +46,7 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
                                               "range_scale_samples",
                                               "range_scale_max",
                                               "refine",
+                                              "window_dropped_mass",
                                               "single_frame",
                                               "sequences",
                                               "single_frame_stride",
@@ -117,6 +118,9 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
     c->explicit_range_scales = true;
   }
   if (j.contains("refine")) c->localizer.refine_with_observation = j["refine"].get<bool>();
+  if (j.contains("window_dropped_mass")) {
+    c->localizer.filter.window.dropped_mass = j["window_dropped_mass"].get<double>();
+  }
   if (j.contains("single_frame")) c->run_single_frame = j["single_frame"].get<bool>();
   if (j.contains("sequences")) c->run_sequences = j["sequences"].get<bool>();
   if (j.contains("single_frame_stride")) c->single.stride = j["single_frame_stride"].get<int>();

@@ -142,7 +142,7 @@ int main(int argc, char** argv) {
   std::string out, styles_arg = "apartment,office,hall,mall";
   bool depth = false, no_scale = false;
   std::string variants_arg, costs_arg = "l1,truncated_l1,asymmetric";
-  double likelihood_scale = 0, truncation_m = 0, wall_crossing = 0;
+  double likelihood_scale = 0, truncation_m = 0, wall_crossing = 0, ray_spacing_deg = 10;
   std::string encoder_dir, segments_out;
   app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
   app.add_option("--first-building", first_building,
@@ -166,6 +166,10 @@ int main(int argc, char** argv) {
   app.add_option("--truncation", truncation_m,
                  "robust costs' truncation, metres (0 = the engine's default)")
       ->check(CLI::Range(0.0, 10.0));
+  app.add_option("--ray-spacing-deg", ray_spacing_deg,
+                 "the oracle's fan: rays this many degrees apart across the field of view "
+                 "(10: F3Loc's 11 rays)")
+      ->check(CLI::Range(1.0, 30.0));
   app.add_option("--wall-crossing", wall_crossing,
                  "probability that the belief walks through a plan wall at most 0.3 m thick "
                  "(FilterOptions.wall_crossing; 0 = walls impassable)")
@@ -252,6 +256,7 @@ int main(int argc, char** argv) {
       if (likelihood_scale > 0) c.localizer.likelihood.scale = likelihood_scale;
       if (truncation_m > 0) c.localizer.likelihood.truncation_m = truncation_m;
       c.localizer.filter.wall_crossing.crossing_probability = wall_crossing;
+      c.oracle.bearings.spacing_rad = ray_spacing_deg * core::kPi / 180;
       if (s.source == eval::SourceKind::kEncoder) {
         c.encoder_dir = encoder_dir;
         c.model_matching = true;

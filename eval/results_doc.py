@@ -318,8 +318,13 @@ def multiframe_section(w, E, sf, sq):
 
 
 def latency_row(md, sessions):
-    """The row of floc_service_bench's table for 'sessions', as {column: float}."""
-    lines = [ln for ln in md.splitlines() if ln.startswith("|")]
+    """The row of floc_service_bench's (first) table for 'sessions', as {column: float}."""
+    lines = []
+    for ln in md.splitlines():
+        if ln.startswith("|"):
+            lines.append(ln)
+        elif lines:
+            break  # the first table ended (the stage-timings table follows)
     if len(lines) < 3:
         return None
     head = [c.strip() for c in lines[0].strip("|").split("|")]

@@ -4,7 +4,9 @@
 // on the server), next to the same frames run through core directly in one
 // process (image already decoded: RaysFromDepthImage or the learned encoder,
 // then Localizer::Step). The difference is the gRPC, decoding and session
-// overhead.
+// overhead. The lock-step service run also reports the frames sent after
+// the session's last estimate said TRACKING on their own (p50 / p99): the
+// steady state, when matching covers the tracking window instead of the map.
 //
 // --kind depth (default): depth PNG frames. --kind rgb: RGB PNG frames through
 // the learned encoder (--model_dir, default the shipped mono model; a fused
@@ -64,7 +66,24 @@ struct Result {
   double fps = 0, p50_ms = 0, p99_ms = 0;
   int frames = 0;
   double encoder_p50_ms = 0, encoder_p99_ms = 0;  // server-side rays_ms (service runs)
+  // Service runs: the frames sent while the session already reported
+  // TRACK_STATUS_TRACKING (the steady state: matching on the tracking window,
+  // not the whole map), their count and latency.
+  int tracking_frames = 0;
+  double tracking_p50_ms = 0, tracking_p99_ms = 0;
+  // Lock-step service runs: the server's StageTimings per stage (kStageNames),
+  // p50 over all frames and over the frames while tracking.
+  std::vector<double> stage_p50_ms, stage_tracking_p50_ms;
 };
+
+constexpr const char* kStageNames[] = {"decode", "rays",     "likelihood", "predict",
+                                       "update", "estimate", "total"};
+constexpr int kNumStages = 7;
+
+std::vector<double> StageValues(const v1::StageTimings& t) {
+  return {t.decode_ms(), t.rays_ms(),     t.likelihood_ms(), t.predict_ms(),
+          t.update_ms(), t.estimate_ms(), t.total_ms()};
+}
 
 double Percentile(std::vector<double> v, int pct) {
   if (v.empty()) return 0;
@@ -160,7 +179,11 @@ Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
     }
     ids.push_back(info->session_id());
   }
-  std::vector<std::vector<double>> lat(sessions), enc(sessions);
+  std::vector<std::vector<double>> lat(sessions), enc(sessions), tracked(sessions);
+  // [session][stage] -> per-frame ms (all frames; frames while tracking).
+  std::vector<std::vector<std::vector<double>>> stages(
+      sessions, std::vector<std::vector<double>>(kNumStages)),
+      stages_tracked = stages;
   const auto t0 = Clock::now();
   std::vector<std::thread> threads;
   for (int s = 0; s < sessions; ++s) {
@@ -169,6 +192,7 @@ Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
       if (!stream.ok()) return;
       std::vector<Clock::time_point> sent(frames.size());
       size_t next = 0;
+      bool tracking = false;  // the last estimate received said TRACKING
       for (size_t i = 0; i < frames.size(); ++i) {
         while (next < frames.size() && next < i + window) {
           sent[next] = Clock::now();
@@ -180,7 +204,18 @@ Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
           std::fprintf(stderr, "Localize: %s\n", e.status().ToString().c_str());
           return;
         }
-        lat[s].push_back(std::chrono::duration<double, std::milli>(Clock::now() - sent[i]).count());
+        const double ms = std::chrono::duration<double, std::milli>(Clock::now() - sent[i]).count();
+        lat[s].push_back(ms);
+        // Lock-step only: with 2 in flight, frame i left before estimate i-1 came back.
+        if (window == 1) {
+          const std::vector<double> st = StageValues(e->timings());
+          for (int k = 0; k < kNumStages; ++k) {
+            stages[s][k].push_back(st[k]);
+            if (tracking) stages_tracked[s][k].push_back(st[k]);
+          }
+          if (tracking) tracked[s].push_back(ms);
+        }
+        tracking = e->status() == v1::TRACK_STATUS_TRACKING;
         enc[s].push_back(e->timings().rays_ms());
       }
       (void)(*stream)->Finish();
@@ -189,12 +224,25 @@ Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
   for (auto& t : threads) t.join();
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   for (const auto& id : ids) (void)client.CloseSession(id);
-  std::vector<double> all, all_enc;
+  std::vector<double> all, all_enc, all_tracked;
   for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
   for (auto& l : enc) all_enc.insert(all_enc.end(), l.begin(), l.end());
+  for (auto& l : tracked) all_tracked.insert(all_tracked.end(), l.begin(), l.end());
   Result r = Summarise(all, wall);
   r.encoder_p50_ms = Percentile(all_enc, 50);
   r.encoder_p99_ms = Percentile(all_enc, 99);
+  r.tracking_frames = static_cast<int>(all_tracked.size());
+  r.tracking_p50_ms = Percentile(all_tracked, 50);
+  r.tracking_p99_ms = Percentile(all_tracked, 99);
+  for (int k = 0; k < kNumStages; ++k) {
+    std::vector<double> a, t;
+    for (int q = 0; q < sessions; ++q) {
+      a.insert(a.end(), stages[q][k].begin(), stages[q][k].end());
+      t.insert(t.end(), stages_tracked[q][k].begin(), stages_tracked[q][k].end());
+    }
+    r.stage_p50_ms.push_back(Percentile(a, 50));
+    r.stage_tracking_p50_ms.push_back(Percentile(t, 50));
+  }
   return r;
 }
 
@@ -354,10 +402,19 @@ int main(int argc, char** argv) {
       std::thread::hardware_concurrency(), " hardware threads; server workers ", workers,
       ".\n\n| sessions | core fps | core p50 ms | core p99 ms | service fps (lock-step) | service "
       "p50 ms | "
-      "service p99 ms | service fps (2 in flight) | fps overhead (2 in flight) |",
+      "service p99 ms | service fps (2 in flight) | fps overhead (2 in flight) | frames while "
+      "tracking | service p50 ms while tracking | service p99 ms while tracking |",
       rgb ? " encoder in flocd p50 ms | encoder p99 ms |" : "",
-      "\n|---|---|---|---|---|---|---|---|---|", rgb ? "---|---|" : "", "\n");
+      "\n|---|---|---|---|---|---|---|---|---|---|---|---|", rgb ? "---|---|" : "", "\n");
   std::printf("%s", table_md.c_str());
+  // The server's own stage timings (lock-step), p50 per stage: where a frame's time goes.
+  std::string stages_md =
+      "\nServer stage timings (lock-step run, p50 ms; all frames / frames while tracking):\n\n"
+      "| sessions |";
+  for (const char* n : kStageNames) absl::StrAppend(&stages_md, " ", n, " |");
+  stages_md += "\n|---|";
+  for (int k = 0; k < kNumStages; ++k) stages_md += "---|";
+  stages_md += "\n";
   for (absl::string_view s : absl::StrSplit(sessions_arg, ',')) {
     int n = 0;
     if (!absl::SimpleAtoi(s, &n) || n < 1) continue;
@@ -371,13 +428,23 @@ int main(int argc, char** argv) {
     std::string row =
         absl::StrFormat("| %d | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f | %.1f%% |", n,
                         c.fps, c.p50_ms, c.p99_ms, v.fps, v.p50_ms, v.p99_ms, p.fps, overhead);
+    absl::StrAppend(&row, absl::StrFormat(" %d | %.1f | %.1f |", v.tracking_frames,
+                                          v.tracking_p50_ms, v.tracking_p99_ms));
     if (rgb)
       absl::StrAppend(&row, absl::StrFormat(" %.1f | %.1f |", v.encoder_p50_ms, v.encoder_p99_ms));
     row += "\n";
     std::printf("%s", row.c_str());
     std::fflush(stdout);
     table_md += row;
+    absl::StrAppend(&stages_md, "| ", n, " |");
+    for (int k = 0; k < kNumStages; ++k) {
+      absl::StrAppend(&stages_md, absl::StrFormat(" %.1f / %.1f |", v.stage_p50_ms[k],
+                                                  v.stage_tracking_p50_ms[k]));
+    }
+    stages_md += "\n";
   }
+  std::printf("%s", stages_md.c_str());
+  table_md += stages_md;
   if (!out.empty()) (void)core::WriteFileAtomic(out, table_md);
   server->Shutdown(absl::Seconds(2));
   return 0;
