@@ -16,7 +16,8 @@ constexpr char kSuite[] = R"({
   "experiments": [
     {"name": "oracle-36", "source": "oracle"},
     {"name": "depth-asym", "source": "depth", "cost": "asymmetric", "headings": 72,
-     "scenes": ["b"], "single_frame": false, "ray_spacing_deg": 5}
+     "scenes": ["b"], "single_frame": false, "ray_spacing_deg": 5,
+     "window_dropped_mass": 1e-3}
   ]
 })";
 
@@ -39,6 +40,8 @@ TEST(ConfigTest, ParsesSuiteWithDefaultsAndOverrides) {
   EXPECT_EQ(b.localizer.likelihood.cost, core::RobustCost::kAsymmetric);
   EXPECT_FALSE(b.run_single_frame);
   EXPECT_NEAR(b.depth.bearings.spacing_rad, 5 * kDeg, 1e-12);
+  EXPECT_EQ(b.localizer.filter.window.dropped_mass, 1e-3);
+  EXPECT_EQ(a.localizer.filter.window.dropped_mass, core::FilterWindowOptions{}.dropped_mass);
   EXPECT_THAT(suite->experiments[1].scenes, ElementsAre("b"));
 }
 
