@@ -31,6 +31,7 @@
 #include "core/raymap.h"
 #include "core/scale_calibration.h"
 #include "eval/config.h"
+#include "eval/metrics.h"
 #include "eval/report.h"
 #include "eval/runner.h"
 #include "eval/synth_scene.h"
@@ -256,7 +257,7 @@ int main(int argc, char** argv) {
       if (likelihood_scale > 0) c.localizer.likelihood.scale = likelihood_scale;
       if (truncation_m > 0) c.localizer.likelihood.truncation_m = truncation_m;
       c.localizer.filter.wall_crossing.crossing_probability = wall_crossing;
-      c.oracle.bearings.spacing_rad = ray_spacing_deg * core::kPi / 180;
+      c.oracle.bearings.spacing_rad = ray_spacing_deg * eval::kDeg;
       if (s.source == eval::SourceKind::kEncoder) {
         c.encoder_dir = encoder_dir;
         c.model_matching = true;

@@ -65,7 +65,7 @@ using namespace floc;
 struct Result {
   double fps = 0, p50_ms = 0, p99_ms = 0;
   int frames = 0;
-  double encoder_p50_ms = 0, encoder_p99_ms = 0;  // server-side rays_ms (service runs)
+  double encoder_p50_ms = 0, encoder_p99_ms = 0;  // server-side rays_ms (lock-step service runs)
   // Service runs: the frames sent while the session already reported
   // TRACK_STATUS_TRACKING (the steady state: matching on the tracking window,
   // not the whole map), their count and latency.
@@ -79,10 +79,18 @@ struct Result {
 constexpr const char* kStageNames[] = {"decode", "rays",     "likelihood", "predict",
                                        "update", "estimate", "total"};
 constexpr int kNumStages = 7;
+constexpr int kRaysStage = 1;  // the encoder's time for RGB sessions
 
 std::vector<double> StageValues(const v1::StageTimings& t) {
   return {t.decode_ms(), t.rays_ms(),     t.likelihood_ms(), t.predict_ms(),
           t.update_ms(), t.estimate_ms(), t.total_ms()};
+}
+
+// Every session's values in one vector.
+std::vector<double> Pooled(const std::vector<std::vector<double>>& per_session) {
+  std::vector<double> all;
+  for (const auto& v : per_session) all.insert(all.end(), v.begin(), v.end());
+  return all;
 }
 
 double Percentile(std::vector<double> v, int pct) {
@@ -159,9 +167,7 @@ Result RunCore(const sim::F3LocScene& scene, std::shared_ptr<const core::Floorpl
   }
   for (auto& t : threads) t.join();
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
-  std::vector<double> all;
-  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
-  return Summarise(all, wall);
+  return Summarise(Pooled(lat), wall);
 }
 
 // 'window' frames in flight per stream: 1 = lock-step (latency as a phone
@@ -179,10 +185,10 @@ Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
     }
     ids.push_back(info->session_id());
   }
-  std::vector<std::vector<double>> lat(sessions), enc(sessions), tracked(sessions);
-  // [session][stage] -> per-frame ms (all frames; frames while tracking).
-  std::vector<std::vector<std::vector<double>>> stages(
-      sessions, std::vector<std::vector<double>>(kNumStages)),
+  std::vector<std::vector<double>> lat(sessions), tracked(sessions);
+  // [stage][session] -> per-frame ms (all frames; frames while tracking).
+  std::vector<std::vector<std::vector<double>>> stages(kNumStages,
+                                                       std::vector<std::vector<double>>(sessions)),
       stages_tracked = stages;
   const auto t0 = Clock::now();
   std::vector<std::thread> threads;
@@ -210,13 +216,12 @@ Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
         if (window == 1) {
           const std::vector<double> st = StageValues(e->timings());
           for (int k = 0; k < kNumStages; ++k) {
-            stages[s][k].push_back(st[k]);
-            if (tracking) stages_tracked[s][k].push_back(st[k]);
+            stages[k][s].push_back(st[k]);
+            if (tracking) stages_tracked[k][s].push_back(st[k]);
           }
           if (tracking) tracked[s].push_back(ms);
         }
         tracking = e->status() == v1::TRACK_STATUS_TRACKING;
-        enc[s].push_back(e->timings().rays_ms());
       }
       (void)(*stream)->Finish();
     });
@@ -224,24 +229,17 @@ Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
   for (auto& t : threads) t.join();
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   for (const auto& id : ids) (void)client.CloseSession(id);
-  std::vector<double> all, all_enc, all_tracked;
-  for (auto& l : lat) all.insert(all.end(), l.begin(), l.end());
-  for (auto& l : enc) all_enc.insert(all_enc.end(), l.begin(), l.end());
-  for (auto& l : tracked) all_tracked.insert(all_tracked.end(), l.begin(), l.end());
-  Result r = Summarise(all, wall);
+  Result r = Summarise(Pooled(lat), wall);
+  const std::vector<double> all_enc = Pooled(stages[kRaysStage]);
   r.encoder_p50_ms = Percentile(all_enc, 50);
   r.encoder_p99_ms = Percentile(all_enc, 99);
+  const std::vector<double> all_tracked = Pooled(tracked);
   r.tracking_frames = static_cast<int>(all_tracked.size());
   r.tracking_p50_ms = Percentile(all_tracked, 50);
   r.tracking_p99_ms = Percentile(all_tracked, 99);
   for (int k = 0; k < kNumStages; ++k) {
-    std::vector<double> a, t;
-    for (int q = 0; q < sessions; ++q) {
-      a.insert(a.end(), stages[q][k].begin(), stages[q][k].end());
-      t.insert(t.end(), stages_tracked[q][k].begin(), stages_tracked[q][k].end());
-    }
-    r.stage_p50_ms.push_back(Percentile(a, 50));
-    r.stage_tracking_p50_ms.push_back(Percentile(t, 50));
+    r.stage_p50_ms.push_back(Percentile(Pooled(stages[k]), 50));
+    r.stage_tracking_p50_ms.push_back(Percentile(Pooled(stages_tracked[k]), 50));
   }
   return r;
 }
