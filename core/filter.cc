@@ -257,6 +257,10 @@ absl::Status FilterWindowOptions::Validate() const {
     return absl::InvalidArgumentError(
         "FilterOptions.window.reexamine_max_cells must be 0 (no cap) or >= 1024");
   }
+  if (!(background_multiple == 0 || (background_multiple >= 1 && background_multiple <= 1000))) {
+    return absl::InvalidArgumentError(
+        "FilterOptions.window.background_multiple must be 0 or in [1, 1000]");
+  }
   if (!(escape_mass > 0 && escape_mass < 1)) {
     return absl::InvalidArgumentError("FilterOptions.window.escape_mass must be in (0, 1)");
   }
@@ -460,6 +464,13 @@ void HistogramFilter::Rebox(const BoxLikelihood& spread) {
   double dropped = 0;
   while (keep_from < 255 && dropped + bin_mass[keep_from] <= droppable) {
     dropped += bin_mass[keep_from++];
+  }
+  if (!blocks() && options_.window.background_multiple > 0 && grid_->num_free > 0) {
+    // Also every bin whose cells are all within the multiple of the floor's
+    // level: bin e holds masses in [2^(e-127), 2^(e-126)).
+    const double level = options_.window.background_multiple * options_.uniform_floor /
+                         static_cast<double>(grid_->num_free);
+    while (keep_from < 255 && std::ldexp(1.0, keep_from - 126) <= level) ++keep_from;
   }
   int x0 = box_.width, x1 = -1, y0 = box_.height, y1 = -1;
   for (int y = 0; y < box_.height; ++y) {

@@ -17,7 +17,10 @@
 // The box grows before each motion by the motion and its uncertainty, and
 // shrinks after each update to the bounding box of the cells that remain when
 // the least likely cells holding at most dropped_mass in all are discarded
-// (by default as much as the uniform floor adds per update). The rest of
+// (by default as much as the uniform floor adds per update), and so are the
+// cells whose mass is within background_multiple of the background's level
+// (indistinguishable from it: a soft likelihood keeps map-wide tails a few
+// times the floor's level, which would hold far more than dropped_mass). The rest of
 // the map is re-examined without a belief: each update matches every
 // reexamine_every-th row (read-only, one heading sample, a different phase
 // each time; a wider stride on maps over reexamine_max_cells cells), so the
@@ -73,6 +76,12 @@ struct FilterWindowOptions {
   bool enabled = true;
   double max_area_fraction = 0.25;  // (0, 1]: window while the box is at most this part of the grid
   double dropped_mass = 1e-6;       // (0, 0.01]: mass of least likely cells a shrink discards
+  // 0 (off) or [1, 1000]: a shrink also discards every cell whose mass (all
+  // headings) is at most this many times the uniform floor's level per cell
+  // (FilterOptions.uniform_floor / free cells). Such a cell becomes background
+  // (the floor's level), so the belief changes by at most this multiple of the
+  // floor's mass; a real second hypothesis sits orders of magnitude higher.
+  double background_multiple = 16.0;
   int reexamine_every = 16;  // [1, 1000]: the map is re-examined 1 row in this many per update
   // 0 (no cap) or >= 1024: at most this many cells re-examined per update.
   // On a larger map the row stride grows past reexamine_every (the filter's

@@ -71,7 +71,7 @@ class FilterWindowTest : public ::testing::Test {
     return r;
   }
 
-  void ExpectWindowedMatchesDense(const LikelihoodOptions& lik);
+  void ExpectWindowedMatchesDense(const LikelihoodOptions& lik, const FilterOptions& options = {});
   // A filter on blocks (OnBlocks) and a dense one over the same 100 frames
   // from a uniform start: the blocks hand over to a window, and from then on
   // the two agree.
@@ -92,10 +92,11 @@ FilterOptions Dense() {
   return o;
 }
 
-// Runs a windowed and a dense filter over the same 120 noisy frames with
-// 'lik' and compares their estimates frame by frame.
-void FilterWindowTest::ExpectWindowedMatchesDense(const LikelihoodOptions& lik) {
-  auto windowed = HistogramFilter::Create(*table_, {}, &pool_);
+// Runs a windowed filter ('options') and a dense one over the same 120 noisy
+// frames with 'lik' and compares their estimates frame by frame.
+void FilterWindowTest::ExpectWindowedMatchesDense(const LikelihoodOptions& lik,
+                                                  const FilterOptions& options) {
+  auto windowed = HistogramFilter::Create(*table_, options, &pool_);
   auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
   ASSERT_THAT(windowed, IsOk());
   ASSERT_THAT(dense, IsOk());
@@ -150,6 +151,17 @@ TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeWithAnUnboundedCost) {
   LikelihoodOptions l1;
   l1.cost = RobustCost::kL1;
   ExpectWindowedMatchesDense(l1);
+}
+
+// RGB sessions' likelihood: L1 at 1.5 / m (the shipped model's calibration)
+// is soft, so every place keeps a few times the floor's mass, which in all
+// is far more than dropped_mass. The background multiple sheds those tails,
+// so the window forms, and still agrees with the dense filter.
+TEST_F(FilterWindowTest, WindowedAndDenseFiltersAgreeWithASoftLikelihood) {
+  LikelihoodOptions soft;
+  soft.cost = RobustCost::kL1;
+  soft.scale = 1.5;
+  ExpectWindowedMatchesDense(soft);
 }
 
 // Frames until a filter that was tracking at walk's end reports the loss and
@@ -259,6 +271,11 @@ TEST_F(FilterWindowTest, RejectsBadWindowOptions) {
   o = {};
   o.window.dropped_mass = 0.5;
   EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
+  o = {};
+  o.window.background_multiple = 0.5;
+  EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());
+  o.window.background_multiple = 0;
+  EXPECT_TRUE(HistogramFilter::Create(*table_, o).ok());
   o = {};
   o.window.reexamine_max_cells = 100;
   EXPECT_FALSE(HistogramFilter::Create(*table_, o).ok());

@@ -47,6 +47,7 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
                                               "range_scale_max",
                                               "refine",
                                               "window_dropped_mass",
+                                              "window_background_multiple",
                                               "single_frame",
                                               "sequences",
                                               "single_frame_stride",
@@ -120,6 +121,9 @@ absl::Status ApplyExperiment(const json& j, ExperimentConfig* c, std::vector<std
   if (j.contains("refine")) c->localizer.refine_with_observation = j["refine"].get<bool>();
   if (j.contains("window_dropped_mass")) {
     c->localizer.filter.window.dropped_mass = j["window_dropped_mass"].get<double>();
+  }
+  if (j.contains("window_background_multiple")) {
+    c->localizer.filter.window.background_multiple = j["window_background_multiple"].get<double>();
   }
   if (j.contains("single_frame")) c->run_single_frame = j["single_frame"].get<bool>();
   if (j.contains("sequences")) c->run_sequences = j["sequences"].get<bool>();

@@ -18,7 +18,8 @@
 // truncated_l1 | asymmetric | beam_mixture), "scale", "truncation_m",
 // "short_ray_factor", "range_scale_samples" (int), "range_scale_max"
 // (LikelihoodOptions' range-scale search), "refine" (bool), "window_dropped_mass"
-// (FilterWindowOptions::dropped_mass), "single_frame" (bool), "sequences"
+// (FilterWindowOptions::dropped_mass), "window_background_multiple"
+// (FilterWindowOptions::background_multiple), "single_frame" (bool), "sequences"
 // (bool), "single_frame_stride", "single_frame_max_frames",
 // "segment_length", "segment_stride", "segments_per_scene",
 // "oracle_noise_m", "ray_spacing_deg", "depth_quantile" (DepthToRaysOptions::

@@ -17,7 +17,7 @@ constexpr char kSuite[] = R"({
     {"name": "oracle-36", "source": "oracle"},
     {"name": "depth-asym", "source": "depth", "cost": "asymmetric", "headings": 72,
      "scenes": ["b"], "single_frame": false, "ray_spacing_deg": 5,
-     "window_dropped_mass": 1e-3}
+     "window_dropped_mass": 1e-3, "window_background_multiple": 0}
   ]
 })";
 
@@ -42,6 +42,9 @@ TEST(ConfigTest, ParsesSuiteWithDefaultsAndOverrides) {
   EXPECT_NEAR(b.depth.bearings.spacing_rad, 5 * kDeg, 1e-12);
   EXPECT_EQ(b.localizer.filter.window.dropped_mass, 1e-3);
   EXPECT_EQ(a.localizer.filter.window.dropped_mass, core::FilterWindowOptions{}.dropped_mass);
+  EXPECT_EQ(b.localizer.filter.window.background_multiple, 0.0);
+  EXPECT_EQ(a.localizer.filter.window.background_multiple,
+            core::FilterWindowOptions{}.background_multiple);
   EXPECT_THAT(suite->experiments[1].scenes, ElementsAre("b"));
 }
 
