@@ -191,6 +191,17 @@ def learned_section(w, E, sf, sq, a):
                      "" if n == 1 else "s") if n < 3 else
                   "* %s labels: GCVI + VSAG minus scratch, single-frame SR@1m %+.1f points (goal %s).\n"
                   % (regime, b_["sr_1m"][0] - s_["sr_1m"][0], goal))
+        # Each prior alone against scratch (the paper's Table 4 rows), once it has cells.
+        for enc, label in (("gcvi", "GCVI"), ("vsag", "VSAG")):
+            parts = []
+            for regime in ("low", "full"):
+                s_, e_ = by.get(("scratch", regime)), by.get((enc, regime))
+                if s_ and e_:
+                    parts.append("%s labels %+.1f points (%d seed%s)" % (
+                        regime, e_["sr_1m"][0] - s_["sr_1m"][0], len(e_["seeds"]),
+                        "" if len(e_["seeds"]) == 1 else "s"))
+            if parts:
+                w("* %s alone minus scratch, single-frame SR@1m: %s.\n" % (label, "; ".join(parts)))
         if os.path.exists("docs/results/ablation.png"):
             w("![ablation](results/ablation.png)\n")
     lat = "training/results/floc-mono-v1-latency.md"
