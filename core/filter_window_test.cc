@@ -71,7 +71,7 @@ class FilterWindowTest : public ::testing::Test {
     return r;
   }
 
-  void ExpectWindowedMatchesDense(const LikelihoodOptions& lik, const FilterOptions& options = {});
+  void ExpectWindowedMatchesDense(const LikelihoodOptions& lik);
   // A filter on blocks (OnBlocks) and a dense one over the same 100 frames
   // from a uniform start: the blocks hand over to a window, and from then on
   // the two agree.
@@ -92,11 +92,10 @@ FilterOptions Dense() {
   return o;
 }
 
-// Runs a windowed filter ('options') and a dense one over the same 120 noisy
-// frames with 'lik' and compares their estimates frame by frame.
-void FilterWindowTest::ExpectWindowedMatchesDense(const LikelihoodOptions& lik,
-                                                  const FilterOptions& options) {
-  auto windowed = HistogramFilter::Create(*table_, options, &pool_);
+// Runs a windowed and a dense filter over the same 120 noisy frames with
+// 'lik' and compares their estimates frame by frame.
+void FilterWindowTest::ExpectWindowedMatchesDense(const LikelihoodOptions& lik) {
+  auto windowed = HistogramFilter::Create(*table_, {}, &pool_);
   auto dense = HistogramFilter::Create(*table_, Dense(), &pool_);
   ASSERT_THAT(windowed, IsOk());
   ASSERT_THAT(dense, IsOk());
