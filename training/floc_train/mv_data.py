@@ -33,6 +33,7 @@ import cv2
 import numpy as np
 
 from . import gravity
+from .cache import keyed_cache, save_array
 from .data import REPO, _read_table, _source_hash, shard_specs, synth_binary
 
 
@@ -133,9 +134,7 @@ def build_split(cfg, split, out_dir, work_dir, progress=True):
         shutil.rmtree(raw, ignore_errors=True)
     os.makedirs(out_dir, exist_ok=True)
     for k in ARRAYS:
-        tmp = os.path.join(out_dir, k + ".tmp.npy")
-        np.save(tmp, np.concatenate(parts[k]))
-        os.replace(tmp, os.path.join(out_dir, k + ".npy"))
+        save_array(out_dir, k, np.concatenate(parts[k]))
     with open(os.path.join(out_dir, "chunks.json"), "w") as f:
         json.dump({"chunks": chunks, "shards": specs}, f)
     return len(chunks)
@@ -143,21 +142,14 @@ def build_split(cfg, split, out_dir, work_dir, progress=True):
 
 def make_cache(cfg, cache_dir, progress=True):
     """Builds (or reuses) the multi-frame cache for 'cfg'; returns its directory."""
-    key = cache_key(cfg)
-    key_path = os.path.join(cache_dir, "KEY")
-    if os.path.exists(key_path) and open(key_path).read().strip() == key:
-        return cache_dir
-    os.makedirs(cache_dir, exist_ok=True)
-    if os.path.exists(key_path):
-        os.remove(key_path)
-    work = os.path.join(cache_dir, "raw")
-    for split in ("train", "val"):
-        n = build_split(cfg, split, os.path.join(cache_dir, split), work, progress)
-        print(f"data: {split}: {n} chunks", file=sys.stderr)
-    shutil.rmtree(work, ignore_errors=True)
-    with open(key_path, "w") as f:
-        f.write(key + "\n")
-    return cache_dir
+    def build(d):
+        work = os.path.join(d, "raw")
+        for split in ("train", "val"):
+            n = build_split(cfg, split, os.path.join(d, split), work, progress)
+            print(f"data: {split}: {n} chunks", file=sys.stderr)
+        shutil.rmtree(work, ignore_errors=True)
+
+    return keyed_cache(cache_dir, cache_key(cfg), build)
 
 
 class ChunkSet:

@@ -35,6 +35,7 @@ import cv2
 import numpy as np
 
 from . import geometry
+from .cache import keyed_cache, save_array
 from .data import REPO, synth_binary
 
 PLY_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("nx", "<f4"), ("ny", "<f4"),
@@ -163,16 +164,11 @@ def read_scan(scan_dir, world_pts, d, rng):
 
 def make_cache(cfg, cache_dir, progress=True):
     """Builds (or reuses) the pretraining cache; returns its directory."""
+    return keyed_cache(cache_dir, cache_key(cfg), lambda d: _build(cfg, d, progress))
+
+
+def _build(cfg, cache_dir, progress):
     from tqdm import tqdm
-    key = cache_key(cfg)
-    key_path = os.path.join(cache_dir, "KEY")
-    if os.path.exists(key_path):
-        with open(key_path) as f:
-            if f.read().strip() == key:
-                return cache_dir
-    os.makedirs(cache_dir, exist_ok=True)
-    if os.path.exists(key_path):
-        os.remove(key_path)
     d = cfg["pretrain_data"]
     synth = synth_binary()
     rng = np.random.default_rng(cfg["seed"])
@@ -205,22 +201,13 @@ def make_cache(cfg, cache_dir, progress=True):
     dtypes = {"images": np.uint8, "depth": np.uint16, "k": np.float64, "pose": np.float64,
               "points": np.float32}
     for name, vals in arrays.items():
-        _save(cache_dir, name, np.stack(vals).astype(dtypes[name]))
-    _save(cache_dir, "pairs", np.asarray(pairs, np.int64).reshape(-1, 2))
-    _save(cache_dir, "pair_overlap", np.asarray(overlaps, np.float32))
+        save_array(cache_dir, name, np.stack(vals).astype(dtypes[name]))
+    save_array(cache_dir, "pairs", np.asarray(pairs, np.int64).reshape(-1, 2))
+    save_array(cache_dir, "pair_overlap", np.asarray(overlaps, np.float32))
     with open(os.path.join(cache_dir, "meta.json"), "w") as f:
         json.dump({"frames": frames, "shards": specs}, f)
     shutil.rmtree(work, ignore_errors=True)
-    with open(key_path, "w") as f:
-        f.write(key + "\n")
     print(f"pretrain data: {len(frames)} frames, {len(pairs)} view pairs", file=sys.stderr)
-    return cache_dir
-
-
-def _save(d, name, arr):
-    tmp = os.path.join(d, name + ".tmp.npy")
-    np.save(tmp, arr)
-    os.replace(tmp, os.path.join(d, name + ".npy"))
 
 
 class PretrainSet:
