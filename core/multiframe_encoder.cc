@@ -1,6 +1,7 @@
 #include "core/multiframe_encoder.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <deque>
 #include <utility>
@@ -12,6 +13,12 @@
 
 namespace floc::core {
 namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
 
 // The window: the last 'sources' frames' column features and their poses in
 // the newest frame's body frame, oldest first.
@@ -180,7 +187,9 @@ absl::StatusOr<std::vector<float>> MultiFrameRayEncoder::Features(const EncoderI
 }
 
 absl::StatusOr<std::vector<float>> MultiFrameRayEncoder::MultiViewProbabilities(
-    const std::vector<float>& features, const EncoderFrame& frame, EncoderSession* session) {
+    const std::vector<float>& features, const EncoderFrame& frame, EncoderSession* session,
+    MultiFramePrediction::Timings* timings) {
+  const Clock::time_point t0 = Clock::now();
   const ModelManifest& m = manifest();
   const ModelManifest::MultiView& mv = *m.multiview;
   auto* ws = static_cast<WindowSession*>(session);
@@ -199,10 +208,15 @@ absl::StatusOr<std::vector<float>> MultiFrameRayEncoder::MultiViewProbabilities(
       !s.ok()) {
     return s;
   }
+  const Clock::time_point t1 = Clock::now();
   const int D = static_cast<int>(m.output.depths_m.size());
   cv::Mat vol(std::vector<int>{1, mv.feature_channels + 1, D, mv.columns}, CV_32F, cost.data());
   absl::StatusOr<cv::Mat> p = cost_pool_->Run({{mv.cost_input, vol}}, mv.cost_output);
   if (!p.ok()) return p.status();
+  if (timings != nullptr) {
+    timings->sweep_ms += std::chrono::duration<double, std::milli>(t1 - t0).count();
+    timings->cost_ms += MsSince(t1);
+  }
   if (p->type() != CV_32F || p->total() != static_cast<size_t>(D) * mv.columns) {
     return absl::InvalidArgumentError(
         absl::StrCat("output '", mv.cost_output, "' is ", MatShapeString(*p),
@@ -233,6 +247,15 @@ std::pair<double, double> MultiFrameRayEncoder::Selection(const std::vector<doub
 absl::StatusOr<MultiFramePrediction> MultiFrameRayEncoder::Predict(const EncoderFrame& frame,
                                                                    ObservationModel requested,
                                                                    EncoderSession* session) {
+  const Clock::time_point t0 = Clock::now();
+  absl::StatusOr<MultiFramePrediction> out = RunStages(frame, requested, session);
+  if (out.ok()) out->timings.total_ms = MsSince(t0);
+  return out;
+}
+
+absl::StatusOr<MultiFramePrediction> MultiFrameRayEncoder::RunStages(const EncoderFrame& frame,
+                                                                     ObservationModel requested,
+                                                                     EncoderSession* session) {
   const ModelManifest& m = manifest();
   const ModelManifest::MultiView& mv = *m.multiview;
   const int D = static_cast<int>(m.output.depths_m.size());
@@ -241,14 +264,18 @@ absl::StatusOr<MultiFramePrediction> MultiFrameRayEncoder::Predict(const Encoder
     return absl::InvalidArgumentError(
         "multi-frame models need a session created by this encoder's NewSession");
   }
-  absl::StatusOr<EncoderInputs> in = mono_->Prepare(frame);
-  if (!in.ok()) return in.status();
   MultiFramePrediction out;
   out.model = requested;
+  Clock::time_point t = Clock::now();
+  absl::StatusOr<EncoderInputs> in = mono_->Prepare(frame);
+  if (!in.ok()) return in.status();
+  out.timings.prepare_ms = MsSince(t);
 
   std::vector<float> mono_p, mv_p;
   auto run_mono = [&]() -> absl::Status {
+    const Clock::time_point tm = Clock::now();
     absl::StatusOr<std::vector<float>> p = mono_->Probabilities(*in);
+    out.timings.mono_ms += MsSince(tm);
     if (!p.ok()) return absl::InternalError(p.status().message());
     mono_p = *std::move(p);
     std::vector<double> spread;
@@ -268,7 +295,9 @@ absl::StatusOr<MultiFramePrediction> MultiFrameRayEncoder::Predict(const Encoder
   };
   if (requested == ObservationModel::kMono) return mono_result("");
 
+  t = Clock::now();
   absl::StatusOr<std::vector<float>> feat = Features(*in);
+  out.timings.frame_ms = MsSince(t);
   if (!feat.ok()) return absl::InternalError(feat.status().message());
   const std::string reset = ws->Advance(frame, options_);
   const int have = ws->window_frames();
@@ -298,7 +327,7 @@ absl::StatusOr<MultiFramePrediction> MultiFrameRayEncoder::Predict(const Encoder
       return r;
     }
   }
-  absl::StatusOr<std::vector<float>> p = MultiViewProbabilities(*feat, frame, ws);
+  absl::StatusOr<std::vector<float>> p = MultiViewProbabilities(*feat, frame, ws, &out.timings);
   if (!p.ok()) return absl::InternalError(p.status().message());
   mv_p = *std::move(p);
   std::vector<double> mv_spread;

@@ -37,7 +37,9 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -68,6 +70,13 @@ struct MultiFramePrediction {
   std::vector<double> mono_depths;   // the mono network's 40 columns (when it ran)
   std::vector<double> multi_depths;  // the multi-view network's columns (when it ran)
   std::optional<std::pair<double, double>> selection_weights;  // (mono, multi-view)
+
+  // Where the time went, milliseconds of this call (0 for a stage that did not
+  // run): shared inputs (alignment, resize, tensors), the mono graph, the frame
+  // graph, the C++ plane sweep, the cost graph, and the whole Predict call.
+  struct Timings {
+    double prepare_ms = 0, mono_ms = 0, frame_ms = 0, sweep_ms = 0, cost_ms = 0, total_ms = 0;
+  } timings;
 };
 
 class MultiFrameRayEncoder : public RayEncoderInterface {
@@ -102,10 +111,15 @@ class MultiFrameRayEncoder : public RayEncoderInterface {
  private:
   MultiFrameRayEncoder(MultiFrameOptions options, std::unique_ptr<MonoRayEncoder> mono,
                        std::unique_ptr<DnnNetPool> frame, std::unique_ptr<DnnNetPool> cost);
+  // Predict without its total time.
+  absl::StatusOr<MultiFramePrediction> RunStages(const EncoderFrame& frame,
+                                                 ObservationModel requested,
+                                                 EncoderSession* session);
   absl::StatusOr<std::vector<float>> Features(const EncoderInputs& in);
-  absl::StatusOr<std::vector<float>> MultiViewProbabilities(const std::vector<float>& features,
-                                                            const EncoderFrame& frame,
-                                                            EncoderSession* session);
+  // Plane sweep and cost graph; adds their times to '*timings' (may be null).
+  absl::StatusOr<std::vector<float>> MultiViewProbabilities(
+      const std::vector<float>& features, const EncoderFrame& frame, EncoderSession* session,
+      MultiFramePrediction::Timings* timings = nullptr);
   std::pair<double, double> Selection(const std::vector<double>& inputs) const;
 
   const MultiFrameOptions options_;

@@ -296,6 +296,42 @@ TEST(MultiFrameEncoderTest, WindowResetsOnGapsAndCameraChanges) {
   EXPECT_EQ(session->MemoryBytes(), empty_bytes);
 }
 
+TEST(MultiFrameEncoderTest, TimingsNameTheStagesThatRan) {
+  const std::string dir = FusedModelDir();
+  SKIP_WITHOUT_FUSED_MODEL(dir);
+  MultiFrameRayEncoder* enc = SharedEncoder();
+  ASSERT_NE(enc, nullptr);
+  double tol = 0;
+  const std::vector<Sequence> seqs = LoadSequences(dir, &tol);
+  const Sequence& s = seqs.at(0);
+  ASSERT_GE(s.frames.size(), 4u);
+  std::unique_ptr<EncoderSession> session = enc->NewSession();
+  for (int i = 0; i < 3; ++i) {
+    absl::StatusOr<MultiFramePrediction> p =
+        enc->Predict(FrameOf(s, s.frames[i]), ObservationModel::kFused, session.get());
+    ASSERT_THAT(p, IsOk());
+    // Window filling: mono ran, the frame graph too (its features fill the
+    // window), the sweep and cost graph did not.
+    EXPECT_GT(p->timings.mono_ms, 0);
+    EXPECT_GT(p->timings.frame_ms, 0);
+    EXPECT_EQ(p->timings.sweep_ms, 0);
+    EXPECT_EQ(p->timings.cost_ms, 0);
+  }
+  absl::StatusOr<MultiFramePrediction> p =
+      enc->Predict(FrameOf(s, s.frames[3]), ObservationModel::kFused, session.get());
+  ASSERT_THAT(p, IsOk());
+  ASSERT_EQ(p->model, ObservationModel::kFused);
+  const MultiFramePrediction::Timings& t = p->timings;
+  for (double v : {t.prepare_ms, t.mono_ms, t.frame_ms, t.sweep_ms, t.cost_ms}) EXPECT_GT(v, 0);
+  EXPECT_GE(t.total_ms, t.prepare_ms + t.mono_ms + t.frame_ms + t.sweep_ms + t.cost_ms);
+  // Mono through the fused model runs the mono graph alone.
+  p = enc->Predict(FrameOf(s, s.frames[0]), ObservationModel::kMono, session.get());
+  ASSERT_THAT(p, IsOk());
+  EXPECT_GT(p->timings.mono_ms, 0);
+  EXPECT_EQ(p->timings.frame_ms, 0);
+  EXPECT_EQ(p->timings.cost_ms, 0);
+}
+
 TEST(MultiFrameEncoderTest, RejectsMissingOrForeignSessions) {
   const std::string dir = FusedModelDir();
   SKIP_WITHOUT_FUSED_MODEL(dir);
