@@ -21,6 +21,7 @@
 #include "core/gravity.h"
 #include "core/model_manifest.h"
 #include "core/ray_encoder.h"
+#include "core/testing/manifest_json.h"
 #include "core/testing/matchers.h"
 #include "core/testing/temp_dir.h"
 
@@ -378,21 +379,7 @@ TEST(MonoEncoderTest, EncodeLatency) {
 // Without the model: manifests and model directories written here.
 
 Json GoodManifestJson(const std::string& onnx_sha256) {
-  Json j;
-  j["format"] = "floc-ray-encoder-v1";
-  j["name"] = "test";
-  j["kind"] = "mono";
-  j["version"] = "test-000000000000";
-  j["onnx"] = "mono.onnx";
-  j["onnx_sha256"] = onnx_sha256;
-  j["input"] = {{"height", 8},
-                {"width", 10},
-                {"rgb_mean", {0.5, 0.5, 0.5}},
-                {"rgb_std", {0.25, 0.25, 0.25}},
-                {"resize", "area"},
-                {"channels", {"r", "g", "b", "x_n", "y_n"}},
-                {"mask", true}};
-  j["output"] = {{"name", "prob"}, {"columns", 4}, {"depths_m", {0.5, 1.0, 2.0}}};
+  Json j = testing::MonoManifestJson(onnx_sha256);
   j["training"] = {{"anything", "ignored"}};
   return j;
 }

@@ -16,6 +16,7 @@
 
 #include "core/file_util.h"
 #include "core/model_manifest.h"
+#include "core/testing/manifest_json.h"
 #include "core/testing/matchers.h"
 #include "core/testing/temp_dir.h"
 
@@ -55,21 +56,8 @@ Json SelectionLayer(int rows, int cols) {
 
 Json FusedManifestJson() {
   const std::string sha(64, 'a');
-  Json j;
-  j["format"] = "floc-ray-encoder-v1";
-  j["name"] = "test";
+  Json j = testing::MonoManifestJson(sha);
   j["kind"] = "fused";
-  j["version"] = "test-000000000000";
-  j["onnx"] = "mono.onnx";
-  j["onnx_sha256"] = sha;
-  j["input"] = {{"height", 8},
-                {"width", 10},
-                {"rgb_mean", {0.5, 0.5, 0.5}},
-                {"rgb_std", {0.25, 0.25, 0.25}},
-                {"resize", "area"},
-                {"channels", {"r", "g", "b", "x_n", "y_n"}},
-                {"mask", true}};
-  j["output"] = {{"name", "prob"}, {"columns", 4}, {"depths_m", {0.5, 1.0, 2.0}}};
   j["multiview"] = {{"frame_onnx", "frame.onnx"},
                     {"frame_onnx_sha256", sha},
                     {"features_output", "features"},

@@ -8,6 +8,7 @@
 
 #include "core/file_util.h"
 #include "core/raymap.h"
+#include "core/testing/manifest_json.h"
 #include "core/testing/temp_dir.h"
 #include "eval/config.h"
 
@@ -238,22 +239,9 @@ TEST(RunnerTest, SingleFrameInProcessFindsTheRoomPose) {
 // unset; explicit keys win; a missing manifest is an error, not a silent default.
 TEST(RunnerTest, ModelMatchingAppliesTheManifestUnlessExplicit) {
   core::testing::ScopedTempDir dir("floc_eval_matching");
-  nlohmann::json m = {{"format", "floc-ray-encoder-v1"},
-                      {"name", "t"},
-                      {"kind", "mono"},
-                      {"version", "t-0"},
-                      {"onnx", "mono.onnx"},
-                      {"onnx_sha256", std::string(64, 'a')},
-                      {"input",
-                       {{"height", 8},
-                        {"width", 10},
-                        {"rgb_mean", {0.5, 0.5, 0.5}},
-                        {"rgb_std", {0.25, 0.25, 0.25}},
-                        {"resize", "area"},
-                        {"channels", {"r", "g", "b", "x_n", "y_n"}},
-                        {"mask", true}}},
-                      {"output", {{"name", "prob"}, {"columns", 40}, {"depths_m", {0.5, 1.0}}}},
-                      {"matching", {{"cost", "l1"}, {"scale", 3.0}, {"ray_spacing_deg", 5.0}}}};
+  nlohmann::json m = core::testing::MonoManifestJson(std::string(64, 'a'));
+  m["output"]["columns"] = 40;
+  m["matching"] = {{"cost", "l1"}, {"scale", 3.0}, {"ray_spacing_deg", 5.0}};
   ASSERT_TRUE(core::WriteFileAtomic(dir.file("manifest.json"), m.dump()).ok());
   ExperimentConfig c;
   const std::string base =
