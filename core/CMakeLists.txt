@@ -10,6 +10,7 @@ add_library(floc_core
   observation.cc
   likelihood.cc
   filter.cc
+  filter_estimate.cc
   track_status.cc
   gravity.cc
   ray_encoder.cc
