@@ -118,6 +118,26 @@ class ServiceTest : public ::testing::Test {
     client_ = std::make_unique<FlocClient>(server_->address(), kTimeout);
   }
 
+  // The small building the RGB session tests stream (floc-synth seed 7, 90
+  // hand-held 320x240 frames, 90 deg FoV), uploaded as "bldg" to a server
+  // restarted with 'model_dir'.
+  absl::StatusOr<sim::F3LocScene> UploadRgbScene(const std::string& model_dir) {
+    DatasetSpec spec;
+    spec.frames = 90;
+    spec.width = 320;
+    spec.height = 240;
+    spec.hfov_deg = 90;
+    const std::string root = TestDataset(spec);
+    if (root.empty()) return absl::InternalError("floc-synth produced no dataset");
+    absl::StatusOr<sim::F3LocScene> scene = LoadFirstScene(root);
+    if (!scene.ok()) return scene.status();
+    RestartWithModel(model_dir);
+    if (server_ == nullptr) return absl::InternalError("the server did not restart");
+    absl::StatusOr<v1::UploadFloorplanResponse> up = UploadScene(*client_, *scene, "bldg");
+    if (!up.ok()) return up.status();
+    return scene;
+  }
+
   TempDir data_;
   std::string root_;
   sim::F3LocScene scene_;
@@ -164,17 +184,8 @@ TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
   if (!fs::exists(fs::path(model) / "manifest.json")) {
     GTEST_SKIP() << "no model at " << model << " (set FLOC_MODEL_DIR)";
   }
-  DatasetSpec spec;
-  spec.frames = 90;
-  spec.width = 320;
-  spec.height = 240;
-  spec.hfov_deg = 90;
-  const std::string root = TestDataset(spec);
-  ASSERT_FALSE(root.empty());
-  absl::StatusOr<sim::F3LocScene> scene = LoadFirstScene(root);
+  absl::StatusOr<sim::F3LocScene> scene = UploadRgbScene(model);
   ASSERT_TRUE(scene.ok()) << scene.status();
-  RestartWithModel(model);
-  ASSERT_TRUE(UploadScene(*client_, *scene, "bldg").ok());
   auto session =
       client_->CreateSession(SessionRequest("bldg", scene->intrinsics, v1::OBSERVATION_KIND_RGB));
   ASSERT_TRUE(session.ok()) << session.status();
@@ -211,19 +222,10 @@ TEST_F(ServiceTest, FusedRgbSessionKeepsAWindowConvergesAndDropsItOnClose) {
   if (!fs::exists(fs::path(model) / "manifest.json")) {
     GTEST_SKIP() << "no fused model at " << model << " (set FLOC_FUSED_MODEL_DIR)";
   }
-  DatasetSpec spec;
-  spec.frames = 90;
-  spec.width = 320;
-  spec.height = 240;
-  spec.hfov_deg = 90;
-  const std::string root = TestDataset(spec);
-  ASSERT_FALSE(root.empty());
-  absl::StatusOr<sim::F3LocScene> scene = LoadFirstScene(root);
+  absl::StatusOr<sim::F3LocScene> scene = UploadRgbScene(model);
   ASSERT_TRUE(scene.ok()) << scene.status();
-  RestartWithModel(model);
   ASSERT_NE(server_->encoder(), nullptr);
   const int64_t live_before = server_->encoder()->live_sessions();
-  ASSERT_TRUE(UploadScene(*client_, *scene, "bldg").ok());
   auto session =
       client_->CreateSession(SessionRequest("bldg", scene->intrinsics, v1::OBSERVATION_KIND_RGB));
   ASSERT_TRUE(session.ok()) << session.status();
