@@ -9,6 +9,8 @@ add_library(floc_core
   ray_caster.cc
   observation.cc
   likelihood.cc
+  ray_cost.cc
+  pose_score.cc
   filter.cc
   filter_estimate.cc
   track_status.cc
