@@ -446,6 +446,15 @@ TEST_F(FilterWindowTest, ALargeMapIsSearchedOnBlocksAndHandedToAWindow) {
   ExpectBlocksHandOverToTheDenseBelief({});
 }
 
+// A soft calibrated likelihood (a learned model's 1.5/m): the blocks still
+// hand over to a window within 30 frames.
+TEST_F(FilterWindowTest, BlocksHandOverWithASoftLikelihood) {
+  LikelihoodOptions soft;
+  soft.cost = RobustCost::kL1;
+  soft.scale = 1.5;
+  ExpectBlocksHandOverToTheDenseBelief(soft);
+}
+
 // Plain L1 is unbounded: the blocks are matched relative to the map's best.
 TEST_F(FilterWindowTest, BlocksWorkWithAnUnboundedCost) {
   LikelihoodOptions l1;
