@@ -94,18 +94,33 @@ absl::Status PlaneSweepCost(std::span<const float> reference,
     }
   }
   // One depth row at a time: each source's sampling positions for the row,
-  // then every channel's variance straight into the volume. Per cell the sums
-  // run in the training graph's order (the reference, then the sources in
-  // order), and the only large buffer is 'cost' itself, which a caller can
-  // reuse from call to call (a fresh multi-megabyte buffer per frame costs
-  // page faults that dominated the first frames of every worker thread).
+  // then, column by column, every channel's variance. The features are first
+  // transposed to column-major (W x C) so that the interpolation of one
+  // sampled column is a contiguous run of C floats, which the compiler
+  // vectorises across channels (the channel-major layout needed a gather per
+  // value). Per cell the sums still run in the training graph's order (the
+  // reference, then the sources in order), and the only large buffer is
+  // 'cost' itself, which a caller can reuse from call to call (a fresh
+  // multi-megabyte buffer per frame costs page faults that dominated the
+  // first frames of every worker thread).
   const size_t plane = static_cast<size_t>(nd) * w;
   const size_t ns = sources.size();
-  cost->resize(static_cast<size_t>(channels + 1) * plane);
+  const size_t nc = static_cast<size_t>(channels);
+  cost->resize((nc + 1) * plane);
   std::vector<SweepPose> sweep_poses;
   for (const Pose2& p : source_poses) sweep_poses.emplace_back(p);
-  std::vector<float> pos(ns * w), valid(ns * w), frac(ns * w), count(w), t(w), t2(w);
+  // ref_t[k * C + c]; src_t[(s * W + k) * C + c].
+  std::vector<float> ref_t(cw), src_t(ns * cw);
+  auto transpose = [&](const float* in, float* out) {
+    for (size_t c = 0; c < nc; ++c) {
+      for (int k = 0; k < w; ++k) out[k * nc + c] = in[c * w + k];
+    }
+  };
+  transpose(reference.data(), ref_t.data());
+  for (size_t si = 0; si < ns; ++si) transpose(sources[si].data(), src_t.data() + si * cw);
+  std::vector<float> pos(ns * w), valid(ns * w), frac(ns * w), count(w);
   std::vector<int> lo(ns * w), hi(ns * w);
+  std::vector<float> t(nc), t2(nc), row_out(cw);  // row_out[k * C + c]
   const float n = static_cast<float>(ns);
   for (int di = 0; di < nd; ++di) {
     const size_t row = static_cast<size_t>(di) * w;
@@ -124,31 +139,37 @@ absl::Status PlaneSweepCost(std::span<const float> reference,
         count[k] = count[k] + v[k];
       }
     }
-    for (int c = 0; c < channels; ++c) {
-      const float* r = reference.data() + static_cast<size_t>(c) * w;
-      for (int k = 0; k < w; ++k) {
-        t[k] = r[k];
-        t2[k] = r[k] * r[k];
+    for (int k = 0; k < w; ++k) {
+      const float* r = ref_t.data() + k * nc;
+      float* tk = t.data();
+      float* t2k = t2.data();
+      for (size_t c = 0; c < nc; ++c) {
+        tk[c] = r[c];
+        t2k[c] = r[c] * r[c];
       }
       for (size_t si = 0; si < ns; ++si) {
-        const float* f = sources[si].data() + static_cast<size_t>(c) * w;
-        const int* l = lo.data() + si * w;
-        const int* h = hi.data() + si * w;
-        const float* fr = frac.data() + si * w;
-        const float* v = valid.data() + si * w;
-        for (int k = 0; k < w; ++k) {
-          const float x = (f[l[k]] * (1.0f - fr[k]) + f[h[k]] * fr[k]) * v[k];
-          t[k] = t[k] + x;
-          t2[k] = t2[k] + x * x;
+        const size_t at = si * w + k;
+        const float* fl = src_t.data() + si * cw + static_cast<size_t>(lo[at]) * nc;
+        const float* fh = src_t.data() + si * cw + static_cast<size_t>(hi[at]) * nc;
+        const float fr = frac[at], keep = 1.0f - fr, v = valid[at];
+        for (size_t c = 0; c < nc; ++c) {
+          const float x = (fl[c] * keep + fh[c] * fr) * v;
+          tk[c] = tk[c] + x;
+          t2k[c] = t2k[c] + x * x;
         }
       }
-      float* out = cost->data() + c * plane + row;
-      for (int k = 0; k < w; ++k) {
-        const float mean = t[k] / count[k];
-        out[k] = std::max(t2[k] / count[k] - mean * mean, 0.0f);
+      float* out = row_out.data() + k * nc;
+      const float cnt = count[k];
+      for (size_t c = 0; c < nc; ++c) {
+        const float mean = tk[c] / cnt;
+        out[c] = std::max(t2k[c] / cnt - mean * mean, 0.0f);
       }
     }
-    float* frac_out = cost->data() + static_cast<size_t>(channels) * plane + row;
+    for (size_t c = 0; c < nc; ++c) {
+      float* out = cost->data() + c * plane + row;
+      for (int k = 0; k < w; ++k) out[k] = row_out[k * nc + c];
+    }
+    float* frac_out = cost->data() + nc * plane + row;
     for (int k = 0; k < w; ++k) frac_out[k] = (count[k] - 1.0f) / n;
   }
   return absl::OkStatus();
