@@ -6,6 +6,8 @@ KEY is written last, after every array is in place, so a generation that is kill
 half-way leaves a cache without KEY, which the next run rebuilds instead of reading.
 """
 import os
+import shutil
+import sys
 
 import numpy as np
 
@@ -35,6 +37,20 @@ def keyed_cache(cache_dir, key, build):
         f.write(key + "\n")
     os.replace(tmp, key_path)
     return cache_dir
+
+
+def split_cache(cache_dir, key, build_split, unit):
+    """keyed_cache for data made of a "train" and a "val" split: build_split(split,
+    out_dir, work_dir) renders one split into <cache>/<split> (scratch in
+    <cache>/raw, removed afterwards) and returns its size in 'unit's."""
+    def build(d):
+        work = os.path.join(d, "raw")
+        for split in ("train", "val"):
+            n = build_split(split, os.path.join(d, split), work)
+            print(f"data: {split}: {n} {unit}", file=sys.stderr)
+        shutil.rmtree(work, ignore_errors=True)
+
+    return keyed_cache(cache_dir, key, build)
 
 
 def save_array(directory, name, arr):

@@ -33,7 +33,7 @@ import cv2
 import numpy as np
 
 from . import gravity
-from .cache import keyed_cache, save_array
+from .cache import save_array, split_cache
 from .data import REPO, _read_table, _source_hash, shard_specs, synth_binary
 
 
@@ -142,14 +142,8 @@ def build_split(cfg, split, out_dir, work_dir, progress=True):
 
 def make_cache(cfg, cache_dir, progress=True):
     """Builds (or reuses) the multi-frame cache for 'cfg'; returns its directory."""
-    def build(d):
-        work = os.path.join(d, "raw")
-        for split in ("train", "val"):
-            n = build_split(cfg, split, os.path.join(d, split), work, progress)
-            print(f"data: {split}: {n} chunks", file=sys.stderr)
-        shutil.rmtree(work, ignore_errors=True)
-
-    return keyed_cache(cache_dir, cache_key(cfg), build)
+    return split_cache(cache_dir, cache_key(cfg),
+                       lambda split, out, work: build_split(cfg, split, out, work, progress), "chunks")
 
 
 class ChunkSet:
