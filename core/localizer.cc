@@ -5,15 +5,9 @@
 #include <cmath>
 
 #include "absl/status/status.h"
+#include "core/stopwatch.h"
 
 namespace floc::core {
-namespace {
-
-double MsSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 absl::Status LocalizerOptions::Validate() const {
   if (auto s = likelihood.Validate(); !s.ok()) return s;
@@ -91,7 +85,7 @@ absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& r
   for (auto& entry : window_) entry.second = new_from_prev * entry.second;
   if (absl::Status s = PredictAndUpdate(relative_motion, rays, &result.timings); !s.ok()) return s;
 
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = StopwatchClock::now();
   PoseEstimate est = filter_->Estimate();
   if (options_.refine_with_observation) Refine(rays, &est);
   est.fit_residual_m = FitResidual(rays, est.pose);
@@ -112,7 +106,7 @@ absl::StatusOr<LocalizationResult> Localizer::Step(const std::optional<Pose2>& r
 
 absl::Status Localizer::PredictAndUpdate(const std::optional<Pose2>& relative_motion,
                                          const Rays& rays, StageTimings* timings) {
-  auto t0 = std::chrono::steady_clock::now();
+  auto t0 = StopwatchClock::now();
   if (!first_frame_) {
     if (auto s = filter_->Predict(relative_motion.value_or(Pose2{})); !s.ok()) return s;
   }
@@ -121,7 +115,7 @@ absl::Status Localizer::PredictAndUpdate(const std::optional<Pose2>& relative_mo
   // others need the volume's true maximum for a stable update. A windowed
   // filter matches its window from the rays whatever the cost, and so does
   // one searching a large map on blocks (a volume would be the map's size).
-  t0 = std::chrono::steady_clock::now();
+  t0 = StopwatchClock::now();
   if ((options_.likelihood.mode == MatchMode::kGeneral &&
        (CostIsBounded(options_.likelihood, table_->options().max_range_m) ||
         filter_->windowed())) ||
@@ -134,7 +128,7 @@ absl::Status Localizer::PredictAndUpdate(const std::optional<Pose2>& relative_mo
       return s;
     }
     timings->likelihood_ms = MsSince(t0);
-    t0 = std::chrono::steady_clock::now();
+    t0 = StopwatchClock::now();
     if (auto s = filter_->Update(likelihood_); !s.ok()) return s;
     timings->update_ms = MsSince(t0);
   }

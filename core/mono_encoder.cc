@@ -7,14 +7,12 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/stopwatch.h"
 
 namespace floc::core {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = StopwatchClock;
 
 // Checks a probability blob against the manifest's 1 x D x 1 x C.
 absl::Status CheckProbabilities(const cv::Mat& prob, const ModelManifest& m) {

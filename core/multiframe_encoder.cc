@@ -10,15 +10,12 @@
 #include "absl/strings/str_cat.h"
 #include "core/encoder_input.h"
 #include "core/plane_sweep.h"
+#include "core/stopwatch.h"
 
 namespace floc::core {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = StopwatchClock;
 
 // The window: the last 'sources' frames' column features and their poses in
 // the newest frame's body frame, oldest first.
@@ -214,7 +211,7 @@ absl::StatusOr<std::vector<float>> MultiFrameRayEncoder::MultiViewProbabilities(
   absl::StatusOr<cv::Mat> p = cost_pool_->Run({{mv.cost_input, vol}}, mv.cost_output);
   if (!p.ok()) return p.status();
   if (timings != nullptr) {
-    timings->sweep_ms += std::chrono::duration<double, std::milli>(t1 - t0).count();
+    timings->sweep_ms += MsBetween(t0, t1);
     timings->cost_ms += MsSince(t1);
   }
   if (p->type() != CV_32F || p->total() != static_cast<size_t>(D) * mv.columns) {
