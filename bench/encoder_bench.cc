@@ -17,7 +17,6 @@
 // frame moves 0.3 m forward and turns 0.05 rad (metres, radians) from the last.
 #include <benchmark/benchmark.h>
 
-#include <cstdlib>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -29,16 +28,12 @@
 #include "core/mono_encoder.h"
 #include "core/multiframe_encoder.h"
 #include "core/plane_sweep.h"
+#include "core/testing/model_dirs.h"
 
 namespace floc::bench {
 namespace {
 
 using core::ObservationModel;
-
-std::string DirFromEnv(const char* var, const char* fallback) {
-  const char* env = std::getenv(var);
-  return (env != nullptr && *env != '\0') ? env : fallback;
-}
 
 // A textured 640x480 frame (the graphs' cost does not depend on content, but
 // the plane sweep's validity masks do a little, so the frame is not blank).
@@ -54,8 +49,8 @@ core::EncoderFrame TestFrame() {
 }
 
 void BM_MonoEncodeFrame(benchmark::State& state) {
-  static absl::StatusOr<std::unique_ptr<core::MonoRayEncoder>> enc =
-      core::MonoRayEncoder::Load(DirFromEnv("FLOC_MODEL_DIR", FLOC_BENCH_MODEL_DIR));
+  static absl::StatusOr<std::unique_ptr<core::MonoRayEncoder>> enc = core::MonoRayEncoder::Load(
+      core::testing::ModelDirFromEnv("FLOC_MODEL_DIR", FLOC_BENCH_MODEL_DIR));
   if (!enc.ok()) {
     state.SkipWithError(std::string(enc.status().message()).c_str());
     return;
@@ -81,7 +76,8 @@ BENCHMARK(BM_MonoEncodeFrame)->Unit(benchmark::kMillisecond);
 // mono through the fused model, each with a full window.
 void BM_MultiFramePredict(benchmark::State& state) {
   static absl::StatusOr<std::unique_ptr<core::MultiFrameRayEncoder>> enc =
-      core::MultiFrameRayEncoder::Load(DirFromEnv("FLOC_FUSED_MODEL_DIR", FLOC_BENCH_FUSED_DIR));
+      core::MultiFrameRayEncoder::Load(
+          core::testing::ModelDirFromEnv("FLOC_FUSED_MODEL_DIR", FLOC_BENCH_FUSED_DIR));
   if (!enc.ok()) {
     state.SkipWithError(std::string(enc.status().message()).c_str());
     return;

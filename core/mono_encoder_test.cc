@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -23,6 +22,7 @@
 #include "core/ray_encoder.h"
 #include "core/testing/manifest_json.h"
 #include "core/testing/matchers.h"
+#include "core/testing/model_dirs.h"
 #include "core/testing/temp_dir.h"
 
 namespace floc::core {
@@ -34,19 +34,18 @@ using ::floc::core::testing::StatusIs;
 using ::testing::HasSubstr;
 using Json = nlohmann::json;
 
-std::string ModelDir() {
-  if (const char* env = std::getenv("FLOC_MODEL_DIR"); env != nullptr && *env != '\0') return env;
-#ifdef FLOC_DEFAULT_MODEL_DIR
-  return FLOC_DEFAULT_MODEL_DIR;
-#else
-  return "";
+#ifndef FLOC_DEFAULT_MODEL_DIR
+#define FLOC_DEFAULT_MODEL_DIR ""
 #endif
+
+std::string ModelDir() {
+  return testing::ModelDirFromEnv("FLOC_MODEL_DIR", FLOC_DEFAULT_MODEL_DIR);
 }
 
-#define SKIP_WITHOUT_MODEL(dir)                                                              \
-  if (dir.empty() || !std::filesystem::exists(std::filesystem::path(dir) / "manifest.json")) \
-  GTEST_SKIP() << "no model directory at '" << dir                                           \
-               << "' (set FLOC_MODEL_DIR to a floc model, e.g. an export of "                \
+#define SKIP_WITHOUT_MODEL(dir)                                               \
+  if (!testing::HasModelManifest(dir))                                        \
+  GTEST_SKIP() << "no model directory at '" << dir                            \
+               << "' (set FLOC_MODEL_DIR to a floc model, e.g. an export of " \
                   "training/export_mono.py)"
 
 struct Fixture {

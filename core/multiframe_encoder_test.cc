@@ -7,8 +7,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -18,6 +16,7 @@
 #include "core/model_manifest.h"
 #include "core/testing/manifest_json.h"
 #include "core/testing/matchers.h"
+#include "core/testing/model_dirs.h"
 #include "core/testing/temp_dir.h"
 
 namespace floc::core {
@@ -29,21 +28,13 @@ using ::floc::core::testing::StatusIs;
 using ::testing::HasSubstr;
 using Json = nlohmann::json;
 
-std::string FusedModelDir() {
-  if (const char* env = std::getenv("FLOC_FUSED_MODEL_DIR"); env != nullptr && *env != '\0') {
-    return env;
-  }
-#ifdef FLOC_DEFAULT_FUSED_MODEL_DIR
-  return FLOC_DEFAULT_FUSED_MODEL_DIR;
-#else
-  return "";
+#ifndef FLOC_DEFAULT_FUSED_MODEL_DIR
+#define FLOC_DEFAULT_FUSED_MODEL_DIR ""
 #endif
-}
 
-#define SKIP_WITHOUT_FUSED_MODEL(dir)                                                        \
-  if (dir.empty() || !std::filesystem::exists(std::filesystem::path(dir) / "manifest.json")) \
-  GTEST_SKIP() << "no fused model at '" << dir                                               \
-               << "' (set FLOC_FUSED_MODEL_DIR to an export of training/export_multiview.py)"
+std::string FusedModelDir() {
+  return testing::ModelDirFromEnv("FLOC_FUSED_MODEL_DIR", FLOC_DEFAULT_FUSED_MODEL_DIR);
+}
 
 // ---------------------------------------------------------------------------
 // The manifest's multiview section (no model needed).
@@ -206,26 +197,43 @@ void ExpectClose(const std::vector<double>& got, const std::vector<double>& want
   EXPECT_LE(worst, tol) << what << ": worst relative difference " << worst;
 }
 
-TEST(MultiFrameEncoderTest, MatchesThePythonReferenceFrameByFrame) {
-  const std::string dir = FusedModelDir();
-  SKIP_WITHOUT_FUSED_MODEL(dir);
-  MultiFrameRayEncoder* enc = SharedEncoder();
-  ASSERT_NE(enc, nullptr);
-  double tol = 0;
-  const std::vector<Sequence> seqs = LoadSequences(dir, &tol);
+// The tests with the fused model: each skips when there is none, else gets
+// the shared encoder (loaded once per process) and the export's fixture
+// sequences.
+class MultiFrameEncoderTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = FusedModelDir();
+    if (!testing::HasModelManifest(dir_)) {
+      GTEST_SKIP() << "no fused model at '" << dir_
+                   << "' (set FLOC_FUSED_MODEL_DIR to an export of training/export_multiview.py)";
+    }
+    enc_ = SharedEncoder();
+    ASSERT_NE(enc_, nullptr);
+    seqs_ = LoadSequences(dir_, &tol_);
+    ASSERT_FALSE(seqs_.empty());
+  }
+
+  std::string dir_;
+  MultiFrameRayEncoder* enc_ = nullptr;
+  double tol_ = 0;
+  std::vector<Sequence> seqs_;
+};
+
+TEST_F(MultiFrameEncoderTest, MatchesThePythonReferenceFrameByFrame) {
   int full = 0;
   for (ObservationModel model : {ObservationModel::kFused, ObservationModel::kMultiView}) {
-    for (const Sequence& s : seqs) {
-      std::unique_ptr<EncoderSession> session = enc->NewSession();
+    for (const Sequence& s : seqs_) {
+      std::unique_ptr<EncoderSession> session = enc_->NewSession();
       for (size_t i = 0; i < s.frames.size(); ++i) {
         const FixtureFrame& f = s.frames[i];
-        absl::StatusOr<MultiFramePrediction> p = enc->Predict(FrameOf(s, f), model, session.get());
+        absl::StatusOr<MultiFramePrediction> p = enc_->Predict(FrameOf(s, f), model, session.get());
         ASSERT_THAT(p, IsOk());
         const std::string what = ObservationModelName(model) + " frame " + std::to_string(i);
         if (p->model == ObservationModel::kMono) {
-          ExpectClose(p->column_depths, f.mono, tol, what + " mono fallback");
+          ExpectClose(p->column_depths, f.mono, tol_, what + " mono fallback");
         } else if (!p->mono_depths.empty()) {
-          ExpectClose(p->mono_depths, f.mono, tol, what + " mono");
+          ExpectClose(p->mono_depths, f.mono, tol_, what + " mono");
         }
         if (f.multi.empty()) {
           EXPECT_EQ(p->model, ObservationModel::kMono) << what;
@@ -234,12 +242,12 @@ TEST(MultiFrameEncoderTest, MatchesThePythonReferenceFrameByFrame) {
         }
         ++full;
         EXPECT_EQ(p->model, model) << what;
-        ExpectClose(p->multi_depths, f.multi, tol, what + " multi");
+        ExpectClose(p->multi_depths, f.multi, tol_, what + " multi");
         if (model == ObservationModel::kFused) {
           ASSERT_TRUE(p->selection_weights.has_value());
           EXPECT_NEAR(p->selection_weights->first, f.weights[0], 1e-4) << what;
           EXPECT_NEAR(p->selection_weights->second, f.weights[1], 1e-4) << what;
-          ExpectClose(p->column_depths, f.fused, tol, what + " fused");
+          ExpectClose(p->column_depths, f.fused, tol_, what + " fused");
         }
       }
     }
@@ -247,19 +255,13 @@ TEST(MultiFrameEncoderTest, MatchesThePythonReferenceFrameByFrame) {
   EXPECT_GT(full, 0);
 }
 
-TEST(MultiFrameEncoderTest, WindowResetsOnGapsAndCameraChanges) {
-  const std::string dir = FusedModelDir();
-  SKIP_WITHOUT_FUSED_MODEL(dir);
-  MultiFrameRayEncoder* enc = SharedEncoder();
-  ASSERT_NE(enc, nullptr);
-  double tol = 0;
-  const std::vector<Sequence> seqs = LoadSequences(dir, &tol);
-  const Sequence& s = seqs.at(0);
+TEST_F(MultiFrameEncoderTest, WindowResetsOnGapsAndCameraChanges) {
+  const Sequence& s = seqs_.at(0);
   ASSERT_GE(s.frames.size(), 5u);
-  std::unique_ptr<EncoderSession> session = enc->NewSession();
+  std::unique_ptr<EncoderSession> session = enc_->NewSession();
   const size_t empty_bytes = session->MemoryBytes();
   for (int i = 0; i < 4; ++i) {
-    ASSERT_THAT(enc->Predict(FrameOf(s, s.frames[i]), ObservationModel::kFused, session.get()),
+    ASSERT_THAT(enc_->Predict(FrameOf(s, s.frames[i]), ObservationModel::kFused, session.get()),
                 IsOk());
   }
   EXPECT_EQ(session->window_frames(), 3);
@@ -268,14 +270,14 @@ TEST(MultiFrameEncoderTest, WindowResetsOnGapsAndCameraChanges) {
   EncoderFrame jump = FrameOf(s, s.frames[4]);
   jump.relative_motion = {5.0, 0, 0};
   absl::StatusOr<MultiFramePrediction> p =
-      enc->Predict(jump, ObservationModel::kFused, session.get());
+      enc_->Predict(jump, ObservationModel::kFused, session.get());
   ASSERT_THAT(p, IsOk());
   EXPECT_EQ(p->model, ObservationModel::kMono);
   EXPECT_THAT(p->fallback_reason, HasSubstr("motion gap"));
   EXPECT_EQ(session->window_frames(), 1);
   // Another camera: reset too.
-  EncoderFrame other = FrameOf(seqs.at(1), seqs.at(1).frames[0]);
-  p = enc->Predict(other, ObservationModel::kFused, session.get());
+  EncoderFrame other = FrameOf(seqs_.at(1), seqs_.at(1).frames[0]);
+  p = enc_->Predict(other, ObservationModel::kFused, session.get());
   ASSERT_THAT(p, IsOk());
   EXPECT_THAT(p->fallback_reason, HasSubstr("intrinsics changed"));
   // An explicit reset (the server's sequence gap) empties it.
@@ -284,19 +286,13 @@ TEST(MultiFrameEncoderTest, WindowResetsOnGapsAndCameraChanges) {
   EXPECT_EQ(session->MemoryBytes(), empty_bytes);
 }
 
-TEST(MultiFrameEncoderTest, TimingsNameTheStagesThatRan) {
-  const std::string dir = FusedModelDir();
-  SKIP_WITHOUT_FUSED_MODEL(dir);
-  MultiFrameRayEncoder* enc = SharedEncoder();
-  ASSERT_NE(enc, nullptr);
-  double tol = 0;
-  const std::vector<Sequence> seqs = LoadSequences(dir, &tol);
-  const Sequence& s = seqs.at(0);
+TEST_F(MultiFrameEncoderTest, TimingsNameTheStagesThatRan) {
+  const Sequence& s = seqs_.at(0);
   ASSERT_GE(s.frames.size(), 4u);
-  std::unique_ptr<EncoderSession> session = enc->NewSession();
+  std::unique_ptr<EncoderSession> session = enc_->NewSession();
   for (int i = 0; i < 3; ++i) {
     absl::StatusOr<MultiFramePrediction> p =
-        enc->Predict(FrameOf(s, s.frames[i]), ObservationModel::kFused, session.get());
+        enc_->Predict(FrameOf(s, s.frames[i]), ObservationModel::kFused, session.get());
     ASSERT_THAT(p, IsOk());
     // Window filling: mono ran, the frame graph too (its features fill the
     // window), the sweep and cost graph did not.
@@ -306,37 +302,31 @@ TEST(MultiFrameEncoderTest, TimingsNameTheStagesThatRan) {
     EXPECT_EQ(p->timings.cost_ms, 0);
   }
   absl::StatusOr<MultiFramePrediction> p =
-      enc->Predict(FrameOf(s, s.frames[3]), ObservationModel::kFused, session.get());
+      enc_->Predict(FrameOf(s, s.frames[3]), ObservationModel::kFused, session.get());
   ASSERT_THAT(p, IsOk());
   ASSERT_EQ(p->model, ObservationModel::kFused);
   const MultiFramePrediction::Timings& t = p->timings;
   for (double v : {t.prepare_ms, t.mono_ms, t.frame_ms, t.sweep_ms, t.cost_ms}) EXPECT_GT(v, 0);
   EXPECT_GE(t.total_ms, t.prepare_ms + t.mono_ms + t.frame_ms + t.sweep_ms + t.cost_ms);
   // Mono through the fused model runs the mono graph alone.
-  p = enc->Predict(FrameOf(s, s.frames[0]), ObservationModel::kMono, session.get());
+  p = enc_->Predict(FrameOf(s, s.frames[0]), ObservationModel::kMono, session.get());
   ASSERT_THAT(p, IsOk());
   EXPECT_GT(p->timings.mono_ms, 0);
   EXPECT_EQ(p->timings.frame_ms, 0);
   EXPECT_EQ(p->timings.cost_ms, 0);
 }
 
-TEST(MultiFrameEncoderTest, RejectsMissingOrForeignSessions) {
-  const std::string dir = FusedModelDir();
-  SKIP_WITHOUT_FUSED_MODEL(dir);
-  MultiFrameRayEncoder* enc = SharedEncoder();
-  ASSERT_NE(enc, nullptr);
-  double tol = 0;
-  const std::vector<Sequence> seqs = LoadSequences(dir, &tol);
-  const EncoderFrame f = FrameOf(seqs[0], seqs[0].frames[0]);
-  EXPECT_THAT(enc->Predict(f, ObservationModel::kFused, nullptr),
+TEST_F(MultiFrameEncoderTest, RejectsMissingOrForeignSessions) {
+  const EncoderFrame f = FrameOf(seqs_[0], seqs_[0].frames[0]);
+  EXPECT_THAT(enc_->Predict(f, ObservationModel::kFused, nullptr),
               StatusIs(absl::StatusCode::kInvalidArgument));
   // Mono needs no session.
-  EXPECT_THAT(enc->Predict(f, ObservationModel::kMono, nullptr), IsOk());
-  absl::StatusOr<std::unique_ptr<RayEncoderInterface>> any = LoadRayEncoder(dir);
+  EXPECT_THAT(enc_->Predict(f, ObservationModel::kMono, nullptr), IsOk());
+  absl::StatusOr<std::unique_ptr<RayEncoderInterface>> any = LoadRayEncoder(dir_);
   ASSERT_THAT(any, IsOk());
   EXPECT_EQ((*any)->default_model(), ObservationModel::kFused);
   std::unique_ptr<EncoderSession> foreign = (*any)->NewSession();
-  EXPECT_THAT(enc->Predict(f, ObservationModel::kFused, foreign.get()),
+  EXPECT_THAT(enc_->Predict(f, ObservationModel::kFused, foreign.get()),
               StatusIs(absl::StatusCode::kInvalidArgument));
 }
 

@@ -24,6 +24,7 @@
 #include "core/floorplan.h"
 #include "core/model_manifest.h"
 #include "core/raymap.h"
+#include "core/testing/model_dirs.h"
 #include "sdk/dataset_frames.h"
 #include "server/auth.h"
 #include "server/floorplan_registry.h"
@@ -147,7 +148,7 @@ class ServiceTest : public ::testing::Test {
 
 TEST_F(ServiceTest, RgbSessionsRunTheLearnedEncoder) {
   const std::string model = TestModelDir();
-  if (!fs::exists(fs::path(model) / "manifest.json")) {
+  if (!core::testing::HasModelManifest(model)) {
     GTEST_SKIP() << "no model at " << model << " (set FLOC_MODEL_DIR)";
   }
   absl::StatusOr<core::ModelManifest> manifest = core::ReadModelManifest(model);
@@ -181,7 +182,7 @@ TEST_F(ServiceTest, RgbSessionsRunTheLearnedEncoder) {
 // must converge and stay on the true pose.
 TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
   const std::string model = TestModelDir();
-  if (!fs::exists(fs::path(model) / "manifest.json")) {
+  if (!core::testing::HasModelManifest(model)) {
     GTEST_SKIP() << "no model at " << model << " (set FLOC_MODEL_DIR)";
   }
   absl::StatusOr<sim::F3LocScene> scene = UploadRgbScene(model);
@@ -219,7 +220,7 @@ TEST_F(ServiceTest, RgbSessionConvergesOnASmallBuilding) {
 // goes when the session closes.
 TEST_F(ServiceTest, FusedRgbSessionKeepsAWindowConvergesAndDropsItOnClose) {
   const std::string model = TestFusedModelDir();
-  if (!fs::exists(fs::path(model) / "manifest.json")) {
+  if (!core::testing::HasModelManifest(model)) {
     GTEST_SKIP() << "no fused model at " << model << " (set FLOC_FUSED_MODEL_DIR)";
   }
   absl::StatusOr<sim::F3LocScene> scene = UploadRgbScene(model);

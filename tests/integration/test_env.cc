@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/file_util.h"
+#include "core/testing/model_dirs.h"
 #include "server/conversions.h"
 #include "server/options.h"
 
@@ -55,15 +56,13 @@ absl::StatusOr<sim::F3LocScene> LoadFirstScene(const std::string& root) {
 }
 
 std::string TestModelDir() {
-  if (const char* env = std::getenv("FLOC_MODEL_DIR"); env != nullptr && *env != '\0') return env;
-  return std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1";
+  return core::testing::ModelDirFromEnv("FLOC_MODEL_DIR",
+                                        std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1");
 }
 
 std::string TestFusedModelDir() {
-  if (const char* env = std::getenv("FLOC_FUSED_MODEL_DIR"); env != nullptr && *env != '\0') {
-    return env;
-  }
-  return std::string(FLOC_SOURCE_DIR) + "/models/floc-fused-v1";
+  return core::testing::ModelDirFromEnv("FLOC_FUSED_MODEL_DIR",
+                                        std::string(FLOC_SOURCE_DIR) + "/models/floc-fused-v1");
 }
 
 v1::ServerOptions TestServerOptions(const std::string& data_dir) {
