@@ -11,6 +11,12 @@ training/results/ablation/<encoder>-<regime>-s<seed>.json, which is what the
 report reads and what a later session resumes from: a cell whose JSON exists is
 skipped, so commit the JSONs as they land.
 
+The control "scratch-long" is scratch fine-tuned for COMPUTE_MATCHED_ITERATIONS
+instead of the grid's budget: the grid matches fine-tuning iterations, as the
+paper does, so the pretrained cells have had the pretraining's CPU time on top;
+this cell gets that time as extra fine-tuning instead (it is not in the default
+--encoders; name it).
+
 Usage: /usr/bin/python3 training/ablation.py [--encoders scratch,gcvi-vsag] [--regimes low]
            [--seeds 1,2,3] [--dry-run]
 Needs: build/sim/floc-synth and build/eval/floc-eval (cmake --build build), the
@@ -31,6 +37,12 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from floc_train.data import REPO, make_cache
 
 ENCODERS = ("scratch", "gcvi", "vsag", "gcvi-vsag")
+CONTROLS = ("scratch-long",)
+# 1,000 + 6,000: the GCVI + VSAG pretraining took 2,468 s
+# (results/pretrain-gcvi-vsag-result.json) and a fine-tuning iteration ~0.42 s
+# on the same idle 2-core machine (the VSAG cells: 413-443 s per 1,000), so the
+# pretraining's time buys ~5,900 more fine-tuning iterations.
+COMPUTE_MATCHED_ITERATIONS = 7000
 REGIMES = {"full": 1.0, "low": 0.1}
 RESULTS = os.path.join(REPO, "training", "results", "ablation")
 PY = "/usr/bin/python3"
@@ -43,6 +55,8 @@ def cell_config(base, encoder, regime, seed):
     # data and varies only the training RNG and the low-label building subset.
     cfg["train_seed"] = seed
     cfg["train"]["train_fraction"] = REGIMES[regime]
+    if encoder == "scratch-long":
+        cfg["train"]["iterations"] = COMPUTE_MATCHED_ITERATIONS
     return cfg
 
 
@@ -93,7 +107,7 @@ def run_cell(base, encoder, regime, seed, cache, dry_run):
     with open(cfg_path, "w") as f:
         json.dump(cfg, f, indent=1)
     trunk = None
-    if encoder != "scratch":
+    if not encoder.startswith("scratch"):
         trunk = os.path.join(REPO, "out", "pretrain", f"pretrain-{encoder}", "trunk.pt")
         if not os.path.exists(trunk):
             raise FileNotFoundError(f"{trunk} missing: run training/pretrain.py --config "
@@ -149,7 +163,7 @@ def main():
     for seed in [int(s) for s in a.seeds.split(",")]:
         for regime in a.regimes.split(","):
             for encoder in a.encoders.split(","):
-                if encoder not in ENCODERS or regime not in REGIMES:
+                if encoder not in ENCODERS + CONTROLS or regime not in REGIMES:
                     raise SystemExit(f"unknown encoder {encoder!r} or regime {regime!r}")
                 run_cell(base, encoder, regime, seed, cache, a.dry_run)
 

@@ -3,7 +3,8 @@
 
 Usage: /usr/bin/python3 training/ablation_report.py [--plot docs/results/ablation.png]
            [--out training/results/ablation-summary.json] [--markdown -]
-Per (encoder, regime): mean and sample std over the seeds that finished of
+Per (encoder, regime), the control scratch-long (compute-matched iterations,
+training/ablation.py) last: mean and sample std over the seeds that finished of
 single-frame SR@0.1m / 0.5m / 1m / 1m30deg and tracking SR@1m / RMSE(All), in %
 and metres. eval/results_doc.py puts the markdown table into docs/results.md.
 """
@@ -17,8 +18,9 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
-ORDER = ("scratch", "gcvi", "vsag", "gcvi-vsag")
-LABEL = {"scratch": "scratch", "gcvi": "GCVI", "vsag": "VSAG", "gcvi-vsag": "GCVI + VSAG"}
+ORDER = ("scratch", "gcvi", "vsag", "gcvi-vsag", "scratch-long")
+LABEL = {"scratch": "scratch", "gcvi": "GCVI", "vsag": "VSAG", "gcvi-vsag": "GCVI + VSAG",
+         "scratch-long": "scratch, compute-matched"}
 SF = (("sr_0_1m", "SR@0.1m"), ("sr_0_5m", "SR@0.5m"), ("sr_1m", "SR@1m"),
       ("sr_1m_30deg", "SR@1m30°"))
 
