@@ -43,7 +43,7 @@ RUN apt-get update \
  && apt-get install -y --no-install-recommends \
       libabsl20220623 libgrpc++1.51 libgrpc29 libprotobuf32 libc-ares2 libre2-9 libssl3 \
       libopencv-core406 libopencv-imgproc406 libopencv-dnn406 libpng16-16 libjpeg62-turbo \
-      libpq5 libspdlog1.10 libfmt9 libyaml-cpp0.7 \
+      libpq5 libspdlog1.10 libfmt9 libyaml-cpp0.7 libpoppler-cpp0v5 \
       libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libcivetweb1 \
  # libopencv-core406 needs libGLX.so.0, and apt brings libglx0's Mesa vendor
  # with it: the DRI drivers and LLVM (~210 MB). GLX loads a vendor only when

@@ -1,12 +1,12 @@
 #include "client/floorplan_import.h"
 
 #include <cstdio>
-#include <opencv2/imgcodecs.hpp>
 #include <vector>
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "core/drawing_sheet.h"
 #include "core/file_util.h"
 #include "core/floorplan_checks.h"
 #include "core/image_io.h"
@@ -25,6 +25,10 @@ void DrawingFlags::AddTo(CLI::App* app) {
   app->add_option("--margin", values.margin_m,
                   "drawing: metres kept around the footprint (0 = 0.5)");
   app->add_flag("--no-crop", values.no_crop, "drawing: keep the whole sheet");
+  app->add_option("--pdf-scale", values.pdf_scale,
+                  "drawing, PDF sheets (required): the drawing's scale denominator, e.g. 100 for "
+                  "1:100; the page is rendered so that each pixel is --resolution metres");
+  app->add_option("--pdf-page", values.pdf_page, "drawing, PDF sheets: the page, 1-based (0 = 1)");
 }
 
 v1::DrawingImportOptions DrawingFlags::ToProto() const {
@@ -35,13 +39,18 @@ v1::DrawingImportOptions DrawingFlags::ToProto() const {
   p.set_max_gap_m(values.max_gap_m);
   p.set_margin_m(values.margin_m);
   p.set_no_crop(values.no_crop);
+  p.set_pdf_page(values.pdf_page);
+  p.set_pdf_scale(values.pdf_scale);
   return p;
 }
 
 void AddImportOptions(CLI::App* cmd, ImportArgs* args) {
-  cmd->add_option("--image", args->image, "the drawing (PNG, PGM, JPEG; dark ink on light paper)")
+  cmd->add_option("--image", args->image,
+                  "the drawing (PNG, PGM, JPEG or PDF; dark ink on light paper)")
       ->required();
-  cmd->add_option("--resolution", args->resolution_m, "metres per sheet pixel")->required();
+  cmd->add_option("--resolution", args->resolution_m,
+                  "metres per sheet pixel (a PDF is rendered at this resolution)")
+      ->required();
   cmd->add_option("--origin", args->origin,
                   "x,y,yaw of the sheet's lower-left corner in the world (m, m, rad)");
   cmd->add_option("--preview", args->preview_png,
@@ -114,15 +123,20 @@ int RunFloorplanImport(const ImportArgs& args) {
     std::fprintf(stderr, "floc: error: %s\n", std::string(bytes.status().message()).c_str());
     return 1;
   }
-  absl::StatusOr<cv::Mat> sheet =
-      core::DecodeImage(*bytes, options.max_pixels, cv::IMREAD_GRAYSCALE);
+  absl::StatusOr<core::DrawingSheet> sheet =
+      core::DecodeDrawingSheet(*bytes, args.resolution_m, options, options.max_pixels);
   if (!sheet.ok()) {
     std::fprintf(stderr, "floc: error: %s: %s\n", args.image.c_str(),
                  std::string(sheet.status().message()).c_str());
     return 1;
   }
+  if (sheet->from_pdf) {
+    std::printf("pdf: page %d of %d, %.0f x %.0f mm, rendered at %.1f dpi (1:%g at %g m/px)\n",
+                options.pdf_page, sheet->pdf_pages, sheet->page_width_mm, sheet->page_height_mm,
+                sheet->dpi, options.pdf_scale, args.resolution_m);
+  }
   absl::StatusOr<core::ImportedDrawing> imported =
-      core::ImportDrawing(*sheet, args.resolution_m, *origin, options);
+      core::ImportDrawing(sheet->grey, args.resolution_m, *origin, options);
   if (!imported.ok()) {
     std::fprintf(stderr, "floc: error: import: %s\n",
                  std::string(imported.status().message()).c_str());
@@ -163,6 +177,10 @@ void PrintFloorplanCheck(const v1::FloorplanInfo& info) {
         d.sheet_width_px(), d.sheet_height_px(), d.ink_threshold(), d.wall_stroke_px(),
         d.wall_stroke_rule().c_str(), 100 * d.removed_ink_fraction(), d.crop_width_px(),
         d.crop_height_px(), d.crop_x_px(), d.crop_y_px());
+    if (d.pdf_pages() > 0) {
+      std::printf("  pdf: page %d of %d, %.0f x %.0f mm, rendered at %.1f dpi\n", d.pdf_page(),
+                  d.pdf_pages(), d.pdf_page_width_mm(), d.pdf_page_height_mm(), d.pdf_dpi());
+    }
   }
   const v1::FloorplanCheck& c = info.check();
   if (c.estimated_resolution_m() > 0) {

@@ -1,7 +1,10 @@
 # floc_core: the numeric engine. Depends on Eigen, OpenCV (dnn for the learned
-# encoder), abseil, spdlog, yaml-cpp, nlohmann-json (model manifests) and
-# OpenSSL only; never on gRPC or protobuf (checked below).
+# encoder), abseil, spdlog, yaml-cpp, nlohmann-json (model manifests),
+# OpenSSL and poppler-cpp (PDF drawing sheets, drawing_sheet.cc) only; never
+# on gRPC or protobuf (checked below).
 find_package(nlohmann_json 3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(POPPLER_CPP REQUIRED IMPORTED_TARGET poppler-cpp)
 add_library(floc_core
   floorplan.cc
   parallel.cc
@@ -28,6 +31,7 @@ add_library(floc_core
   image_codecs.cc
   plan_canvas.cc
   drawing_import.cc
+  drawing_sheet.cc
   floorplan_checks.cc
   scale_calibration.cc
 )
@@ -36,7 +40,7 @@ target_link_libraries(floc_core
   PUBLIC Eigen3::Eigen opencv_core opencv_imgproc absl::status absl::statusor absl::strings
          absl::synchronization
   PRIVATE absl::str_format absl::inlined_vector opencv_dnn PNG::PNG JPEG::JPEG yaml-cpp spdlog::spdlog Threads::Threads OpenSSL::Crypto
-          nlohmann_json::nlohmann_json)
+          nlohmann_json::nlohmann_json PkgConfig::POPPLER_CPP)
 floc_target_options(floc_core)
 # Hot kernels: target_clones (see simd.h) adds AVX2/FMA and AVX-512 versions.
 # -fassociative-math (with its prerequisites) lets float sums and maxima be
@@ -84,6 +88,7 @@ floc_cc_test(NAME floc_core_test
     scratch_pool_test.cc
     multiframe_encoder_test.cc
     drawing_import_test.cc
+    drawing_sheet_test.cc
     scale_calibration_test.cc
     floorplan_checks_test.cc
     image_io_test.cc

@@ -149,6 +149,11 @@ absl::Status DrawingImportOptions::Validate() const {
   if (!std::isfinite(margin_m) || margin_m < 0 || margin_m > 50)
     return absl::InvalidArgumentError("drawing.margin_m must be in [0, 50] metres");
   if (max_pixels <= 0) return absl::InvalidArgumentError("drawing.max_pixels must be > 0");
+  if (pdf_page < 1 || pdf_page > 100000)
+    return absl::InvalidArgumentError("drawing.pdf_page must be 1..100000 (1-based)");
+  if (!std::isfinite(pdf_scale) || pdf_scale < 0 || pdf_scale > 100000)
+    return absl::InvalidArgumentError(
+        "drawing.pdf_scale must be 0 (not a PDF) or the scale denominator, up to 100000");
   return absl::OkStatus();
 }
 
@@ -160,6 +165,8 @@ DrawingImportOptions DrawingImportOverrides::Resolve() const {
   if (max_gap_m != 0) o.max_gap_m = max_gap_m;
   if (margin_m != 0) o.margin_m = margin_m;
   o.crop = !no_crop;
+  if (pdf_page != 0) o.pdf_page = pdf_page;
+  o.pdf_scale = pdf_scale;  // 0 is "no scale given" already
   return o;
 }
 

@@ -55,6 +55,10 @@ struct DrawingImportOptions {
   bool crop = true;
   double margin_m = 0.5;            // kept around the footprint when cropping
   int64_t max_pixels = 64'000'000;  // the sheet's size limit (memory ~20 bytes/pixel)
+  // PDF sheets only (core/drawing_sheet.h renders them): the page, 1-based,
+  // and the drawing's scale denominator (100 for 1:100), required for a PDF.
+  int pdf_page = 1;
+  double pdf_scale = 0;
   absl::Status Validate() const;
 };
 
@@ -68,6 +72,8 @@ struct DrawingImportOverrides {
   double max_gap_m = 0;
   double margin_m = 0;
   bool no_crop = false;
+  int pdf_page = 0;  // 0 = the first page
+  double pdf_scale = 0;
   DrawingImportOptions Resolve() const;
 };
 

@@ -12,6 +12,7 @@ BUILD_PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev libyaml-cpp-dev
   nlohmann-json3-dev libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev
   protobuf-compiler prometheus-cpp-dev grpc-proto libssl-dev zlib1g-dev libpq-dev
+  libpoppler-cpp-dev
 )
 PACKAGES=("${BUILD_PACKAGES[@]}"
   openssl clang-format clang-tidy nginx-light haproxy postgresql

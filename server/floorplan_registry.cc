@@ -15,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
 #include "core/drawing_import.h"
+#include "core/drawing_sheet.h"
 #include "core/file_util.h"
 #include "core/floorplan_checks.h"
 #include "core/image_io.h"
@@ -83,7 +84,9 @@ core::DrawingImportOptions DrawingOptionsFromProto(const v1::DrawingImportOption
                                       .min_wall_extent_m = p.min_wall_extent_m(),
                                       .max_gap_m = p.max_gap_m(),
                                       .margin_m = p.margin_m(),
-                                      .no_crop = p.no_crop()}
+                                      .no_crop = p.no_crop(),
+                                      .pdf_page = p.pdf_page(),
+                                      .pdf_scale = p.pdf_scale()}
       .Resolve();
 }
 
@@ -102,6 +105,14 @@ void ToProto(const core::DrawingImportReport& r, v1::DrawingImportReport* out) {
   out->set_crop_width_px(r.crop_width);
   out->set_crop_height_px(r.crop_height);
   out->set_outside_fraction(r.outside_fraction);
+}
+
+void ToProto(const core::DrawingSheet& sheet, int page, v1::DrawingImportReport* out) {
+  out->set_pdf_page(page);
+  out->set_pdf_pages(sheet.pdf_pages);
+  out->set_pdf_dpi(sheet.dpi);
+  out->set_pdf_page_width_mm(sheet.page_width_mm);
+  out->set_pdf_page_height_mm(sheet.page_height_mm);
 }
 
 void ToProto(const core::PlausibilityReport& r, v1::FloorplanCheck* out) {
@@ -411,7 +422,12 @@ absl::StatusOr<FloorplanRegistry::SourceFiles> FloorplanRegistry::ReadSources(
 
 absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
     const v1::UploadMetadata& meta, const SourceFiles& src, const std::string* owner) {
-  absl::StatusOr<core::ImageHeader> header = CheckImageSize(src.image, options_.limits);
+  const bool drawing = meta.format() == v1::FLOORPLAN_FORMAT_DRAWING;
+  // A PDF drawing has no raster header; DecodeDrawingSheet checks the pixel
+  // limit from its page size before rendering.
+  const bool pdf = drawing && core::IsPdf(src.image);
+  absl::StatusOr<core::ImageHeader> header =
+      pdf ? core::ImageHeader{} : CheckImageSize(src.image, options_.limits);
   if (!header.ok()) return header.status();
   // The precompute's cost is bounded from the header and the declared
   // resolution, before decoding: a small PNG of a huge free area must not
@@ -421,7 +437,6 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   // A drawing is cropped to its building first (the import is linear in the
   // sheet, which the pixel limit bounds), so its table cost is checked on
   // the result.
-  const bool drawing = meta.format() == v1::FLOORPLAN_FORMAT_DRAWING;
   if (!drawing) {
     if (absl::Status s =
             core::CheckRayTableCost(header->width, header->height, *resolution, options_.ray_table,
@@ -440,14 +455,16 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
       fp = core::DecodeF3LocMap(src.image, options_.limits, F3LocResolution(meta));
       break;
     case v1::FLOORPLAN_FORMAT_DRAWING: {
-      absl::StatusOr<cv::Mat> img =
-          core::DecodeImage(src.image, options_.limits.max_pixels, cv::IMREAD_GRAYSCALE);
-      if (!img.ok()) return WithContext(img.status(), "floorplan image");
+      const core::DrawingImportOptions drawing_options = DrawingOptionsFromProto(meta.drawing());
+      absl::StatusOr<core::DrawingSheet> sheet = core::DecodeDrawingSheet(
+          src.image, meta.resolution_m(), drawing_options, options_.limits.max_pixels);
+      if (!sheet.ok()) return WithContext(sheet.status(), "floorplan image");
       absl::StatusOr<core::ImportedDrawing> imported =
-          core::ImportDrawing(*img, meta.resolution_m(), FromProto(meta.origin()),
-                              DrawingOptionsFromProto(meta.drawing()), options_.limits);
+          core::ImportDrawing(sheet->grey, meta.resolution_m(), FromProto(meta.origin()),
+                              drawing_options, options_.limits);
       if (!imported.ok()) return WithContext(imported.status(), "drawing import");
       ToProto(imported->report, &drawing_report);
+      if (sheet->from_pdf) ToProto(*sheet, drawing_options.pdf_page, &drawing_report);
       const core::Floorplan& f = imported->floorplan;
       if (absl::Status s =
               core::CheckRayTableCost(f.width(), f.height(), f.resolution(), options_.ray_table,

@@ -24,6 +24,7 @@ floc_cc_test(NAME floc_integration_test
     integration/resume_test.cc
     integration/proxy_test.cc
     integration/scale_out_test.cc
+    integration/cli_import_test.cc
     integration/cluster_env.cc
     integration/test_env.cc
   DEPS floc_server_lib floc_sdk floc_sim floc_cli_lib

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/testing/pdf_writer.h"
 #include "floc/v1/floorplan_admin.grpc.pb.h"
 #include "server/options.h"
 #include "server/services.h"
@@ -163,6 +164,42 @@ TEST_F(FloorplanAdminHandlersTest, DrawingUploadIsExtractedCroppedAndReported) {
   EXPECT_EQ((*entry)->drawing_import.crop_width_px(), f.drawing_import().crop_width_px());
   registry_ = std::move(*reopened);
   ctx_.registry = registry_.get();
+}
+
+// A PDF drawing: rendered at the dpi its scale implies, then imported as a
+// raster sheet; the report says which page and how.
+TEST_F(FloorplanAdminHandlersTest, PdfDrawingUploadIsRenderedAtItsScale) {
+  v1::UploadMetadata m;
+  m.set_id("pdf");
+  m.set_format(v1::FLOORPLAN_FORMAT_DRAWING);
+  m.set_resolution_m(0.02);
+  m.mutable_drawing()->set_pdf_scale(100);
+  v1::UploadFloorplanResponse up;
+  grpc::Status st = Upload(m, core::testing::MakeTestPdf({core::testing::TwoRoomPlanPage()}), &up);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  const v1::FloorplanInfo& f = up.floorplan();
+  // The 8 x 6 m building plus the 0.5 m margins, at its place on the page.
+  EXPECT_NEAR(f.width_m(), 9.0, 0.1);
+  EXPECT_NEAR(f.height_m(), 7.0, 0.1);
+  EXPECT_NEAR(f.world_from_map().x_m(), 3.5, 0.05);
+  const v1::DrawingImportReport& d = f.drawing_import();
+  EXPECT_EQ(d.pdf_page(), 1);
+  EXPECT_EQ(d.pdf_pages(), 1);
+  EXPECT_NEAR(d.pdf_dpi(), 127.0, 1e-9);
+  EXPECT_NEAR(d.pdf_page_width_mm(), 210, 0.01);
+  EXPECT_NEAR(d.sheet_width_px(), 1050, 1);
+  // Without the scale the PDF is not metric: refused, naming the option.
+  m.set_id("pdf-noscale");
+  m.clear_drawing();
+  st = Upload(m, core::testing::MakeTestPdf({core::testing::TwoRoomPlanPage()}), &up);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("pdf_scale"), std::string::npos) << st.error_message();
+  // A page past the end, likewise.
+  m.mutable_drawing()->set_pdf_scale(100);
+  m.mutable_drawing()->set_pdf_page(2);
+  st = Upload(m, core::testing::MakeTestPdf({core::testing::TwoRoomPlanPage()}), &up);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(st.error_message().find("1 page"), std::string::npos) << st.error_message();
 }
 
 TEST_F(FloorplanAdminHandlersTest, UploadWarnsAndBadDrawingOptionsNameTheField) {

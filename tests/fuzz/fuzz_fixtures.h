@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/drawing_import.h"
 #include "core/floorplan.h"
 #include "core/observation.h"
 #include "core/raymap.h"
@@ -25,6 +26,17 @@ inline core::Floorplan TinyFloorplan() {
     }
   }
   return *core::Floorplan::FromOccupancy(kW, kH, 0.05, core::Pose2{}, std::move(cells));
+}
+
+// Drawing sheets (raster or PDF) are read at 0.05 m per pixel, at most 2^14
+// pixels; a PDF as a 1:20 drawing, i.e. at 10.16 dpi, so a 10 x 10 cm page
+// renders to 40 x 40 pixels and an A4 page still fits.
+constexpr double kFuzzDrawingResolutionM = 0.05;
+constexpr int64_t kFuzzDrawingMaxPixels = 1 << 14;
+inline core::DrawingImportOptions FuzzDrawingOptions() {
+  core::DrawingImportOptions o;
+  o.pdf_scale = 20;
+  return o;
 }
 
 inline core::RayTableOptions TinyTableOptions() {

@@ -1,15 +1,16 @@
 // Fuzz target: the floorplan parsers a client's upload reaches (ROS YAML +
 // image, F3Loc map.png, raw drawings through the wall extraction), with
 // limits small enough that every input is cheap. Input: byte 0 picks the
-// parser; for ROS maps the rest is "yaml\0image".
+// parser; for ROS maps the rest is "yaml\0image"; a drawing sheet is a
+// raster or a PDF (DecodeDrawingSheet).
 #include <cstddef>
 #include <cstdint>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 
 #include "core/drawing_import.h"
+#include "core/drawing_sheet.h"
 #include "core/floorplan.h"
-#include "core/image_io.h"
+#include "tests/fuzz/fuzz_fixtures.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;
@@ -30,9 +31,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       (void)floc::core::DecodeF3LocMap(rest, limits);
       break;
     case 2: {
-      absl::StatusOr<cv::Mat> sheet = floc::core::DecodeImage(rest, 1 << 14, cv::IMREAD_GRAYSCALE);
-      if (sheet.ok())
-        (void)floc::core::ImportDrawing(*sheet, 0.05, floc::core::Pose2{}, {}, limits);
+      const floc::core::DrawingImportOptions options = floc::fuzz::FuzzDrawingOptions();
+      absl::StatusOr<floc::core::DrawingSheet> sheet = floc::core::DecodeDrawingSheet(
+          rest, floc::fuzz::kFuzzDrawingResolutionM, options, floc::fuzz::kFuzzDrawingMaxPixels);
+      if (sheet.ok()) {
+        (void)floc::core::ImportDrawing(sheet->grey, floc::fuzz::kFuzzDrawingResolutionM,
+                                        floc::core::Pose2{}, options, limits);
+      }
       break;
     }
   }

@@ -10,9 +10,11 @@
 #include <string>
 
 #include "core/drawing_import.h"
+#include "core/drawing_sheet.h"
 #include "core/file_util.h"
 #include "core/gravity.h"
 #include "core/image_io.h"
+#include "core/testing/pdf_writer.h"
 #include "floc/v1/localization.pb.h"
 #include "floc/v1/resume.pb.h"
 #include "server/resume_token.h"
@@ -61,6 +63,14 @@ int main(int argc, char** argv) {
   cv::rectangle(sheet, {10, 10}, {110, 90}, cv::Scalar(0), 3);
   cv::line(sheet, {60, 10}, {60, 50}, cv::Scalar(140), 2);
   ok &= Write(root / "floorplan", "drawing", 2, Png(sheet));
+  // A 1:20 vector PDF of a 2 x 2 m room (paper 100 x 100 mm, 10 mm = 0.2 m
+  // walls: 4 px at 10.16 dpi) and a thin grid line through it.
+  floc::core::testing::PdfPage pdf_page;
+  pdf_page.width_mm = pdf_page.height_mm = 120;
+  pdf_page.rects = {{10, 10, 100, 10}, {10, 100, 100, 10}, {10, 10, 10, 100}, {100, 10, 10, 100}};
+  pdf_page.lines = {{5, 60, 115, 60, 0.3}};
+  const std::string pdf = floc::core::testing::MakeTestPdf({pdf_page});
+  ok &= Write(root / "floorplan", "drawing-pdf", 2, pdf);
 
   // ray_table: a valid cache file of the tiny floorplan.
   absl::StatusOr<floc::core::RayTable> table =
@@ -155,6 +165,17 @@ int main(int argc, char** argv) {
   check(floc::core::DecodeF3LocMap(Png(f3), limits).status(), "f3loc");
   check(floc::core::ImportDrawing(sheet, 0.05, floc::core::Pose2{}, {}, limits).status(),
         "drawing");
+  {
+    const floc::core::DrawingImportOptions options = floc::fuzz::FuzzDrawingOptions();
+    absl::StatusOr<floc::core::DrawingSheet> rendered = floc::core::DecodeDrawingSheet(
+        pdf, floc::fuzz::kFuzzDrawingResolutionM, options, floc::fuzz::kFuzzDrawingMaxPixels);
+    check(rendered.ok()
+              ? floc::core::ImportDrawing(rendered->grey, floc::fuzz::kFuzzDrawingResolutionM,
+                                          floc::core::Pose2{}, options, limits)
+                    .status()
+              : rendered.status(),
+          "drawing-pdf");
+  }
   check(floc::core::RayTable::Load(table_path.string(), plan.content_hash(),
                                    floc::fuzz::TinyTableOptions())
             .status(),

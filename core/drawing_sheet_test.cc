@@ -1,0 +1,154 @@
+// Tests of DecodeDrawingSheet: PDF pages rendered at the resolution their
+// scale implies (vector plans written by core/testing/pdf_writer.h), rasters
+// passed through, and every refusal naming its cause.
+#include "core/drawing_sheet.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/drawing_import.h"
+#include "core/image_io.h"
+#include "core/testing/matchers.h"
+#include "core/testing/pdf_writer.h"
+
+namespace floc::core {
+namespace {
+
+using ::floc::core::testing::IsOk;
+using ::floc::core::testing::MakeTestPdf;
+using ::floc::core::testing::PdfPage;
+using ::floc::core::testing::StatusIs;
+using ::floc::core::testing::TwoRoomPlanPage;
+using ::testing::HasSubstr;
+
+constexpr double kScale = 100;  // 1:100, as TwoRoomPlanPage draws
+
+DrawingImportOptions PdfOptions(double scale = kScale, int page = 1) {
+  DrawingImportOptions o;
+  o.pdf_scale = scale;
+  o.pdf_page = page;
+  return o;
+}
+
+TEST(DrawingSheetTest, RendersAPdfPageAtTheResolutionItsScaleImplies) {
+  const std::string pdf = MakeTestPdf({TwoRoomPlanPage()});
+  ASSERT_TRUE(IsPdf(pdf));
+  // 1:100 at 0.02 m per pixel: 100 x 0.0254 / 0.02 = 127 dpi; A4 (210 x 297
+  // mm) is then 1050 x 1485 pixels.
+  absl::StatusOr<DrawingSheet> sheet = DecodeDrawingSheet(pdf, 0.02, PdfOptions(), 64'000'000);
+  ASSERT_THAT(sheet, IsOk());
+  EXPECT_TRUE(sheet->from_pdf);
+  EXPECT_EQ(sheet->pdf_pages, 1);
+  EXPECT_NEAR(sheet->dpi, 127.0, 1e-9);
+  EXPECT_NEAR(sheet->page_width_mm, 210, 0.01);
+  EXPECT_NEAR(sheet->page_height_mm, 297, 0.01);
+  EXPECT_NEAR(sheet->grey.cols, 1050, 1);
+  EXPECT_NEAR(sheet->grey.rows, 1485, 1);
+  ASSERT_EQ(sheet->grey.type(), CV_8UC1);
+  // Row 0 is the page's top: at column 400 (80 mm, mid-building) the top
+  // wall (page y 158-160 mm, 137 mm below the top edge) is ink from row
+  // ~685; the paper above the building is white.
+  EXPECT_LT(sheet->grey.at<uint8_t>(static_cast<int>(137.0 / 25.4 * 127 + 2), 400), 64);
+  EXPECT_EQ(sheet->grey.at<uint8_t>(100, 400), 255);
+}
+
+TEST(DrawingSheetTest, APdfPlanImportsToTheMetricBuilding) {
+  const std::string pdf = MakeTestPdf({TwoRoomPlanPage()});
+  const DrawingImportOptions options = PdfOptions();
+  absl::StatusOr<DrawingSheet> sheet = DecodeDrawingSheet(pdf, 0.02, options, 64'000'000);
+  ASSERT_THAT(sheet, IsOk());
+  absl::StatusOr<ImportedDrawing> imported = ImportDrawing(sheet->grey, 0.02, Pose2{}, options);
+  ASSERT_THAT(imported, IsOk());
+  const Floorplan& fp = imported->floorplan;
+  // Cropped to the 8 x 6 m footprint plus the 0.5 m margin on each side.
+  EXPECT_NEAR(fp.width_m(), 9.0, 0.1);
+  EXPECT_NEAR(fp.height_m(), 7.0, 0.1);
+  // The interior, less the partition: 7.6 x 5.6 - 0.15 x 4.7 = 41.855 m^2.
+  const double free_m2 = imported->report.free_cells * 0.02 * 0.02;
+  EXPECT_NEAR(free_m2, 41.855, 0.03 * 41.855);
+  // The thin dimension and grid lines were removed, not kept as walls.
+  EXPECT_GT(imported->report.removed_ink_pixels, 0);
+  // The lower-left outer corner is 40 mm / 100 mm into the page at 1:100:
+  // (4, 10) m in the sheet's frame, so the crop's origin is 0.5 m below and
+  // left of it.
+  EXPECT_NEAR(fp.world_from_map().x, 3.5, 0.05);
+  EXPECT_NEAR(fp.world_from_map().y, 9.5, 0.05);
+}
+
+TEST(DrawingSheetTest, ARotatedPageRendersUpright) {
+  PdfPage page = TwoRoomPlanPage();
+  page.rotate = 90;
+  absl::StatusOr<DrawingSheet> sheet =
+      DecodeDrawingSheet(MakeTestPdf({page}), 0.02, PdfOptions(), 64'000'000);
+  ASSERT_THAT(sheet, IsOk());
+  EXPECT_NEAR(sheet->page_width_mm, 297, 0.01);
+  EXPECT_NEAR(sheet->grey.cols, 1485, 1);
+  EXPECT_NEAR(sheet->grey.rows, 1050, 1);
+}
+
+TEST(DrawingSheetTest, PicksThePage) {
+  PdfPage cover;
+  cover.width_mm = 420;  // an A3 landscape cover sheet first
+  cover.height_mm = 297;
+  const std::string pdf = MakeTestPdf({cover, TwoRoomPlanPage()});
+  absl::StatusOr<DrawingSheet> first = DecodeDrawingSheet(pdf, 0.05, PdfOptions(), 64'000'000);
+  absl::StatusOr<DrawingSheet> second =
+      DecodeDrawingSheet(pdf, 0.05, PdfOptions(kScale, 2), 64'000'000);
+  ASSERT_THAT(first, IsOk());
+  ASSERT_THAT(second, IsOk());
+  EXPECT_EQ(first->pdf_pages, 2);
+  EXPECT_NEAR(first->page_width_mm, 420, 0.01);
+  EXPECT_NEAR(second->page_width_mm, 210, 0.01);
+}
+
+TEST(DrawingSheetTest, PassesRastersThrough) {
+  cv::Mat img(40, 60, CV_8UC1, cv::Scalar(255));
+  cv::rectangle(img, cv::Rect(5, 5, 50, 30), cv::Scalar(0), 3);
+  absl::StatusOr<std::string> png = EncodePng(img);
+  ASSERT_THAT(png, IsOk());
+  absl::StatusOr<DrawingSheet> sheet = DecodeDrawingSheet(*png, 0.05, {}, 64'000'000);
+  ASSERT_THAT(sheet, IsOk());
+  EXPECT_FALSE(sheet->from_pdf);
+  EXPECT_EQ(cv::norm(sheet->grey, img, cv::NORM_INF), 0);
+  // The pixel limit holds for rasters too.
+  EXPECT_THAT(DecodeDrawingSheet(*png, 0.05, {}, 100),
+              StatusIs(absl::StatusCode::kInvalidArgument));
+}
+
+TEST(DrawingSheetTest, RefusalsNameTheirCause) {
+  const std::string pdf = MakeTestPdf({TwoRoomPlanPage()});
+  struct Case {
+    std::string what;
+    std::string bytes;
+    double resolution_m;
+    DrawingImportOptions options;
+    int64_t max_pixels;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {"no scale", pdf, 0.02, PdfOptions(0), 64'000'000, "drawing.pdf_scale"},
+      {"no such page", pdf, 0.02, PdfOptions(kScale, 3), 64'000'000, "has 1 page"},
+      {"page 0", pdf, 0.02, PdfOptions(kScale, 0), 64'000'000, "drawing.pdf_page"},
+      {"negative scale", pdf, 0.02, PdfOptions(-5), 64'000'000, "drawing.pdf_scale"},
+      {"dpi too high", pdf, 0.0001, PdfOptions(), 64'000'000, "dpi"},
+      {"dpi too low", pdf, 0.5, PdfOptions(), 64'000'000, "dpi"},
+      {"bad resolution", pdf, 0, PdfOptions(), 64'000'000, "resolution"},
+      {"not a PDF body", "%PDF-1.4\nthis is not a document\n", 0.02, PdfOptions(), 64'000'000,
+       "PDF"},
+  };
+  for (const Case& c : cases) {
+    absl::StatusOr<DrawingSheet> sheet =
+        DecodeDrawingSheet(c.bytes, c.resolution_m, c.options, c.max_pixels);
+    EXPECT_THAT(sheet, StatusIs(absl::StatusCode::kInvalidArgument)) << c.what;
+    EXPECT_THAT(std::string(sheet.status().message()), HasSubstr(c.message)) << c.what;
+  }
+  // Over the pixel limit: refused before rendering, with the resolution
+  // that fits (1050 x 1485 px at 0.02 m; 1e6 px fit at 0.025 m).
+  absl::StatusOr<DrawingSheet> big = DecodeDrawingSheet(pdf, 0.02, PdfOptions(), 1'000'000);
+  EXPECT_THAT(big, StatusIs(absl::StatusCode::kResourceExhausted));
+  EXPECT_THAT(std::string(big.status().message()), HasSubstr("at least 0.0250 m"));
+}
+
+}  // namespace
+}  // namespace floc::core
