@@ -63,8 +63,9 @@ void AddUploadOptions(CLI::App* up, UploadArgs* a) {
   auto* o_img = up->add_option("--image", a->image, "raw occupancy image (needs --resolution)");
   auto* o_dr = up->add_option("--drawing", a->drawing,
                               "raw architectural drawing (PNG, PGM, JPEG or PDF): the server "
-                              "extracts the walls and crops it (needs --resolution, and "
-                              "--pdf-scale for a PDF; preview with `floc floorplan import`)");
+                              "extracts the walls and crops it (needs --resolution; a PDF's "
+                              "scale is read from its page or given with --pdf-scale; preview "
+                              "with `floc floorplan import`)");
   o_ros->excludes(o_f3)->excludes(o_img)->excludes(o_dr);
   o_f3->excludes(o_img)->excludes(o_dr);
   o_img->excludes(o_dr);

@@ -26,8 +26,9 @@ void DrawingFlags::AddTo(CLI::App* app) {
                   "drawing: metres kept around the footprint (0 = 0.5)");
   app->add_flag("--no-crop", values.no_crop, "drawing: keep the whole sheet");
   app->add_option("--pdf-scale", values.pdf_scale,
-                  "drawing, PDF sheets (required): the drawing's scale denominator, e.g. 100 for "
-                  "1:100; the page is rendered so that each pixel is --resolution metres");
+                  "drawing, PDF sheets: the drawing's scale denominator, e.g. 100 for 1:100 (0 = "
+                  "the one the page states); the page is rendered so that each pixel is "
+                  "--resolution metres");
   app->add_option("--pdf-page", values.pdf_page, "drawing, PDF sheets: the page, 1-based (0 = 1)");
 }
 
@@ -131,9 +132,11 @@ int RunFloorplanImport(const ImportArgs& args) {
     return 1;
   }
   if (sheet->from_pdf) {
-    std::printf("pdf: page %d of %d, %.0f x %.0f mm, rendered at %.1f dpi (1:%g at %g m/px)\n",
-                options.pdf_page, sheet->pdf_pages, sheet->page_width_mm, sheet->page_height_mm,
-                sheet->dpi, options.pdf_scale, args.resolution_m);
+    std::printf(
+        "pdf: page %d of %d, %.0f x %.0f mm, scale 1:%g (%s), rendered at %.1f dpi for %g m/px\n",
+        options.pdf_page, sheet->pdf_pages, sheet->page_width_mm, sheet->page_height_mm,
+        sheet->pdf_scale, sheet->pdf_scale_from_text ? "read from the page" : "given", sheet->dpi,
+        args.resolution_m);
   }
   absl::StatusOr<core::ImportedDrawing> imported =
       core::ImportDrawing(sheet->grey, args.resolution_m, *origin, options);
@@ -178,8 +181,10 @@ void PrintFloorplanCheck(const v1::FloorplanInfo& info) {
         d.wall_stroke_rule().c_str(), 100 * d.removed_ink_fraction(), d.crop_width_px(),
         d.crop_height_px(), d.crop_x_px(), d.crop_y_px());
     if (d.pdf_pages() > 0) {
-      std::printf("  pdf: page %d of %d, %.0f x %.0f mm, rendered at %.1f dpi\n", d.pdf_page(),
-                  d.pdf_pages(), d.pdf_page_width_mm(), d.pdf_page_height_mm(), d.pdf_dpi());
+      std::printf("  pdf: page %d of %d, %.0f x %.0f mm, scale 1:%g (%s), rendered at %.1f dpi\n",
+                  d.pdf_page(), d.pdf_pages(), d.pdf_page_width_mm(), d.pdf_page_height_mm(),
+                  d.pdf_scale(), d.pdf_scale_from_text() ? "read from the page" : "given",
+                  d.pdf_dpi());
     }
   }
   const v1::FloorplanCheck& c = info.check();

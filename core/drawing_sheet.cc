@@ -74,19 +74,8 @@ absl::StatusOr<cv::Mat> ToGrey(const poppler::image& img) {
 
 absl::StatusOr<DrawingSheet> RenderPdf(std::string_view bytes, double resolution_m,
                                        const DrawingImportOptions& options, int64_t max_pixels) {
-  if (options.pdf_scale == 0)
-    return absl::InvalidArgumentError(
-        "a PDF drawing needs drawing.pdf_scale (floc: --pdf-scale), the drawing's scale denominator (100 for 1:100, "
-        "as printed in its title block): it makes the page's paper size metric");
   if (bytes.size() > static_cast<size_t>(INT_MAX))
     return absl::InvalidArgumentError("PDF is over 2 GiB");
-  const double dpi = options.pdf_scale * kMetresPerInch / resolution_m;
-  if (!(dpi >= kMinDpi && dpi <= kMaxDpi))
-    return absl::InvalidArgumentError(absl::StrFormat(
-        "drawing.pdf_scale %g at %g m per pixel means rendering at %.1f dpi; it must be %g..%g "
-        "(is the scale or the resolution off?)",
-        options.pdf_scale, resolution_m, dpi, kMinDpi, kMaxDpi));
-
   RoutePopplerMessages();
   absl::MutexLock lock(&PopplerMutex());
   std::unique_ptr<poppler::document> doc(
@@ -102,6 +91,27 @@ absl::StatusOr<DrawingSheet> RenderPdf(std::string_view bytes, double resolution
   if (page == nullptr)
     return absl::InvalidArgumentError(
         absl::StrCat("PDF page ", options.pdf_page, " does not parse"));
+  double scale = options.pdf_scale;
+  const bool scale_from_text = scale == 0;
+  if (scale_from_text) {
+    const poppler::byte_array utf8 = page->text().to_utf8();
+    const std::vector<double> found = FindDrawingScales(std::string_view(utf8.data(), utf8.size()));
+    if (found.size() != 1) {
+      std::string listed;
+      for (double f : found) absl::StrAppend(&listed, listed.empty() ? "" : ", ", "1:", f);
+      return absl::InvalidArgumentError(absl::StrCat(
+          "a PDF drawing needs its scale to be metric: set drawing.pdf_scale (floc: "
+          "--pdf-scale), the denominator printed in the title block (100 for 1:100); page ",
+          options.pdf_page, found.empty() ? " states none" : " states several (" + listed + ")"));
+    }
+    scale = found[0];
+  }
+  const double dpi = scale * kMetresPerInch / resolution_m;
+  if (!(dpi >= kMinDpi && dpi <= kMaxDpi))
+    return absl::InvalidArgumentError(absl::StrFormat(
+        "drawing scale 1:%g at %g m per pixel means rendering at %.1f dpi; it must be %g..%g "
+        "(is the scale or the resolution off?)",
+        scale, resolution_m, dpi, kMinDpi, kMaxDpi));
   const poppler::rectf box = page->page_rect(poppler::crop_box);
   double w_pt = box.width(), h_pt = box.height();
   const poppler::page::orientation_enum o = page->orientation();
@@ -129,6 +139,8 @@ absl::StatusOr<DrawingSheet> RenderPdf(std::string_view bytes, double resolution
   sheet.grey = *std::move(grey);
   sheet.from_pdf = true;
   sheet.pdf_pages = pages;
+  sheet.pdf_scale = scale;
+  sheet.pdf_scale_from_text = scale_from_text;
   sheet.dpi = dpi;
   sheet.page_width_mm = w_pt / kPointsPerInch * 25.4;
   sheet.page_height_mm = h_pt / kPointsPerInch * 25.4;
@@ -138,6 +150,36 @@ absl::StatusOr<DrawingSheet> RenderPdf(std::string_view bytes, double resolution
 }  // namespace
 
 bool IsPdf(std::string_view bytes) { return bytes.substr(0, 5) == "%PDF-"; }
+
+std::vector<double> FindDrawingScales(std::string_view text) {
+  static constexpr int kScales[] = {20, 25, 50, 75, 100, 125, 150, 200, 250, 500, 1000};
+  auto digit = [](char c) { return c >= '0' && c <= '9'; };
+  std::vector<double> found;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text[i] != '1' ||
+        (i > 0 && (digit(text[i - 1]) || text[i - 1] == '.' || text[i - 1] == ':')))
+      continue;
+    size_t j = i + 1;
+    while (j < text.size() && text[j] == ' ') ++j;
+    if (j >= text.size() || text[j] != ':') continue;
+    ++j;
+    while (j < text.size() && text[j] == ' ') ++j;
+    int n = 0;
+    size_t digits = 0;
+    while (j < text.size() && digit(text[j]) && digits < 6)
+      n = 10 * n + (text[j++] - '0'), ++digits;
+    if (digits == 0 ||
+        (j < text.size() && (digit(text[j]) || text[j] == ':' ||
+                             (text[j] == '.' && j + 1 < text.size() && digit(text[j + 1])))))
+      continue;
+    for (int s : kScales) {
+      if (n == s) found.push_back(s);
+    }
+  }
+  std::sort(found.begin(), found.end());
+  found.erase(std::unique(found.begin(), found.end()), found.end());
+  return found;
+}
 
 absl::StatusOr<DrawingSheet> DecodeDrawingSheet(std::string_view bytes, double resolution_m,
                                                 const DrawingImportOptions& options,

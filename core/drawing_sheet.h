@@ -8,6 +8,9 @@
 // building. Rendering at dpi = N x 0.0254 / resolution_m makes each sheet
 // pixel 'resolution_m' metres, the resolution ImportDrawing is then given.
 // Rows come out top first (row 0 = the page's top edge), as for a raster.
+// The scale is drawing.pdf_scale when given; else the one the page's text
+// states ("1:100" in the title block; FindDrawingScales), when it states
+// exactly one.
 //
 // Frames and units: metres per pixel, dots per inch, millimetres of paper.
 // Thread-safety: DecodeDrawingSheet is safe to call from any thread; PDF
@@ -18,6 +21,7 @@
 #include <cstdint>
 #include <opencv2/core/mat.hpp>
 #include <string_view>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/drawing_import.h"
@@ -30,6 +34,8 @@ struct DrawingSheet {
   // PDF only: the document's page count, the rendering's dots per inch and
   // the page's paper size (after its /Rotate).
   int pdf_pages = 0;
+  double pdf_scale = 0;              // the scale used (denominator)
+  bool pdf_scale_from_text = false;  // read from the page, not given
   double dpi = 0;
   double page_width_mm = 0, page_height_mm = 0;
 };
@@ -37,15 +43,21 @@ struct DrawingSheet {
 // True when 'bytes' is a PDF (starts with "%PDF-").
 bool IsPdf(std::string_view bytes);
 
+// The drawing scales a text states: every "1:N" (spaces around the colon
+// allowed, not part of a longer number) whose N is a scale floorplans are
+// drawn at (20, 25, 50, 75, 100, 125, 150, 200, 250, 500, 1000); the
+// distinct denominators, ascending.
+std::vector<double> FindDrawingScales(std::string_view text);
+
 // Decodes a raster or renders page options.pdf_page of a PDF at scale
 // options.pdf_scale (see above); the sheet may have at most
 // min(max_pixels, options.max_pixels) pixels, checked before decoding or
 // rendering. InvalidArgument for invalid options or resolution, a raster
 // DecodeImage refuses, a PDF that does not parse, is password-protected or
-// has no such page, a PDF without drawing.pdf_scale or with a scale that
-// implies a dpi outside 10..4800; ResourceExhausted for a PDF page whose
-// rendering would exceed the pixel limit (the message gives the pixel count
-// and the resolution that would fit).
+// has no such page, a PDF without drawing.pdf_scale whose page states no
+// scale or several, a scale that implies a dpi outside 10..4800; ResourceExhausted for a PDF page
+// whose rendering would exceed the pixel limit (the message gives the pixel count and the
+// resolution that would fit).
 absl::StatusOr<DrawingSheet> DecodeDrawingSheet(std::string_view bytes, double resolution_m,
                                                 const DrawingImportOptions& options,
                                                 int64_t max_pixels);

@@ -102,6 +102,39 @@ TEST(DrawingSheetTest, PicksThePage) {
   EXPECT_NEAR(second->page_width_mm, 210, 0.01);
 }
 
+TEST(DrawingSheetTest, FindsTheScalesATextStates) {
+  EXPECT_EQ(FindDrawingScales("GROUND FLOOR  SCALE 1:100  A1"), std::vector<double>{100});
+  EXPECT_EQ(FindDrawingScales("M 1 : 50"), std::vector<double>{50});
+  EXPECT_EQ(FindDrawingScales("plan 1:100, detail 1:20, again 1:100"),
+            (std::vector<double>{20, 100}));
+  // Not scales: longer numbers, ratios no plan is drawn at, decimals, times.
+  for (const char* text : {"11:100", "1:1000000", "1:7", "1:100.5", "21:50", "1:100:2", "1.1:50",
+                           "no scale here", "", "1:"}) {
+    EXPECT_TRUE(FindDrawingScales(text).empty()) << text;
+  }
+}
+
+TEST(DrawingSheetTest, ReadsTheScaleFromThePageWhenNotGiven) {
+  PdfPage page = TwoRoomPlanPage();
+  page.texts = {{130, 40, "GROUND FLOOR"}, {130, 34, "SCALE 1:100"}};
+  const std::string pdf = MakeTestPdf({page});
+  absl::StatusOr<DrawingSheet> sheet = DecodeDrawingSheet(pdf, 0.02, PdfOptions(0), 64'000'000);
+  ASSERT_THAT(sheet, IsOk());
+  EXPECT_TRUE(sheet->pdf_scale_from_text);
+  EXPECT_EQ(sheet->pdf_scale, 100);
+  EXPECT_NEAR(sheet->dpi, 127.0, 1e-9);
+  // A given scale wins over the page's.
+  sheet = DecodeDrawingSheet(pdf, 0.02, PdfOptions(50), 64'000'000);
+  ASSERT_THAT(sheet, IsOk());
+  EXPECT_FALSE(sheet->pdf_scale_from_text);
+  EXPECT_NEAR(sheet->dpi, 63.5, 1e-9);
+  // Two different scales on the page: refused, listing them.
+  page.texts.push_back({130, 28, "DETAIL A 1:20"});
+  sheet = DecodeDrawingSheet(MakeTestPdf({page}), 0.02, PdfOptions(0), 64'000'000);
+  EXPECT_THAT(sheet, StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(std::string(sheet.status().message()), HasSubstr("several (1:20, 1:100)"));
+}
+
 TEST(DrawingSheetTest, PassesRastersThrough) {
   cv::Mat img(40, 60, CV_8UC1, cv::Scalar(255));
   cv::rectangle(img, cv::Rect(5, 5, 50, 30), cv::Scalar(0), 3);

@@ -113,6 +113,8 @@ void ToProto(const core::DrawingSheet& sheet, int page, v1::DrawingImportReport*
   out->set_pdf_dpi(sheet.dpi);
   out->set_pdf_page_width_mm(sheet.page_width_mm);
   out->set_pdf_page_height_mm(sheet.page_height_mm);
+  out->set_pdf_scale(sheet.pdf_scale);
+  out->set_pdf_scale_from_text(sheet.pdf_scale_from_text);
 }
 
 void ToProto(const core::PlausibilityReport& r, v1::FloorplanCheck* out) {

@@ -21,11 +21,19 @@ struct PdfLine {
   double x0_mm, y0_mm, x1_mm, y1_mm;
   double width_mm = 0.2;
 };
+// Text in Helvetica (one of PDF's standard fonts: nothing embedded); ASCII
+// without parentheses or backslashes.
+struct PdfText {
+  double x_mm, y_mm;
+  std::string text;
+  double size_pt = 10;
+};
 struct PdfPage {
   double width_mm = 210, height_mm = 297;  // A4 portrait
   int rotate = 0;                          // the page's /Rotate, degrees (multiple of 90)
   std::vector<PdfRect> rects;
   std::vector<PdfLine> lines;
+  std::vector<PdfText> texts;
 };
 
 inline std::string PdfNumber(double mm) {
@@ -60,9 +68,15 @@ inline std::string MakeTestPdf(const std::vector<PdfPage>& pages) {
                  PdfNumber(l.y0_mm) + " m " + PdfNumber(l.x1_mm) + " " + PdfNumber(l.y1_mm) +
                  " l S\n";
     }
+    for (const PdfText& t : p.texts) {
+      content += "BT /F1 " + std::to_string(t.size_pt) + " Tf " + PdfNumber(t.x_mm) + " " +
+                 PdfNumber(t.y_mm) + " Td (" + t.text + ") Tj ET\n";
+    }
     object("<< /Type /Page /Parent 2 0 R /MediaBox [0 0 " + PdfNumber(p.width_mm) + " " +
            PdfNumber(p.height_mm) + "] /Rotate " + std::to_string(p.rotate) + " /Contents " +
-           std::to_string(4 + 2 * i) + " 0 R /Resources << >> >>");
+           std::to_string(4 + 2 * i) +
+           " 0 R /Resources << /Font << /F1 << /Type /Font /Subtype /Type1 /BaseFont /Helvetica "
+           ">> >> >> >>");
     object("<< /Length " + std::to_string(content.size()) + " >>\nstream\n" + content +
            "endstream");
   }
