@@ -5,7 +5,9 @@ Usage: /usr/bin/python3 training/export_multiview.py \
            --selection-run out/train/floc-mv-v1-selection --out models/floc-fused-v1 \
            [--mono-model models/floc-mono-v1] [--name floc-fused-v1]
 
-The selection run's checkpoint names the mono and multi-view runs it was trained on.
+The selection run's checkpoint names the mono and multi-view runs it was trained on, or the
+fused model whose graphs it was trained on (train_multiview.py --from-model): then the three
+graphs are copied from that model, and its input, trunk and matching are carried over.
 Writes, atomically (a temp dir renamed over the target):
   mono.onnx, frame.onnx, cost.onnx   the three graphs (floc_train.export, mv_export)
   manifest.json   kind "fused": the mono model's input / output / matching, plus a
@@ -38,14 +40,18 @@ from floc_train.export import export_onnx, replace_dir
 from floc_train.multiview import fuse, resize_columns, selection_features
 from floc_train.mv_data import f3loc_to_world, relative_poses
 from floc_train.mv_export import export_graphs
-from floc_train.mv_train import build_multiview, load_frozen
-from floc_train.train import build_model
+from floc_train.mv_train import frozen_networks
 
 FIXTURE_CAMERAS = [
     ["--width", "320", "--height", "240", "--hfov", "70", "--tilt-sigma", "4"],
     ["--width", "320", "--height", "180", "--hfov", "100", "--tilt-sigma", "4"],
 ]
 FIXTURE_FRAMES = 6
+
+
+def _read_bytes(path):
+    with open(path, "rb") as f:
+        return f.read()
 
 
 def relative_motion(a, b):
@@ -114,8 +120,8 @@ def main():
     a = ap.parse_args()
     torch.set_num_threads(2)
     sel_ck = torch.load(os.path.join(a.selection_run, "best.pt"), map_location="cpu")
-    mono = load_frozen(sel_ck["mono_run"], build_model)
-    mv = load_frozen(sel_ck["mv_run"], build_multiview)
+    from_model = sel_ck.get("from_model")
+    mono, mv, source = frozen_networks(sel_ck.get("mono_run"), sel_ck.get("mv_run"), from_model)
     with open(os.path.join(a.selection_run, "config.json")) as f:
         sel_cfg = json.load(f)
     from floc_train.multiview import SelectionNet
@@ -123,16 +129,28 @@ def main():
     sel.load_state_dict(sel_ck["model"])
     sel.eval()
     base = {}
-    if a.mono_model:
-        with open(os.path.join(a.mono_model, "manifest.json")) as f:
+    # The input, trunk and matching come from --mono-model, else (a selection
+    # trained on a fused model's graphs) from that model.
+    if a.mono_model or from_model:
+        with open(os.path.join(a.mono_model or from_model, "manifest.json")) as f:
             base = json.load(f)
     parent = os.path.dirname(os.path.abspath(a.out))
     os.makedirs(parent, exist_ok=True)
     tmp = tempfile.mkdtemp(dir=parent, prefix=".export-")
     try:
-        mono_bytes = export_onnx(mono, os.path.join(tmp, "mono.onnx"))
-        frame_bytes, cost_bytes = export_graphs(mv, os.path.join(tmp, "frame.onnx"),
-                                                os.path.join(tmp, "cost.onnx"))
+        if from_model:  # the graphs stay the model's; only the selection is new
+            graphs = [base["onnx"], base["multiview"]["frame_onnx"], base["multiview"]["cost_onnx"]]
+            for src, dst in zip(graphs, ("mono.onnx", "frame.onnx", "cost.onnx")):
+                shutil.copyfile(os.path.join(from_model, src), os.path.join(tmp, dst))
+            mono_bytes, frame_bytes, cost_bytes = (
+                _read_bytes(os.path.join(tmp, n)) for n in ("mono.onnx", "frame.onnx", "cost.onnx"))
+            feature_channels = base["multiview"]["feature_channels"]
+            columns = base["multiview"]["columns"]
+        else:
+            mono_bytes = export_onnx(mono, os.path.join(tmp, "mono.onnx"))
+            frame_bytes, cost_bytes = export_graphs(mv, os.path.join(tmp, "frame.onnx"),
+                                                    os.path.join(tmp, "cost.onnx"))
+            feature_channels, columns = mv.frame.channels, mv.frame.columns
         sha = {k: hashlib.sha256(b).hexdigest() for k, b in
                (("mono", mono_bytes), ("frame", frame_bytes), ("cost", cost_bytes))}
         fixtures = render_fixtures(tmp, mono, mv, sel)
@@ -153,13 +171,12 @@ def main():
             "trunk": base.get("trunk", ""),
             "multiview": {
                 "frame_onnx": "frame.onnx", "frame_onnx_sha256": sha["frame"],
-                "features_output": "features", "feature_channels": mv.frame.channels,
+                "features_output": "features", "feature_channels": feature_channels,
                 "cost_onnx": "cost.onnx", "cost_onnx_sha256": sha["cost"],
-                "cost_input": "cost", "cost_output": "prob", "columns": mv.frame.columns,
+                "cost_input": "cost", "cost_output": "prob", "columns": columns,
                 "sources": 3, "hard_rule_position_variance_m2": 0.005,
                 "selection": sel.folded()},
-            "training": {"selection": sel_cfg, "selection_val": sel_ck.get("val"),
-                         "mono_run": sel_ck["mono_run"], "mv_run": sel_ck["mv_run"]},
+            "training": dict({"selection": sel_cfg, "selection_val": sel_ck.get("val")}, **source),
         }
         if "matching" in base:
             manifest["matching"] = base["matching"]

@@ -16,8 +16,7 @@ import torch
 from floc_train.data import REPO
 from floc_train.multiview import SelectionNet, fuse, hard_rule_uses_mono, selection_features
 from floc_train.mv_data import ChunkSet
-from floc_train.mv_train import ChunkBatcher, build_multiview, load_frozen, mono_on_reference
-from floc_train.train import build_model
+from floc_train.mv_train import ChunkBatcher, frozen_networks, mono_on_reference
 
 
 def main():
@@ -29,8 +28,7 @@ def main():
     a = ap.parse_args()
     torch.set_num_threads(2)
     ck = torch.load(os.path.join(a.selection_run, "best.pt"), map_location="cpu")
-    mono = load_frozen(ck["mono_run"], build_model)
-    mv = load_frozen(ck["mv_run"], build_multiview)
+    mono, mv, _ = frozen_networks(ck.get("mono_run"), ck.get("mv_run"), ck.get("from_model"))
     sel = SelectionNet(); sel.load_state_dict(ck["model"]); sel.eval()
     cfg = ck["config"]
     val = ChunkSet(os.path.join(a.cache, "val"))

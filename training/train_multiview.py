@@ -5,6 +5,7 @@ Usage: OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 training/train_multiview.py \
            --config training/configs/multiview.json --stage multiview \
            [--init-trunk out/train/floc-mono-v1/best.pt | out/pretrain/<run>/trunk.pt]
        ... --stage selection --mono-run out/train/floc-mono-v1 --mv-run out/train/floc-mv-v1
+       ... --stage selection --from-model models/floc-fused-v1   (the runs gone: the model's graphs)
        [--run-dir DIR] [--cache DIR] [--max-iterations N] [--quiet]
 Stage "multiview" trains the multi-view network (run dir out/train/<name>);
 stage "selection" the fusion's selection net on the frozen mono and multi-view
@@ -29,6 +30,8 @@ def main():
     ap.add_argument("--init-trunk", help="stage multiview: a trunk.pt or a mono run's best.pt")
     ap.add_argument("--mono-run", help="stage selection: the mono run dir")
     ap.add_argument("--mv-run", help="stage selection: the multi-view run dir")
+    ap.add_argument("--from-model", help="stage selection: a fused model dir whose ONNX graphs are the "
+                    "frozen networks (instead of --mono-run / --mv-run)")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args()
     with open(a.config) as f:
@@ -40,13 +43,13 @@ def main():
         r = train_multiview(cfg, cache, run, progress=not a.quiet, max_iterations=a.max_iterations,
                             init_trunk=a.init_trunk)
     else:
-        if not (a.mono_run and a.mv_run):
-            ap.error("--stage selection needs --mono-run and --mv-run")
+        if not (a.mono_run and a.mv_run) and not a.from_model:
+            ap.error("--stage selection needs --mono-run and --mv-run, or --from-model")
         sel_cfg = dict(cfg, name=cfg["name"] + "-selection",
                        train=dict(cfg["train"], **cfg.get("selection_train", {})))
         run = a.run_dir or os.path.join(REPO, "out", "train", sel_cfg["name"])
         r = train_selection(sel_cfg, cache, run, a.mono_run, a.mv_run, progress=not a.quiet,
-                            max_iterations=a.max_iterations)
+                            max_iterations=a.max_iterations, from_model=a.from_model)
     print(json.dumps(r))
 
 

@@ -242,8 +242,24 @@ def _bank(mono, mv, batcher, indices, batch=16):
     return {k: torch.cat(v) for k, v in parts.items()}
 
 
-def train_selection(cfg, cache_dir, run_dir, mono_run, mv_run, progress=True, max_iterations=None):
-    """Stage 2: the selection net on frozen networks (mono_run / mv_run: run dirs).
+def frozen_networks(mono_run=None, mv_run=None, from_model=None):
+    """The frozen mono and multi-view networks, and where they came from: the two
+    training runs' best checkpoints, or an exported fused model's ONNX graphs
+    (floc_train.onnx_frozen) when the runs are gone."""
+    if from_model:
+        from .onnx_frozen import load_fused_model
+        mono, mv, man = load_fused_model(from_model)
+        return mono, mv, {"from_model": from_model, "from_model_version": man.get("version")}
+    if not (mono_run and mv_run):
+        raise ValueError("frozen networks need mono_run and mv_run, or from_model")
+    return (load_frozen(mono_run, build_model), load_frozen(mv_run, build_multiview),
+            {"mono_run": mono_run, "mv_run": mv_run})
+
+
+def train_selection(cfg, cache_dir, run_dir, mono_run=None, mv_run=None, progress=True,
+                    max_iterations=None, from_model=None):
+    """Stage 2: the selection net on frozen networks (mono_run / mv_run: run dirs, or
+    from_model: a fused model directory whose graphs stand in for them).
     The frozen networks run once over a bank of training windows (config
     train.bank_windows, default 480) and the validation windows; the MLP then trains
     on those outputs (it sees no augmentation; the networks are frozen anyway)."""
@@ -255,8 +271,7 @@ def train_selection(cfg, cache_dir, run_dir, mono_run, mv_run, progress=True, ma
     val_set = ChunkSet(os.path.join(cache_dir, "val"))
     train_idx, _ = split_indices(cfg, train_set, 0)
     _, val_idx = split_indices(cfg, val_set, 0)
-    mono = load_frozen(mono_run, build_model)
-    mv = load_frozen(mv_run, build_multiview)
+    mono, mv, source = frozen_networks(mono_run, mv_run, from_model)
     bank_idx = np.sort(np.random.default_rng(cfg["seed"]).permutation(train_idx)[:t.get("bank_windows", 480)])
     bank = _bank(mono, mv, ChunkBatcher(train_set, cfg, False), bank_idx)
     vbank = _bank(mono, mv, ChunkBatcher(val_set, cfg, False), val_idx)
@@ -287,7 +302,6 @@ def train_selection(cfg, cache_dir, run_dir, mono_run, mv_run, progress=True, ma
                 "val_median_rel": float(np.median(r)), "val_chunks": int(len(val_idx))}
 
     result = _loop(cfg, run_dir, sel, list(sel.parameters()), step, ev, progress, max_iterations,
-                   extra={"mono_run": mono_run, "mv_run": mv_run})
-    result.update({"stage": "selection", "mono_run": mono_run, "mv_run": mv_run,
-                   "bank_windows": int(len(bank_idx))})
+                   extra=source)
+    result.update(dict(source, stage="selection", bank_windows=int(len(bank_idx))))
     return _finish(run_dir, cfg, result)

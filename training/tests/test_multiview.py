@@ -250,6 +250,87 @@ class TinyMultiViewTest(unittest.TestCase):
         got_p = cnet.forward("prob")
         np.testing.assert_allclose(got_p, want_p, atol=1e-5)
 
+    def test_frozen_onnx_networks_match_torch(self):
+        """floc_train.onnx_frozen runs an exported fused model's graphs (cv2.dnn) with the
+        plane sweep between them: the torch networks' outputs, batch by batch."""
+        import hashlib
+        from floc_train.export import export_onnx
+        from floc_train.model import MonoNet
+        from floc_train.mv_export import export_graphs
+        from floc_train.onnx_frozen import load_fused_model
+        torch.manual_seed(1)
+        net = build_multiview(self.cfg).eval()
+        h, w = self.cfg["model"]["input"]
+        mono = MonoNet(h, w, "layer3").eval()
+        b = ChunkBatcher(self.chunks, self.cfg, False).make([0, 1, 2], None)
+        with tempfile.TemporaryDirectory() as td:
+            export_graphs(net, os.path.join(td, "frame.onnx"), os.path.join(td, "cost.onnx"))
+            export_onnx(mono, os.path.join(td, "mono.onnx"))
+            sha = {}
+            for n in ("mono.onnx", "frame.onnx", "cost.onnx"):
+                with open(os.path.join(td, n), "rb") as f:
+                    sha[n] = hashlib.sha256(f.read()).hexdigest()
+            man = {"kind": "fused", "onnx": "mono.onnx", "onnx_sha256": sha["mono.onnx"],
+                   "input": {"height": h, "width": w}, "output": {"depths_m": net.depths.tolist()},
+                   "multiview": {"frame_onnx": "frame.onnx", "frame_onnx_sha256": sha["frame.onnx"],
+                                 "cost_onnx": "cost.onnx", "cost_onnx_sha256": sha["cost.onnx"]}}
+            with open(os.path.join(td, "manifest.json"), "w") as f:
+                json.dump(man, f)
+            f_mono, f_mv, _ = load_fused_model(td)
+            with torch.no_grad():
+                want_mono = mono(b["image"][:, -1], b["mask"][:, -1])
+                want_mv = net(b["image"], b["mask"], b["cams"], b["rel"])
+            got_mono = f_mono(b["image"][:, -1], b["mask"][:, -1])
+            got_mv = f_mv(b["image"], b["mask"], b["cams"], b["rel"])
+            self.assertEqual(tuple(got_mono.shape), tuple(want_mono.shape))
+            self.assertEqual(tuple(got_mv.shape), tuple(want_mv.shape))
+            np.testing.assert_allclose(got_mono.numpy(), want_mono.numpy(), atol=1e-5)
+            np.testing.assert_allclose(f_mono.expectation(got_mono)[0].numpy(),
+                                       mono.expectation(want_mono)[0].numpy(), rtol=1e-4)
+            np.testing.assert_allclose(got_mv.numpy(), want_mv.numpy(), atol=1e-5)
+            d_got, _ = f_mv.expectation(got_mv)
+            d_want, _ = net.expectation(want_mv)
+            np.testing.assert_allclose(d_got.numpy(), d_want.numpy(), rtol=1e-4)
+            # Without the training runs, the selection trains on the model's graphs and
+            # exports a fused model that keeps them (only the selection is new).
+            import subprocess
+            from floc_train.mv_train import train_selection
+            man.update({"format": "floc-ray-encoder-v1", "name": "tiny-fused", "version": "tiny-v0",
+                        "trunk": "layer3", "matching": {"cost": "l1", "scale": 1.5}})
+            man["input"].update({"rgb_mean": [0.5] * 3, "rgb_std": [0.25] * 3, "resize": "area",
+                                 "channels": ["r", "g", "b", "x_n", "y_n"], "mask": True})
+            man["output"].update({"name": "prob", "columns": 40})
+            man["multiview"].update({"features_output": "features", "feature_channels": 32,
+                                     "columns": 160, "cost_input": "cost", "cost_output": "prob"})
+            with open(os.path.join(td, "manifest.json"), "w") as f:
+                json.dump(man, f)
+            sel_cfg = dict(self.cfg, name="tiny-mv-selection",
+                           train=dict(self.cfg["train"], iterations=4, eval_every=4, ckpt_every=4,
+                                      batch=2, bank_windows=4))
+            run = os.path.join(td, "sel")
+            r = train_selection(sel_cfg, self.cache, run, progress=False, from_model=td)
+            self.assertEqual(r["from_model"], td)
+            self.assertEqual(r["iterations_done"], 4)
+            out = os.path.join(td, "exported")
+            subprocess.run([sys.executable, os.path.join(os.path.dirname(HERE), "export_multiview.py"),
+                            "--selection-run", run, "--out", out], check=True,
+                           stdout=subprocess.DEVNULL)
+            with open(os.path.join(out, "manifest.json")) as f:
+                exported = json.load(f)
+            self.assertEqual(exported["onnx_sha256"], sha["mono.onnx"])
+            self.assertEqual(exported["multiview"]["cost_onnx_sha256"], sha["cost.onnx"])
+            self.assertEqual(exported["matching"], man["matching"])
+            self.assertEqual(exported["training"]["from_model"], td)
+            self.assertEqual(len(exported["multiview"]["selection"]), 3)
+            self.assertNotEqual(exported["version"], man["version"])
+            load_fused_model(out)
+            # A graph that is not the manifest's is refused.
+            man["multiview"]["cost_onnx_sha256"] = "0" * 64
+            with open(os.path.join(td, "manifest.json"), "w") as f:
+                json.dump(man, f)
+            with self.assertRaisesRegex(ValueError, "SHA-256"):
+                load_fused_model(td)
+
 
 if __name__ == "__main__":
     unittest.main()
