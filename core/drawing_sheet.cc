@@ -25,6 +25,7 @@ namespace {
 
 constexpr double kMetresPerInch = 0.0254;
 constexpr double kPointsPerInch = 72.0;
+constexpr double kMmPerInch = 25.4;
 constexpr double kMinDpi = 10, kMaxDpi = 4800;
 
 // poppler keeps global state (its GlobalParams, font caches) and is not
@@ -72,10 +73,55 @@ absl::StatusOr<cv::Mat> ToGrey(const poppler::image& img) {
   }
 }
 
+// The page's scale denominator: the given one, else the one its text states.
+absl::StatusOr<double> PageScale(const poppler::page& page, const DrawingImportOptions& options) {
+  if (options.pdf_scale > 0) return options.pdf_scale;
+  const poppler::byte_array utf8 = page.text().to_utf8();
+  const std::vector<double> found = FindDrawingScales(std::string_view(utf8.data(), utf8.size()));
+  if (found.size() == 1) return found[0];
+  std::string listed;
+  for (double f : found) absl::StrAppend(&listed, listed.empty() ? "" : ", ", "1:", f);
+  return absl::InvalidArgumentError(absl::StrCat(
+      "a PDF drawing needs its scale to be metric: set drawing.pdf_scale (floc: --pdf-scale), "
+      "the denominator printed in the title block (100 for 1:100); page ",
+      options.pdf_page, found.empty() ? " states none" : " states several (" + listed + ")"));
+}
+
+struct PaperSize {
+  double width_mm = 0, height_mm = 0;  // as rendered: after the page's /Rotate
+};
+
+absl::StatusOr<PaperSize> PagePaperSize(const poppler::page& page) {
+  const poppler::rectf box = page.page_rect(poppler::crop_box);
+  double w_pt = box.width(), h_pt = box.height();
+  const poppler::page::orientation_enum o = page.orientation();
+  if (o == poppler::page::landscape || o == poppler::page::seascape) std::swap(w_pt, h_pt);
+  if (!(w_pt > 0 && h_pt > 0 && std::isfinite(w_pt) && std::isfinite(h_pt)))
+    return absl::InvalidArgumentError("PDF page has no area");
+  return PaperSize{w_pt / kPointsPerInch * kMmPerInch, h_pt / kPointsPerInch * kMmPerInch};
+}
+
+// ResourceExhausted when the page at 'dpi' would exceed 'max_pixels', naming
+// the resolution that fits.
+absl::Status CheckRenderSize(const PaperSize& paper, int page, double resolution_m, double dpi,
+                             int64_t max_pixels) {
+  const double w_px = std::ceil(paper.width_mm / kMmPerInch * dpi);
+  const double h_px = std::ceil(paper.height_mm / kMmPerInch * dpi);
+  if (w_px * h_px <= static_cast<double>(max_pixels)) return absl::OkStatus();
+  const double fit = resolution_m * std::sqrt(w_px * h_px / static_cast<double>(max_pixels));
+  return absl::ResourceExhaustedError(absl::StrFormat(
+      "PDF page %d (%.0f x %.0f mm) at %g m per pixel (%.1f dpi) would be %.0f x %.0f = %.0f "
+      "pixels, over the limit of %d; use a resolution of at least %.4f m",
+      page, paper.width_mm, paper.height_mm, resolution_m, dpi, w_px, h_px, w_px * h_px, max_pixels,
+      fit));
+}
+
 absl::StatusOr<DrawingSheet> RenderPdf(std::string_view bytes, double resolution_m,
                                        const DrawingImportOptions& options, int64_t max_pixels) {
   if (bytes.size() > static_cast<size_t>(INT_MAX))
     return absl::InvalidArgumentError("PDF is over 2 GiB");
+  if (!poppler::page_renderer::can_render())
+    return absl::FailedPreconditionError("this poppler build cannot render pages");
   RoutePopplerMessages();
   absl::MutexLock lock(&PopplerMutex());
   std::unique_ptr<poppler::document> doc(
@@ -91,43 +137,20 @@ absl::StatusOr<DrawingSheet> RenderPdf(std::string_view bytes, double resolution
   if (page == nullptr)
     return absl::InvalidArgumentError(
         absl::StrCat("PDF page ", options.pdf_page, " does not parse"));
-  double scale = options.pdf_scale;
-  const bool scale_from_text = scale == 0;
-  if (scale_from_text) {
-    const poppler::byte_array utf8 = page->text().to_utf8();
-    const std::vector<double> found = FindDrawingScales(std::string_view(utf8.data(), utf8.size()));
-    if (found.size() != 1) {
-      std::string listed;
-      for (double f : found) absl::StrAppend(&listed, listed.empty() ? "" : ", ", "1:", f);
-      return absl::InvalidArgumentError(absl::StrCat(
-          "a PDF drawing needs its scale to be metric: set drawing.pdf_scale (floc: "
-          "--pdf-scale), the denominator printed in the title block (100 for 1:100); page ",
-          options.pdf_page, found.empty() ? " states none" : " states several (" + listed + ")"));
-    }
-    scale = found[0];
-  }
-  const double dpi = scale * kMetresPerInch / resolution_m;
+  const bool scale_from_text = options.pdf_scale == 0;
+  absl::StatusOr<double> scale = PageScale(*page, options);
+  if (!scale.ok()) return scale.status();
+  const double dpi = *scale * kMetresPerInch / resolution_m;
   if (!(dpi >= kMinDpi && dpi <= kMaxDpi))
     return absl::InvalidArgumentError(absl::StrFormat(
         "drawing scale 1:%g at %g m per pixel means rendering at %.1f dpi; it must be %g..%g "
         "(is the scale or the resolution off?)",
-        scale, resolution_m, dpi, kMinDpi, kMaxDpi));
-  const poppler::rectf box = page->page_rect(poppler::crop_box);
-  double w_pt = box.width(), h_pt = box.height();
-  const poppler::page::orientation_enum o = page->orientation();
-  if (o == poppler::page::landscape || o == poppler::page::seascape) std::swap(w_pt, h_pt);
-  if (!(w_pt > 0 && h_pt > 0 && std::isfinite(w_pt) && std::isfinite(h_pt)))
-    return absl::InvalidArgumentError("PDF page has no area");
-  const double w_px = std::ceil(w_pt / kPointsPerInch * dpi);
-  const double h_px = std::ceil(h_pt / kPointsPerInch * dpi);
-  if (w_px * h_px > static_cast<double>(max_pixels)) {
-    const double fit = resolution_m * std::sqrt(w_px * h_px / static_cast<double>(max_pixels));
-    return absl::ResourceExhaustedError(absl::StrFormat(
-        "PDF page %d (%.0f x %.0f mm) at %g m per pixel (%.1f dpi) would be %.0f x %.0f = %.0f "
-        "pixels, over the limit of %d; use a resolution of at least %.4f m",
-        options.pdf_page, w_pt / kPointsPerInch * 25.4, h_pt / kPointsPerInch * 25.4, resolution_m,
-        dpi, w_px, h_px, w_px * h_px, max_pixels, fit));
-  }
+        *scale, resolution_m, dpi, kMinDpi, kMaxDpi));
+  absl::StatusOr<PaperSize> paper = PagePaperSize(*page);
+  if (!paper.ok()) return paper.status();
+  if (absl::Status s = CheckRenderSize(*paper, options.pdf_page, resolution_m, dpi, max_pixels);
+      !s.ok())
+    return s;
   poppler::page_renderer renderer;
   renderer.set_image_format(poppler::image::format_gray8);
   renderer.set_render_hint(poppler::page_renderer::antialiasing, true);
@@ -139,11 +162,11 @@ absl::StatusOr<DrawingSheet> RenderPdf(std::string_view bytes, double resolution
   sheet.grey = *std::move(grey);
   sheet.from_pdf = true;
   sheet.pdf_pages = pages;
-  sheet.pdf_scale = scale;
+  sheet.pdf_scale = *scale;
   sheet.pdf_scale_from_text = scale_from_text;
   sheet.dpi = dpi;
-  sheet.page_width_mm = w_pt / kPointsPerInch * 25.4;
-  sheet.page_height_mm = h_pt / kPointsPerInch * 25.4;
+  sheet.page_width_mm = paper->width_mm;
+  sheet.page_height_mm = paper->height_mm;
   return sheet;
 }
 
