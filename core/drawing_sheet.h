@@ -55,9 +55,10 @@ std::vector<double> FindDrawingScales(std::string_view text);
 // rendering. InvalidArgument for invalid options or resolution, a raster
 // DecodeImage refuses, a PDF that does not parse, is password-protected or
 // has no such page, a PDF without drawing.pdf_scale whose page states no
-// scale or several, a scale that implies a dpi outside 10..4800; ResourceExhausted for a PDF page
-// whose rendering would exceed the pixel limit (the message gives the pixel count and the
-// resolution that would fit).
+// scale or several, or a scale that implies a dpi outside 10..4800;
+// ResourceExhausted for a PDF page whose rendering would exceed the pixel
+// limit (the message gives the pixel count and the resolution that would
+// fit); FailedPrecondition when the poppler build cannot render pages.
 absl::StatusOr<DrawingSheet> DecodeDrawingSheet(std::string_view bytes, double resolution_m,
                                                 const DrawingImportOptions& options,
                                                 int64_t max_pixels);
