@@ -11,7 +11,6 @@ import argparse
 import json
 import os
 import shutil
-import subprocess
 
 P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
 M = lambda x: "%.3f m" % x  # noqa: E731
@@ -149,61 +148,7 @@ def learned_section(w, E, sf, sq, a):
         spec = importlib.util.spec_from_file_location("ablation_report", "training/ablation_report.py")
         rep = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(rep)
-        rows = json.load(open(abl))["rows"]
-        w("### 3D-prior ablation (GCVI / VSAG pretraining)\n")
-        w("`training/ablation.py` then `training/ablation_report.py` (from the committed cells in\n"
-          "`training/results/ablation/`): the mono network fine-tuned with one budget from a random\n"
-          "trunk or from a pretrained one, evaluated as `mono-l1` (calibrated matching of the shipped\n"
-          "model) on this suite. Single-frame and tracking figures in % (mean +- std over seeds when\n"
-          "there are several). docs/training.md says how the pretraining and the cells were sized.\n")
-        w(rep.markdown(rows))
-        # When the cells ran: their matching, and the last commit of the cell files.
-        cell_dir = "training/results/ablation"
-        cell_matchings = set()
-        for f in sorted(os.listdir(cell_dir)) if os.path.isdir(cell_dir) else []:
-            if f.endswith(".json"):
-                cell_matchings.add(json.dumps(json.load(open(os.path.join(cell_dir, f))).get("matching"),
-                                              sort_keys=True))
-        try:
-            last = subprocess.run(["git", "log", "-1", "--format=%cs", "--", cell_dir],
-                                  capture_output=True, text=True, check=True).stdout.strip()
-        except (OSError, subprocess.CalledProcessError):
-            last = ""
-        shipped = {}
-        if os.path.exists("models/floc-mono-v1/manifest.json"):
-            shipped = {k: v for k, v in json.load(open("models/floc-mono-v1/manifest.json"))
-                       .get("matching", {}).items() if k != "calibrated_on"}
-        if cell_matchings and cell_matchings != {json.dumps(shipped, sort_keys=True)}:
-            w("The cells were matched with %s (the calibration when they ran; cells last committed %s),\n"
-              "not with the shipped model's current matching (%s), and by the engine of that time: compare\n"
-              "rows with each other, not with the tables above.\n"
-              % (" / ".join(sorted(cell_matchings)), last or "unknown",
-                 json.dumps(shipped, sort_keys=True)))
-        by = {(r["encoder"], r["regime"]): r for r in rows}
-        for regime, goal in (("low", "at least +10 points"), ("full", "more than the seed spread")):
-            s_, b_ = by.get(("scratch", regime)), by.get(("gcvi-vsag", regime))
-            if s_ and b_:
-                n = min(len(s_["seeds"]), len(b_["seeds"]))
-                w("* %s labels: GCVI + VSAG minus scratch, single-frame SR@1m %+.1f points, tracking SR@1m\n"
-                  "  %+.1f points (goal %s; %d seed%s so far, so not yet a result).\n"
-                  % (regime, b_["sr_1m"][0] - s_["sr_1m"][0],
-                     b_["tracking_sr_1m"][0] - s_["tracking_sr_1m"][0], goal, n,
-                     "" if n == 1 else "s") if n < 3 else
-                  "* %s labels: GCVI + VSAG minus scratch, single-frame SR@1m %+.1f points (goal %s).\n"
-                  % (regime, b_["sr_1m"][0] - s_["sr_1m"][0], goal))
-        # Each prior alone against scratch (the paper's Table 4 rows), once it has cells.
-        for enc, label in (("gcvi", "GCVI"), ("vsag", "VSAG")):
-            parts = []
-            for regime in ("low", "full"):
-                s_, e_ = by.get(("scratch", regime)), by.get((enc, regime))
-                if s_ and e_:
-                    parts.append("%s labels %+.1f points (%d seed%s)" % (
-                        regime, e_["sr_1m"][0] - s_["sr_1m"][0], len(e_["seeds"]),
-                        "" if len(e_["seeds"]) == 1 else "s"))
-            if parts:
-                w("* %s alone minus scratch, single-frame SR@1m: %s.\n" % (label, "; ".join(parts)))
-        if os.path.exists("docs/results/ablation.png"):
-            w("![ablation](results/ablation.png)\n")
+        w(rep.results_section(json.load(open(abl))["rows"]))
     lat = "training/results/floc-mono-v1-latency.md"
     if os.path.exists(lat):
         w("### Latency in flocd\n")

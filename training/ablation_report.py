@@ -3,15 +3,19 @@
 
 Usage: /usr/bin/python3 training/ablation_report.py [--plot docs/results/ablation.png]
            [--out training/results/ablation-summary.json] [--markdown -]
+           [--update-doc docs/results.md]
 Per (encoder, regime), the control scratch-long (compute-matched iterations,
 training/ablation.py) last: mean and sample std over the seeds that finished of
 single-frame SR@0.1m / 0.5m / 1m / 1m30deg and tracking SR@1m / RMSE(All), in %
-and metres. eval/results_doc.py puts the markdown table into docs/results.md.
+and metres. results_section() is docs/results.md's "3D-prior ablation" section
+(eval/results_doc.py writes it with the rest; --update-doc replaces just that
+section in place, for new cells between benchmark runs).
 """
 import argparse
 import glob
 import json
 import os
+import subprocess
 import sys
 
 import numpy as np
@@ -73,6 +77,105 @@ def markdown(rows):
     return "\n".join(lines) + "\n"
 
 
+SECTION = "### 3D-prior ablation (GCVI / VSAG pretraining)"
+
+
+def _diff(by, enc, regime, key="sr_1m"):
+    s_, e_ = by.get(("scratch", regime)), by.get((enc, regime))
+    return None if not (s_ and e_) else e_[key][0] - s_[key][0]
+
+
+def results_section(rows, cell_dir=os.path.join(REPO, "training", "results", "ablation"),
+                    shipped_manifest=os.path.join(REPO, "models", "floc-mono-v1", "manifest.json")):
+    """docs/results.md's ablation section (markdown, ending in a blank line)."""
+    out = [SECTION + "\n",
+           "`training/ablation.py` then `training/ablation_report.py` (from the committed cells in\n"
+           "`training/results/ablation/`): the mono network fine-tuned with one budget from a random\n"
+           "trunk or from a pretrained one, evaluated as `mono-l1` (calibrated matching of the shipped\n"
+           "model) on this suite. Single-frame and tracking figures in % (mean +- std over seeds when\n"
+           "there are several). docs/training.md says how the pretraining and the cells were sized.\n",
+           markdown(rows)]
+    # When the cells ran: their matching, and the last commit of the cell files.
+    cell_matchings = set()
+    for f in sorted(os.listdir(cell_dir)) if os.path.isdir(cell_dir) else []:
+        if f.endswith(".json"):
+            with open(os.path.join(cell_dir, f)) as fh:
+                cell_matchings.add(json.dumps(json.load(fh).get("matching"), sort_keys=True))
+    try:
+        last = subprocess.run(["git", "log", "-1", "--format=%cs", "--", cell_dir], cwd=REPO,
+                              capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        last = ""
+    shipped = {}
+    if os.path.exists(shipped_manifest):
+        with open(shipped_manifest) as fh:
+            shipped = {k: v for k, v in json.load(fh).get("matching", {}).items()
+                       if k != "calibrated_on"}
+    if cell_matchings and cell_matchings != {json.dumps(shipped, sort_keys=True)}:
+        out.append("The cells were matched with %s (the calibration when they ran; cells last committed %s),\n"
+                   "not with the shipped model's current matching (%s), and by the engine of that time: compare\n"
+                   "rows with each other, not with the tables above.\n"
+                   % (" / ".join(sorted(cell_matchings)), last or "unknown",
+                      json.dumps(shipped, sort_keys=True)))
+    by = {(r["encoder"], r["regime"]): r for r in rows}
+    for regime, goal in (("low", "at least +10 points"), ("full", "more than the seed spread")):
+        s_, b_ = by.get(("scratch", regime)), by.get(("gcvi-vsag", regime))
+        if not (s_ and b_):
+            continue
+        n = min(len(s_["seeds"]), len(b_["seeds"]))
+        d = _diff(by, "gcvi-vsag", regime)
+        if n < 3:
+            out.append("* %s labels: GCVI + VSAG minus scratch, single-frame SR@1m %+.1f points, tracking SR@1m\n"
+                       "  %+.1f points (goal %s; %d seed%s so far, so not yet a result).\n"
+                       % (regime, d, _diff(by, "gcvi-vsag", regime, "tracking_sr_1m"), goal, n,
+                          "" if n == 1 else "s"))
+        elif regime == "low":
+            out.append("* low labels: GCVI + VSAG minus scratch, single-frame SR@1m %+.1f points (goal %s): %s.\n"
+                       % (d, goal, "met" if d >= 10 else "not met"))
+        else:
+            spread = max(s_["sr_1m"][1] or 0, b_["sr_1m"][1] or 0)
+            out.append("* full labels: GCVI + VSAG minus scratch, single-frame SR@1m %+.1f points against a seed\n"
+                       "  spread (the larger std) of %.1f (goal %s): %s.\n"
+                       % (d, spread, goal, "met" if d > spread else "not met"))
+    # Each prior alone against scratch (the paper's Table 4 rows), once it has cells.
+    for enc, label in (("gcvi", "GCVI"), ("vsag", "VSAG")):
+        parts = ["%s labels %+.1f points (%d seed%s)" % (
+                     regime, _diff(by, enc, regime), len(by[(enc, regime)]["seeds"]),
+                     "" if len(by[(enc, regime)]["seeds"]) == 1 else "s")
+                 for regime in ("low", "full") if _diff(by, enc, regime) is not None]
+        if parts:
+            out.append("* %s alone minus scratch, single-frame SR@1m: %s.\n" % (label, "; ".join(parts)))
+    # The compute-matched control: scratch given the pretraining's time as fine-tuning.
+    for regime in ("low", "full"):
+        c_, b_ = by.get(("scratch-long", regime)), by.get(("gcvi-vsag", regime))
+        if c_ and b_:
+            out.append("* %s labels, compute-matched: scratch fine-tuned %d iterations (the pretraining's time\n"
+                       "  spent on fine-tuning) reaches single-frame SR@1m %.1f %% (%d seed%s), %+.1f points from\n"
+                       "  scratch at the grid's budget; GCVI + VSAG is %+.1f points above it.\n"
+                       % (regime, c_["finetune_iterations"], c_["sr_1m"][0], len(c_["seeds"]),
+                          "" if len(c_["seeds"]) == 1 else "s", _diff(by, "scratch-long", regime),
+                          b_["sr_1m"][0] - c_["sr_1m"][0]))
+    if os.path.exists(os.path.join(REPO, "docs", "results", "ablation.png")):
+        out.append("![ablation](results/ablation.png)\n")
+    return "\n".join(out) + "\n"
+
+
+def update_doc(path, section):
+    """Replaces the ablation section of 'path' (from its heading to the next heading
+    of the same or a higher level) with 'section'; atomic."""
+    with open(path) as f:
+        text = f.read()
+    start = text.find(SECTION)
+    if start < 0:
+        raise SystemExit(f"{path}: no '{SECTION}' section to replace")
+    nxt = [i for i in (text.find("\n### ", start + 1), text.find("\n## ", start + 1)) if i >= 0]
+    end = min(nxt) + 1 if nxt else len(text)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text[:start] + section + text[end:])
+    os.replace(tmp, path)
+
+
 def plot(rows, path):
     import matplotlib
     matplotlib.use("Agg")
@@ -103,6 +206,7 @@ def main():
     ap.add_argument("--out", default=os.path.join(REPO, "training", "results", "ablation-summary.json"))
     ap.add_argument("--plot", default=os.path.join(REPO, "docs", "results", "ablation.png"))
     ap.add_argument("--markdown", help="also print the table ('-' = stdout)")
+    ap.add_argument("--update-doc", help="replace the ablation section of this document (docs/results.md)")
     a = ap.parse_args()
     rows = summarise(load(a.results))
     tmp = a.out + ".tmp"
@@ -114,6 +218,8 @@ def main():
         plot(rows, a.plot)
     if a.markdown == "-":
         sys.stdout.write(markdown(rows))
+    if a.update_doc:
+        update_doc(a.update_doc, results_section(rows))
 
 
 if __name__ == "__main__":
