@@ -188,6 +188,19 @@ TEST_F(FloorplanAdminHandlersTest, PdfDrawingUploadIsRenderedAtItsScale) {
   EXPECT_NEAR(d.pdf_dpi(), 127.0, 1e-9);
   EXPECT_NEAR(d.pdf_page_width_mm(), 210, 0.01);
   EXPECT_NEAR(d.sheet_width_px(), 1050, 1);
+  // After a restart the stored PDF is rendered and imported again, the same.
+  registry_.reset();
+  FloorplanRegistry::Options ro;
+  ro.data_dir = dir_.string();
+  auto reopened = FloorplanRegistry::Open(ro, nullptr);
+  ASSERT_TRUE(reopened.ok()) << reopened.status();
+  auto entry = (*reopened)->Get("pdf");
+  ASSERT_TRUE(entry.ok());
+  EXPECT_EQ((*entry)->version, f.version());
+  EXPECT_EQ((*entry)->drawing_import.pdf_dpi(), d.pdf_dpi());
+  EXPECT_EQ((*entry)->drawing_import.crop_width_px(), d.crop_width_px());
+  registry_ = std::move(*reopened);
+  ctx_.registry = registry_.get();
   // Without the scale the PDF is not metric: refused, naming the option.
   m.set_id("pdf-noscale");
   m.clear_drawing();
