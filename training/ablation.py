@@ -38,10 +38,12 @@ from floc_train.data import REPO, make_cache
 
 ENCODERS = ("scratch", "gcvi", "vsag", "gcvi-vsag")
 CONTROLS = ("scratch-long",)
-# 1,000 + 6,000: the GCVI + VSAG pretraining took 2,468 s
-# (results/pretrain-gcvi-vsag-result.json) and a fine-tuning iteration ~0.42 s
-# on the same idle 2-core machine (the VSAG cells: 413-443 s per 1,000), so the
-# pretraining's time buys ~5,900 more fine-tuning iterations.
+# 1,000 + 6,000: a fine-tuning iteration takes ~0.42 s on the idle 2-core
+# machine (the VSAG cells: 413-443 s per 1,000), so 6,000 more are ~2,500 s,
+# the GCVI + VSAG pretraining's time in its first run (2,468 s,
+# results/pretrain-gcvi-vsag-result.json, on a machine it shared). A re-run on
+# the idle machine (2026-12-24, bit-identical result) took 1,637 s, so this
+# budget gives scratch ~1.5x the pretraining's compute: generous to scratch.
 COMPUTE_MATCHED_ITERATIONS = 7000
 REGIMES = {"full": 1.0, "low": 0.1}
 RESULTS = os.path.join(REPO, "training", "results", "ablation")
