@@ -37,14 +37,9 @@ class FloorplanAdminHandlersTest : public ::testing::Test {
     dir_ = std::filesystem::temp_directory_path() /
            ("floc-admin-test-" + std::to_string(::getpid()) + "-" +
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    FloorplanRegistry::Options ro;
-    ro.data_dir = dir_.string();
-    auto reg = FloorplanRegistry::Open(ro, nullptr);
-    ASSERT_TRUE(reg.ok()) << reg.status();
-    registry_ = std::move(*reg);
+    ASSERT_NO_FATAL_FAILURE(OpenRegistry());
     pool_ = std::make_unique<core::ThreadPool>(2, 8);
     ctx_.sessions = &mock_;
-    ctx_.registry = registry_.get();
     ctx_.pool = pool_.get();
     ctx_.options = DefaultServerOptions();
     service_ = std::make_unique<FloorplanAdminService>(&ctx_);
@@ -52,6 +47,20 @@ class FloorplanAdminHandlersTest : public ::testing::Test {
     ASSERT_NE(started.server, nullptr);
     server_ = std::move(started.server);
     stub_ = v1::FloorplanAdmin::NewStub(started.channel);
+  }
+  // Opens the registry on dir_ and points the service's context at it.
+  void OpenRegistry() {
+    FloorplanRegistry::Options ro;
+    ro.data_dir = dir_.string();
+    auto reg = FloorplanRegistry::Open(ro, nullptr);
+    ASSERT_TRUE(reg.ok()) << reg.status();
+    registry_ = std::move(*reg);
+    ctx_.registry = registry_.get();
+  }
+  // A restart: the registry closed and reopened on the same data dir.
+  void RestartRegistry() {
+    registry_.reset();
+    OpenRegistry();
   }
   void TearDown() override {
     server_->Shutdown(std::chrono::system_clock::now() + std::chrono::seconds(2));
@@ -153,17 +162,11 @@ TEST_F(FloorplanAdminHandlersTest, DrawingUploadIsExtractedCroppedAndReported) {
   EXPECT_GT(f.drawing_import().removed_ink_fraction(), 0.0);
   EXPECT_NEAR(f.check().free_fraction(), 0.8, 0.1);
   // The same report after a restart (the import runs again on the stored sheet).
-  registry_.reset();
-  FloorplanRegistry::Options ro;
-  ro.data_dir = dir_.string();
-  auto reopened = FloorplanRegistry::Open(ro, nullptr);
-  ASSERT_TRUE(reopened.ok()) << reopened.status();
-  auto entry = (*reopened)->Get("sheet");
+  ASSERT_NO_FATAL_FAILURE(RestartRegistry());
+  auto entry = registry_->Get("sheet");
   ASSERT_TRUE(entry.ok());
   EXPECT_EQ((*entry)->version, f.version());
   EXPECT_EQ((*entry)->drawing_import.crop_width_px(), f.drawing_import().crop_width_px());
-  registry_ = std::move(*reopened);
-  ctx_.registry = registry_.get();
 }
 
 // A PDF drawing: rendered at the dpi its scale implies, then imported as a
@@ -189,18 +192,12 @@ TEST_F(FloorplanAdminHandlersTest, PdfDrawingUploadIsRenderedAtItsScale) {
   EXPECT_NEAR(d.pdf_page_width_mm(), 210, 0.01);
   EXPECT_NEAR(d.sheet_width_px(), 1050, 1);
   // After a restart the stored PDF is rendered and imported again, the same.
-  registry_.reset();
-  FloorplanRegistry::Options ro;
-  ro.data_dir = dir_.string();
-  auto reopened = FloorplanRegistry::Open(ro, nullptr);
-  ASSERT_TRUE(reopened.ok()) << reopened.status();
-  auto entry = (*reopened)->Get("pdf");
+  ASSERT_NO_FATAL_FAILURE(RestartRegistry());
+  auto entry = registry_->Get("pdf");
   ASSERT_TRUE(entry.ok());
   EXPECT_EQ((*entry)->version, f.version());
   EXPECT_EQ((*entry)->drawing_import.pdf_dpi(), d.pdf_dpi());
   EXPECT_EQ((*entry)->drawing_import.crop_width_px(), d.crop_width_px());
-  registry_ = std::move(*reopened);
-  ctx_.registry = registry_.get();
   // Without the scale the PDF is not metric: refused, naming the option.
   m.set_id("pdf-noscale");
   m.clear_drawing();
