@@ -23,6 +23,53 @@ def load(path):
     return None
 
 
+def encoder_section(w, cfg):
+    """Which encoder the model was fine-tuned from and why, from the 3D-prior ablation's
+    summary and the full-budget comparison of a pretrained trunk (eval_candidate.py)."""
+    abl = load("training/results/ablation-summary.json")
+    mine = load("training/results/floc-mono-v1-suite-mono-l1.json")
+    pre = load("training/results/floc-mono-3d-v1-suite-mono-l1.json")
+    if not abl:
+        return
+    w("## Encoder\n")
+    w("The 3D-prior ablation (`training/ablation.py`, docs/results.md; 1,000 fine-tuning iterations per\n"
+      "cell, single-frame SR@1m, mean +- std over seeds):\n")
+    w("| encoder | 10 % of the labels | all labels |")
+    w("|---|---|---|")
+    by = {(r["encoder"], r["regime"]): r for r in abl["rows"]}
+    labels = {"scratch": "scratch", "gcvi": "GCVI", "vsag": "VSAG", "gcvi-vsag": "GCVI + VSAG",
+              "scratch-long": "scratch, compute-matched"}
+    for enc, label in labels.items():
+        cells = []
+        for regime in ("low", "full"):
+            r = by.get((enc, regime))
+            cells.append("-" if r is None else "%.1f %s (%d seeds)" % (
+                r["sr_1m"][0], "" if r["sr_1m"][1] is None else "+- %.1f %%" % r["sr_1m"][1],
+                len(r["seeds"])))
+        if any(c != "-" for c in cells):
+            w(f"| {label} | {cells[0]} | {cells[1]} |")
+    w("")
+    if cfg.get("init_trunk"):
+        w(f"This model was fine-tuned from `{cfg['init_trunk']}`.\n")
+        return
+    if mine and pre:
+        a, b = mine["suite"]["single_frame"]["sr_1m"], pre["suite"]["single_frame"]["sr_1m"]
+        train = pre.get("train") or {}
+        own = load("training/results/floc-mono-v1-result.json") or {}
+        pt = load("training/results/pretrain-gcvi-vsag-result.json") or {}
+        full = [r for r in abl["rows"] if r["regime"] == "full" and r["encoder"] in
+                ("scratch", "gcvi", "vsag", "gcvi-vsag")]
+        best = max(full, key=lambda r: r["sr_1m"][0])["encoder"] if full else "gcvi-vsag"
+        w(f"{labels[best]} is the best encoder at the ablation's budget. At the shipped budget the\n"
+          f"pretrained trunk is not better: fine-tuned from the GCVI + VSAG trunk for "
+          f"{train.get('iterations_done')} iterations\n"
+          f"({train.get('elapsed_s', 0):.0f} s, plus {pt.get('elapsed_s', 0):.0f} s of pretraining, against this "
+          f"model's {own.get('elapsed_s', 0):.0f} s of training),\n"
+          f"the network reached single-frame SR@1m {P(b)} against this model's {P(a)} on the same suite\n"
+          "and matching (`training/results/floc-mono-{v1,3d-v1}-suite-mono-l1.json`), so the shipped model\n"
+          "is the one trained from scratch (docs/training.md).\n")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", required=True)
@@ -52,8 +99,10 @@ def main():
       f"{man['output']['columns']} image columns -> the\n"
       "floorplan-wall depth of each column (expected value) and its spread. flocd turns them into rays\n"
       "at the session's matching bearings (`core::MonoRayEncoder`). This is F3Loc's mono network\n"
-      "(the FLoc paper's Ours_s) at CPU scale, without the paper's 3D-prior pretraining (that is the\n"
-      "next model).\n")
+      "(the FLoc paper's Ours_s) at CPU scale, "
+      + ("fine-tuned from a 3D-prior pretrained trunk (see \"Encoder\").\n" if cfg.get("init_trunk") else
+         "trained from a randomly initialised trunk: the paper's 3D-prior\n"
+         "pretraining was measured and not chosen (see \"Encoder\").\n"))
     w("## Architecture\n")
     w(f"* Input {man['input']['height']}x{man['input']['width']}, 5 channels: RGB normalised with "
       f"mean {man['input']['rgb_mean']} / std {man['input']['rgb_std']} and\n"
@@ -95,6 +144,7 @@ def main():
           f"mean {M(v['val_l1'])} ({v['val_frames']} held-out frames).\n")
     w("* Learning curves: `docs/results/training-curves.png`; the log: "
       f"`training/results/{name}-metrics.jsonl`.\n")
+    encoder_section(w, cfg)
     if ev:
         E = {e["name"]: e for e in ev["experiments"]}
         w("## Results on floc's benchmark suite (docs/results.md)\n")
