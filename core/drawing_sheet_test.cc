@@ -135,6 +135,42 @@ TEST(DrawingSheetTest, ReadsTheScaleFromThePageWhenNotGiven) {
   EXPECT_THAT(std::string(sheet.status().message()), HasSubstr("several (1:20, 1:100)"));
 }
 
+// A scanned drawing is a PDF holding one image: it renders back to the scan
+// at the scale's resolution and imports as the raster itself does.
+TEST(DrawingSheetTest, AScannedPdfImportsLikeItsRaster) {
+  // The scan: a 10 x 8 m sheet at 0.02 m per pixel (1:100 on 100 x 80 mm of
+  // paper), an 8 x 6 m room with 0.2 m walls and a thin dimension line.
+  cv::Mat scan(400, 500, CV_8UC1, cv::Scalar(250));
+  cv::rectangle(scan, cv::Rect(50, 50, 400, 300), cv::Scalar(20), 10);
+  cv::rectangle(scan, cv::Rect(245, 55, 8, 120), cv::Scalar(20), cv::FILLED);
+  cv::line(scan, {50, 380}, {450, 380}, cv::Scalar(40), 1);
+  PdfPage page;
+  page.width_mm = 100;
+  page.height_mm = 80;
+  page.image = {0,
+                0,
+                100,
+                80,
+                scan.cols,
+                scan.rows,
+                std::string(reinterpret_cast<const char*>(scan.data), scan.total())};
+  absl::StatusOr<DrawingSheet> sheet =
+      DecodeDrawingSheet(MakeTestPdf({page}), 0.02, PdfOptions(), 64'000'000);
+  ASSERT_THAT(sheet, IsOk());
+  ASSERT_EQ(sheet->grey.size(), scan.size());
+  cv::Mat diff;
+  cv::absdiff(sheet->grey, scan, diff);
+  EXPECT_LT(cv::mean(diff)[0], 4.0);  // resampled at 1:1, a little smoothing at most
+  absl::StatusOr<ImportedDrawing> from_pdf = ImportDrawing(sheet->grey, 0.02, Pose2{}, {});
+  absl::StatusOr<ImportedDrawing> from_scan = ImportDrawing(scan, 0.02, Pose2{}, {});
+  ASSERT_THAT(from_pdf, IsOk());
+  ASSERT_THAT(from_scan, IsOk());
+  EXPECT_NEAR(static_cast<double>(from_pdf->report.free_cells),
+              static_cast<double>(from_scan->report.free_cells),
+              0.02 * from_scan->report.free_cells);
+  EXPECT_NEAR(from_pdf->floorplan.width_m(), from_scan->floorplan.width_m(), 0.05);
+}
+
 TEST(DrawingSheetTest, PassesRastersThrough) {
   cv::Mat img(40, 60, CV_8UC1, cv::Scalar(255));
   cv::rectangle(img, cv::Rect(5, 5, 50, 30), cv::Scalar(0), 3);

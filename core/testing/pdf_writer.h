@@ -28,12 +28,20 @@ struct PdfText {
   std::string text;
   double size_pt = 10;
 };
+// A raster image (8-bit grey, row 0 at the top, uncompressed) placed in the
+// rectangle given: what a scanned sheet is, one image filling the page.
+struct PdfImage {
+  double x_mm = 0, y_mm = 0, w_mm = 0, h_mm = 0;
+  int width = 0, height = 0;
+  std::string pixels;  // width * height bytes
+};
 struct PdfPage {
   double width_mm = 210, height_mm = 297;  // A4 portrait
   int rotate = 0;                          // the page's /Rotate, degrees (multiple of 90)
   std::vector<PdfRect> rects;
   std::vector<PdfLine> lines;
   std::vector<PdfText> texts;
+  PdfImage image;  // drawn first when width > 0
 };
 
 inline std::string PdfNumber(double mm) {
@@ -51,12 +59,19 @@ inline std::string MakeTestPdf(const std::vector<PdfPage>& pages) {
     out += std::to_string(offsets.size()) + " 0 obj\n" + body + "\nendobj\n";
   };
   object("<< /Type /Catalog /Pages 2 0 R >>");
+  // Each page is three objects: the page, its content and its image (a null
+  // object when it has none).
   std::string kids;
-  for (size_t i = 0; i < pages.size(); ++i) kids += std::to_string(3 + 2 * i) + " 0 R ";
+  for (size_t i = 0; i < pages.size(); ++i) kids += std::to_string(3 + 3 * i) + " 0 R ";
   object("<< /Type /Pages /Kids [" + kids + "] /Count " + std::to_string(pages.size()) + " >>");
   for (size_t i = 0; i < pages.size(); ++i) {
     const PdfPage& p = pages[i];
     std::string content;
+    const bool has_image = p.image.width > 0;
+    if (has_image) {
+      content += "q " + PdfNumber(p.image.w_mm) + " 0 0 " + PdfNumber(p.image.h_mm) + " " +
+                 PdfNumber(p.image.x_mm) + " " + PdfNumber(p.image.y_mm) + " cm /Im1 Do Q\n";
+    }
     for (const PdfRect& r : p.rects) {
       char g[16];
       std::snprintf(g, sizeof(g), "%.3f", r.grey);
@@ -74,11 +89,22 @@ inline std::string MakeTestPdf(const std::vector<PdfPage>& pages) {
     }
     object("<< /Type /Page /Parent 2 0 R /MediaBox [0 0 " + PdfNumber(p.width_mm) + " " +
            PdfNumber(p.height_mm) + "] /Rotate " + std::to_string(p.rotate) + " /Contents " +
-           std::to_string(4 + 2 * i) +
+           std::to_string(4 + 3 * i) +
            " 0 R /Resources << /Font << /F1 << /Type /Font /Subtype /Type1 /BaseFont /Helvetica "
-           ">> >> >> >>");
+           ">> >>" +
+           (has_image ? " /XObject << /Im1 " + std::to_string(5 + 3 * i) + " 0 R >>" : "") +
+           " >> >>");
     object("<< /Length " + std::to_string(content.size()) + " >>\nstream\n" + content +
            "endstream");
+    if (has_image) {
+      object("<< /Type /XObject /Subtype /Image /Width " + std::to_string(p.image.width) +
+             " /Height " + std::to_string(p.image.height) +
+             " /ColorSpace /DeviceGray /BitsPerComponent 8 /Length " +
+             std::to_string(p.image.pixels.size()) + " >>\nstream\n" + p.image.pixels +
+             "\nendstream");
+    } else {
+      object("null");
+    }
   }
   const size_t xref = out.size();
   out += "xref\n0 " + std::to_string(offsets.size() + 1) + "\n0000000000 65535 f \n";
