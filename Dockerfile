@@ -56,8 +56,11 @@ RUN apt-get update \
 COPY --from=builder /out/bin/ /usr/local/bin/
 RUN if ldd /usr/local/bin/flocd /usr/local/bin/floc /usr/local/bin/floc-synth | grep "not found"; then \
       echo "a shared library the binaries need is missing" >&2; exit 1; fi
-# The learned RGB encoder (models/floc-mono-v1: ONNX + manifest + fixtures).
+# The learned RGB encoders (ONNX + manifest + fixtures): the mono model flocd
+# runs by default, and the multi-frame one for `--model_dir
+# /usr/share/floc/models/floc-fused-v1`.
 COPY models/floc-mono-v1 /usr/share/floc/models/floc-mono-v1
+COPY models/floc-fused-v1 /usr/share/floc/models/floc-fused-v1
 COPY deploy/config/flocd.textproto /etc/floc/flocd.textproto
 # Numeric: no passwd entry needed, and Kubernetes' runAsNonRoot can verify it.
 USER 10001:10001
