@@ -20,6 +20,7 @@ from floc_train import multiview as mv
 from floc_train.model import depth_hypotheses
 from floc_train.mv_data import ChunkSet, make_cache, relative_poses
 from floc_train.mv_train import ChunkBatcher, build_multiview, load_trunk_prefix
+from tiny import TinyRunTest, shrunk_config
 
 
 def camera_point(pose, x_cam, z_cam):
@@ -39,15 +40,12 @@ def in_camera(pose, p):
 
 
 def tiny_config():
-    with open(os.path.join(os.path.dirname(HERE), "configs", "multiview.json")) as f:
-        cfg = json.load(f)
-    cfg["name"] = "tiny-mv"
-    cfg["data"].update({"train_shards": 1, "val_shards": 1, "buildings_per_shard": 1,
-                        "frames_per_building": 16, "min_size_m": 8, "max_size_m": 10,
-                        "aspects": [[160, 120]], "trajectories": ["g"]})
-    cfg["train"].update({"batch": 2, "lr": 1e-3, "warmup": 1, "iterations": 12, "eval_every": 12,
-                         "ckpt_every": 6, "log_every": 1, "val_chunks": 4})
-    return cfg
+    return shrunk_config(
+        "multiview.json", "tiny-mv",
+        data={"train_shards": 1, "val_shards": 1, "buildings_per_shard": 1, "frames_per_building": 16,
+              "min_size_m": 8, "max_size_m": 10, "aspects": [[160, 120]], "trajectories": ["g"]},
+        train={"batch": 2, "lr": 1e-3, "warmup": 1, "iterations": 12, "eval_every": 12,
+               "ckpt_every": 6, "log_every": 1, "val_chunks": 4})
 
 
 class SweepGeometryTest(unittest.TestCase):
@@ -146,18 +144,14 @@ class SelectionTest(unittest.TestCase):
         np.testing.assert_allclose(torch.softmax(h, 1).numpy(), want.numpy(), atol=1e-6)
 
 
-class TinyMultiViewTest(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        torch.set_num_threads(2)
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.cfg = tiny_config()
-        cls.cache = make_cache(cls.cfg, os.path.join(cls.tmp.name, "cache"), progress=False)
-        cls.chunks = ChunkSet(os.path.join(cls.cache, "train"))
+class TinyMultiViewTest(TinyRunTest):
+    CONFIG = staticmethod(tiny_config)
+    MAKE_CACHE = staticmethod(make_cache)
 
     @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+    def setUpClass(cls):
+        super().setUpClass()
+        cls.chunks = ChunkSet(os.path.join(cls.cache, "train"))
 
     def test_cache_shapes_and_reference_label(self):
         h, w = self.cfg["model"]["input"]

@@ -7,7 +7,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -22,20 +21,17 @@ from floc_train.pointnet2 import ball_query, farthest_point_sample, three_nn_int
 from floc_train.pretrain import pretrain
 from floc_train.pretrain_data import PretrainSet, make_cache
 from floc_train.pretrain_model import point_info_nce
+from tiny import TinyRunTest, shrunk_config
 
 
 def tiny_config():
-    with open(os.path.join(os.path.dirname(HERE), "configs", "pretrain-gcvi-vsag.json")) as f:
-        cfg = json.load(f)
-    cfg["name"] = "tiny-pretrain"
-    cfg["pretrain_data"].update({"shards": 1, "buildings_per_shard": 1, "frames_per_building": 12,
-                                 "input": [64, 80], "min_size_m": 8, "max_size_m": 10,
-                                 "step_m": [0.3, 0.3], "points": 256, "pair_window": 6})
-    cfg["augment"] = {}
-    cfg["pretrain"].update({"batch_pairs": 2, "samples": 64, "lr": 1e-3, "warmup": 1,
-                            "iterations": 40, "eval_every": 40, "ckpt_every": 20, "log_every": 1,
-                            "val_buildings_fraction": 0.0})
-    return cfg
+    return shrunk_config(
+        "pretrain-gcvi-vsag.json", "tiny-pretrain", augment={},
+        pretrain_data={"shards": 1, "buildings_per_shard": 1, "frames_per_building": 12,
+                       "input": [64, 80], "min_size_m": 8, "max_size_m": 10, "step_m": [0.3, 0.3],
+                       "points": 256, "pair_window": 6},
+        pretrain={"batch_pairs": 2, "samples": 64, "lr": 1e-3, "warmup": 1, "iterations": 40,
+                  "eval_every": 40, "ckpt_every": 20, "log_every": 1, "val_buildings_fraction": 0.0})
 
 
 class SyntheticGeometryTest(unittest.TestCase):
@@ -132,20 +128,16 @@ class PointNetPiecesTest(unittest.TestCase):
             self.assertEqual(idx[b].tolist(), chosen)
 
 
-class RenderedPairTest(unittest.TestCase):
+class RenderedPairTest(TinyRunTest):
     """On floc-synth renders: correspondences agree in 3D; a tiny run learns and exports a trunk."""
+
+    CONFIG = staticmethod(tiny_config)
+    MAKE_CACHE = staticmethod(make_cache)
 
     @classmethod
     def setUpClass(cls):
-        torch.set_num_threads(2)
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.cfg = tiny_config()
-        cls.cache = make_cache(cls.cfg, os.path.join(cls.tmp.name, "cache"), progress=False)
+        super().setUpClass()
         cls.data = PretrainSet(cls.cache)
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
 
     def world(self, f, uv, z):
         return geometry.transform(self.data.pose[f], geometry.backproject(uv, z, self.data.k[f]))

@@ -8,7 +8,6 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 import unittest
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -16,37 +15,26 @@ sys.path.insert(0, os.path.dirname(HERE))
 
 import cv2
 import numpy as np
-import torch
 
 from floc_train.data import FrameSet, make_cache
 from floc_train.train import train
+from tiny import TinyRunTest, shrunk_config
 
 
 def tiny_config():
-    with open(os.path.join(os.path.dirname(HERE), "configs", "mono.json")) as f:
-        cfg = json.load(f)
-    cfg["name"] = "tiny"
+    cfg = shrunk_config(
+        "mono.json", "tiny", augment={},
+        data={"train_shards": 1, "val_shards": 1, "buildings_per_shard": 1, "frames_per_building": 8,
+              "min_size_m": 8, "max_size_m": 10, "aspects": [[160, 120]], "trajectories": ["t"]},
+        train={"batch": 4, "lr": 1e-3, "warmup": 1, "iterations": 30, "eval_every": 30,
+               "ckpt_every": 10, "log_every": 1, "val_frames": 8})
     cfg["model"]["input"] = [64, 80]
-    cfg["data"].update({"train_shards": 1, "val_shards": 1, "buildings_per_shard": 1,
-                        "frames_per_building": 8, "min_size_m": 8, "max_size_m": 10,
-                        "aspects": [[160, 120]], "trajectories": ["t"]})
-    cfg["augment"] = {}
-    cfg["train"].update({"batch": 4, "lr": 1e-3, "warmup": 1, "iterations": 30, "eval_every": 30,
-                         "ckpt_every": 10, "log_every": 1, "val_frames": 8})
     return cfg
 
 
-class TinyTrainTest(unittest.TestCase):
-    @classmethod
-    def setUpClass(cls):
-        torch.set_num_threads(2)
-        cls.tmp = tempfile.TemporaryDirectory()
-        cls.cfg = tiny_config()
-        cls.cache = make_cache(cls.cfg, os.path.join(cls.tmp.name, "cache"), progress=False)
-
-    @classmethod
-    def tearDownClass(cls):
-        cls.tmp.cleanup()
+class TinyTrainTest(TinyRunTest):
+    CONFIG = staticmethod(tiny_config)
+    MAKE_CACHE = staticmethod(make_cache)
 
     def test_cache_is_consistent_and_reused(self):
         fs = FrameSet(os.path.join(self.cache, "train"))
