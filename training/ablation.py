@@ -26,7 +26,6 @@ for every pretrained encoder named.
 import argparse
 import json
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -34,6 +33,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+from floc_train.atomic import write_json
 from floc_train.data import REPO, make_cache
 
 ENCODERS = ("scratch", "gcvi", "vsag", "gcvi-vsag")
@@ -79,8 +79,7 @@ def suite_for(model_dir, out_path):
     exp = dict(exp, encoder_dir=model_dir, **shipped_matching())
     exp.pop("model_matching", None)
     suite["experiments"] = [exp]
-    with open(out_path, "w") as f:
-        json.dump(suite, f, indent=1)
+    write_json(out_path, suite)
 
 
 def summarise(results_json):
@@ -106,8 +105,7 @@ def run_cell(base, encoder, regime, seed, cache, dry_run):
     work = os.path.join(REPO, "out", "ablation", name)
     os.makedirs(work, exist_ok=True)
     cfg_path = os.path.join(work, "finetune.json")
-    with open(cfg_path, "w") as f:
-        json.dump(cfg, f, indent=1)
+    write_json(cfg_path, cfg)
     trunk = None
     if not encoder.startswith("scratch"):
         trunk = os.path.join(REPO, "out", "pretrain", f"pretrain-{encoder}", "trunk.pt")
@@ -141,10 +139,7 @@ def run_cell(base, encoder, regime, seed, cache, dry_run):
            "suite": summarise(os.path.join(work, "eval", "results.json")),
            "wall_s": round(time.time() - t0, 1)}
     os.makedirs(RESULTS, exist_ok=True)
-    tmp = out_json + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(res, f, indent=1)
-    os.replace(tmp, out_json)
+    write_json(out_json, res)
     print(f"ablation: {name}: {json.dumps(res['suite'])}", file=sys.stderr)
 
 

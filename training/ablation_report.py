@@ -22,6 +22,8 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from floc_train.atomic import write_json, write_text  # noqa: E402
 ORDER = ("scratch", "gcvi", "vsag", "gcvi-vsag", "scratch-long")
 LABEL = {"scratch": "scratch", "gcvi": "GCVI", "vsag": "VSAG", "gcvi-vsag": "GCVI + VSAG",
          "scratch-long": "scratch, compute-matched"}
@@ -170,10 +172,7 @@ def update_doc(path, section):
         raise SystemExit(f"{path}: no '{SECTION}' section to replace")
     nxt = [i for i in (text.find("\n### ", start + 1), text.find("\n## ", start + 1)) if i >= 0]
     end = min(nxt) + 1 if nxt else len(text)
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(text[:start] + section + text[end:])
-    os.replace(tmp, path)
+    write_text(path, text[:start] + section + text[end:])
 
 
 def plot(rows, path):
@@ -209,11 +208,7 @@ def main():
     ap.add_argument("--update-doc", help="replace the ablation section of this document (docs/results.md)")
     a = ap.parse_args()
     rows = summarise(load(a.results))
-    tmp = a.out + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump({"rows": rows, "command": "training/ablation.py; training/ablation_report.py"},
-                  f, indent=1)
-    os.replace(tmp, a.out)
+    write_json(a.out, {"rows": rows, "command": "training/ablation.py; training/ablation_report.py"})
     if rows and a.plot:
         plot(rows, a.plot)
     if a.markdown == "-":

@@ -10,6 +10,7 @@ import numpy as np
 import torch
 import cv2
 from floc_train.model import MonoNet, depth_loss
+from floc_train.atomic import write_json
 from floc_train.export import export_onnx
 
 def bench(trunk, h, w, iters=12, batch=16):
@@ -53,4 +54,4 @@ if __name__ == "__main__":
         meta = {"command": "OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 training/bench_trunks.py --out " + a.out,
                 "machine": f"{os.cpu_count()} cores, 2 torch threads; batch 16 forward+backward+AdamW on random "
                            "inputs; OpenCV dnn batch 1, median of 12", "candidates": rows}
-        with open(a.out, "w") as f: json.dump(meta, f, indent=1)
+        write_json(a.out, meta)

@@ -32,6 +32,8 @@ import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from floc_train.atomic import write_json  # noqa: E402
 
 
 def parse_range_scales(text):
@@ -152,8 +154,7 @@ def main():
         missing.append(e)
     if missing:
         run_suite = dict(suite, experiments=missing)
-        with open(suite_path, "w") as f:
-            json.dump(run_suite, f, indent=1)
+        write_json(suite_path, run_suite)
         subprocess.run(["bash", os.path.join(REPO, "scripts", "eval_suite.sh"), "--suite", suite_path,
                         "--data", os.path.join(REPO, "data", "calib-suite"), "--out", out],
                        check=True, env=dict(os.environ, BUILD_DIR=os.environ.get("BUILD_DIR", "build")))
@@ -161,8 +162,8 @@ def main():
             ran = {e["name"]: e for e in json.load(f)["experiments"]}
         for e in missing:
             results[e["name"]] = ran[e["name"]]
-            with open(os.path.join(cells_dir, e["name"] + ".json"), "w") as f:
-                json.dump({"definition": e, "model": manifest["version"], "result": ran[e["name"]]}, f)
+            write_json(os.path.join(cells_dir, e["name"] + ".json"),
+                       {"definition": e, "model": manifest["version"], "result": ran[e["name"]]}, indent=None)
     rows = rows_from({"experiments": [results[e["name"]] for e in suite["experiments"]]})
     best = choose(rows)
     matching = {"cost": best["cost"], "scale": best["scale"],
@@ -180,16 +181,12 @@ def main():
                          f" --scales {a.scales} --spacings {a.spacings} --range-scales {a.range_scales}",
               "rows": rows, "chosen": matching}
     res = os.path.join(REPO, "training", "results", f"{name}-calibration.json")
-    with open(res + ".tmp", "w") as f:
-        json.dump(record, f, indent=1)
-    os.replace(res + ".tmp", res)
+    write_json(res, record)
     print(json.dumps(matching))
     if a.apply:
         manifest["matching"] = matching
         path = os.path.join(model, "manifest.json")
-        with open(path + ".tmp", "w") as f:
-            json.dump(manifest, f, indent=1)
-        os.replace(path + ".tmp", path)
+        write_json(path, manifest)
         print(f"calibrate: wrote matching into {path}", file=sys.stderr)
 
 

@@ -20,6 +20,7 @@ import time
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+from floc_train.atomic import write_json
 from ablation import PY, REPO, shipped_matching, suite_for, summarise
 
 
@@ -51,10 +52,7 @@ def main():
            "suite": summarise(os.path.join(work, "eval", "results.json")),
            "wall_s": round(time.time() - t0, 1)}
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
-    tmp = a.out + ".tmp"
-    with open(tmp, "w") as f:
-        json.dump(res, f, indent=1)
-    os.replace(tmp, a.out)
+    write_json(a.out, res)
     print(json.dumps(res["suite"]))
 
 

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from floc_train import gravity
-from floc_train.data import REPO, synth_binary, _read_table
+from floc_train.data import synth_binary, _read_table
 from floc_train.export import export_onnx, replace_dir
 from floc_train.train import RGB_MEAN, RGB_STD, build_model, normalise
 

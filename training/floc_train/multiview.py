@@ -29,7 +29,6 @@ Frames and units: camera z-depths in metres; poses are planar (x forward,
 y left, yaw CCW, metres / radians) as core::Pose2 in the body frame of the
 upright camera, whose x_n = (u - cx) / fx axis points right (so body y = -x).
 """
-import math
 
 import torch
 import torch.nn as nn

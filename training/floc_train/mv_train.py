@@ -16,11 +16,12 @@ import time
 import numpy as np
 import torch
 
+from .atomic import save_torch, write_json
 from .model import D_MAX, D_MIN
 from .multiview import (MultiViewNet, SelectionNet, fuse, mv_loss, resize_columns,
                         selection_features)
 from .mv_data import ChunkSet, relative_poses
-from .train import (Batcher, _save, build_model, colour_jitter, init_run_dir, lr_at, normalise,
+from .train import (Batcher, build_model, colour_jitter, init_run_dir, lr_at, normalise,
                     resume_checkpoint, save_checkpoint, set_threads)
 
 
@@ -157,7 +158,7 @@ def _loop(cfg, run_dir, net, params, step_fn, eval_fn, progress, max_iterations,
             log.flush()
             if best is None or v["val_median_abs_m"] < best["val_median_abs_m"]:
                 best = v
-                _save(dict({"model": net.state_dict(), "iteration": step, "val": v,
+                save_torch(dict({"model": net.state_dict(), "iteration": step, "val": v,
                             "config": cfg}, **(extra or {})), os.path.join(run_dir, "best.pt"))
         if is_eval or step % t.get("ckpt_every", 250) == 0:
             save_checkpoint(last, net, opt, step, rng, elapsed, best=best)
@@ -170,8 +171,7 @@ def _loop(cfg, run_dir, net, params, step_fn, eval_fn, progress, max_iterations,
 
 def _finish(run_dir, cfg, result):
     if result["iterations_done"] >= cfg["train"]["iterations"]:
-        with open(os.path.join(run_dir, "result.json"), "w") as f:
-            json.dump(result, f, indent=1)
+        write_json(os.path.join(run_dir, "result.json"), result)
     return result
 
 

@@ -14,7 +14,6 @@ and the diagnostic the issue asks for: top-1 retrieval of the true match among
 a pair's sampled correspondences (GCVI) or a frame's visible points (VSAG).
 """
 import json
-import math
 import os
 import time
 
@@ -22,9 +21,10 @@ import numpy as np
 import torch
 
 from . import geometry, gravity
+from .atomic import save_torch, write_json
 from .pretrain_data import PretrainSet
 from .pretrain_model import PretrainNet, point_info_nce, sample_features
-from .train import (_save, colour_jitter, init_run_dir, normalise, resume_checkpoint,
+from .train import (colour_jitter, init_run_dir, normalise, resume_checkpoint,
                     save_checkpoint, set_threads)
 
 
@@ -119,7 +119,7 @@ def losses(net, batch, hw, tau, gcvi=True, vsag=True):
             out["gcvi_top1"] = _top1(fa, fb)
     if vsag:
         pf = net.points(batch["points"])                          # (2B, Dp, P)
-        pa, pb, per_frame = [], [], []
+        pa, pb = [], []
         for n, (idx, uv) in enumerate(batch["vsag"]):
             x = net.pix_proj(sample_features(feats[n], uv, hw))
             y = net.pt_proj(pf[n][:, idx].t())
@@ -230,13 +230,12 @@ def pretrain(cfg, cache_dir, run_dir, progress=True, max_iterations=None):
             save_checkpoint(last, net, opt, step, rng, elapsed)
     log.close()
     done = max(start, total)
-    _save(net.trunk.state_dict(), os.path.join(run_dir, "trunk.pt"))
+    save_torch(net.trunk.state_dict(), os.path.join(run_dir, "trunk.pt"))
     result = {"name": cfg["name"], "iterations_done": done, "iterations_planned": p["iterations"],
               "gcvi_weight": p["gcvi_weight"], "vsag_weight": p["vsag_weight"],
               "frames": int(len(data.images)), "train_pairs": int(len(train_pairs)),
               "val_pairs": int(len(val_pairs)), "val": last_val,
               "elapsed_s": round(elapsed_before + time.time() - t0, 1)}
     if done >= p["iterations"]:
-        with open(os.path.join(run_dir, "result.json"), "w") as f:
-            json.dump(result, f, indent=1)
+        write_json(os.path.join(run_dir, "result.json"), result)
     return result

@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from . import gravity
+from .atomic import save_torch, write_json
 from .data import REPO, FrameSet
 from .model import D_MAX, D_MIN, MonoNet, depth_loss
 
@@ -143,12 +144,6 @@ def evaluate(net, batcher, indices, batch=32):
             "val_median_rel": float(np.median(r)), "val_frames": len(indices)}
 
 
-def _save(obj, path):
-    tmp = path + ".tmp"
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
-
-
 def init_run_dir(run_dir, cfg):
     """Creates run_dir with its config.json, or checks that a resumed run has the same config."""
     os.makedirs(run_dir, exist_ok=True)
@@ -158,14 +153,12 @@ def init_run_dir(run_dir, cfg):
             if json.load(f) != cfg:
                 raise ValueError(f"{run_dir} holds a run with another config; use a new run dir")
     else:
-        with open(cfg_path + ".tmp", "w") as f:
-            json.dump(cfg, f, indent=1)
-        os.replace(cfg_path + ".tmp", cfg_path)
+        write_json(cfg_path, cfg)
 
 
 def save_checkpoint(path, net, opt, step, rng, elapsed_s, **extra):
     """The resumable state: model, optimiser, iteration, both RNGs, wall time, extras."""
-    _save(dict({"model": net.state_dict(), "opt": opt.state_dict(), "iteration": step,
+    save_torch(dict({"model": net.state_dict(), "opt": opt.state_dict(), "iteration": step,
                 "rng": rng.bit_generator.state, "torch_rng": torch.get_rng_state(),
                 "elapsed_s": elapsed_s}, **extra), path)
 
@@ -259,7 +252,7 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
             log.flush()
             if best is None or v["val_median_abs_m"] < best["val_median_abs_m"]:
                 best = v
-                _save({"model": net.state_dict(), "iteration": step, "val": v, "config": cfg},
+                save_torch({"model": net.state_dict(), "iteration": step, "val": v, "config": cfg},
                       os.path.join(run_dir, "best.pt"))
         if is_eval or step % t.get("ckpt_every", 250) == 0:
             save_checkpoint(last, net, opt, step, rng, elapsed, best=best)
@@ -274,6 +267,5 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
             result["init_trunk"] = {"path": os.path.relpath(init_trunk, REPO),
                                     "sha256": hashlib.sha256(f.read()).hexdigest()}
     if result["iterations_done"] >= t["iterations"]:
-        with open(os.path.join(run_dir, "result.json"), "w") as f:
-            json.dump(result, f, indent=1)
+        write_json(os.path.join(run_dir, "result.json"), result)
     return result
