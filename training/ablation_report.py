@@ -151,12 +151,13 @@ def results_section(rows, cell_dir=os.path.join(REPO, "training", "results", "ab
     for regime in ("low", "full"):
         c_, b_ = by.get(("scratch-long", regime)), by.get(("gcvi-vsag", regime))
         if c_ and b_:
-            out.append("* %s labels, compute-matched: scratch fine-tuned %d iterations (the pretraining's time\n"
+            gap = b_["sr_1m"][0] - c_["sr_1m"][0]
+            out.append("* %s labels, compute-matched: scratch fine-tuned %s iterations (the pretraining's time\n"
                        "  spent on fine-tuning) reaches single-frame SR@1m %.1f %% (%d seed%s), %+.1f points from\n"
-                       "  scratch at the grid's budget; GCVI + VSAG is %+.1f points above it.\n"
-                       % (regime, c_["finetune_iterations"], c_["sr_1m"][0], len(c_["seeds"]),
+                       "  scratch at the grid's budget; GCVI + VSAG is %.1f points %s it.\n"
+                       % (regime, format(c_["finetune_iterations"], ","), c_["sr_1m"][0], len(c_["seeds"]),
                           "" if len(c_["seeds"]) == 1 else "s", _diff(by, "scratch-long", regime),
-                          b_["sr_1m"][0] - c_["sr_1m"][0]))
+                          abs(gap), "above" if gap >= 0 else "below"))
     if os.path.exists(os.path.join(REPO, "docs", "results", "ablation.png")):
         out.append("![ablation](results/ablation.png)\n")
     return "\n".join(out) + "\n"

@@ -39,15 +39,21 @@ def encoder_section(w, cfg):
     by = {(r["encoder"], r["regime"]): r for r in abl["rows"]}
     labels = {"scratch": "scratch", "gcvi": "GCVI", "vsag": "VSAG", "gcvi-vsag": "GCVI + VSAG",
               "scratch-long": "scratch, compute-matched"}
+
+    def cell(r):
+        if r is None:
+            return "-"
+        n = len(r["seeds"])
+        spread = "" if r["sr_1m"][1] is None else " +- %.1f" % r["sr_1m"][1]
+        return "%.1f%s %% (%d seed%s)" % (r["sr_1m"][0], spread, n, "" if n == 1 else "s")
+
     for enc, label in labels.items():
-        cells = []
-        for regime in ("low", "full"):
-            r = by.get((enc, regime))
-            cells.append("-" if r is None else "%.1f %s (%d seeds)" % (
-                r["sr_1m"][0], "" if r["sr_1m"][1] is None else "+- %.1f %%" % r["sr_1m"][1],
-                len(r["seeds"])))
-        if any(c != "-" for c in cells):
-            w(f"| {label} | {cells[0]} | {cells[1]} |")
+        rows = [by.get((enc, regime)) for regime in ("low", "full")]
+        if any(rows):
+            its = next(r["finetune_iterations"] for r in rows if r)
+            if its != 1000:  # the control: the pretraining's time spent as fine-tuning
+                label += " (%s iterations)" % format(its, ",")
+            w(f"| {label} | {cell(rows[0])} | {cell(rows[1])} |")
     w("")
     if cfg.get("init_trunk"):
         w(f"This model was fine-tuned from `{cfg['init_trunk']}`.\n")

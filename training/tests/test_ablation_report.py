@@ -51,9 +51,16 @@ class AblationReportTest(unittest.TestCase):
         self.assertIn("single-frame SR@1m +12.0 points (goal at least +10 points): met.", text)
         self.assertIn("+2.0 points against a seed\n  spread (the larger std) of 5.0", text)
         self.assertIn("(goal more than the seed spread): not met.", text)
-        self.assertIn("scratch fine-tuned 7000 iterations", text)
-        self.assertIn("GCVI + VSAG is +9.0 points above it", text)
+        self.assertIn("scratch fine-tuned 7,000 iterations", text)
+        self.assertIn("GCVI + VSAG is 9.0 points above it", text)
         self.assertIn("| low | scratch, compute-matched | 1 |", text)
+
+    def test_a_control_above_the_priors_is_said_to_be_above(self):
+        with open(os.path.join(self.cells, "scratch-long-low-s1.json"), "w") as f:
+            json.dump(cell("scratch-long", "low", 1, 0.30, iterations=7000), f)
+        text = rep.results_section(rep.summarise(rep.load(self.cells)), cell_dir=self.cells,
+                                   shipped_manifest="/nonexistent")
+        self.assertIn("GCVI + VSAG is 4.0 points below it", text)
 
     def test_update_doc_replaces_only_the_section(self):
         doc = os.path.join(self.tmp.name, "results.md")
