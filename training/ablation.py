@@ -82,16 +82,25 @@ def suite_for(model_dir, out_path):
     write_json(out_path, suite)
 
 
+def recalls(refined):
+    """A single-frame 'refined' block's success rates and frame count."""
+    return {k: refined[k] for k in refined if k.startswith("sr_") or k == "frames"}
+
+
+def tracking(sequences):
+    """An experiment's 100-frame tracking figures (its "sequences" block)."""
+    sq = sequences["refined"]
+    return {"sr_1m": sq["success"]["1.0m"], "sr_0_5m": sq["success"]["0.5m"],
+            "rmse_all_m": sq["rmse_all_m"], "rmse_succ_m": sq["rmse_succ_m"],
+            "segments": sq["segments"]}
+
+
 def summarise(results_json):
     with open(results_json) as f:
         r = json.load(f)
     e = r["experiments"][0]
-    sf = e["single_frame"]["refined"]
-    sq = e["sequences"]["refined"]
-    return {"single_frame": {k: sf[k] for k in sf if k.startswith("sr_") or k == "frames"},
-            "tracking": {"sr_1m": sq["success"]["1.0m"], "sr_0_5m": sq["success"]["0.5m"],
-                         "rmse_all_m": sq["rmse_all_m"], "rmse_succ_m": sq["rmse_succ_m"],
-                         "segments": sq["segments"]},
+    return {"single_frame": recalls(e["single_frame"]["refined"]),
+            "tracking": tracking(e["sequences"]),
             "false_tracking_rate": e["sequences"]["false_tracking_rate"]}
 
 
