@@ -6,6 +6,9 @@ Usage: /usr/bin/python3 training/mv_column_errors.py --selection-run out/train/f
 The reference frame's 160 floorplan column depths (labels clipped to 0.1-15 m) against each
 model's expected depth; mono's 40 columns are resized to 160 as the fusion does. Also the
 hard rule and the selection weights' mean, and the split by trajectory style (f, g, t).
+"window_oracle" is what a per-window selection could reach at best: each window takes
+whichever of mono and multi-view has the lower mean column error there (with the share
+of windows where multi-view is the lower one).
 """
 import argparse, json, os, sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -13,6 +16,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numpy as np
 import torch
 
+from floc_train.atomic import write_json
 from floc_train.data import REPO
 from floc_train.multiview import SelectionNet, fuse, hard_rule_uses_mono, selection_features
 from floc_train.mv_data import ChunkSet
@@ -55,14 +59,17 @@ def main():
     styles = np.array(styles)
     out = {"chunks": int(len(idx)), "selection_weight_mv_mean": float(np.concatenate(weights)[:, 1].mean()),
            "models": {}}
+    e_mono, e_mv = np.concatenate(errs["mono"]), np.concatenate(errs["multi"])
+    mv_wins = e_mv.mean(axis=1) < e_mono.mean(axis=1)
+    errs["window_oracle"] = [np.where(mv_wins[:, None], e_mv, e_mono)]
+    out["multi_better_windows"] = float(mv_wins.mean())
     for k, v in errs.items():
         e = np.concatenate(v)
         row = {"median_abs_m": float(np.median(e)), "mean_abs_m": float(e.mean())}
         for st in sorted(set(styles)):
             row[f"median_abs_m_{st}"] = float(np.median(e[styles == st]))
         out["models"][k] = row
-    with open(a.out, "w") as f:
-        json.dump(out, f, indent=1)
+    write_json(a.out, out)
     print(json.dumps(out, indent=1))
 
 
