@@ -90,6 +90,8 @@ def main():
     rerr = load(a.ray_errors or f"training/results/{name}-ray-errors.json")
     ev = load(a.eval)
     cfg = man["training"]["config"]
+    init = ("initialised from the 3D-prior pretrained trunk `%s`" % cfg["init_trunk"]
+            if cfg.get("init_trunk") else "random initialisation")
     d, t = cfg["data"], cfg["train"]
     onnx_mb = os.path.getsize(os.path.join(a.model, man["onnx"])) / 1e6
     out = []
@@ -114,7 +116,7 @@ def main():
       f"mean {man['input']['rgb_mean']} / std {man['input']['rgb_std']} and\n"
       "  multiplied by the alignment mask, plus the camera-ray channels x_n = (u - cx) / fx and\n"
       "  y_n = (v - cy) / fy; a second input is the alignment mask.\n"
-      f"* Trunk: ResNet-18 to {man['trunk']} (random initialisation, 5-channel stem); head: column\n"
+      f"* Trunk: ResNet-18 to {man['trunk']} ({init}, 5-channel stem); head: column\n"
       "  attention (masked column means as queries + learned position codes, one attention layer over\n"
       "  every feature position), 1x1 convs to 128 logits per column, softmax.\n"
       f"* ONNX opset 11, {onnx_mb:.1f} MB, for OpenCV 4.6's dnn module; parity fixtures in\n"
