@@ -70,11 +70,16 @@ def shipped_matching():
     return {k: m[k] for k in ("cost", "scale", "ray_spacing_deg") if k in m}
 
 
+def benchmark_suite():
+    """eval/suites/benchmark.json, the held-out suite every candidate is scored on."""
+    with open(os.path.join(REPO, "eval", "suites", "benchmark.json")) as f:
+        return json.load(f)
+
+
 def suite_for(model_dir, out_path):
     """The benchmark suite with one experiment: mono-l1 on this model, matched as the
     shipped model is."""
-    with open(os.path.join(REPO, "eval", "suites", "benchmark.json")) as f:
-        suite = json.load(f)
+    suite = benchmark_suite()
     exp = next(e for e in suite["experiments"] if e["name"] == "mono-l1")
     exp = dict(exp, encoder_dir=model_dir, **shipped_matching())
     exp.pop("model_matching", None)

@@ -27,7 +27,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from floc_train.atomic import write_json
-from ablation import PY, REPO, recalls, shipped_matching, suite_for, summarise, tracking
+from ablation import PY, REPO, benchmark_suite, recalls, shipped_matching, suite_for, summarise, tracking
 
 # The benchmark suite's experiments a fused model is judged on (eval/suites/benchmark.json).
 FUSED_EXPERIMENTS = ("mono-chunks", "multi-chunks", "fused-chunks", "hard-rule-chunks", "fused")
@@ -35,8 +35,7 @@ FUSED_EXPERIMENTS = ("mono-chunks", "multi-chunks", "fused-chunks", "hard-rule-c
 
 def fused_suite_for(model_dir, out_path):
     """The benchmark suite with FUSED_EXPERIMENTS on this model (its own matching)."""
-    with open(os.path.join(REPO, "eval", "suites", "benchmark.json")) as f:
-        suite = json.load(f)
+    suite = benchmark_suite()
     suite["experiments"] = [dict(e, encoder_dir=model_dir) for e in suite["experiments"]
                             if e["name"] in FUSED_EXPERIMENTS]
     write_json(out_path, suite)
