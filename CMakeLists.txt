@@ -17,6 +17,12 @@ option(FLOC_BUILD_SERVER "Build the gRPC server and CLI client" ON)
 option(FLOC_WERROR "Treat warnings in floc's own code as errors" ON)
 option(FLOC_FUZZ "Also build the libFuzzer targets in tests/fuzz (clang; scripts/fuzz.sh)" OFF)
 
+# The shipped models (models/<name>/): the mono model flocd, the demo, the tests
+# and the benchmarks load by default, and the fused (mono + multi-view) model.
+# One place, so that switching the default model is one line.
+set(FLOC_DEFAULT_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models/floc-mono-3d-8k")
+set(FLOC_DEFAULT_FUSED_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models/floc-fused-v1")
+
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(floc_helpers)
 

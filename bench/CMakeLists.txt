@@ -10,6 +10,6 @@ floc_target_options(floc_engine_bench)
 add_executable(floc_encoder_bench encoder_bench.cc)
 target_link_libraries(floc_encoder_bench PRIVATE floc_core benchmark::benchmark)
 target_compile_definitions(floc_encoder_bench PRIVATE
-  FLOC_BENCH_MODEL_DIR="${PROJECT_SOURCE_DIR}/models/floc-mono-v1"
-  FLOC_BENCH_FUSED_DIR="${PROJECT_SOURCE_DIR}/models/floc-fused-v1")
+  FLOC_BENCH_MODEL_DIR="${FLOC_DEFAULT_MODEL_DIR}"
+  FLOC_BENCH_FUSED_DIR="${FLOC_DEFAULT_FUSED_MODEL_DIR}")
 floc_target_options(floc_encoder_bench)

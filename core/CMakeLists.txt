@@ -98,6 +98,6 @@ floc_cc_test(NAME floc_core_test
 # (the tests skip when neither directory exists).
 if(TARGET floc_core_test)
   target_compile_definitions(floc_core_test PRIVATE
-    FLOC_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models/floc-mono-v1"
-    FLOC_DEFAULT_FUSED_MODEL_DIR="${PROJECT_SOURCE_DIR}/models/floc-fused-v1")
+    FLOC_DEFAULT_MODEL_DIR="${FLOC_DEFAULT_MODEL_DIR}"
+    FLOC_DEFAULT_FUSED_MODEL_DIR="${FLOC_DEFAULT_FUSED_MODEL_DIR}")
 endif()

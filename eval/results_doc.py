@@ -63,26 +63,40 @@ def suite_data_prose(suite_path):
                chunks))
 
 
+def suite_model_dir(suite_path, experiment):
+    """The encoder_dir of the suite's experiment named 'experiment' ("" when absent)."""
+    for e in json.load(open(suite_path)).get("experiments", []):
+        if e.get("name") == experiment:
+            return e.get("encoder_dir", "")
+    return ""
+
+
 def learned_section(w, E, sf, sq, a):
     """The learned mono model next to oracle and depth-image rays on the same frames."""
     if "mono" not in E or not E["mono"].get("single_frame"):
         w("## Learned mono model\n\nNot in this run (no model directory, or the experiment was skipped).\n")
         return
     w("## Learned mono model (RGB frames -> rays)\n")
+    model = a.model_dir
     mt = {}
-    if os.path.exists("models/floc-mono-v1/manifest.json"):
-        mt = json.load(open("models/floc-mono-v1/manifest.json")).get("matching", {})
-    w("`models/floc-mono-v1` (docs/training.md, its MODEL_CARD.md) on the suite's RGB frames, the\n"
+    if os.path.exists(os.path.join(model, "manifest.json")):
+        mt = json.load(open(os.path.join(model, "manifest.json"))).get("matching", {})
+    w("`%s` (docs/training.md, its MODEL_CARD.md) on the suite's RGB frames, the\n"
       "same frames and floorplans as the oracle and depth-image rows. `mono-l1` is matched as flocd\n"
       "matches RGB sessions, with the manifest's calibrated matching (%s; chosen on separate\n"
       "calibration buildings by `training/calibrate_matching.py`, docs/training.md); the other rows\n"
       "use 11 rays 10 deg apart and the depth images' likelihood scale (12/m).\n"
-      % (", ".join("%s %s" % (k, v) for k, v in mt.items() if k != "calibrated_on") or "none"))
+      % (model, ", ".join("%s %s" % (k, v) for k, v in mt.items() if k != "calibrated_on") or "none"))
+    if "mono-l1-scratch" in E:
+        w("`mono-l1-scratch` is `%s`: the same network, data and fine-tuning\n"
+          "budget with a randomly initialised encoder instead of the GCVI + VSAG pretrained one,\n"
+          "matched with its own calibrated matching.\n" % suite_model_dir(a.suite, "mono-l1-scratch"))
     w("| rays | cost | frames | SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | median error |\n"
       "|---|---|---|---|---|---|---|---|")
     rows = [("oracle", "oracle (floorplan ray casts)", "L1"), ("depth", "rendered depth image", "asymmetric"),
             ("mono-l1", "learned mono (RGB)", "L1, calibrated (what flocd runs)"),
             ("mono-l1-no-scale-search", "learned mono (RGB)", "L1, calibrated, no range-scale search"),
+            ("mono-l1-scratch", "learned mono, scratch encoder", "L1, its calibration"),
             ("mono-l1-uncalibrated", "learned mono (RGB)", "L1, scale 12, 10 deg (before calibration)"),
             ("mono", "learned mono (RGB)", "asymmetric (the depth default)"),
             ("mono-weighted", "learned mono, uncertainty weights", "asymmetric"),
@@ -107,6 +121,7 @@ def learned_section(w, E, sf, sq, a):
     for n, label in (("oracle", "oracle"), ("depth", "rendered depth image"),
                      ("mono-l1", "learned mono (RGB), calibrated L1 (what flocd runs)"),
                      ("mono-l1-no-scale-search", "learned mono, calibrated L1 without the range-scale search"),
+                     ("mono-l1-scratch", "learned mono, scratch encoder, its calibrated L1"),
                      ("mono-l1-uncalibrated", "learned mono, L1 at scale 12, 10 deg (before calibration)"),
                      ("mono", "learned mono, asymmetric cost"),
                      ("mono-weighted", "learned mono, uncertainty weights"),
@@ -149,19 +164,22 @@ def learned_section(w, E, sf, sq, a):
         rep = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(rep)
         w(rep.results_section(json.load(open(abl))["rows"]))
-    lat = "training/results/floc-mono-v1-latency.md"
+    lat = "training/results/%s-latency.md" % os.path.basename(os.path.normpath(model))
     if os.path.exists(lat):
         w("### Latency in flocd\n")
-        w("`build/tests/floc_service_bench --kind rgb --sessions 1,4 --frames 40 --width 640 --height 480`\n"
-          "(%s; medians and p99 of one run, same machine):\n" % lat)
+        w("`build/tests/floc_service_bench --kind rgb` (%s; medians and p99 of one run, same\n"
+          "machine; the command and conditions follow the tables):\n" % lat)
         w(open(lat).read().strip() + "\n")
 
 
-def multiframe_section(w, E, sf, sq):
+def multiframe_section(w, E, sf, sq, suite):
     """The multi-frame models (multi-view, fused, hard rule) next to mono and oracle."""
     chunk = [n for n in ("oracle-chunks", "mono-chunks", "multi-chunks", "fused-chunks",
                          "hard-rule-chunks") if n in E and E[n].get("single_frame")]
-    tours = [n for n in ("mono-l1", "multi", "fused", "hard-rule") if n in E and E[n].get("sequences")]
+    # Tours: the fused model's own mono half (floc-mono-v1, scored as mono-l1-scratch) is
+    # the like-for-like row; mono-l1 is flocd's default mono model.
+    tours = [n for n in ("mono-l1-scratch", "mono-l1", "multi", "fused", "hard-rule")
+             if n in E and E[n].get("sequences")]
     if not any(n in E for n in ("multi-chunks", "fused-chunks", "multi", "fused")):
         w("## Multi-frame model\n\nNot in this run (no fused model, or the experiments were skipped).\n")
         return
@@ -177,7 +195,11 @@ def multiframe_section(w, E, sf, sq):
       % (", ".join("%s %s" % (k, v) for k, v in mt.items() if k != "calibrated_on") or "none"))
     labels = {"oracle-chunks": "oracle", "mono-chunks": "mono", "multi-chunks": "multi-view",
               "fused-chunks": "fused (learned selection)", "hard-rule-chunks": "hard rule (F3Loc)",
-              "mono-l1": "mono", "multi": "multi-view", "fused": "fused (learned selection)",
+              "mono-l1-scratch": "mono (%s, the fused model's mono half)" % os.path.basename(
+                  os.path.normpath(suite_model_dir(suite, "mono-l1-scratch") or "?")),
+              "mono-l1": "mono (%s, flocd's default)" % os.path.basename(
+                  os.path.normpath(suite_model_dir(suite, "mono-l1") or "?")),
+              "multi": "multi-view", "fused": "fused (learned selection)",
               "hard-rule": "hard rule (F3Loc)"}
     if chunk:
         w("| rays | frames | SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | median error |\n"
@@ -296,8 +318,9 @@ def latency_row(md, sessions):
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--ray-errors", default="training/results/floc-mono-v1-ray-errors.json",
-                    help="training/ray_errors.py output for the learned model's section")
+    ap.add_argument("--ray-errors", default="",
+                    help="training/ray_errors.py output for the learned model's section "
+                         "(default: training/results/<model name>-ray-errors.json)")
     ap.add_argument("--extra", action="append", default=[],
                     help="another floc-eval results.json (e.g. an --only rerun) whose experiments "
                          "replace the main run's of the same name; named in the document")
@@ -309,6 +332,12 @@ def main():
     ap.add_argument("--machine", default="the 2-core development machine, otherwise idle",
                     help="where and how the suite ran (latencies depend on it)")
     a = ap.parse_args()
+    # The learned model the document describes: the one the suite's mono-l1 (what flocd
+    # runs) experiment evaluates.
+    a.model_dir = suite_model_dir(a.suite, "mono-l1")
+    if not a.ray_errors:
+        a.ray_errors = "training/results/%s-ray-errors.json" % os.path.basename(
+            os.path.normpath(a.model_dir))
     res = json.load(open(os.path.join(a.out_dir, "results.json")))
     gen_md = open(os.path.join(a.out_dir, "results.md")).read()
     E = {e["name"]: e for e in res["experiments"]}
@@ -353,7 +382,7 @@ def main():
     w("## The data\n")
     w(suite_data_prose(a.suite))
 
-    o, d = E["oracle"], E["depth"]
+    o = E["oracle"]
     w("## Headlines\n")
     w("* **Oracle rays (the upper bound)**, %d segments: SR@1m %s, SR@0.5m %s, SR@0.2m %s,\n"
       "  RMSE(Succ) %s, RMSE(All) %s; error < 1 m for good after %.1f frames (median; mean %.1f).\n"
@@ -438,7 +467,7 @@ def main():
     w("\nOne segment is %.0f points of sequence success here: read differences of one segment as noise.\n"
       % (100.0 / segs))
     learned_section(w, E, sf, sq, a)
-    multiframe_section(w, E, sf, sq)
+    multiframe_section(w, E, sf, sq, a.suite)
 
     plot_dir = os.path.join(os.path.dirname(a.doc), "results")
     os.makedirs(plot_dir, exist_ok=True)

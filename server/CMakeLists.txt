@@ -49,7 +49,7 @@ add_executable(flocd main.cc)
 target_link_libraries(flocd PRIVATE floc_server_lib CLI11::CLI11)
 # The model flocd loads when model_dir is unset (if the directory exists).
 target_compile_definitions(flocd PRIVATE
-  FLOC_DEFAULT_MODEL_DIR="${PROJECT_SOURCE_DIR}/models/floc-mono-v1")
+  FLOC_DEFAULT_MODEL_DIR="${FLOC_DEFAULT_MODEL_DIR}")
 floc_target_options(flocd)
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/handlers/localization_handlers_test.cc)

@@ -10,7 +10,9 @@ function(floc_uses_service_binaries target)
   target_compile_definitions(${target} PRIVATE
     FLOC_SYNTH_BIN="$<TARGET_FILE:floc-synth>"
     FLOCD_BIN="$<TARGET_FILE:flocd>"
-    FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    FLOC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    FLOC_DEFAULT_MODEL_DIR="${FLOC_DEFAULT_MODEL_DIR}"
+    FLOC_DEFAULT_FUSED_MODEL_DIR="${FLOC_DEFAULT_FUSED_MODEL_DIR}")
   add_dependencies(${target} floc-synth flocd)
 endfunction()
 

@@ -62,10 +62,16 @@ def cell_config(base, encoder, regime, seed):
     return cfg
 
 
-def shipped_matching():
-    """The shipped model's calibrated matching (training/calibrate_matching.py); every
-    cell is matched with it, so cells differ only in their rays."""
-    with open(os.path.join(REPO, "models", "floc-mono-v1", "manifest.json")) as f:
+# Every cell and candidate is matched with this model's calibrated cost, scale and ray
+# spacing (training/calibrate_matching.py), so they differ only in their rays. Pinned to
+# the scratch baseline the ablation started from, not to whichever model ships, so the
+# committed cells stay comparable with new ones when the shipped model changes.
+ABLATION_MATCHING_MODEL = os.path.join(REPO, "models", "floc-mono-v1")
+
+
+def ablation_matching():
+    """ABLATION_MATCHING_MODEL's calibrated cost, scale and ray spacing."""
+    with open(os.path.join(ABLATION_MATCHING_MODEL, "manifest.json")) as f:
         m = json.load(f).get("matching", {})
     return {k: m[k] for k in ("cost", "scale", "ray_spacing_deg") if k in m}
 
@@ -77,11 +83,11 @@ def benchmark_suite():
 
 
 def suite_for(model_dir, out_path):
-    """The benchmark suite with one experiment: mono-l1 on this model, matched as the
-    shipped model is."""
+    """The benchmark suite with one experiment: mono-l1 on this model, matched as every
+    ablation cell is (ablation_matching())."""
     suite = benchmark_suite()
     exp = next(e for e in suite["experiments"] if e["name"] == "mono-l1")
-    exp = dict(exp, encoder_dir=model_dir, **shipped_matching())
+    exp = dict(exp, encoder_dir=model_dir, **ablation_matching())
     exp.pop("model_matching", None)
     suite["experiments"] = [exp]
     write_json(out_path, suite)
@@ -149,7 +155,7 @@ def run_cell(base, encoder, regime, seed, cache, dry_run):
             pre = json.load(f)
     res = {"encoder": encoder, "regime": regime, "train_fraction": REGIMES[regime], "seed": seed,
            "finetune_iterations": cfg["train"]["iterations"], "finetune": train_result,
-           "pretrain": pre, "matching": shipped_matching(),
+           "pretrain": pre, "matching": ablation_matching(),
            "suite": summarise(os.path.join(work, "eval", "results.json")),
            "wall_s": round(time.time() - t0, 1)}
     os.makedirs(RESULTS, exist_ok=True)

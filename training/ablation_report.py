@@ -88,13 +88,13 @@ def _diff(by, enc, regime, key="sr_1m"):
 
 
 def results_section(rows, cell_dir=os.path.join(REPO, "training", "results", "ablation"),
-                    shipped_manifest=os.path.join(REPO, "models", "floc-mono-v1", "manifest.json")):
+                    matching_manifest=os.path.join(REPO, "models", "floc-mono-v1", "manifest.json")):
     """docs/results.md's ablation section (markdown, ending in a blank line)."""
     out = [SECTION + "\n",
            "`training/ablation.py` then `training/ablation_report.py` (from the committed cells in\n"
            "`training/results/ablation/`): the mono network fine-tuned with one budget from a random\n"
-           "trunk or from a pretrained one, evaluated as `mono-l1` (calibrated matching of the shipped\n"
-           "model) on this suite. Single-frame and tracking figures in % (mean +- std over seeds when\n"
+           "trunk or from a pretrained one, evaluated as `mono-l1` (with the calibrated matching of the\n"
+           "scratch baseline floc-mono-v1, the same for every cell) on this suite. Single-frame and tracking figures in % (mean +- std over seeds when\n"
            "there are several). docs/training.md says how the pretraining and the cells were sized.\n",
            markdown(rows)]
     # When the cells ran: their matching, and the last commit of the cell files.
@@ -109,13 +109,13 @@ def results_section(rows, cell_dir=os.path.join(REPO, "training", "results", "ab
     except (OSError, subprocess.CalledProcessError):
         last = ""
     shipped = {}
-    if os.path.exists(shipped_manifest):
-        with open(shipped_manifest) as fh:
+    if os.path.exists(matching_manifest):
+        with open(matching_manifest) as fh:
             shipped = {k: v for k, v in json.load(fh).get("matching", {}).items()
                        if k != "calibrated_on"}
     if cell_matchings and cell_matchings != {json.dumps(shipped, sort_keys=True)}:
         out.append("The cells were matched with %s (the calibration when they ran; cells last committed %s),\n"
-                   "not with the shipped model's current matching (%s), and by the engine of that time: compare\n"
+                   "not with floc-mono-v1's current calibration (%s), and by the engine of that time: compare\n"
                    "rows with each other, not with the tables above.\n"
                    % (" / ".join(sorted(cell_matchings)), last or "unknown",
                       json.dumps(shipped, sort_keys=True)))

@@ -2,7 +2,8 @@
 """Scores a candidate model on the benchmark suite, as the shipped one is scored.
 
 A mono model: the suite's "mono-l1" experiment (what flocd runs), matched with the
-shipped model's calibrated matching, exactly as an ablation cell is scored. Give a
+ablation's pinned matching (floc-mono-v1's calibrated cost, scale and ray spacing;
+ablation.ablation_matching()), exactly as an ablation cell is scored. Give a
 training run (exported here first, without parity fixtures) or an exported model
 directory (e.g. models/floc-mono-v1, for the baseline in the same run).
 
@@ -27,7 +28,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from floc_train.atomic import write_json
-from ablation import PY, REPO, benchmark_suite, recalls, shipped_matching, suite_for, summarise, tracking
+from ablation import PY, REPO, benchmark_suite, recalls, ablation_matching, suite_for, summarise, tracking
 
 # The benchmark suite's experiments a fused model is judged on (eval/suites/benchmark.json).
 FUSED_EXPERIMENTS = ("mono-chunks", "multi-chunks", "fused-chunks", "hard-rule-chunks", "fused")
@@ -92,7 +93,7 @@ def main():
                "matching": man.get("matching"), "experiments": summarise_fused(results)}
     else:
         res = {"model": name, "source": a.run_dir or a.model_dir, "train": train,
-               "matching": shipped_matching(), "suite": summarise(results)}
+               "matching": ablation_matching(), "suite": summarise(results)}
     res["wall_s"] = round(time.time() - t0, 1)
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)
     write_json(a.out, res)

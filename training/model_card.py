@@ -1,9 +1,9 @@
 """Writes a model directory's MODEL_CARD.md from the measurements (no hand-typed figures).
 
-Usage: /usr/bin/python3 training/model_card.py --model models/floc-mono-v1 \
-           [--result training/results/floc-mono-v1-result.json] \
-           [--ray-errors training/results/floc-mono-v1-ray-errors.json] \
-           [--eval out/eval/results.json] [--latency training/results/floc-mono-v1-latency.md]
+Usage: /usr/bin/python3 training/model_card.py --model models/<name> \
+           [--result training/results/<name>-result.json] \
+           [--ray-errors training/results/<name>-ray-errors.json] \
+           [--eval out/eval/results.json] [--latency training/results/<name>-latency.md]
 Sources: the manifest (architecture, training config, validation score), the run's
 result.json (iterations, wall time), ray_errors.py's JSON, the benchmark suite's
 results.json (floc-eval) and the service benchmark's table.
@@ -16,6 +16,16 @@ P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
 M = lambda x: "%.2f m" % x  # noqa: E731
 
 
+def config_path(name):
+    """The training/configs/*.json whose "name" is 'name' (the run's config file)."""
+    d = "training/configs"
+    for f in sorted(os.listdir(d)) if os.path.isdir(d) else []:
+        c = load(os.path.join(d, f)) if f.endswith(".json") else None
+        if c and c.get("name") == name:
+            return os.path.join(d, f)
+    return f"{d}/<the config named {name}>"
+
+
 def load(path):
     if path and os.path.exists(path):
         with open(path) as f:
@@ -23,7 +33,24 @@ def load(path):
     return None
 
 
-def encoder_section(w, cfg):
+def scratch_comparison(ev):
+    """mono-l1 (this model) against mono-l1-scratch (the scratch-trunk baseline) in one suite
+    run, or None when the run lacks either."""
+    E = {e["name"]: e for e in (ev or {}).get("experiments", [])}
+    a, b = E.get("mono-l1-scratch"), E.get("mono-l1")
+    if not (a and b and a.get("single_frame") and b.get("single_frame") and a.get("sequences")
+            and b.get("sequences")):
+        return None
+    suite = load("eval/suites/benchmark.json") or {}
+    scratch = next((e.get("encoder_dir") for e in suite.get("experiments", [])
+                    if e.get("name") == "mono-l1-scratch"), None) or "the scratch baseline"
+    return {"scratch": scratch,
+            "single": (a["single_frame"]["refined"]["sr_1m"], b["single_frame"]["refined"]["sr_1m"]),
+            "tracking": (a["sequences"]["refined"]["rmse_all_m"], b["sequences"]["refined"]["rmse_all_m"]),
+            "source": "`mono-l1-scratch` and `mono-l1` of docs/results.md"}
+
+
+def encoder_section(w, cfg, scratch_pair=None):
     """Which encoder the model was fine-tuned from and why, from the 3D-prior ablation's
     summary and the full-budget comparison of a pretrained trunk (eval_candidate.py)."""
     abl = load("training/results/ablation-summary.json")
@@ -56,7 +83,18 @@ def encoder_section(w, cfg):
             w(f"| {label} | {cell(rows[0])} | {cell(rows[1])} |")
     w("")
     if cfg.get("init_trunk"):
-        w(f"This model was fine-tuned from `{cfg['init_trunk']}`.\n")
+        run = os.path.basename(os.path.dirname(cfg["init_trunk"]))
+        pt = load(f"training/results/{run}-result.json") or {}
+        w(f"This model was fine-tuned from `{cfg['init_trunk']}`, the encoder of the `{run}` pretraining\n"
+          f"(`training/configs/{run}.json`"
+          + (f", {pt['iterations_done']} steps, {pt['elapsed_s'] / 60:.0f} min" if pt else "")
+          + "; docs/training.md), the best encoder of the ablation.\n")
+        if scratch_pair:
+            (sa, sb), (qa, qb) = scratch_pair["single"], scratch_pair["tracking"]
+            w("At the shipped budget the same network, data and fine-tuning from a random trunk\n"
+              f"(`{scratch_pair['scratch']}`) reach single-frame SR@1m {P(sa)} against this model's {P(sb)}, tracking\n"
+              f"RMSE(All) {M(qa)} against {M(qb)}, on the same suite, each with its own calibrated matching\n"
+              f"({scratch_pair['source']}).\n")
         return
     if mine and pre:
         a, b = mine["suite"]["single_frame"]["sr_1m"], pre["suite"]["single_frame"]["sr_1m"]
@@ -136,15 +174,17 @@ def main():
       f"not in the floorplan at {d['clutter'][0]}-{d['clutter'][1]} items / 8 m^2.\n"
       "* Labels: the floorplan-only column depths (depth40), as F3Loc.\n")
     w("## Training\n")
-    w(f"* `bash training/reproduce_mono.sh` (config `training/configs/mono.json`, seed {cfg['seed']}).\n"
+    w(f"* `bash training/reproduce_mono.sh {config_path(cfg['name'])}` (seed {cfg['seed']}"
+      + ("; it runs the trunk's pretraining first" if cfg.get("init_trunk") else "") + ").\n"
       f"* Loss: L1 + {t['shape_weight']:g} (1 - cos) on the expected depth + {t.get('nll_weight', 0):g} "
       "x NLL of the label bin.\n"
       f"* AdamW lr {t['lr']:g} ({t['warmup']} warm-up iterations, cosine to "
       f"{100 * t['final_lr_fraction']:.0f} %), weight decay {t['weight_decay']:g}, batch {t['batch']}, "
       f"{t['iterations']} iterations, flip and colour augmentation.\n")
     if result:
-        w(f"* Wall time: {result['elapsed_s'] / 3600:.2f} h on the 2-core development machine "
-          "(2 torch threads; partly shared with builds).\n")
+        w(f"* Wall time: {result['elapsed_s'] / 3600:.2f} h of fine-tuning on the 2-core development machine "
+          "(2 torch threads; partly shared with builds)"
+          + (", after the trunk's pretraining (see \"Encoder\").\n" if cfg.get("init_trunk") else ".\n"))
     v = man["training"]["validation"]
     if v:
         w(f"* Selected checkpoint: iteration {man['training']['iteration']}, validation median "
@@ -152,7 +192,7 @@ def main():
           f"mean {M(v['val_l1'])} ({v['val_frames']} held-out frames).\n")
     w("* Learning curves: `docs/results/training-curves.png`; the log: "
       f"`training/results/{name}-metrics.jsonl`.\n")
-    encoder_section(w, cfg)
+    encoder_section(w, cfg, scratch_comparison(ev))
     if ev:
         E = {e["name"]: e for e in ev["experiments"]}
         w("## Results on floc's benchmark suite (docs/results.md)\n")
@@ -220,7 +260,8 @@ def main():
       "* Single frames are ambiguous in buildings with repeated rooms; use sessions (the filter) for\n"
       "  localization, single-frame figures are for comparison with the papers.\n")
     w("## License\n")
-    w("Trained from scratch on data floc generates: no third-party weights or datasets are in it. The\n"
+    w(("Pretrained and trained" if cfg.get("init_trunk") else "Trained from scratch")
+      + " on data floc generates only: no third-party weights or datasets are in it. The\n"
       "weights are distributed under floc's repository license; the repository does not name one yet\n"
       "(no LICENSE file), which its maintainers must settle before a public release.\n")
     path = os.path.join(a.model, "MODEL_CARD.md")

@@ -1,19 +1,36 @@
 #!/usr/bin/env bash
-# Reproduces the shipped mono model from scratch: floc-synth data (cached by its
-# arguments), training (resumable: rerun after an interruption), export to
-# models/floc-mono-v1 with parity fixtures, and the run's results.
-# Usage: bash training/reproduce_mono.sh [CONFIG]   (default training/configs/mono.json)
-# Budget: ~10 min data + ~1.5-2.5 h training + ~20 min calibration on 2 idle cores.
+# Reproduces the shipped mono model from scratch: when the config names an
+# "init_trunk" (out/pretrain/<run>/trunk.pt), first the 3D-prior pretraining
+# that writes it (training/configs/<run>.json: floc-synth ScanNet-layout data,
+# GCVI + VSAG); then floc-synth fine-tuning data (cached by its arguments),
+# fine-tuning (resumable: rerun after an interruption), export to models/<name>
+# with parity fixtures, the matching calibration and the run's results.
+# Usage: bash training/reproduce_mono.sh [CONFIG]
+#   (default training/configs/mono-3d-8k.json, the shipped floc-mono-3d-8k;
+#    training/configs/mono.json reproduces the scratch baseline floc-mono-v1)
+# Budget on 2 idle cores: ~10 min pretraining data + ~25-40 min pretraining
+# (pretrained configs only), ~10 min fine-tuning data, ~40 min-1.5 h
+# fine-tuning, ~30 min calibration.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-CONFIG="${1:-training/configs/mono.json}"
+CONFIG="${1:-training/configs/mono-3d-8k.json}"
 PY=/usr/bin/python3
 export OMP_WAIT_POLICY=PASSIVE
 NAME="$($PY -c 'import json,sys; print(json.load(open(sys.argv[1]))["name"])' "$CONFIG")"
 bash scripts/setup.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j2 --target floc-synth
+TRUNK="$($PY -c 'import json,sys; print(json.load(open(sys.argv[1])).get("init_trunk", ""))' "$CONFIG")"
+if [ -n "$TRUNK" ] && [ ! -f "$TRUNK" ]; then
+  # out/pretrain/<run>/trunk.pt is written by the pretraining config <run>.
+  RUN="$(basename "$(dirname "$TRUNK")")"
+  if [ "$TRUNK" != "out/pretrain/$RUN/trunk.pt" ] || [ ! -f "training/configs/$RUN.json" ]; then
+    echo "reproduce_mono: $CONFIG's init_trunk $TRUNK is not out/pretrain/<run>/trunk.pt of a training/configs/<run>.json" >&2
+    exit 2
+  fi
+  $PY training/pretrain.py --config "training/configs/$RUN.json"
+fi
 $PY training/make_data.py --config "$CONFIG"
 $PY training/train_mono.py --config "$CONFIG"
 $PY training/export_mono.py --run-dir "out/train/$NAME" --out "models/$NAME"

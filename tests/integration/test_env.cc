@@ -56,13 +56,11 @@ absl::StatusOr<sim::F3LocScene> LoadFirstScene(const std::string& root) {
 }
 
 std::string TestModelDir() {
-  return core::testing::ModelDirFromEnv("FLOC_MODEL_DIR",
-                                        std::string(FLOC_SOURCE_DIR) + "/models/floc-mono-v1");
+  return core::testing::ModelDirFromEnv("FLOC_MODEL_DIR", FLOC_DEFAULT_MODEL_DIR);
 }
 
 std::string TestFusedModelDir() {
-  return core::testing::ModelDirFromEnv("FLOC_FUSED_MODEL_DIR",
-                                        std::string(FLOC_SOURCE_DIR) + "/models/floc-fused-v1");
+  return core::testing::ModelDirFromEnv("FLOC_FUSED_MODEL_DIR", FLOC_DEFAULT_FUSED_MODEL_DIR);
 }
 
 v1::ServerOptions TestServerOptions(const std::string& data_dir) {

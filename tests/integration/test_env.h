@@ -41,10 +41,11 @@ struct DatasetSpec {
 std::string TestDataset(const DatasetSpec& spec = {});
 absl::StatusOr<sim::F3LocScene> LoadFirstScene(const std::string& root);
 
-// The model directory for RGB tests: $FLOC_MODEL_DIR, else the shipped
-// models/floc-mono-v1 of the source tree.
+// The model directory for RGB tests: $FLOC_MODEL_DIR, else the shipped default
+// mono model of the source tree (FLOC_DEFAULT_MODEL_DIR, set once in the
+// top-level CMakeLists.txt).
 std::string TestModelDir();
-// The multi-frame model: $FLOC_FUSED_MODEL_DIR, else models/floc-fused-v1.
+// The multi-frame model: $FLOC_FUSED_MODEL_DIR, else the shipped fused model.
 std::string TestFusedModelDir();
 
 // Options for a test server: 127.0.0.1:0, no metrics endpoint, 'data_dir'.

@@ -46,7 +46,7 @@ class AblationReportTest(unittest.TestCase):
         self.assertAlmostEqual(by[("scratch", "low")]["sr_1m"][1], 2.0)  # sample std
         self.assertEqual([r["encoder"] for r in rows if r["regime"] == "low"],
                          ["scratch", "gcvi-vsag", "scratch-long"])
-        text = rep.results_section(rows, cell_dir=self.cells, shipped_manifest="/nonexistent")
+        text = rep.results_section(rows, cell_dir=self.cells, matching_manifest="/nonexistent")
         # low: +12 points >= 10; full: +2 points within a spread of 5.
         self.assertIn("single-frame SR@1m +12.0 points (goal at least +10 points): met.", text)
         self.assertIn("+2.0 points against a seed\n  spread (the larger std) of 5.0", text)
@@ -59,7 +59,7 @@ class AblationReportTest(unittest.TestCase):
         with open(os.path.join(self.cells, "scratch-long-low-s1.json"), "w") as f:
             json.dump(cell("scratch-long", "low", 1, 0.30, iterations=7000), f)
         text = rep.results_section(rep.summarise(rep.load(self.cells)), cell_dir=self.cells,
-                                   shipped_manifest="/nonexistent")
+                                   matching_manifest="/nonexistent")
         self.assertIn("GCVI + VSAG is 4.0 points below it", text)
 
     def test_update_doc_replaces_only_the_section(self):
