@@ -436,6 +436,10 @@ std::string RenderJson(const std::vector<ExperimentResult>& results,
                    {"oracle_noise_m", c.oracle.range_noise_m},
                    {"depth_quantile", c.depth.depth.range_quantile},
                    {"scan_band_m", {c.depth_scan.band_low_m, c.depth_scan.band_high_m}}};
+    if (!r.model_version.empty()) {
+      e["config"]["encoder_dir"] = c.encoder_dir;
+      e["config"]["model_version"] = r.model_version;
+    }
     std::vector<std::string> scenes;
     for (const auto& [name, fp] : r.floorplans) scenes.push_back(name);
     e["scenes"] = scenes;

@@ -132,6 +132,22 @@ TEST(ReportTest, MarkdownAndJsonCarryTheFigures) {
   EXPECT_TRUE(e["sequences"]["segments"][1]["frames_to_converge_1m"].is_null());
 }
 
+TEST(ReportTest, JsonNamesTheModelOfAnEncoderExperimentOnly) {
+  ExperimentResult enc = MakeResult();
+  enc.config.source = SourceKind::kEncoder;
+  enc.config.encoder_dir = "models/some-model";
+  enc.model_version = "some-model-0123456789ab";
+  const std::vector<ExperimentResult> results = {MakeResult(), enc};
+  const std::vector<ExperimentSummary> summaries = {Summarize(results[0]), Summarize(results[1])};
+  const nlohmann::json j = nlohmann::json::parse(RenderJson(results, summaries, ReportOptions{}));
+  const nlohmann::json& oracle = j["experiments"][0]["config"];
+  EXPECT_FALSE(oracle.contains("encoder_dir"));
+  EXPECT_FALSE(oracle.contains("model_version"));
+  const nlohmann::json& c = j["experiments"][1]["config"];
+  EXPECT_EQ(c["encoder_dir"].get<std::string>(), "models/some-model");
+  EXPECT_EQ(c["model_version"].get<std::string>(), "some-model-0123456789ab");
+}
+
 TEST(ReportTest, WritesAllFiles) {
   const std::string dir = ::testing::TempDir() + "/floc_report_test";
   std::filesystem::remove_all(dir);

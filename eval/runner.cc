@@ -383,6 +383,11 @@ absl::StatusOr<ExperimentResult> RunExperiment(const ExperimentConfig& requested
   const double start = NowSeconds();
   ExperimentResult result;
   result.config = config;
+  if (config.source == SourceKind::kEncoder) {
+    absl::StatusOr<core::ModelManifest> manifest = core::ReadModelManifest(config.encoder_dir);
+    if (!manifest.ok()) return manifest.status();
+    result.model_version = manifest->version;
+  }
   InProcessBackend local(config.localizer, config.table, pool);
   LocalizationBackendInterface& seq_backend = backend != nullptr ? *backend : local;
   result.backend = seq_backend.name();

@@ -173,6 +173,9 @@ struct ExperimentResult {
   double table_build_ms = 0;
   double wall_s = 0;
   std::vector<std::string> notes;  // e.g. skipped sources
+  // SourceKind::kEncoder: the manifest's version of the model that ran
+  // ("<name>-<ONNX hash>"), so a results file names its weights; else empty.
+  std::string model_version;
 };
 
 // 'config' with the encoder manifest's matching applied (when model_matching

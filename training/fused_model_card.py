@@ -44,7 +44,7 @@ def main():
            "selection that blends their depth distributions (the FLoc paper's Ours_s, Ours_m, Ours_f),",
            "trained from scratch on floc-synth only (docs/training.md, \"Multi-frame model\").\n",
            "## What is in the directory\n",
-           f"* `{man['onnx']}`: the mono network (the shipped floc-mono-v1 weights), 40 columns.",
+           f"* `{man['onnx']}`: the mono network (the floc-mono-v1 weights: the scratch-trunk mono model, flocd's default until 2026-12-24), 40 columns.",
            f"* `{mvm['frame_onnx']}`: per-frame column features, {mvm['feature_channels']} channels x "
            f"{mvm['columns']} columns.",
            f"* `{mvm['cost_onnx']}`: the cost network over the plane-sweep volume (built in C++), "

@@ -104,14 +104,19 @@ def encoder_section(w, cfg, scratch_pair=None):
         full = [r for r in abl["rows"] if r["regime"] == "full" and r["encoder"] in
                 ("scratch", "gcvi", "vsag", "gcvi-vsag")]
         best = max(full, key=lambda r: r["sr_1m"][0])["encoder"] if full else "gcvi-vsag"
-        w(f"{labels[best]} is the best encoder at the ablation's budget. At the shipped budget the\n"
-          f"pretrained trunk is not better: fine-tuned from the GCVI + VSAG trunk for "
-          f"{train.get('iterations_done')} iterations\n"
+        w(f"{labels[best]} is the best encoder at the ablation's budget. Fine-tuned from the GCVI + VSAG\n"
+          f"trunk for {train.get('iterations_done')} iterations "
           f"({train.get('elapsed_s', 0):.0f} s, plus {pt.get('elapsed_s', 0):.0f} s of pretraining, against this "
           f"model's {own.get('elapsed_s', 0):.0f} s of training),\n"
           f"the network reached single-frame SR@1m {P(b)} against this model's {P(a)} on the same suite\n"
-          "and matching (`training/results/floc-mono-{v1,3d-v1}-suite-mono-l1.json`), so the shipped model\n"
-          "is the one trained from scratch (docs/training.md).\n")
+          "and matching (`training/results/floc-mono-{v1,3d-v1}-suite-mono-l1.json`): no better.\n")
+    if scratch_pair:
+        (sa, sb), (qa, qb) = scratch_pair["single"], scratch_pair["tracking"]
+        w("At this model's full 8,000 iterations the pretrained trunk is better: `floc-mono-3d-8k` (the same\n"
+          f"network, data and fine-tuning from the GCVI + VSAG trunk) reaches single-frame SR@1m {P(sb)} against\n"
+          f"this model's {P(sa)}, tracking RMSE(All) {M(qb)} against {M(qa)} ({scratch_pair['source']}), and\n"
+          "replaced this model as flocd's default on 2026-12-24. This model stays in models/ as the\n"
+          "ablation's scratch baseline (its matching scores every cell) and as the fused model's mono half.\n")
 
 
 def main():
@@ -121,6 +126,9 @@ def main():
     ap.add_argument("--ray-errors")
     ap.add_argument("--eval", default="out/eval/results.json")
     ap.add_argument("--latency")
+    ap.add_argument("--experiment", default="mono-l1",
+                    help="the --eval experiment that ran this model as flocd runs it; the other "
+                         "mono-* variants are listed only for the default mono-l1")
     a = ap.parse_args()
     man = load(os.path.join(a.model, "manifest.json"))
     name = man["name"]
@@ -147,8 +155,8 @@ def main():
       "at the session's matching bearings (`core::MonoRayEncoder`). This is F3Loc's mono network\n"
       "(the FLoc paper's Ours_s) at CPU scale, "
       + ("fine-tuned from a 3D-prior pretrained trunk (see \"Encoder\").\n" if cfg.get("init_trunk") else
-         "trained from a randomly initialised trunk: the paper's 3D-prior\n"
-         "pretraining was measured and not chosen (see \"Encoder\").\n"))
+         "trained from a randomly initialised trunk: the 3D-prior pretraining's\n"
+         "scratch baseline (see \"Encoder\").\n"))
     w("## Architecture\n")
     w(f"* Input {man['input']['height']}x{man['input']['width']}, 5 channels: RGB normalised with "
       f"mean {man['input']['rgb_mean']} / std {man['input']['rgb_std']} and\n"
@@ -182,7 +190,9 @@ def main():
       f"{100 * t['final_lr_fraction']:.0f} %), weight decay {t['weight_decay']:g}, batch {t['batch']}, "
       f"{t['iterations']} iterations, flip and colour augmentation.\n")
     if result:
-        w(f"* Wall time: {result['elapsed_s'] / 3600:.2f} h of fine-tuning on the 2-core development machine "
+        w(f"* Wall time: {result['elapsed_s'] / 3600:.2f} h of "
+          + ("fine-tuning" if cfg.get("init_trunk") else "training")
+          + " on the 2-core development machine "
           "(2 torch threads; partly shared with builds)"
           + (", after the trunk's pretraining (see \"Encoder\").\n" if cfg.get("init_trunk") else ".\n"))
     v = man["training"]["validation"]
@@ -199,14 +209,20 @@ def main():
         w("Held-out buildings (seeds 9,000,001+), F3Loc's Gibson camera (640x480, HFoV 106 deg), hand-held.\n")
         w("| rays | single SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | seq SR@1m | seq RMSE(All) |\n"
           "|---|---|---|---|---|---|---|")
-        for n, label in (("oracle", "oracle (upper bound)"), ("depth", "rendered depth"),
-                         ("mono-l1", "this model as flocd runs it (L1, calibrated matching)"),
-                         ("mono-l1-uncalibrated", "this model, L1, scale 12, rays 10 deg (before calibration)"),
-                         ("mono", "this model, asymmetric cost"), ("mono-weighted", "this model, uncertainty weights"),
-                         ("mono-cluttered", "this model, cluttered buildings")):
+        mine_rows = [(a.experiment, "this model as flocd runs it (L1, calibrated matching)")]
+        if a.experiment == "mono-l1":
+            mine_rows += [("mono-l1-uncalibrated", "this model, L1, scale 12, rays 10 deg (before calibration)"),
+                          ("mono", "this model, asymmetric cost"),
+                          ("mono-weighted", "this model, uncertainty weights"),
+                          ("mono-cluttered", "this model, cluttered buildings")]
+        for n, label in [("oracle", "oracle (upper bound)"), ("depth", "rendered depth")] + mine_rows:
             e = E.get(n)
             if not e or not e.get("single_frame"):
                 continue
+            ran = e.get("config", {}).get("model_version")
+            if label.startswith("this model") and ran and ran != man["version"]:
+                raise SystemExit(f"model_card: {a.eval}'s {n} ran {ran}, not {man['version']} "
+                                 "(pick the experiment that ran this model with --experiment)")
             s = e["single_frame"]["refined"]
             q = e.get("sequences", {}).get("refined") if e.get("sequences") else None
             w("| %s | %s | %s | %s | %s | %s | %s |" % (
