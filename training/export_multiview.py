@@ -7,7 +7,8 @@ Usage: /usr/bin/python3 training/export_multiview.py \
 
 The selection run's checkpoint names the mono and multi-view runs it was trained on, or the
 fused model whose graphs it was trained on (train_multiview.py --from-model): then the three
-graphs are copied from that model, and its input, trunk and matching are carried over.
+graphs are copied from that model, and its input, trunk and matching are carried over; when
+the selection ran on another mono model's graph (--mono-model), that graph replaces mono.onnx.
 Writes, atomically (a temp dir renamed over the target):
   mono.onnx, frame.onnx, cost.onnx   the three graphs (floc_train.export, mv_export)
   manifest.json   kind "fused": the mono model's input / output / matching, plus a
@@ -121,7 +122,9 @@ def main():
     torch.set_num_threads(2)
     sel_ck = torch.load(os.path.join(a.selection_run, "best.pt"), map_location="cpu")
     from_model = sel_ck.get("from_model")
-    mono, mv, source = frozen_networks(sel_ck.get("mono_run"), sel_ck.get("mv_run"), from_model)
+    mono_model = sel_ck.get("mono_model")  # the selection ran on this mono graph instead
+    mono, mv, source = frozen_networks(sel_ck.get("mono_run"), sel_ck.get("mv_run"), from_model,
+                                       mono_model)
     with open(os.path.join(a.selection_run, "config.json")) as f:
         sel_cfg = json.load(f)
     from floc_train.multiview import SelectionNet
@@ -139,13 +142,20 @@ def main():
     tmp = tempfile.mkdtemp(dir=parent, prefix=".export-")
     try:
         if from_model:  # the graphs stay the model's; only the selection is new
-            graphs = [base["onnx"], base["multiview"]["frame_onnx"], base["multiview"]["cost_onnx"]]
-            for src, dst in zip(graphs, ("mono.onnx", "frame.onnx", "cost.onnx")):
-                shutil.copyfile(os.path.join(from_model, src), os.path.join(tmp, dst))
+            with open(os.path.join(from_model, "manifest.json")) as f:
+                fused = json.load(f)
+            mono_src = os.path.join(from_model, fused["onnx"])
+            if mono_model:
+                with open(os.path.join(mono_model, "manifest.json")) as f:
+                    mono_src = os.path.join(mono_model, json.load(f)["onnx"])
+            srcs = [mono_src, os.path.join(from_model, fused["multiview"]["frame_onnx"]),
+                    os.path.join(from_model, fused["multiview"]["cost_onnx"])]
+            for src, dst in zip(srcs, ("mono.onnx", "frame.onnx", "cost.onnx")):
+                shutil.copyfile(src, os.path.join(tmp, dst))
             mono_bytes, frame_bytes, cost_bytes = (
                 _read_bytes(os.path.join(tmp, n)) for n in ("mono.onnx", "frame.onnx", "cost.onnx"))
-            feature_channels = base["multiview"]["feature_channels"]
-            columns = base["multiview"]["columns"]
+            feature_channels = fused["multiview"]["feature_channels"]
+            columns = fused["multiview"]["columns"]
         else:
             mono_bytes = export_onnx(mono, os.path.join(tmp, "mono.onnx"))
             frame_bytes, cost_bytes = export_graphs(mv, os.path.join(tmp, "frame.onnx"),

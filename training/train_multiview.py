@@ -32,6 +32,8 @@ def main():
     ap.add_argument("--mv-run", help="stage selection: the multi-view run dir")
     ap.add_argument("--from-model", help="stage selection: a fused model dir whose ONNX graphs are the "
                     "frozen networks (instead of --mono-run / --mv-run)")
+    ap.add_argument("--mono-model", help="stage selection, with --from-model: a mono model dir whose "
+                    "graph replaces the fused model's mono half (the selection is retrained on it)")
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args()
     with open(a.config) as f:
@@ -45,11 +47,14 @@ def main():
     else:
         if not (a.mono_run and a.mv_run) and not a.from_model:
             ap.error("--stage selection needs --mono-run and --mv-run, or --from-model")
+        if a.mono_model and not a.from_model:
+            ap.error("--mono-model replaces a fused model's mono half: it needs --from-model")
         sel_cfg = dict(cfg, name=cfg["name"] + "-selection",
                        train=dict(cfg["train"], **cfg.get("selection_train", {})))
         run = a.run_dir or os.path.join(REPO, "out", "train", sel_cfg["name"])
         r = train_selection(sel_cfg, cache, run, a.mono_run, a.mv_run, progress=not a.quiet,
-                            max_iterations=a.max_iterations, from_model=a.from_model)
+                            max_iterations=a.max_iterations, from_model=a.from_model,
+                            mono_model=a.mono_model)
     print(json.dumps(r))
 
 

@@ -242,14 +242,22 @@ def _bank(mono, mv, batcher, indices, batch=16):
     return {k: torch.cat(v) for k, v in parts.items()}
 
 
-def frozen_networks(mono_run=None, mv_run=None, from_model=None):
+def frozen_networks(mono_run=None, mv_run=None, from_model=None, mono_model=None):
     """The frozen mono and multi-view networks, and where they came from: the two
     training runs' best checkpoints, or an exported fused model's ONNX graphs
-    (floc_train.onnx_frozen) when the runs are gone."""
+    (floc_train.onnx_frozen) when the runs are gone. mono_model (with from_model): an
+    exported mono model whose graph replaces the fused model's mono half."""
     if from_model:
-        from .onnx_frozen import load_fused_model
+        from .onnx_frozen import check_mono_fits, load_fused_model, load_mono_model
         mono, mv, man = load_fused_model(from_model)
-        return mono, mv, {"from_model": from_model, "from_model_version": man.get("version")}
+        source = {"from_model": from_model, "from_model_version": man.get("version")}
+        if mono_model:
+            mono, mono_man = load_mono_model(mono_model)
+            check_mono_fits(mono_man, man)
+            source.update(mono_model=mono_model, mono_model_version=mono_man.get("version"))
+        return mono, mv, source
+    if mono_model:
+        raise ValueError("mono_model replaces a fused model's mono half: it needs from_model")
     if not (mono_run and mv_run):
         raise ValueError("frozen networks need mono_run and mv_run, or from_model")
     return (load_frozen(mono_run, build_model), load_frozen(mv_run, build_multiview),
@@ -257,9 +265,10 @@ def frozen_networks(mono_run=None, mv_run=None, from_model=None):
 
 
 def train_selection(cfg, cache_dir, run_dir, mono_run=None, mv_run=None, progress=True,
-                    max_iterations=None, from_model=None):
+                    max_iterations=None, from_model=None, mono_model=None):
     """Stage 2: the selection net on frozen networks (mono_run / mv_run: run dirs, or
-    from_model: a fused model directory whose graphs stand in for them).
+    from_model: a fused model directory whose graphs stand in for them; mono_model: a
+    mono model directory whose graph replaces from_model's mono half).
     The frozen networks run once over a bank of training windows (config
     train.bank_windows, default 480) and the validation windows; the MLP then trains
     on those outputs (it sees no augmentation; the networks are frozen anyway)."""
@@ -271,7 +280,7 @@ def train_selection(cfg, cache_dir, run_dir, mono_run=None, mv_run=None, progres
     val_set = ChunkSet(os.path.join(cache_dir, "val"))
     train_idx, _ = split_indices(cfg, train_set, 0)
     _, val_idx = split_indices(cfg, val_set, 0)
-    mono, mv, source = frozen_networks(mono_run, mv_run, from_model)
+    mono, mv, source = frozen_networks(mono_run, mv_run, from_model, mono_model)
     bank_idx = np.sort(np.random.default_rng(cfg["seed"]).permutation(train_idx)[:t.get("bank_windows", 480)])
     bank = _bank(mono, mv, ChunkBatcher(train_set, cfg, False), bank_idx)
     vbank = _bank(mono, mv, ChunkBatcher(val_set, cfg, False), val_idx)

@@ -103,3 +103,28 @@ def load_fused_model(model_dir):
                             _checked(model_dir, mv["cost_onnx"], mv.get("cost_onnx_sha256")),
                             depths, (man["input"]["height"], man["input"]["width"]))
     return mono, multi, man
+
+
+def load_mono_model(model_dir):
+    """(FrozenMono, manifest) of a mono model directory, its graph hash-checked."""
+    with open(os.path.join(model_dir, "manifest.json")) as f:
+        man = json.load(f)
+    if man.get("kind") != "mono":
+        raise ValueError(f"{model_dir}: not a mono model (manifest kind {man.get('kind')!r})")
+    return FrozenMono(_checked(model_dir, man["onnx"], man.get("onnx_sha256")),
+                      man["output"]["depths_m"]), man
+
+
+def check_mono_fits(mono_man, fused_man):
+    """Raises ValueError unless the mono model can stand in for the fused model's mono half:
+    the same input (size, normalisation, channels), columns and depth hypotheses (the
+    selection blends the two networks' distributions bin by bin)."""
+    for key in ("input", "trunk"):
+        if mono_man.get(key) != fused_man.get(key):
+            raise ValueError(f"mono model {mono_man.get('name')}: its {key} differs from "
+                             f"{fused_man.get('name')}'s")
+    a, b = mono_man["output"], fused_man["output"]
+    if a["columns"] != b["columns"] or len(a["depths_m"]) != len(b["depths_m"]) or any(
+            abs(x - y) > 1e-6 * max(1.0, abs(y)) for x, y in zip(a["depths_m"], b["depths_m"])):
+        raise ValueError(f"mono model {mono_man.get('name')}: its columns or depth hypotheses "
+                         f"differ from {fused_man.get('name')}'s")

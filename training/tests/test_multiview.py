@@ -318,6 +318,39 @@ class TinyMultiViewTest(TinyRunTest):
             self.assertEqual(len(exported["multiview"]["selection"]), 3)
             self.assertNotEqual(exported["version"], man["version"])
             load_fused_model(out)
+            # Another mono model replaces the mono half (--mono-model): the selection is
+            # retrained on its outputs and the export carries its graph, the rest kept.
+            torch.manual_seed(2)
+            other = os.path.join(td, "other-mono")
+            os.makedirs(other)
+            export_onnx(MonoNet(h, w, "layer3").eval(), os.path.join(other, "mono.onnx"))
+            with open(os.path.join(other, "mono.onnx"), "rb") as f:
+                other_sha = hashlib.sha256(f.read()).hexdigest()
+            mono_man = {"kind": "mono", "name": "other-mono", "version": "other-mono-v0",
+                        "onnx": "mono.onnx", "onnx_sha256": other_sha, "input": man["input"],
+                        "output": man["output"], "trunk": "layer3"}
+            with open(os.path.join(other, "manifest.json"), "w") as f:
+                json.dump(mono_man, f)
+            run2 = os.path.join(td, "sel2")
+            r = train_selection(sel_cfg, self.cache, run2, progress=False, from_model=td,
+                                mono_model=other)
+            self.assertEqual(r["mono_model_version"], "other-mono-v0")
+            out2 = os.path.join(td, "exported2")
+            subprocess.run([sys.executable, os.path.join(os.path.dirname(HERE), "export_multiview.py"),
+                            "--selection-run", run2, "--out", out2], check=True,
+                           stdout=subprocess.DEVNULL)
+            with open(os.path.join(out2, "manifest.json")) as f:
+                swapped = json.load(f)
+            self.assertEqual(swapped["onnx_sha256"], other_sha)
+            self.assertNotEqual(other_sha, sha["mono.onnx"])
+            self.assertEqual(swapped["multiview"]["frame_onnx_sha256"], sha["frame.onnx"])
+            self.assertEqual(swapped["training"]["mono_model"], other)
+            load_fused_model(out2)
+            # A mono model whose depth hypotheses differ cannot stand in.
+            from floc_train.onnx_frozen import check_mono_fits
+            bad = dict(mono_man, output=dict(man["output"], depths_m=[d * 1.1 for d in man["output"]["depths_m"]]))
+            with self.assertRaisesRegex(ValueError, "depth hypotheses"):
+                check_mono_fits(bad, man)
             # A graph that is not the manifest's is refused.
             man["multiview"]["cost_onnx_sha256"] = "0" * 64
             with open(os.path.join(td, "manifest.json"), "w") as f:
