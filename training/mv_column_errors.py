@@ -32,7 +32,8 @@ def main():
     a = ap.parse_args()
     torch.set_num_threads(2)
     ck = torch.load(os.path.join(a.selection_run, "best.pt"), map_location="cpu")
-    mono, mv, _ = frozen_networks(ck.get("mono_run"), ck.get("mv_run"), ck.get("from_model"))
+    mono, mv, _ = frozen_networks(ck.get("mono_run"), ck.get("mv_run"), ck.get("from_model"),
+                                  ck.get("mono_model"))
     sel = SelectionNet(); sel.load_state_dict(ck["model"]); sel.eval()
     cfg = ck["config"]
     val = ChunkSet(os.path.join(a.cache, "val"))
