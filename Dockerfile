@@ -58,9 +58,9 @@ RUN if ldd /usr/local/bin/flocd /usr/local/bin/floc /usr/local/bin/floc-synth | 
       echo "a shared library the binaries need is missing" >&2; exit 1; fi
 # The learned RGB encoders (ONNX + manifest + fixtures): the mono model flocd
 # runs by default, and the multi-frame one for `--model_dir
-# /usr/share/floc/models/floc-fused-v1`.
+# /usr/share/floc/models/floc-fused-v3`.
 COPY models/floc-mono-3d-8k /usr/share/floc/models/floc-mono-3d-8k
-COPY models/floc-fused-v1 /usr/share/floc/models/floc-fused-v1
+COPY models/floc-fused-v3 /usr/share/floc/models/floc-fused-v3
 COPY deploy/config/flocd.textproto /etc/floc/flocd.textproto
 # Numeric: no passwd entry needed, and Kubernetes' runAsNonRoot can verify it.
 USER 10001:10001

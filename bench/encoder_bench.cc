@@ -4,9 +4,10 @@
 //
 // Run: ./build/bench/floc_encoder_bench --benchmark_repetitions=5
 //        --benchmark_report_aggregates_only=true   (medians)
-// Models: FLOC_MODEL_DIR / FLOC_FUSED_MODEL_DIR, default the shipped
-// models/floc-mono-v1 and models/floc-fused-v1; a benchmark whose model is
-// missing reports an error and the rest still run.
+// Models: FLOC_MODEL_DIR / FLOC_FUSED_MODEL_DIR, default the shipped mono and
+// fused models (FLOC_DEFAULT_MODEL_DIR / FLOC_DEFAULT_FUSED_MODEL_DIR in the
+// top-level CMakeLists.txt); a benchmark whose model is missing reports an
+// error and the rest still run.
 //
 // Counters (ms per frame, averaged over the iterations of one repetition):
 // prepare = gravity alignment, resize and input tensors; mono / frame / cost

@@ -1,6 +1,6 @@
 // Tests of the multi-frame encoder: the manifest's "multiview" section, and,
 // with a fused model (FLOC_FUSED_MODEL_DIR, else the shipped
-// models/floc-fused-v1; skipped when neither exists), parity with the Python
+// models/floc-fused-v3; skipped when neither exists), parity with the Python
 // reference on its fixtures and the session window's behaviour.
 #include "core/multiframe_encoder.h"
 

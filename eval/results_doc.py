@@ -176,18 +176,37 @@ def multiframe_section(w, E, sf, sq, suite):
     """The multi-frame models (multi-view, fused, hard rule) next to mono and oracle."""
     chunk = [n for n in ("oracle-chunks", "mono-chunks", "multi-chunks", "fused-chunks",
                          "hard-rule-chunks") if n in E and E[n].get("single_frame")]
-    # Tours: the fused model's own mono half (floc-mono-v1, scored as mono-l1-scratch) is
-    # the like-for-like row; mono-l1 is flocd's default mono model.
+    fused_dir = suite_model_dir(suite, "fused") or suite_model_dir(suite, "fused-chunks")
+    fman = {}
+    if fused_dir and os.path.exists(os.path.join(fused_dir, "manifest.json")):
+        fman = json.load(open(os.path.join(fused_dir, "manifest.json")))
+    mt = fman.get("matching", {})
+
+    def mono_label(n):
+        """'mono (<model>, ...)': which mono model an experiment ran, and whether its graph
+        is the fused model's mono half (the like-for-like row) and flocd's default."""
+        d = suite_model_dir(suite, n) or "?"
+        tags = []
+        try:
+            man = json.load(open(os.path.join(d, "manifest.json")))
+            if man.get("onnx_sha256") and man.get("onnx_sha256") == fman.get("onnx_sha256"):
+                tags.append("the fused model's mono half")
+        except (OSError, ValueError):
+            pass
+        if n == "mono-l1":
+            tags.append("flocd's default")
+        return "mono (%s)" % ", ".join([os.path.basename(os.path.normpath(d))] + tags)
+
+    # Tours: flocd's default mono model, and the scratch baseline only when it is the fused
+    # model's mono half (then it is the like-for-like row).
     tours = [n for n in ("mono-l1-scratch", "mono-l1", "multi", "fused", "hard-rule")
-             if n in E and E[n].get("sequences")]
+             if n in E and E[n].get("sequences")
+             and (n != "mono-l1-scratch" or "mono half" in mono_label(n))]
     if not any(n in E for n in ("multi-chunks", "fused-chunks", "multi", "fused")):
         w("## Multi-frame model\n\nNot in this run (no fused model, or the experiments were skipped).\n")
         return
-    mt = {}
-    if os.path.exists("models/floc-fused-v1/manifest.json"):
-        mt = json.load(open("models/floc-fused-v1/manifest.json")).get("matching", {})
     w("## Multi-frame model (the paper's Ours_m and Ours_f)\n")
-    w("`models/floc-fused-v1` (docs/training.md, \"Multi-frame model\"): the mono network, the\n"
+    w("`" + (fused_dir or "?") + "` (docs/training.md, \"Multi-frame model\"): the mono network, the\n"
       "multi-view network over each frame's 3 predecessors and the learned selection that fuses\n"
       "them, matched with the manifest's calibration (%s). Single frames: the reference frames of\n"
       "4-frame chunks (scenes chunks-f and chunks-g, ground-truth relative poses as in F3Loc's\n"
@@ -195,10 +214,7 @@ def multiframe_section(w, E, sf, sq, suite):
       % (", ".join("%s %s" % (k, v) for k, v in mt.items() if k != "calibrated_on") or "none"))
     labels = {"oracle-chunks": "oracle", "mono-chunks": "mono", "multi-chunks": "multi-view",
               "fused-chunks": "fused (learned selection)", "hard-rule-chunks": "hard rule (F3Loc)",
-              "mono-l1-scratch": "mono (%s, the fused model's mono half)" % os.path.basename(
-                  os.path.normpath(suite_model_dir(suite, "mono-l1-scratch") or "?")),
-              "mono-l1": "mono (%s, flocd's default)" % os.path.basename(
-                  os.path.normpath(suite_model_dir(suite, "mono-l1") or "?")),
+              "mono-l1-scratch": mono_label("mono-l1-scratch"), "mono-l1": mono_label("mono-l1"),
               "multi": "multi-view", "fused": "fused (learned selection)",
               "hard-rule": "hard rule (F3Loc)"}
     if chunk:
@@ -266,7 +282,8 @@ def multiframe_section(w, E, sf, sq, suite):
             w("\nGoal: fused tracking SR@1m >= 98 %%, RMSE(All) <= 0.3 m (the paper's Ours_f on Gibson(t):\n"
               "98.1 %% / 0.31 m): %s and %s, %s.\n"
               % (P(q["success"]["1.0m"]), M(q["rmse_all_m"]), "reached" if met else "not reached"))
-    ce = "training/results/floc-fused-v1-column-errors.json"
+    fused_name = fman.get("name", "floc-fused")
+    ce = "training/results/%s-column-errors.json" % fused_name
     if os.path.exists(ce):
         c = json.load(open(ce))
         m = c["models"]
@@ -279,7 +296,7 @@ def multiframe_section(w, E, sf, sq, suite):
           % (c["chunks"], M(m["mono"]["median_abs_m"]), M(m["multi"]["median_abs_m"]),
              M(m["fused"]["median_abs_m"]), M(m["hard_rule"]["median_abs_m"]),
              c["selection_weight_mv_mean"]))
-    lat = "training/results/floc-fused-v1-latency.md"
+    lat = "training/results/%s-latency.md" % fused_name
     if os.path.exists(lat):
         w("### Latency in flocd (fused model)\n")
         text = open(lat).read().strip()

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Writes a fused (multi-frame) model directory's MODEL_CARD.md from the measurements.
 
-Usage: /usr/bin/python3 training/fused_model_card.py --model models/floc-fused-v1 \
+Usage: /usr/bin/python3 training/fused_model_card.py --model models/floc-fused-v3 \
            [--eval out/eval/results.json [--eval out/eval-fused/results.json ...]] \
-           [--latency training/results/floc-fused-v1-latency.md]
+           [--latency training/results/floc-fused-v3-latency.md]
 (a later --eval's experiments replace an earlier one's of the same name)
 Sources: the manifest (graphs, selection, training provenance), the two training runs'
 result.json (copied to training/results/<name>-{multiview,selection}-result.json), the
@@ -25,7 +25,19 @@ def main():
     a = ap.parse_args()
     man = load(os.path.join(a.model, "manifest.json"))
     name = man["name"]
-    mv_res = load(f"training/results/{name}-multiview-result.json")
+    tr = man.get("training", {})
+    # A selection retrained on another fused model's graphs (train_multiview --from-model)
+    # keeps that model's multi-view network: its training run is that model's.
+    graphs_from = os.path.basename(os.path.normpath(tr["from_model"])) if tr.get("from_model") else name
+    mv_res = load(f"training/results/{name}-multiview-result.json") or \
+        load(f"training/results/{graphs_from}-multiview-result.json")
+    if tr.get("mono_model"):
+        mono_is = (f"the `{os.path.basename(os.path.normpath(tr['mono_model']))}` weights, version "
+                   f"`{tr.get('mono_model_version')}`")
+    elif tr.get("from_model"):
+        mono_is = f"the mono half of `{graphs_from}`"
+    else:
+        mono_is = f"the weights of the mono run `{tr.get('mono_run', '?')}`"
     sel_res = load(f"training/results/{name}-selection-result.json")
     ev = None
     for path in a.eval or ["out/eval/results.json"]:
@@ -42,9 +54,9 @@ def main():
            f"Version `{man['version']}`. A floc ray encoder of kind `fused` (core/multiframe_encoder.h):",
            "the mono network, F3Loc's multi-view network over a session's last 4 frames, and a learned",
            "selection that blends their depth distributions (the FLoc paper's Ours_s, Ours_m, Ours_f),",
-           "trained from scratch on floc-synth only (docs/training.md, \"Multi-frame model\").\n",
+           "trained on floc-synth only (docs/training.md, \"Multi-frame model\").\n",
            "## What is in the directory\n",
-           f"* `{man['onnx']}`: the mono network (the floc-mono-v1 weights: the scratch-trunk mono model, flocd's default until 2026-12-24), 40 columns.",
+           f"* `{man['onnx']}`: the mono network ({mono_is}), 40 columns.",
            f"* `{mvm['frame_onnx']}`: per-frame column features, {mvm['feature_channels']} channels x "
            f"{mvm['columns']} columns.",
            f"* `{mvm['cost_onnx']}`: the cost network over the plane-sweep volume (built in C++), "
@@ -60,15 +72,19 @@ def main():
            "## Training\n"]
     if mv_res:
         b = mv_res["best"]
-        out.append(f"* Multi-view network: {mv_res['iterations_done']} iterations in "
+        out.append("* Multi-view network" + ("" if graphs_from == name else f" (`{graphs_from}`'s)")
+                   + f": {mv_res['iterations_done']} iterations in "
                    f"{mv_res['elapsed_s'] / 60:.0f} min on 2 CPU cores, {mv_res['train_chunks']} training "
                    f"windows, trunk from `{mv_res.get('init_trunk')}`; best validation median column "
                    f"error {M(b['val_median_abs_m'])} ({P(b['val_median_rel'])} relative) at iteration "
                    f"{b['iteration']}.")
     if sel_res:
         b = sel_res["best"]
-        out.append(f"* Selection net: {sel_res['iterations_done']} iterations in "
-                   f"{sel_res['elapsed_s'] / 60:.0f} min on the frozen networks; validation median "
+        took = (f"{sel_res['elapsed_s'] / 60:.0f} min" if sel_res["elapsed_s"] >= 60
+                else f"{sel_res['elapsed_s']:.0f} s")
+        out.append(f"* Selection net: {sel_res['iterations_done']} iterations in {took} on the frozen "
+                   f"networks ({sel_res.get('bank_windows', '?')} training windows run through them "
+                   "first); validation median "
                    f"column error of the fused depth {M(b['val_median_abs_m'])} "
                    f"({P(b['val_median_rel'])} relative).")
     out.append("")

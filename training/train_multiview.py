@@ -5,7 +5,7 @@ Usage: OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 training/train_multiview.py \
            --config training/configs/multiview.json --stage multiview \
            [--init-trunk out/train/floc-mono-v1/best.pt | out/pretrain/<run>/trunk.pt]
        ... --stage selection --mono-run out/train/floc-mono-v1 --mv-run out/train/floc-mv-v1
-       ... --stage selection --from-model models/floc-fused-v1   (the runs gone: the model's graphs)
+       ... --stage selection --from-model models/floc-fused-v3   (the runs gone: the model's graphs)
        [--run-dir DIR] [--cache DIR] [--max-iterations N] [--quiet]
 Stage "multiview" trains the multi-view network (run dir out/train/<name>);
 stage "selection" the fusion's selection net on the frozen mono and multi-view

@@ -2,7 +2,7 @@
 (the runtime flocd uses), behind the call signatures of the torch networks.
 
 A stage that needs frozen networks (the selection net's bank, the column-error
-report) can then start from a shipped model (models/floc-fused-v1) when the
+report) can then start from a shipped model (models/floc-fused-v3) when the
 training runs' checkpoints are gone, e.g. on a fresh machine: training
 checkpoints are not committed, the ONNX graphs are.
 
