@@ -305,12 +305,17 @@ class TinyMultiViewTest(TinyRunTest):
             r = train_selection(sel_cfg, self.cache, run, progress=False, from_model=td)
             self.assertEqual(r["from_model"], td)
             self.assertEqual(r["iterations_done"], 4)
+
+            def export(selection_run, out):
+                """export_multiview.py on a selection run; the exported manifest."""
+                subprocess.run([sys.executable, os.path.join(os.path.dirname(HERE), "export_multiview.py"),
+                                "--selection-run", selection_run, "--out", out], check=True,
+                               stdout=subprocess.DEVNULL)
+                with open(os.path.join(out, "manifest.json")) as f:
+                    return json.load(f)
+
             out = os.path.join(td, "exported")
-            subprocess.run([sys.executable, os.path.join(os.path.dirname(HERE), "export_multiview.py"),
-                            "--selection-run", run, "--out", out], check=True,
-                           stdout=subprocess.DEVNULL)
-            with open(os.path.join(out, "manifest.json")) as f:
-                exported = json.load(f)
+            exported = export(run, out)
             self.assertEqual(exported["onnx_sha256"], sha["mono.onnx"])
             self.assertEqual(exported["multiview"]["cost_onnx_sha256"], sha["cost.onnx"])
             self.assertEqual(exported["matching"], man["matching"])
@@ -336,11 +341,7 @@ class TinyMultiViewTest(TinyRunTest):
                                 mono_model=other)
             self.assertEqual(r["mono_model_version"], "other-mono-v0")
             out2 = os.path.join(td, "exported2")
-            subprocess.run([sys.executable, os.path.join(os.path.dirname(HERE), "export_multiview.py"),
-                            "--selection-run", run2, "--out", out2], check=True,
-                           stdout=subprocess.DEVNULL)
-            with open(os.path.join(out2, "manifest.json")) as f:
-                swapped = json.load(f)
+            swapped = export(run2, out2)
             self.assertEqual(swapped["onnx_sha256"], other_sha)
             self.assertNotEqual(other_sha, sha["mono.onnx"])
             self.assertEqual(swapped["multiview"]["frame_onnx_sha256"], sha["frame.onnx"])
