@@ -182,26 +182,28 @@ def multiframe_section(w, E, sf, sq, suite):
         fman = json.load(open(os.path.join(fused_dir, "manifest.json")))
     mt = fman.get("matching", {})
 
-    def mono_label(n):
-        """'mono (<model>, ...)': which mono model an experiment ran, and whether its graph
-        is the fused model's mono half (the like-for-like row) and flocd's default."""
-        d = suite_model_dir(suite, n) or "?"
-        tags = []
+    def is_fused_mono_half(n):
+        """Whether experiment n's mono model has the fused model's mono graph (same hash)."""
         try:
-            man = json.load(open(os.path.join(d, "manifest.json")))
-            if man.get("onnx_sha256") and man.get("onnx_sha256") == fman.get("onnx_sha256"):
-                tags.append("the fused model's mono half")
+            man = json.load(open(os.path.join(suite_model_dir(suite, n), "manifest.json")))
         except (OSError, ValueError):
-            pass
+            return False
+        return bool(man.get("onnx_sha256")) and man.get("onnx_sha256") == fman.get("onnx_sha256")
+
+    def mono_label(n):
+        """'mono (<model>, ...)': which mono model an experiment ran, and whether it is the
+        fused model's mono half (the like-for-like row) and flocd's default."""
+        tags = ["the fused model's mono half"] if is_fused_mono_half(n) else []
         if n == "mono-l1":
             tags.append("flocd's default")
+        d = suite_model_dir(suite, n) or "?"
         return "mono (%s)" % ", ".join([os.path.basename(os.path.normpath(d))] + tags)
 
     # Tours: flocd's default mono model, and the scratch baseline only when it is the fused
     # model's mono half (then it is the like-for-like row).
     tours = [n for n in ("mono-l1-scratch", "mono-l1", "multi", "fused", "hard-rule")
              if n in E and E[n].get("sequences")
-             and (n != "mono-l1-scratch" or "mono half" in mono_label(n))]
+             and (n != "mono-l1-scratch" or is_fused_mono_half(n))]
     if not any(n in E for n in ("multi-chunks", "fused-chunks", "multi", "fused")):
         w("## Multi-frame model\n\nNot in this run (no fused model, or the experiments were skipped).\n")
         return

@@ -24,6 +24,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 from floc_train.atomic import write_json, write_text  # noqa: E402
+from ablation import ABLATION_MATCHING_MODEL  # noqa: E402
 ORDER = ("scratch", "gcvi", "vsag", "gcvi-vsag", "scratch-long")
 LABEL = {"scratch": "scratch", "gcvi": "GCVI", "vsag": "VSAG", "gcvi-vsag": "GCVI + VSAG",
          "scratch-long": "scratch, compute-matched"}
@@ -88,7 +89,7 @@ def _diff(by, enc, regime, key="sr_1m"):
 
 
 def results_section(rows, cell_dir=os.path.join(REPO, "training", "results", "ablation"),
-                    matching_manifest=os.path.join(REPO, "models", "floc-mono-v1", "manifest.json")):
+                    matching_manifest=os.path.join(ABLATION_MATCHING_MODEL, "manifest.json")):
     """docs/results.md's ablation section (markdown, ending in a blank line)."""
     out = [SECTION + "\n",
            "`training/ablation.py` then `training/ablation_report.py` (from the committed cells in\n"

@@ -33,6 +33,17 @@ def load(path):
     return None
 
 
+def model_dir_of(experiment):
+    """The model directory a floc-eval experiment ran: its results' config (floc-eval writes
+    encoder_dir since 2026-12-24), else the benchmark suite's experiment of the same name."""
+    got = experiment.get("config", {}).get("encoder_dir")
+    if got:
+        return got
+    suite = load("eval/suites/benchmark.json") or {}
+    return next((e.get("encoder_dir") for e in suite.get("experiments", [])
+                 if e.get("name") == experiment.get("name")), None)
+
+
 def scratch_comparison(ev):
     """mono-l1 (this model) against mono-l1-scratch (the scratch-trunk baseline) in one suite
     run, or None when the run lacks either."""
@@ -41,10 +52,8 @@ def scratch_comparison(ev):
     if not (a and b and a.get("single_frame") and b.get("single_frame") and a.get("sequences")
             and b.get("sequences")):
         return None
-    suite = load("eval/suites/benchmark.json") or {}
-    scratch = next((e.get("encoder_dir") for e in suite.get("experiments", [])
-                    if e.get("name") == "mono-l1-scratch"), None) or "the scratch baseline"
-    return {"scratch": scratch,
+    return {"scratch": model_dir_of(a) or "the scratch baseline",
+            "pretrained": model_dir_of(b) or "the pretrained model",
             "single": (a["single_frame"]["refined"]["sr_1m"], b["single_frame"]["refined"]["sr_1m"]),
             "tracking": (a["sequences"]["refined"]["rmse_all_m"], b["sequences"]["refined"]["rmse_all_m"]),
             "source": "`mono-l1-scratch` and `mono-l1` of docs/results.md"}
@@ -112,11 +121,11 @@ def encoder_section(w, cfg, scratch_pair=None):
           "and matching (`training/results/floc-mono-{v1,3d-v1}-suite-mono-l1.json`): no better.\n")
     if scratch_pair:
         (sa, sb), (qa, qb) = scratch_pair["single"], scratch_pair["tracking"]
-        w("At this model's full 8,000 iterations the pretrained trunk is better: `floc-mono-3d-8k` (the same\n"
+        w(f"At this model's full 8,000 iterations the pretrained trunk is better: `{scratch_pair['pretrained']}` (the same\n"
           f"network, data and fine-tuning from the GCVI + VSAG trunk) reaches single-frame SR@1m {P(sb)} against\n"
           f"this model's {P(sa)}, tracking RMSE(All) {M(qb)} against {M(qa)} ({scratch_pair['source']}), and\n"
           "replaced this model as flocd's default on 2026-12-24. This model stays in models/ as the\n"
-          "ablation's scratch baseline (its matching scores every cell) and as the fused model's mono half.\n")
+          "ablation's scratch baseline (its matching scores every cell).\n")
 
 
 def main():
