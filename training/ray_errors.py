@@ -12,6 +12,12 @@ Usage: /usr/bin/python3 training/ray_errors.py --run-dir out/train/floc-mono-v1 
   from the raw render).
 Labels are the floorplan-only column depths (depth40), clipped to the network's
 0.1-15 m range; the share of labels beyond 15 m is reported separately.
+* --estimators: on the same validation columns, the error of other point estimates of
+  each column's predicted distribution than its expectation (what flocd matches): the
+  median (CDF linear between hypotheses), the first hypothesis holding half the mass,
+  the most likely hypothesis, and the expectation of the distribution averaged with
+  that of the horizontally flipped input (test-time flip); over all columns and over
+  the columns whose label is within the ray table's 10 m range.
 """
 import argparse
 import json
@@ -61,6 +67,51 @@ def val_errors(net, cfg, cache):
     return out
 
 
+def quantile_depth(prob, depths, q=0.5):
+    """(B, D, 1, C) -> (B, C): the q-quantile with the CDF linear between hypotheses."""
+    p = prob[:, :, 0, :]
+    c = torch.cumsum(p, 1)
+    k = (c < q).sum(1).clamp(max=len(depths) - 1)
+    km = (k - 1).clamp(min=0)
+    c_prev = torch.where(k > 0, c.gather(1, km.unsqueeze(1)).squeeze(1), torch.zeros_like(p[:, 0]))
+    p_k = p.gather(1, k.unsqueeze(1)).squeeze(1).clamp_min(1e-12)
+    t = ((q - c_prev) / p_k).clamp(0, 1)
+    return torch.where(k > 0, depths[km] + t * (depths[k] - depths[km]), depths[0].expand_as(t))
+
+
+@torch.no_grad()
+def estimator_errors(net, cfg, cache, frames=1000):
+    """Median abs / mean abs column error (m) of point estimates other than the
+    expectation, on the validation frames train.py validates on."""
+    fs = FrameSet(os.path.join(cache, "val"))
+    b = Batcher(fs, cfg, augment=False)
+    idx = np.sort(np.random.default_rng(12345).permutation(len(fs))[:frames])
+    d = net.depths
+    est = {k: [] for k in ("expectation", "median", "upper_half_mass", "mode", "flip_averaged")}
+    targets = []
+    for s in range(0, len(idx), 32):
+        image, mask, target, _ = b.make(idx[s:s + 32], None)
+        p = net(image, mask)
+        flipped = torch.flip(image, [3]).clone()
+        flipped[:, 3] = -flipped[:, 3]                    # x_n of the mirrored camera
+        p_flip = torch.flip(net(flipped, torch.flip(mask, [3])), [3])
+        est["expectation"].append(net.expectation(p)[0])
+        est["median"].append(quantile_depth(p, d))
+        est["upper_half_mass"].append(d[(torch.cumsum(p[:, :, 0], 1) < 0.5).sum(1).clamp(max=len(d) - 1)])
+        est["mode"].append(d[p[:, :, 0].argmax(1)])
+        est["flip_averaged"].append(net.expectation(0.5 * (p + p_flip))[0])
+        targets.append(target)
+    t = torch.cat(targets)
+    near = t < 10.0
+    out = {"frames": int(len(idx)), "columns_label_below_10m": float(near.float().mean())}
+    for k, v in est.items():
+        e = (torch.cat(v) - t).abs()
+        out[k] = {"median_abs_m": float(e.median()), "mean_abs_m": float(e.mean()),
+                  "below_10m_median_abs_m": float(e[near].median()),
+                  "below_10m_mean_abs_m": float(e[near].mean())}
+    return out
+
+
 @torch.no_grad()
 def suite_errors(net, root):
     out = {}
@@ -84,6 +135,8 @@ def main():
     ap.add_argument("--cache")
     ap.add_argument("--suite-data", default=os.path.join(REPO, "data", "eval-suite"))
     ap.add_argument("--out", required=True)
+    ap.add_argument("--estimators", action="store_true",
+                    help="also the validation error of other point estimates (see the doc)")
     a = ap.parse_args()
     torch.set_num_threads(2)
     cfg = json.load(open(os.path.join(a.run_dir, "config.json")))
@@ -95,6 +148,8 @@ def main():
     res = {"model": cfg["name"], "checkpoint": a.checkpoint, "iteration": ck.get("iteration")}
     if os.path.isdir(os.path.join(cache, "val")):
         res["validation"] = val_errors(net, cfg, cache)
+        if a.estimators:
+            res["validation_estimators"] = estimator_errors(net, cfg, cache)
     if os.path.isdir(a.suite_data):
         res["suite"] = suite_errors(net, a.suite_data)
     tmp = a.out + ".tmp"
