@@ -88,14 +88,19 @@ def learned_section(w, E, sf, sq, a):
       "use 11 rays 10 deg apart and the depth images' likelihood scale (12/m).\n"
       % (model, ", ".join("%s %s" % (k, v) for k, v in mt.items() if k != "calibrated_on") or "none"))
     if "mono-l1-scratch" in E:
-        w("`mono-l1-scratch` is `%s`: the same network, data and fine-tuning\n"
-          "budget with a randomly initialised encoder instead of the GCVI + VSAG pretrained one,\n"
-          "matched with its own calibrated matching.\n" % suite_model_dir(a.suite, "mono-l1-scratch"))
+        w("`mono-l1-scratch` is `%s`: the same network with a randomly initialised\n"
+          "encoder instead of the GCVI + VSAG pretrained one (its data and schedule: its\n"
+          "MODEL_CARD.md), matched with its own calibrated matching.\n"
+          % suite_model_dir(a.suite, "mono-l1-scratch"))
+    if "mono-l1-previous" in E:
+        w("`mono-l1-previous` is `%s`, flocd's previous default (its MODEL_CARD.md), matched\n"
+          "with its own calibrated matching.\n" % suite_model_dir(a.suite, "mono-l1-previous"))
     w("| rays | cost | frames | SR@0.1m | SR@0.5m | SR@1m | SR@1m30deg | median error |\n"
       "|---|---|---|---|---|---|---|---|")
     rows = [("oracle", "oracle (floorplan ray casts)", "L1"), ("depth", "rendered depth image", "asymmetric"),
             ("mono-l1", "learned mono (RGB)", "L1, calibrated (what flocd runs)"),
             ("mono-l1-no-scale-search", "learned mono (RGB)", "L1, calibrated, no range-scale search"),
+            ("mono-l1-previous", "learned mono, previous default", "L1, its calibration"),
             ("mono-l1-scratch", "learned mono, scratch encoder", "L1, its calibration"),
             ("mono-l1-uncalibrated", "learned mono (RGB)", "L1, scale 12, 10 deg (before calibration)"),
             ("mono", "learned mono (RGB)", "asymmetric (the depth default)"),
@@ -113,14 +118,23 @@ def learned_section(w, E, sf, sq, a):
     ratio = sf(best)["sr_1m"] / max(1e-9, sf("oracle")["sr_1m"])
     w("\nSingle-frame SR@1m of the learned rays (`%s`, what flocd runs) is %.2f x the oracle's on the\n"
       "same frames (goal: at least 0.75 x; %s). For scale: the FLoc paper's Ours_s reaches\n"
-      "43.1 %% on real Gibson(g). Per-ray weights from the predicted spread did not help (compare\n"
-      "`mono-weighted` with `mono`), so they stay off by default.\n"
+      "43.1 %% on real Gibson(g).\n"
       % (best, ratio, "reached" if ratio >= 0.75 else "not reached"))
+    if all(n in E and E[n].get("single_frame") and E[n].get("sequences")
+           for n in ("mono", "mono-weighted")):
+        w("Per-ray weights from the predicted spread (`mono-weighted` against `mono`, both with the\n"
+          "asymmetric cost): single-frame SR@1m %s against %s, tracking SR@1m %s against %s, RMSE(All)\n"
+          "%s against %s. They stay off by default; under the calibrated L1 they cost single-frame\n"
+          "SR@1m too (docs/training.md, \"What else was tried on its rays\").\n"
+          % (P(sf("mono-weighted")["sr_1m"]), P(sf("mono")["sr_1m"]),
+             P(sq("mono-weighted")["success"]["1.0m"]), P(sq("mono")["success"]["1.0m"]),
+             M(sq("mono-weighted")["rmse_all_m"]), M(sq("mono")["rmse_all_m"])))
     w("| rays | segments | SR@1m | SR@0.5m | SR@0.2m | RMSE(Succ) | RMSE(All) | false tracking |\n"
       "|---|---|---|---|---|---|---|---|")
     for n, label in (("oracle", "oracle"), ("depth", "rendered depth image"),
                      ("mono-l1", "learned mono (RGB), calibrated L1 (what flocd runs)"),
                      ("mono-l1-no-scale-search", "learned mono, calibrated L1 without the range-scale search"),
+                     ("mono-l1-previous", "learned mono, previous default, its calibrated L1"),
                      ("mono-l1-scratch", "learned mono, scratch encoder, its calibrated L1"),
                      ("mono-l1-uncalibrated", "learned mono, L1 at scale 12, 10 deg (before calibration)"),
                      ("mono", "learned mono, asymmetric cost"),
@@ -201,9 +215,9 @@ def multiframe_section(w, E, sf, sq, suite):
 
     # Tours: flocd's default mono model, and the scratch baseline only when it is the fused
     # model's mono half (then it is the like-for-like row).
-    tours = [n for n in ("mono-l1-scratch", "mono-l1", "multi", "fused", "hard-rule")
+    tours = [n for n in ("mono-l1-scratch", "mono-l1-previous", "mono-l1", "multi", "fused", "hard-rule")
              if n in E and E[n].get("sequences")
-             and (n != "mono-l1-scratch" or is_fused_mono_half(n))]
+             and (n not in ("mono-l1-scratch", "mono-l1-previous") or is_fused_mono_half(n))]
     if not any(n in E for n in ("multi-chunks", "fused-chunks", "multi", "fused")):
         w("## Multi-frame model\n\nNot in this run (no fused model, or the experiments were skipped).\n")
         return
@@ -217,6 +231,7 @@ def multiframe_section(w, E, sf, sq, suite):
     labels = {"oracle-chunks": "oracle", "mono-chunks": "mono", "multi-chunks": "multi-view",
               "fused-chunks": "fused (learned selection)", "hard-rule-chunks": "hard rule (F3Loc)",
               "mono-l1-scratch": mono_label("mono-l1-scratch"), "mono-l1": mono_label("mono-l1"),
+              "mono-l1-previous": mono_label("mono-l1-previous"),
               "multi": "multi-view", "fused": "fused (learned selection)",
               "hard-rule": "hard rule (F3Loc)"}
     if chunk:

@@ -11,6 +11,7 @@ results.json (floc-eval) and the service benchmark's table.
 import argparse
 import json
 import os
+import re
 
 P = lambda x: "%.1f %%" % (100 * x)  # noqa: E731
 M = lambda x: "%.2f m" % x  # noqa: E731
@@ -44,19 +45,67 @@ def model_dir_of(experiment):
                  if e.get("name") == experiment.get("name")), None)
 
 
-def scratch_comparison(ev):
-    """mono-l1 (this model) against mono-l1-scratch (the scratch-trunk baseline) in one suite
-    run, or None when the run lacks either."""
+def default_model_name():
+    """The model flocd loads by default (FLOC_DEFAULT_MODEL_DIR), or None."""
+    path = "CMakeLists.txt"  # run from the repository root, as every path here
+    if not os.path.exists(path):
+        return None
+    m = re.search(r'set\(FLOC_DEFAULT_MODEL_DIR\s+"[^"]*/models/([^"/]+)"', open(path).read())
+    return m.group(1) if m else None
+
+
+def median_rate(metrics_path):
+    """Median iterations per second between consecutive logged training steps of a run's
+    metrics.jsonl (what the run sustains; resumes and evaluation pauses fall in the tail),
+    or None without the log."""
+    if not os.path.exists(metrics_path):
+        return None
+    steps = []
+    with open(metrics_path) as f:
+        for line in f:
+            r = json.loads(line)
+            if r.get("kind") == "train":
+                steps.append((r["iteration"], r["elapsed_s"]))
+    rates = sorted((i1 - i0) / (t1 - t0) for (i0, t0), (i1, t1) in zip(steps, steps[1:])
+                   if i1 > i0 and t1 > t0)
+    return rates[len(rates) // 2] if rates else None
+
+
+def training_budget(model_dir):
+    """(fine-tuning iterations, training frames) from a model's manifest, or None."""
+    man = load(os.path.join(model_dir, "manifest.json")) if model_dir else None
+    res = ((man or {}).get("training") or {}).get("result") or {}
+    if "iterations_done" not in res or "train_frames" not in res:
+        return None
+    return res["iterations_done"], res["train_frames"]
+
+
+def same_budget_phrase(scratch_pair):
+    """How the scratch baseline was trained, relative to this model."""
+    a, b = scratch_pair.get("budgets") or (None, None)
+    if a is None or b is None or a == b:
+        return "the same network, data and fine-tuning from a random trunk"
+    return ("the same network from a random trunk, fine-tuned for %s iterations on %s frames "
+            "(this model: %s on %s)" % (format(a[0], ","), format(a[1], ","),
+                                       format(b[0], ","), format(b[1], ",")))
+
+
+def scratch_comparison(ev, experiment="mono-l1"):
+    """This model's experiment against mono-l1-scratch (the scratch-trunk baseline) in one
+    suite run (for the baseline's own card: mono-l1, flocd's default), or None when the run
+    lacks either."""
     E = {e["name"]: e for e in (ev or {}).get("experiments", [])}
-    a, b = E.get("mono-l1-scratch"), E.get("mono-l1")
+    other = "mono-l1" if experiment == "mono-l1-scratch" else experiment
+    a, b = E.get("mono-l1-scratch"), E.get(other)
     if not (a and b and a.get("single_frame") and b.get("single_frame") and a.get("sequences")
             and b.get("sequences")):
         return None
     return {"scratch": model_dir_of(a) or "the scratch baseline",
             "pretrained": model_dir_of(b) or "the pretrained model",
+            "budgets": (training_budget(model_dir_of(a)), training_budget(model_dir_of(b))),
             "single": (a["single_frame"]["refined"]["sr_1m"], b["single_frame"]["refined"]["sr_1m"]),
             "tracking": (a["sequences"]["refined"]["rmse_all_m"], b["sequences"]["refined"]["rmse_all_m"]),
-            "source": "`mono-l1-scratch` and `mono-l1` of docs/results.md"}
+            "source": f"`mono-l1-scratch` and `{other}` of docs/results.md"}
 
 
 def encoder_section(w, cfg, scratch_pair=None):
@@ -100,8 +149,8 @@ def encoder_section(w, cfg, scratch_pair=None):
           + "; docs/training.md), the best encoder of the ablation.\n")
         if scratch_pair:
             (sa, sb), (qa, qb) = scratch_pair["single"], scratch_pair["tracking"]
-            w("At the shipped budget the same network, data and fine-tuning from a random trunk\n"
-              f"(`{scratch_pair['scratch']}`) reach single-frame SR@1m {P(sa)} against this model's {P(sb)}, tracking\n"
+            w(f"At the shipped budget {same_budget_phrase(scratch_pair)}\n"
+              f"(`{scratch_pair['scratch']}`) reaches single-frame SR@1m {P(sa)} against this model's {P(sb)}, tracking\n"
               f"RMSE(All) {M(qa)} against {M(qb)}, on the same suite, each with its own calibrated matching\n"
               f"({scratch_pair['source']}).\n")
         return
@@ -121,11 +170,15 @@ def encoder_section(w, cfg, scratch_pair=None):
           "and matching (`training/results/floc-mono-{v1,3d-v1}-suite-mono-l1.json`): no better.\n")
     if scratch_pair:
         (sa, sb), (qa, qb) = scratch_pair["single"], scratch_pair["tracking"]
-        w(f"At this model's full 8,000 iterations the pretrained trunk is better: `{scratch_pair['pretrained']}` (the same\n"
-          f"network, data and fine-tuning from the GCVI + VSAG trunk) reaches single-frame SR@1m {P(sb)} against\n"
-          f"this model's {P(sa)}, tracking RMSE(All) {M(qb)} against {M(qa)} ({scratch_pair['source']}), and\n"
-          "replaced this model as flocd's default on 2026-12-24. This model stays in models/ as the\n"
-          "ablation's scratch baseline (its matching scores every cell).\n")
+        ba, bb = scratch_pair.get("budgets") or (None, None)
+        how = ("the same network, data and fine-tuning from the GCVI + VSAG trunk" if ba == bb or not bb
+               else "the same network from the GCVI + VSAG trunk, fine-tuned for %s iterations on %s frames"
+               % (format(bb[0], ","), format(bb[1], ",")))
+        w(f"With the pretrained trunk the network localizes single frames better: `{scratch_pair['pretrained']}` ({how})\n"
+          f"reaches single-frame SR@1m {P(sb)} against this model's {P(sa)}, tracking RMSE(All) {M(qb)}\n"
+          f"against {M(qa)} ({scratch_pair['source']}). A pretrained model replaced this one as flocd's\n"
+          "default on 2026-12-24; this model stays in models/ as the ablation's scratch baseline (its\n"
+          "matching scores every cell).\n")
 
 
 def main():
@@ -155,6 +208,10 @@ def main():
     w(f"Version `{man['version']}` (name + the first 12 hex digits of the ONNX file's SHA-256).\n"
       "Generated by `training/model_card.py` from the manifest and the measured results; do not edit\n"
       "by hand.\n")
+    default = default_model_name()
+    if default and default != name:
+        w(f"**Not flocd's default:** `models/{default}` is (the top-level CMakeLists.txt's\n"
+          "`FLOC_DEFAULT_MODEL_DIR`; its MODEL_CARD.md, and both in docs/results.md).\n")
     w("## What it does\n")
     w("One gravity-aligned RGB frame from any pinhole camera (the intrinsics are an input) -> a\n"
       f"distribution over {len(man['output']['depths_m'])} depth hypotheses "
@@ -199,10 +256,13 @@ def main():
       f"{100 * t['final_lr_fraction']:.0f} %), weight decay {t['weight_decay']:g}, batch {t['batch']}, "
       f"{t['iterations']} iterations, flip and colour augmentation.\n")
     if result:
+        rate = median_rate(f"training/results/{name}-metrics.jsonl")
         w(f"* Wall time: {result['elapsed_s'] / 3600:.2f} h of "
           + ("fine-tuning" if cfg.get("init_trunk") else "training")
           + " on the 2-core development machine "
-          "(2 torch threads; partly shared with builds)"
+          "(2 torch threads; partly shared with builds and other runs)"
+          + (f"; at its median logged rate, {rate:.2f} iterations/s, the {t['iterations']} iterations "
+             f"take {t['iterations'] / rate / 60:.0f} min" if rate else "")
           + (", after the trunk's pretraining (see \"Encoder\").\n" if cfg.get("init_trunk") else ".\n"))
     v = man["training"]["validation"]
     if v:
@@ -211,7 +271,7 @@ def main():
           f"mean {M(v['val_l1'])} ({v['val_frames']} held-out frames).\n")
     w("* Learning curves: `docs/results/training-curves.png`; the log: "
       f"`training/results/{name}-metrics.jsonl`.\n")
-    encoder_section(w, cfg, scratch_comparison(ev))
+    encoder_section(w, cfg, scratch_comparison(ev, a.experiment))
     if ev:
         E = {e["name"]: e for e in ev["experiments"]}
         w("## Results on floc's benchmark suite (docs/results.md)\n")

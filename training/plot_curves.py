@@ -25,7 +25,10 @@ def main():
     fig, (l, r) = plt.subplots(1, 2, figsize=(11, 4))
     for run in a.runs:
         tr, va = load(run)
-        name = os.path.basename(os.path.dirname(run) if run.endswith(".jsonl") else run.rstrip("/"))
+        if run.endswith("-metrics.jsonl"):  # a committed log: training/results/<name>-metrics.jsonl
+            name = os.path.basename(run)[:-len("-metrics.jsonl")]
+        else:                                # a run dir, or its metrics.jsonl
+            name = os.path.basename(os.path.dirname(run) if run.endswith(".jsonl") else run.rstrip("/"))
         if tr:
             it = np.array([x["iteration"] for x in tr]); loss = np.array([x["loss"] for x in tr])
             k = min(20, len(loss))
