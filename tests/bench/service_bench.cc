@@ -72,8 +72,9 @@ struct Result {
   int tracking_frames = 0;
   double tracking_p50_ms = 0, tracking_p99_ms = 0;
   // Lock-step service runs: the server's StageTimings per stage (kStageNames),
-  // p50 over all frames and over the frames while tracking.
-  std::vector<double> stage_p50_ms, stage_tracking_p50_ms;
+  // p50 over all frames and over the frames while tracking, and p99 while
+  // tracking (where a steady-state frame's tail comes from).
+  std::vector<double> stage_p50_ms, stage_tracking_p50_ms, stage_tracking_p99_ms;
 };
 
 constexpr const char* kStageNames[] = {"decode", "rays",     "likelihood", "predict",
@@ -240,6 +241,7 @@ Result RunService(sdk::FlocClient& client, const sim::F3LocScene& scene,
   for (int k = 0; k < kNumStages; ++k) {
     r.stage_p50_ms.push_back(Percentile(Pooled(stages[k]), 50));
     r.stage_tracking_p50_ms.push_back(Percentile(Pooled(stages_tracked[k]), 50));
+    r.stage_tracking_p99_ms.push_back(Percentile(Pooled(stages_tracked[k]), 99));
   }
   return r;
 }
@@ -413,6 +415,12 @@ int main(int argc, char** argv) {
   stages_md += "\n|---|";
   for (int k = 0; k < kNumStages; ++k) stages_md += "---|";
   stages_md += "\n";
+  std::string tail_md =
+      "\nServer stage timings while tracking (lock-step run, p50 / p99 ms):\n\n| sessions |";
+  for (const char* n : kStageNames) absl::StrAppend(&tail_md, " ", n, " |");
+  tail_md += "\n|---|";
+  for (int k = 0; k < kNumStages; ++k) tail_md += "---|";
+  tail_md += "\n";
   for (absl::string_view s : absl::StrSplit(sessions_arg, ',')) {
     int n = 0;
     if (!absl::SimpleAtoi(s, &n) || n < 1) continue;
@@ -440,9 +448,15 @@ int main(int argc, char** argv) {
                                                   v.stage_tracking_p50_ms[k]));
     }
     stages_md += "\n";
+    absl::StrAppend(&tail_md, "| ", n, " |");
+    for (int k = 0; k < kNumStages; ++k) {
+      absl::StrAppend(&tail_md, absl::StrFormat(" %.1f / %.1f |", v.stage_tracking_p50_ms[k],
+                                                v.stage_tracking_p99_ms[k]));
+    }
+    tail_md += "\n";
   }
-  std::printf("%s", stages_md.c_str());
-  table_md += stages_md;
+  std::printf("%s%s", stages_md.c_str(), tail_md.c_str());
+  table_md += stages_md + tail_md;
   if (!out.empty()) (void)core::WriteFileAtomic(out, table_md);
   server->Shutdown(absl::Seconds(2));
   return 0;
