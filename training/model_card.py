@@ -80,14 +80,13 @@ def training_budget(model_dir):
     return res["iterations_done"], res["train_frames"]
 
 
-def same_budget_phrase(scratch_pair):
-    """How the scratch baseline was trained, relative to this model."""
-    a, b = scratch_pair.get("budgets") or (None, None)
-    if a is None or b is None or a == b:
-        return "the same network, data and fine-tuning from a random trunk"
-    return ("the same network from a random trunk, fine-tuned for %s iterations on %s frames "
-            "(this model: %s on %s)" % (format(a[0], ","), format(a[1], ","),
-                                       format(b[0], ","), format(b[1], ",")))
+def budget_phrase(trunk, budget, mine):
+    """'the same network ... from <trunk>' for a model trained on 'budget' (iterations, frames),
+    compared with this card's model trained on 'mine'; either may be None (unknown)."""
+    if budget is None or mine is None or budget == mine:
+        return f"the same network, data and fine-tuning from {trunk}"
+    return (f"the same network from {trunk}, fine-tuned for {budget[0]:,} iterations on "
+            f"{budget[1]:,} frames (this model: {mine[0]:,} on {mine[1]:,})")
 
 
 def scratch_comparison(ev, experiment="mono-l1"):
@@ -149,7 +148,8 @@ def encoder_section(w, cfg, scratch_pair=None):
           + "; docs/training.md), the best encoder of the ablation.\n")
         if scratch_pair:
             (sa, sb), (qa, qb) = scratch_pair["single"], scratch_pair["tracking"]
-            w(f"At the shipped budget {same_budget_phrase(scratch_pair)}\n"
+            scratch, mine = scratch_pair.get("budgets") or (None, None)
+            w(f"At the shipped budget {budget_phrase('a random trunk', scratch, mine)}\n"
               f"(`{scratch_pair['scratch']}`) reaches single-frame SR@1m {P(sa)} against this model's {P(sb)}, tracking\n"
               f"RMSE(All) {M(qa)} against {M(qb)}, on the same suite, each with its own calibrated matching\n"
               f"({scratch_pair['source']}).\n")
@@ -170,10 +170,8 @@ def encoder_section(w, cfg, scratch_pair=None):
           "and matching (`training/results/floc-mono-{v1,3d-v1}-suite-mono-l1.json`): no better.\n")
     if scratch_pair:
         (sa, sb), (qa, qb) = scratch_pair["single"], scratch_pair["tracking"]
-        ba, bb = scratch_pair.get("budgets") or (None, None)
-        how = ("the same network, data and fine-tuning from the GCVI + VSAG trunk" if ba == bb or not bb
-               else "the same network from the GCVI + VSAG trunk, fine-tuned for %s iterations on %s frames"
-               % (format(bb[0], ","), format(bb[1], ",")))
+        mine, pretrained = scratch_pair.get("budgets") or (None, None)
+        how = budget_phrase("the GCVI + VSAG trunk", pretrained, mine)
         w(f"With the pretrained trunk the network localizes single frames better: `{scratch_pair['pretrained']}` ({how})\n"
           f"reaches single-frame SR@1m {P(sb)} against this model's {P(sa)}, tracking RMSE(All) {M(qb)}\n"
           f"against {M(qa)} ({scratch_pair['source']}). A pretrained model replaced this one as flocd's\n"

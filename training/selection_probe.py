@@ -26,29 +26,23 @@ import torch.nn as nn
 
 from floc_train.atomic import write_json
 from floc_train.data import REPO
-from floc_train.model import depth_hypotheses
 from floc_train.multiview import SelectionNet, fuse, mv_loss, selection_features
 from floc_train.mv_data import ChunkSet
 from floc_train.mv_train import ChunkBatcher, _bank, frozen_networks, split_indices
 
 
-def expectation(p):
-    """(B, D, 1, C) -> expected depth and spread (B, C)."""
-    d = depth_hypotheses().view(1, -1, 1).to(p.dtype)
-    q = p[:, :, 0, :]
-    m = (q * d).sum(1)
-    return m, (q * (d - m.unsqueeze(1)) ** 2).sum(1).clamp_min(0).sqrt()
-
-
 class ColumnSelection(nn.Module):
-    def __init__(self, hidden=32):
+    """'expectation': the frozen multi-view network's (prob -> expected depth, spread)."""
+
+    def __init__(self, expectation, hidden=32):
         super().__init__()
+        self.expectation = expectation
         self.net = nn.Sequential(nn.Linear(14, hidden), nn.ReLU(), nn.Linear(hidden, hidden),
                                  nn.ReLU(), nn.Linear(hidden, 2))
 
     def forward(self, rel, p_mono, p_mv):
-        m1, s1 = expectation(p_mono)
-        m2, s2 = expectation(p_mv)
+        m1, s1 = self.expectation(p_mono)
+        m2, s2 = self.expectation(p_mv)
         b, c = m1.shape
         f = torch.stack([m1.log(), m2.log(), (s1 + 1e-3).log(), (s2 + 1e-3).log(), (m1 / m2).log()], -1)
         w = torch.softmax(self.net(torch.cat([rel.flatten(1)[:, None].expand(b, c, 9), f], -1)), -1)
@@ -60,10 +54,10 @@ def stats(err):
     return {"median_abs_m": float(np.median(e)), "mean_abs_m": float(e.mean())}
 
 
-def train(kind, bank, vbank, iterations, seed=0):
+def train(kind, bank, vbank, iterations, expectation, seed=0):
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    net = SelectionNet() if kind == "per_frame" else ColumnSelection()
+    net = SelectionNet() if kind == "per_frame" else ColumnSelection(expectation)
     opt = torch.optim.Adam(net.parameters(), 1e-3)
 
     def fused(bk, rows):
@@ -102,12 +96,12 @@ def main():
     bank = _bank(mono, mv, ChunkBatcher(tr, cfg, False), bi)
     vbank = _bank(mono, mv, ChunkBatcher(va, cfg, False), vi)
     t = vbank["target"]
-    e_mono = (expectation(vbank["p_mono"])[0] - t).abs()
-    e_mv = (expectation(vbank["p_mv"])[0] - t).abs()
+    e_mono = (mv.expectation(vbank["p_mono"])[0] - t).abs()
+    e_mv = (mv.expectation(vbank["p_mv"])[0] - t).abs()
     res = dict(source, bank_windows=int(len(bi)), val_windows=int(len(vi)), iterations=a.iterations,
                mono=stats(e_mono), multi=stats(e_mv), per_column_oracle=stats(torch.minimum(e_mono, e_mv)),
-               per_frame_selection=train("per_frame", bank, vbank, a.iterations),
-               per_column_selection=train("per_column", bank, vbank, a.iterations))
+               per_frame_selection=train("per_frame", bank, vbank, a.iterations, mv.expectation),
+               per_column_selection=train("per_column", bank, vbank, a.iterations, mv.expectation))
     if a.out:
         write_json(a.out, res)
     print(json.dumps(res, indent=1))

@@ -286,6 +286,15 @@ bool RunMemory(sdk::FlocClient& client, const sim::F3LocScene& scene,
   return true;
 }
 
+// A markdown table's title and header: one row per session count, one column per stage.
+std::string StageTableHeader(absl::string_view title) {
+  std::string md = absl::StrCat("\n", title, ":\n\n| sessions |");
+  for (const char* n : kStageNames) absl::StrAppend(&md, " ", n, " |");
+  md += "\n|---|";
+  for (int k = 0; k < kNumStages; ++k) md += "---|";
+  return md + "\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -408,19 +417,10 @@ int main(int argc, char** argv) {
       "\n|---|---|---|---|---|---|---|---|---|---|---|---|", rgb ? "---|---|" : "", "\n");
   std::printf("%s", table_md.c_str());
   // The server's own stage timings (lock-step), p50 per stage: where a frame's time goes.
-  std::string stages_md =
-      "\nServer stage timings (lock-step run, p50 ms; all frames / frames while tracking):\n\n"
-      "| sessions |";
-  for (const char* n : kStageNames) absl::StrAppend(&stages_md, " ", n, " |");
-  stages_md += "\n|---|";
-  for (int k = 0; k < kNumStages; ++k) stages_md += "---|";
-  stages_md += "\n";
+  std::string stages_md = StageTableHeader(
+      "Server stage timings (lock-step run, p50 ms; all frames / frames while tracking)");
   std::string tail_md =
-      "\nServer stage timings while tracking (lock-step run, p50 / p99 ms):\n\n| sessions |";
-  for (const char* n : kStageNames) absl::StrAppend(&tail_md, " ", n, " |");
-  tail_md += "\n|---|";
-  for (int k = 0; k < kNumStages; ++k) tail_md += "---|";
-  tail_md += "\n";
+      StageTableHeader("Server stage timings while tracking (lock-step run, p50 / p99 ms)");
   for (absl::string_view s : absl::StrSplit(sessions_arg, ',')) {
     int n = 0;
     if (!absl::SimpleAtoi(s, &n) || n < 1) continue;
