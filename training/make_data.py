@@ -5,6 +5,7 @@ Default cache: data/train-cache/<config name>. Needs build/sim/floc-synth (or $F
 """
 import argparse, json, os, sys, time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from floc_train.cache import default_cache_dir
 from floc_train.data import REPO, make_cache
 
 def main():
@@ -14,7 +15,7 @@ def main():
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args()
     cfg = json.load(open(a.config))
-    cache = a.cache or os.path.join(REPO, "data", "train-cache", cfg["name"])
+    cache = a.cache or default_cache_dir(REPO, cfg)
     t = time.time()
     make_cache(cfg, cache, progress=not a.quiet)
     print(f"make_data: {cache} ready ({time.time() - t:.0f} s)")

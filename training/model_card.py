@@ -27,6 +27,24 @@ def config_path(name):
     return f"{d}/<the config named {name}>"
 
 
+def parent_run(cfg):
+    """The run whose checkpoint a config's "init_model" (out/train/<run>/best.pt) names, or None."""
+    return os.path.basename(os.path.dirname(cfg["init_model"])) if cfg.get("init_model") else None
+
+
+def pretrained_trunk(cfg):
+    """The 3D-prior trunk a model descends from: its own "init_trunk", else its parent
+    run's (through "init_model", as far back as the configs go), or None."""
+    seen = set()
+    while cfg and cfg.get("name") not in seen:
+        if cfg.get("init_trunk"):
+            return cfg["init_trunk"]
+        seen.add(cfg.get("name"))
+        run = parent_run(cfg)
+        cfg = load(config_path(run)) if run else None
+    return None
+
+
 def load(path):
     if path and os.path.exists(path):
         with open(path) as f:
@@ -77,7 +95,15 @@ def training_budget(model_dir):
     res = ((man or {}).get("training") or {}).get("result") or {}
     if "iterations_done" not in res or "train_frames" not in res:
         return None
-    return res["iterations_done"], res["train_frames"]
+    its = res["iterations_done"]
+    if res.get("init_model"):
+        # A second schedule: count its parent run's iterations too.
+        run = os.path.basename(os.path.dirname(res["init_model"]["path"]))
+        parent = load(f"training/results/{run}-result.json")
+        if not parent:
+            return None
+        its += parent["iterations_done"]
+    return its, res["train_frames"]
 
 
 def budget_phrase(trunk, budget, mine):
@@ -196,8 +222,10 @@ def main():
     rerr = load(a.ray_errors or f"training/results/{name}-ray-errors.json")
     ev = load(a.eval)
     cfg = man["training"]["config"]
-    init = ("initialised from the 3D-prior pretrained trunk `%s`" % cfg["init_trunk"]
-            if cfg.get("init_trunk") else "random initialisation")
+    trunk = pretrained_trunk(cfg)
+    parent = parent_run(cfg)
+    init = ("initialised from the 3D-prior pretrained trunk `%s`" % trunk
+            if trunk else "random initialisation")
     d, t = cfg["data"], cfg["train"]
     onnx_mb = os.path.getsize(os.path.join(a.model, man["onnx"])) / 1e6
     out = []
@@ -218,7 +246,7 @@ def main():
       "floorplan-wall depth of each column (expected value) and its spread. flocd turns them into rays\n"
       "at the session's matching bearings (`core::MonoRayEncoder`). This is F3Loc's mono network\n"
       "(the FLoc paper's Ours_s) at CPU scale, "
-      + ("fine-tuned from a 3D-prior pretrained trunk (see \"Encoder\").\n" if cfg.get("init_trunk") else
+      + ("fine-tuned from a 3D-prior pretrained trunk (see \"Encoder\").\n" if trunk else
          "trained from a randomly initialised trunk: the 3D-prior pretraining's\n"
          "scratch baseline (see \"Encoder\").\n"))
     w("## Architecture\n")
@@ -247,21 +275,35 @@ def main():
       "* Labels: the floorplan-only column depths (depth40), as F3Loc.\n")
     w("## Training\n")
     w(f"* `bash training/reproduce_mono.sh {config_path(cfg['name'])}` (seed {cfg['seed']}"
-      + ("; it runs the trunk's pretraining first" if cfg.get("init_trunk") else "") + ").\n"
+      + (f"; it trains `{parent}` first" if parent else "")
+      + ("; it runs the trunk's pretraining first" if trunk and not parent else "") + ").\n"
       f"* Loss: L1 + {t['shape_weight']:g} (1 - cos) on the expected depth + {t.get('nll_weight', 0):g} "
       "x NLL of the label bin.\n"
       f"* AdamW lr {t['lr']:g} ({t['warmup']} warm-up iterations, cosine to "
       f"{100 * t['final_lr_fraction']:.0f} %), weight decay {t['weight_decay']:g}, batch {t['batch']}, "
       f"{t['iterations']} iterations, flip and colour augmentation.\n")
+    if parent:
+        pres = load(f"training/results/{parent}-result.json") or {}
+        w(f"* A second schedule: the whole network starts from `{cfg['init_model']}`, the selected\n"
+          f"  checkpoint of the `{parent}` run (`{config_path(parent)}`"
+          + (f", {pres['iterations_done']:,} iterations" if pres else "") + "), "
+          + (f"on the same data (the `{cfg['cache_name']}` cache)" if cfg.get("cache_name") else
+             "on this config's data") + ", training seed "
+          f"{cfg.get('train_seed', cfg['seed'])}.\n")
+    if t.get("ema_decay"):
+        w(f"* Weight average: an exponential moving average of the weights (decay {t['ema_decay']:g}) is\n"
+          "  scored at every evaluation next to the weights themselves; the selected checkpoint is\n"
+          f"  whichever scored lower (here: the {man['training']['validation'].get('weights', 'weights')}).\n")
     if result:
         rate = median_rate(f"training/results/{name}-metrics.jsonl")
         w(f"* Wall time: {result['elapsed_s'] / 3600:.2f} h of "
-          + ("fine-tuning" if cfg.get("init_trunk") else "training")
+          + ("fine-tuning" if trunk else "training")
           + " on the 2-core development machine "
           "(2 torch threads; partly shared with builds and other runs)"
           + (f"; at its median logged rate, {rate:.2f} iterations/s, the {t['iterations']} iterations "
              f"take {t['iterations'] / rate / 60:.0f} min" if rate else "")
-          + (", after the trunk's pretraining (see \"Encoder\").\n" if cfg.get("init_trunk") else ".\n"))
+          + (f", after `{parent}`'s.\n" if parent else
+             ", after the trunk's pretraining (see \"Encoder\").\n" if trunk else ".\n"))
     v = man["training"]["validation"]
     if v:
         w(f"* Selected checkpoint: iteration {man['training']['iteration']}, validation median "
@@ -269,7 +311,8 @@ def main():
           f"mean {M(v['val_l1'])} ({v['val_frames']} held-out frames).\n")
     w("* Learning curves: `docs/results/training-curves.png`; the log: "
       f"`training/results/{name}-metrics.jsonl`.\n")
-    encoder_section(w, cfg, scratch_comparison(ev, a.experiment))
+    encoder_section(w, dict(cfg, init_trunk=trunk) if trunk else cfg,
+                    scratch_comparison(ev, a.experiment))
     if ev:
         E = {e["name"]: e for e in ev["experiments"]}
         w("## Results on floc's benchmark suite (docs/results.md)\n")
@@ -343,7 +386,7 @@ def main():
       "* Single frames are ambiguous in buildings with repeated rooms; use sessions (the filter) for\n"
       "  localization, single-frame figures are for comparison with the papers.\n")
     w("## License\n")
-    w(("Pretrained and trained" if cfg.get("init_trunk") else "Trained from scratch")
+    w(("Pretrained and trained" if trunk else "Trained from scratch")
       + " on data floc generates only: no third-party weights or datasets are in it. The\n"
       "weights are distributed under floc's repository license; the repository does not name one yet\n"
       "(no LICENSE file), which its maintainers must settle before a public release.\n")

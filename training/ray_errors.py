@@ -28,6 +28,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np
 import torch
 
+from floc_train.cache import default_cache_dir
 from floc_train.data import REPO, FrameSet, iter_suite_frames
 from floc_train.model import D_MAX, D_MIN
 from floc_train.train import Batcher, build_model
@@ -144,7 +145,7 @@ def main():
     ck = torch.load(os.path.join(a.run_dir, a.checkpoint + ".pt"), map_location="cpu")
     net.load_state_dict(ck["model"])
     net.eval()
-    cache = a.cache or os.path.join(REPO, "data", "train-cache", cfg["name"])
+    cache = a.cache or default_cache_dir(REPO, cfg)
     res = {"model": cfg["name"], "checkpoint": a.checkpoint, "iteration": ck.get("iteration")}
     if os.path.isdir(os.path.join(cache, "val")):
         res["validation"] = val_errors(net, cfg, cache)

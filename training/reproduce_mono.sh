@@ -2,7 +2,8 @@
 # Reproduces the shipped mono model from scratch: when the config names an
 # "init_trunk" (out/pretrain/<run>/trunk.pt), first the 3D-prior pretraining
 # that writes it (training/configs/<run>.json: floc-synth ScanNet-layout data,
-# GCVI + VSAG); then floc-synth fine-tuning data (cached by its arguments),
+# GCVI + VSAG), and when it names an "init_model" (out/train/<run>/best.pt),
+# first that run, the same way; then floc-synth fine-tuning data (cached by its arguments),
 # fine-tuning (resumable: rerun after an interruption), export to models/<name>
 # with parity fixtures, the matching calibration and the run's results.
 # Usage: bash training/reproduce_mono.sh [CONFIG]
@@ -21,18 +22,36 @@ NAME="$($PY -c 'import json,sys; print(json.load(open(sys.argv[1]))["name"])' "$
 bash scripts/setup.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j2 --target floc-synth
-TRUNK="$($PY -c 'import json,sys; print(json.load(open(sys.argv[1])).get("init_trunk", ""))' "$CONFIG")"
-if [ -n "$TRUNK" ] && [ ! -f "$TRUNK" ]; then
-  # out/pretrain/<run>/trunk.pt is written by the pretraining config <run>.
-  RUN="$(basename "$(dirname "$TRUNK")")"
-  if [ "$TRUNK" != "out/pretrain/$RUN/trunk.pt" ] || [ ! -f "training/configs/$RUN.json" ]; then
-    echo "reproduce_mono: $CONFIG's init_trunk $TRUNK is not out/pretrain/<run>/trunk.pt of a training/configs/<run>.json" >&2
-    exit 2
+cfg_get() { $PY -c 'import json,sys; print(json.load(open(sys.argv[1])).get(sys.argv[2], ""))' "$1" "$2"; }
+# Trains CONFIG's network, first whatever it starts from: the pretraining run
+# that writes its "init_trunk" (out/pretrain/<run>/trunk.pt, config
+# training/configs/<run>.json), or the earlier run whose checkpoint is its
+# "init_model" (out/train/<run>/best.pt, the config named <run>).
+train_config() {
+  local config="$1" trunk model run parent
+  trunk="$(cfg_get "$config" init_trunk)"
+  if [ -n "$trunk" ] && [ ! -f "$trunk" ]; then
+    run="$(basename "$(dirname "$trunk")")"
+    if [ "$trunk" != "out/pretrain/$run/trunk.pt" ] || [ ! -f "training/configs/$run.json" ]; then
+      echo "reproduce_mono: $config's init_trunk $trunk is not out/pretrain/<run>/trunk.pt of a training/configs/<run>.json" >&2
+      exit 2
+    fi
+    $PY training/pretrain.py --config "training/configs/$run.json"
   fi
-  $PY training/pretrain.py --config "training/configs/$RUN.json"
-fi
-$PY training/make_data.py --config "$CONFIG"
-$PY training/train_mono.py --config "$CONFIG"
+  model="$(cfg_get "$config" init_model)"
+  if [ -n "$model" ] && [ ! -f "$model" ]; then
+    run="$(basename "$(dirname "$model")")"
+    parent="$(grep -l "\"name\": \"$run\"" training/configs/*.json | head -1 || true)"
+    if [ "$model" != "out/train/$run/best.pt" ] || [ -z "$parent" ]; then
+      echo "reproduce_mono: $config's init_model $model is not out/train/<run>/best.pt of a config named <run>" >&2
+      exit 2
+    fi
+    train_config "$parent"
+  fi
+  $PY training/make_data.py --config "$config"
+  $PY training/train_mono.py --config "$config"
+}
+train_config "$CONFIG"
 $PY training/export_mono.py --run-dir "out/train/$NAME" --out "models/$NAME"
 # How flocd matches this model's rays (likelihood scale, ray fan), chosen on the
 # calibration buildings and written into the manifest.

@@ -4,12 +4,16 @@ Usage: OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 training/train_mono.py --config 
        [--run-dir out/train/<name>] [--cache data/train-cache/<name>] [--max-iterations N]
        [--init-trunk trunk.pt]
 A config's "init_trunk" (a path relative to the repository, e.g. a pretraining run's
-trunk.pt) starts the trunk from those weights; --init-trunk overrides it.
+trunk.pt) starts the trunk from those weights; --init-trunk overrides it. "init_model"
+(e.g. out/train/<run>/best.pt) starts the whole network from an earlier run, for a
+second schedule on top of it. "cache_name" shares another config's data cache
+(data/train-cache/<cache_name>; its data section and seed must be the same).
 Builds the data cache first if it is missing (training/make_data.py).
 """
 import argparse, json, os, sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+from floc_train.cache import default_cache_dir
 from floc_train.data import REPO, make_cache
 from floc_train.train import train
 
@@ -23,16 +27,19 @@ def main():
     ap.add_argument("--quiet", action="store_true")
     a = ap.parse_args()
     cfg = json.load(open(a.config))
-    cache = a.cache or os.path.join(REPO, "data", "train-cache", cfg["name"])
+    cache = a.cache or default_cache_dir(REPO, cfg)
     run = a.run_dir or os.path.join(REPO, "out", "train", cfg["name"])
     init_trunk = a.init_trunk
     if init_trunk is None and cfg.get("init_trunk"):
         init_trunk = os.path.join(REPO, cfg["init_trunk"])
     if init_trunk is not None and not os.path.exists(init_trunk):
         sys.exit(f"train_mono: init trunk {init_trunk} missing (run training/pretrain.py first)")
+    init_model = os.path.join(REPO, cfg["init_model"]) if cfg.get("init_model") else None
+    if init_model is not None and not os.path.exists(init_model):
+        sys.exit(f"train_mono: init model {init_model} missing (train the run it names first)")
     make_cache(cfg, cache, progress=not a.quiet)
     r = train(cfg, cache, run, progress=not a.quiet, max_iterations=a.max_iterations,
-              init_trunk=init_trunk)
+              init_trunk=init_trunk, init_model=init_model)
     print(json.dumps(r))
 
 if __name__ == "__main__":

@@ -53,6 +53,13 @@ def split_cache(cache_dir, key, build_split, unit):
     return keyed_cache(cache_dir, key, build)
 
 
+def default_cache_dir(repo, cfg):
+    """<repo>/data/train-cache/<name>, or the cache of the config named by "cache_name"
+    (a run that trains again on another run's data; the cache's KEY still has to match
+    this config's data, or it is rebuilt)."""
+    return os.path.join(repo, "data", "train-cache", cfg.get("cache_name", cfg["name"]))
+
+
 def save_array(directory, name, arr):
     """Writes <directory>/<name>.npy atomically (write a temporary, then rename)."""
     tmp = os.path.join(directory, name + ".tmp.npy")

@@ -144,6 +144,18 @@ def evaluate(net, batcher, indices, batch=32):
             "val_median_rel": float(np.median(r)), "val_frames": len(indices)}
 
 
+def evaluate_state(net, state, batcher, indices):
+    """evaluate() with 'state' loaded into 'net', which is left as it was."""
+    if state is None:
+        return evaluate(net, batcher, indices)
+    own = {k: v.clone() for k, v in net.state_dict().items()}
+    net.load_state_dict(state)
+    try:
+        return evaluate(net, batcher, indices)
+    finally:
+        net.load_state_dict(own)
+
+
 def init_run_dir(run_dir, cfg):
     """Creates run_dir with its config.json, or checks that a resumed run has the same config."""
     os.makedirs(run_dir, exist_ok=True)
@@ -176,8 +188,33 @@ def resume_checkpoint(path, net, opt, rng):
     return ck
 
 
-def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trunk=None):
-    """Trains (or resumes) one run. Returns the result dict (also written to result.json)."""
+class WeightAverage:
+    """An exponential moving average of a network's parameters and buffers (BatchNorm
+    statistics included), updated after every optimiser step: late in a schedule the
+    weights still wander between evaluations (validation error swings by 15 % from one
+    evaluation to the next at the end of floc-mono-3d-16k's), and their average sits
+    nearer the middle of where they wander. Integer buffers are copied."""
+
+    def __init__(self, net, decay):
+        self.decay = decay
+        self.state = {k: v.detach().clone() for k, v in net.state_dict().items()}
+
+    @torch.no_grad()
+    def update(self, net):
+        for k, v in net.state_dict().items():
+            if v.is_floating_point():
+                self.state[k].mul_(self.decay).add_(v.detach(), alpha=1 - self.decay)
+            else:
+                self.state[k].copy_(v)
+
+
+def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trunk=None,
+          init_model=None):
+    """Trains (or resumes) one run. Returns the result dict (also written to result.json).
+    init_trunk starts the trunk from a pretraining run's weights; init_model the whole
+    network from an earlier run's checkpoint (a second, shorter schedule on top of it).
+    Config train.ema_decay > 0 keeps a WeightAverage; each evaluation then scores both
+    the weights and their average, and best.pt keeps whichever scored lower."""
     from tqdm import tqdm
     t = cfg["train"]
     set_threads(t.get("threads", 2))
@@ -204,14 +241,19 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
     net = build_model(cfg)
     if init_trunk is not None:
         net.trunk.load_state_dict(torch.load(init_trunk, map_location="cpu"), strict=True)
+    if init_model is not None:
+        net.load_state_dict(torch.load(init_model, map_location="cpu")["model"], strict=True)
     opt = torch.optim.AdamW(net.parameters(), lr=t["lr"], weight_decay=t.get("weight_decay", 1e-4))
     start_it, best, rng = 0, None, np.random.default_rng(seed)
     last = os.path.join(run_dir, "last.pt")
     elapsed_before = 0.0
     ck = resume_checkpoint(last, net, opt, rng)
+    ema = WeightAverage(net, t["ema_decay"]) if t.get("ema_decay", 0) > 0 else None
     if ck is not None:
         start_it, best = ck["iteration"], ck["best"]
         elapsed_before = ck.get("elapsed_s", 0.0)
+        if ema is not None:
+            ema.state = ck["ema"]
     total = t["iterations"] if max_iterations is None else min(t["iterations"], max_iterations)
     log = open(os.path.join(run_dir, "metrics.jsonl"), "a")
     t0 = time.time()
@@ -235,6 +277,8 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
         if t.get("clip_grad", 0) > 0:
             torch.nn.utils.clip_grad_norm_(net.parameters(), t["clip_grad"])
         opt.step()
+        if ema is not None:
+            ema.update(net)
         run_loss = loss.item() if run_loss is None else 0.98 * run_loss + 0.02 * loss.item()
         bar.set_postfix(loss=f"{run_loss:.3f}", l1=f"{l1.item():.2f}")
         step = it + 1
@@ -246,21 +290,33 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
             log.flush()
         is_eval = step % t.get("eval_every", 500) == 0 or step == total
         if is_eval:
-            v = evaluate(net, vb, val_idx)
-            v.update({"kind": "val", "iteration": step, "elapsed_s": round(elapsed, 1)})
-            log.write(json.dumps(v) + "\n")
-            log.flush()
-            if best is None or v["val_median_abs_m"] < best["val_median_abs_m"]:
-                best = v
-                save_torch({"model": net.state_dict(), "iteration": step, "val": v, "config": cfg},
-                      os.path.join(run_dir, "best.pt"))
+            candidates = [("weights", None)]
+            if ema is not None:
+                candidates.append(("average", ema.state))
+            for kind, state in candidates:
+                v = evaluate_state(net, state, vb, val_idx)
+                v.update({"kind": "val", "iteration": step, "elapsed_s": round(elapsed, 1)})
+                if ema is not None:
+                    v["weights"] = kind
+                log.write(json.dumps(v) + "\n")
+                log.flush()
+                if best is None or v["val_median_abs_m"] < best["val_median_abs_m"]:
+                    best = v
+                    save_torch({"model": net.state_dict() if state is None else state,
+                                "iteration": step, "val": v, "config": cfg},
+                               os.path.join(run_dir, "best.pt"))
         if is_eval or step % t.get("ckpt_every", 250) == 0:
-            save_checkpoint(last, net, opt, step, rng, elapsed, best=best)
+            extra = {"ema": ema.state} if ema is not None else {}
+            save_checkpoint(last, net, opt, step, rng, elapsed, best=best, **extra)
     log.close()
     result = {"name": cfg["name"], "iterations_done": it + 1 if total > start_it else start_it,
               "iterations_planned": t["iterations"], "best": best,
               "train_frames": int(len(train_idx)), "val_frames_total": int(len(val_set)),
               "elapsed_s": round(elapsed_before + time.time() - t0, 1)}
+    if init_model is not None:
+        with open(init_model, "rb") as f:
+            result["init_model"] = {"path": os.path.relpath(init_model, REPO),
+                                    "sha256": hashlib.sha256(f.read()).hexdigest()}
     if init_trunk is not None:
         # Provenance of a fine-tune: which pretrained trunk it started from.
         with open(init_trunk, "rb") as f:

@@ -30,6 +30,16 @@ class ModelCardTest(unittest.TestCase):
         self.assertEqual(mc.config_path("floc-mono-v1"), "training/configs/mono.json")
         self.assertIn("<the config named nope>", mc.config_path("nope"))
 
+    def test_a_second_schedule_descends_from_its_parents_trunk(self):
+        # mono-3d-24k starts from floc-mono-3d-16k's checkpoint, which was fine-tuned from
+        # the GCVI + VSAG trunk: the trunk is found through the parent's config.
+        child = {"name": "child", "init_model": "out/train/floc-mono-3d-16k/best.pt"}
+        self.assertEqual(mc.parent_run(child), "floc-mono-3d-16k")
+        self.assertEqual(mc.pretrained_trunk(child), "out/pretrain/pretrain-gcvi-vsag/trunk.pt")
+        self.assertIsNone(mc.pretrained_trunk({"name": "floc-mono-v1"}))
+        orphan = {"name": "orphan", "init_model": "out/train/no-such-run/best.pt"}
+        self.assertIsNone(mc.pretrained_trunk(orphan))
+
     def test_scratch_comparison_needs_both_experiments(self):
         ev = {"experiments": [experiment("mono-l1", 0.40, 0.25),
                               experiment("mono-l1-scratch", 0.36, 0.27)]}

@@ -15,8 +15,9 @@ sys.path.insert(0, os.path.dirname(HERE))
 
 import cv2
 import numpy as np
+import torch
 
-from floc_train.data import FrameSet, make_cache
+from floc_train.data import REPO, FrameSet, make_cache
 from floc_train.train import train
 from tiny import TinyRunTest, shrunk_config
 
@@ -70,6 +71,34 @@ class TinyTrainTest(TinyRunTest):
         self.assertGreater(len(fx["fixtures"]), 0)
         net = cv2.dnn.readNetFromONNX(os.path.join(out, "mono.onnx"))
         self.assertFalse(net.empty())
+
+    def test_second_schedule_from_a_checkpoint_with_a_weight_average(self):
+        first = os.path.join(self.tmp.name, "first")
+        train(self.cfg, self.cache, first, progress=False, max_iterations=10)
+        init = os.path.join(first, "last.pt")
+        cfg = json.loads(json.dumps(self.cfg))
+        cfg["name"] = "tiny-second"
+        cfg["train"].update({"iterations": 12, "eval_every": 6, "ema_decay": 0.9})
+        run = os.path.join(self.tmp.name, "second")
+        # Interrupted after 6 iterations and resumed: the average is restored too.
+        train(cfg, self.cache, run, progress=False, max_iterations=6, init_model=init)
+        r = train(cfg, self.cache, run, progress=False, init_model=init)
+        self.assertEqual(r["iterations_done"], 12)
+        self.assertEqual(r["init_model"]["path"], os.path.relpath(init, REPO))
+        with open(os.path.join(run, "metrics.jsonl")) as f:
+            vals = [v for v in map(json.loads, f) if v["kind"] == "val"]
+        self.assertEqual([(v["iteration"], v["weights"]) for v in vals],
+                         [(6, "weights"), (6, "average"), (12, "weights"), (12, "average")])
+        best = torch.load(os.path.join(run, "best.pt"), map_location="cpu")
+        self.assertEqual(best["val"]["val_median_abs_m"],
+                         min(v["val_median_abs_m"] for v in vals))
+        # The average trails the weights: after 12 steps at decay 0.9 it differs from both
+        # the starting checkpoint and the final weights.
+        last = torch.load(os.path.join(run, "last.pt"), map_location="cpu")
+        start = torch.load(init, map_location="cpu")["model"]
+        k = next(k for k, v in last["model"].items() if v.is_floating_point() and v.numel() > 100)
+        self.assertFalse(torch.equal(last["ema"][k], last["model"][k]))
+        self.assertFalse(torch.equal(last["ema"][k], start[k]))
 
 
 if __name__ == "__main__":
