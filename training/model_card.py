@@ -27,9 +27,14 @@ def config_path(name):
     return f"{d}/<the config named {name}>"
 
 
+def run_of_checkpoint(path):
+    """The run a checkpoint out/train/<run>/best.pt belongs to."""
+    return os.path.basename(os.path.dirname(path))
+
+
 def parent_run(cfg):
     """The run whose checkpoint a config's "init_model" (out/train/<run>/best.pt) names, or None."""
-    return os.path.basename(os.path.dirname(cfg["init_model"])) if cfg.get("init_model") else None
+    return run_of_checkpoint(cfg["init_model"]) if cfg.get("init_model") else None
 
 
 def pretrained_trunk(cfg):
@@ -98,8 +103,7 @@ def training_budget(model_dir):
     its = res["iterations_done"]
     if res.get("init_model"):
         # A second schedule: count its parent run's iterations too.
-        run = os.path.basename(os.path.dirname(res["init_model"]["path"]))
-        parent = load(f"training/results/{run}-result.json")
+        parent = load(f"training/results/{run_of_checkpoint(res['init_model']['path'])}-result.json")
         if not parent:
             return None
         its += parent["iterations_done"]

@@ -156,6 +156,12 @@ def evaluate_state(net, state, batcher, indices):
         net.load_state_dict(own)
 
 
+def file_provenance(path):
+    """{"path": repository-relative path, "sha256": the file's hash}."""
+    with open(path, "rb") as f:
+        return {"path": os.path.relpath(path, REPO), "sha256": hashlib.sha256(f.read()).hexdigest()}
+
+
 def init_run_dir(run_dir, cfg):
     """Creates run_dir with its config.json, or checks that a resumed run has the same config."""
     os.makedirs(run_dir, exist_ok=True)
@@ -313,15 +319,10 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
               "iterations_planned": t["iterations"], "best": best,
               "train_frames": int(len(train_idx)), "val_frames_total": int(len(val_set)),
               "elapsed_s": round(elapsed_before + time.time() - t0, 1)}
-    if init_model is not None:
-        with open(init_model, "rb") as f:
-            result["init_model"] = {"path": os.path.relpath(init_model, REPO),
-                                    "sha256": hashlib.sha256(f.read()).hexdigest()}
-    if init_trunk is not None:
-        # Provenance of a fine-tune: which pretrained trunk it started from.
-        with open(init_trunk, "rb") as f:
-            result["init_trunk"] = {"path": os.path.relpath(init_trunk, REPO),
-                                    "sha256": hashlib.sha256(f.read()).hexdigest()}
+    # Provenance: which pretrained trunk or earlier checkpoint the run started from.
+    for key, path in (("init_model", init_model), ("init_trunk", init_trunk)):
+        if path is not None:
+            result[key] = file_provenance(path)
     if result["iterations_done"] >= t["iterations"]:
         write_json(os.path.join(run_dir, "result.json"), result)
     return result
