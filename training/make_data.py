@@ -1,12 +1,14 @@
 """Renders and caches the training data of a config (one command, cached by its arguments).
 
 Usage: /usr/bin/python3 training/make_data.py --config training/configs/mono.json [--cache DIR]
-Default cache: data/train-cache/<config name>. Needs build/sim/floc-synth (or $FLOC_SYNTH).
+Default cache: data/train-cache/<config name> (or its "cache_name"), and one per
+"extra_train_data" entry. Needs build/sim/floc-synth (or $FLOC_SYNTH).
 """
 import argparse, json, os, sys, time
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from floc_train.cache import default_cache_dir
 from floc_train.data import REPO, make_cache
+from floc_train.union import extra_data_configs
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -16,9 +18,14 @@ def main():
     a = ap.parse_args()
     cfg = json.load(open(a.config))
     cache = a.cache or default_cache_dir(REPO, cfg)
-    t = time.time()
-    make_cache(cfg, cache, progress=not a.quiet)
-    print(f"make_data: {cache} ready ({time.time() - t:.0f} s)")
+    try:
+        extra = extra_data_configs(cfg)
+    except ValueError as e:
+        sys.exit(f"make_data: {a.config}: {e}")
+    for c, d in [(cfg, cache)] + [(c, default_cache_dir(REPO, c)) for c in extra]:
+        t = time.time()
+        make_cache(c, d, progress=not a.quiet)
+        print(f"make_data: {d} ready ({time.time() - t:.0f} s)")
 
 if __name__ == "__main__":
     main()

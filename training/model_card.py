@@ -100,14 +100,17 @@ def training_budget(model_dir):
     res = ((man or {}).get("training") or {}).get("result") or {}
     if "iterations_done" not in res or "train_frames" not in res:
         return None
-    its = res["iterations_done"]
-    if res.get("init_model"):
-        # A second schedule: count its parent run's iterations too.
-        parent = load(f"training/results/{run_of_checkpoint(res['init_model']['path'])}-result.json")
-        if not parent:
+    its, frames, seen = 0, res["train_frames"], set()
+    while True:
+        its += res["iterations_done"]
+        if not res.get("init_model"):
+            return its, frames
+        # A later schedule: count its parent runs' iterations too, as far back as they go.
+        run = run_of_checkpoint(res["init_model"]["path"])
+        res = None if run in seen else load(f"training/results/{run}-result.json")
+        if not res:
             return None
-        its += parent["iterations_done"]
-    return its, res["train_frames"]
+        seen.add(run)
 
 
 def budget_phrase(trunk, budget, mine):
@@ -265,8 +268,9 @@ def main():
       "  `fixtures.json` (C++ test: within 1e-4 relative of torch).\n")
     w("## Training data\n")
     frames = result["train_frames"] if result else None
+    extra = cfg.get("extra_train_data", [])
     w(f"* floc-synth procedural buildings (apartment, office, hall, mall), seeds 1000-499999 for\n"
-      f"  training ({d['train_shards'] * d['buildings_per_shard']} buildings"
+      f"  training ({d['train_shards'] * d['buildings_per_shard'] * (1 + len(extra))} buildings"
       + (f", {frames} frames" if frames else "") + "), 500000-999999 for validation\n"
       f"  ({d['val_shards'] * d['buildings_per_shard']} buildings"
       + (f", {result['val_frames_total']} frames" if result else "") + "); the benchmark suite "
@@ -292,7 +296,10 @@ def main():
           f"  checkpoint of the `{parent}` run (`{config_path(parent)}`"
           + (f", {pres['iterations_done']:,} iterations" if pres else "") + "), "
           + (f"on the same data (the `{cfg['cache_name']}` cache)" if cfg.get("cache_name") else
-             "on this config's data") + ", training seed "
+             "on this config's data")
+          + "".join(f" plus {d['train_shards'] * d['buildings_per_shard']} fresh buildings"
+                    f" (data seed {e['seed']}, the `{e['cache_name']}` cache)" for e in extra)
+          + ", training seed "
           f"{cfg.get('train_seed', cfg['seed'])}.\n")
     if t.get("ema_decay"):
         w(f"* Weight average: an exponential moving average of the weights (decay {t['ema_decay']:g}) is\n"

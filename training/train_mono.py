@@ -8,7 +8,9 @@ trunk.pt) starts the trunk from those weights; --init-trunk overrides it. "init_
 (e.g. out/train/<run>/best.pt) starts the whole network from an earlier run, for a
 second schedule on top of it. "cache_name" shares another config's data cache
 (data/train-cache/<cache_name>; its data section and seed must be the same).
-Builds the data cache first if it is missing (training/make_data.py).
+"extra_train_data" adds the training splits of caches of fresh buildings (the same
+data section under other seeds; floc_train.union). Builds the data caches first
+when they are missing (training/make_data.py).
 """
 import argparse, json, os, sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -16,6 +18,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from floc_train.cache import default_cache_dir
 from floc_train.data import REPO, make_cache
 from floc_train.train import train
+from floc_train.union import extra_data_configs
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -37,9 +40,14 @@ def main():
     init_model = os.path.join(REPO, cfg["init_model"]) if cfg.get("init_model") else None
     if init_model is not None and not os.path.exists(init_model):
         sys.exit(f"train_mono: init model {init_model} missing (train the run it names first)")
+    try:
+        extra_cfgs = extra_data_configs(cfg)
+    except ValueError as e:
+        sys.exit(f"train_mono: {a.config}: {e}")
     make_cache(cfg, cache, progress=not a.quiet)
+    extra = [make_cache(c, default_cache_dir(REPO, c), progress=not a.quiet) for c in extra_cfgs]
     r = train(cfg, cache, run, progress=not a.quiet, max_iterations=a.max_iterations,
-              init_trunk=init_trunk, init_model=init_model)
+              init_trunk=init_trunk, init_model=init_model, extra_train_dirs=extra)
     print(json.dumps(r))
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import torch
 from . import gravity
 from .atomic import save_torch, write_json
 from .data import REPO, FrameSet
+from .union import FrameUnion
 from .model import D_MAX, D_MIN, MonoNet, depth_loss
 
 RGB_MEAN = [0.5, 0.5, 0.5]
@@ -215,12 +216,13 @@ class WeightAverage:
 
 
 def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trunk=None,
-          init_model=None):
+          init_model=None, extra_train_dirs=()):
     """Trains (or resumes) one run. Returns the result dict (also written to result.json).
     init_trunk starts the trunk from a pretraining run's weights; init_model the whole
     network from an earlier run's checkpoint (a second, shorter schedule on top of it).
     Config train.ema_decay > 0 keeps a WeightAverage; each evaluation then scores both
-    the weights and their average, and best.pt keeps whichever scored lower."""
+    the weights and their average, and best.pt keeps whichever scored lower.
+    extra_train_dirs: more caches (floc_train.union) whose training splits join this one's."""
     from tqdm import tqdm
     t = cfg["train"]
     set_threads(t.get("threads", 2))
@@ -231,6 +233,9 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
     seed = cfg.get("train_seed", cfg["seed"])
     torch.manual_seed(seed)
     train_set = FrameSet(os.path.join(cache_dir, "train"))
+    if extra_train_dirs:
+        train_set = FrameUnion([train_set] + [FrameSet(os.path.join(d, "train"))
+                                              for d in extra_train_dirs])
     val_set = FrameSet(os.path.join(cache_dir, "val"))
     if t.get("train_fraction", 1.0) < 1.0:
         # Low-label regime: a fixed subset of the training BUILDINGS.
@@ -319,6 +324,9 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
               "iterations_planned": t["iterations"], "best": best,
               "train_frames": int(len(train_idx)), "val_frames_total": int(len(val_set)),
               "elapsed_s": round(elapsed_before + time.time() - t0, 1)}
+    if extra_train_dirs:
+        result["train_caches"] = [os.path.basename(os.path.normpath(d))
+                                  for d in (cache_dir, *extra_train_dirs)]
     # Provenance: which pretrained trunk or earlier checkpoint the run started from.
     for key, path in (("init_model", init_model), ("init_trunk", init_trunk)):
         if path is not None:

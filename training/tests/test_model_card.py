@@ -40,6 +40,22 @@ class ModelCardTest(unittest.TestCase):
         orphan = {"name": "orphan", "init_model": "out/train/no-such-run/best.pt"}
         self.assertIsNone(mc.pretrained_trunk(orphan))
 
+    def test_the_budget_counts_every_earlier_schedule(self):
+        # A run on top of floc-mono-3d-24k (8,000 iterations on top of floc-mono-3d-16k's
+        # 16,000): its budget counts all three schedules; a missing link gives None.
+        import json
+        import tempfile
+        with tempfile.TemporaryDirectory() as d:
+            def manifest(init):
+                with open(os.path.join(d, "manifest.json"), "w") as f:
+                    json.dump({"training": {"result": {
+                        "iterations_done": 100, "train_frames": 5,
+                        "init_model": {"path": init}}}}, f)
+            manifest("out/train/floc-mono-3d-24k/best.pt")
+            self.assertEqual(mc.training_budget(d), (100 + 8000 + 16000, 5))
+            manifest("out/train/no-such-run/best.pt")
+            self.assertIsNone(mc.training_budget(d))
+
     def test_scratch_comparison_needs_both_experiments(self):
         ev = {"experiments": [experiment("mono-l1", 0.40, 0.25),
                               experiment("mono-l1-scratch", 0.36, 0.27)]}

@@ -100,6 +100,17 @@ class TinyTrainTest(TinyRunTest):
         self.assertFalse(torch.equal(last["ema"][k], last["model"][k]))
         self.assertFalse(torch.equal(last["ema"][k], start[k]))
 
+    def test_extra_training_caches_join_the_training_split(self):
+        # The same cache twice stands in for a second cache of fresh buildings
+        # (test_union.py checks the rows); validation stays on the first cache's.
+        n = len(FrameSet(os.path.join(self.cache, "train")))
+        run = os.path.join(self.tmp.name, "extra")
+        r = train(self.cfg, self.cache, run, progress=False, max_iterations=3,
+                  extra_train_dirs=[self.cache])
+        self.assertEqual(r["train_frames"], 2 * n)
+        self.assertEqual(r["val_frames_total"], len(FrameSet(os.path.join(self.cache, "val"))))
+        self.assertEqual(r["train_caches"], ["cache", "cache"])
+
 
 if __name__ == "__main__":
     unittest.main()
