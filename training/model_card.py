@@ -292,7 +292,7 @@ def main():
       f"{t['iterations']} iterations, flip and colour augmentation.\n")
     if parent:
         pres = load(f"training/results/{parent}-result.json") or {}
-        w(f"* A second schedule: the whole network starts from `{cfg['init_model']}`, the selected\n"
+        w(f"* A schedule on top of an earlier run: the whole network starts from `{cfg['init_model']}`, the selected\n"
           f"  checkpoint of the `{parent}` run (`{config_path(parent)}`"
           + (f", {pres['iterations_done']:,} iterations" if pres else "") + "), "
           + (f"on the same data (the `{cfg['cache_name']}` cache)" if cfg.get("cache_name") else

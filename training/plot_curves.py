@@ -65,11 +65,14 @@ def main():
             sm = np.convolve(loss, np.ones(k) / k, mode="valid")
             l.plot(it[k - 1:], sm, label=name)
         if va:
+            colour = None  # the average in its run's colour
             for kind, style in (("weights", "o-"), ("average", "s--")):
                 pts = [x for x in va if x.get("weights", "weights") == kind]
                 if pts:
-                    r.plot([x["iteration"] + off for x in pts], [x["val_median_abs_m"] for x in pts],
-                           style, label=name if kind == "weights" else f"{name} (average)")
+                    (line,) = r.plot([x["iteration"] + off for x in pts],
+                                     [x["val_median_abs_m"] for x in pts], style, color=colour,
+                                     label=name if kind == "weights" else f"{name} (average)")
+                    colour = line.get_color()
     l.set_xlabel("iteration"); l.set_ylabel("training loss (L1 + 20(1-cos) + 0.1 NLL)"); l.set_yscale("log")
     r.set_xlabel("iteration"); r.set_ylabel("validation median |column depth error| (m)")
     for ax in (l, r): ax.grid(alpha=0.3); ax.legend(fontsize=8)

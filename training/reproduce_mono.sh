@@ -7,7 +7,7 @@
 # fine-tuning (resumable: rerun after an interruption), export to models/<name>
 # with parity fixtures, the matching calibration and the run's results.
 # Usage: bash training/reproduce_mono.sh [CONFIG]
-#   (default training/configs/mono-3d-24k.json, the shipped floc-mono-3d-24k, which trains floc-mono-3d-16k first;
+#   (default training/configs/mono-3d-32k.json, the shipped floc-mono-3d-32k, which trains floc-mono-3d-24k and floc-mono-3d-16k first;
 #    training/configs/mono.json reproduces the scratch baseline floc-mono-v1)
 # Budget on 2 idle cores: ~10 min pretraining data + ~25-40 min pretraining
 # (pretrained configs only), ~10-20 min fine-tuning data, ~40 min-1.2 h
@@ -15,7 +15,7 @@
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-CONFIG="${1:-training/configs/mono-3d-24k.json}"
+CONFIG="${1:-training/configs/mono-3d-32k.json}"
 PY=/usr/bin/python3
 export OMP_WAIT_POLICY=PASSIVE
 NAME="$($PY -c 'import json,sys; print(json.load(open(sys.argv[1]))["name"])' "$CONFIG")"
