@@ -100,17 +100,26 @@ def training_budget(model_dir):
     res = ((man or {}).get("training") or {}).get("result") or {}
     if "iterations_done" not in res or "train_frames" not in res:
         return None
-    its, frames, seen = 0, res["train_frames"], set()
-    while True:
-        its += res["iterations_done"]
-        if not res.get("init_model"):
-            return its, frames
-        # A later schedule: count its parent runs' iterations too, as far back as they go.
-        run = run_of_checkpoint(res["init_model"]["path"])
-        res = None if run in seen else load(f"training/results/{run}-result.json")
+    # A later schedule: count its parent runs' iterations too, as far back as they go.
+    parent = run_of_checkpoint(res["init_model"]["path"]) if res.get("init_model") else None
+    before = iterations_before(parent)
+    return None if before is None else (res["iterations_done"] + before, res["train_frames"])
+
+
+def iterations_before(run):
+    """Fine-tuning iterations of 'run' and of every run it started from (through each
+    result's "init_model"), from training/results/<run>-result.json (else the run's
+    out/train/<run>/result.json); 0 for no run, None when a link is missing or loops."""
+    its, seen = 0, set()
+    while run:
+        res = None if run in seen else (load(f"training/results/{run}-result.json")
+                                        or load(os.path.join("out", "train", run, "result.json")))
         if not res:
             return None
         seen.add(run)
+        its += res["iterations_done"]
+        run = run_of_checkpoint(res["init_model"]["path"]) if res.get("init_model") else None
+    return its
 
 
 def budget_phrase(trunk, budget, mine):

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from model_card import config_path, load as load_json, parent_run  # noqa: E402
+from model_card import config_path, iterations_before, load as load_json, parent_run  # noqa: E402
 
 
 def load(path):
@@ -32,20 +32,10 @@ def run_name(run):
 
 
 def lineage_offset(name):
-    """Iterations of the runs a run starts from (through "init_model"), 0 for none or
-    when a parent's result is missing (then the curve starts at 0, as before)."""
-    offset, seen = 0, set()
+    """Iterations of the runs a run starts from (its config's "init_model", then theirs),
+    0 for none or when a parent's result is missing (then the curve starts at 0)."""
     cfg = load_json(os.path.join("out", "train", name, "config.json")) or load_json(config_path(name))
-    while cfg and parent_run(cfg) and parent_run(cfg) not in seen:
-        parent = parent_run(cfg)
-        seen.add(parent)
-        res = (load_json(f"training/results/{parent}-result.json")
-               or load_json(os.path.join("out", "train", parent, "result.json")))
-        if not res:
-            return 0
-        offset += res["iterations_done"]
-        cfg = load_json(os.path.join("out", "train", parent, "config.json")) or load_json(config_path(parent))
-    return offset
+    return (iterations_before(parent_run(cfg)) if cfg else 0) or 0
 
 
 def main():
