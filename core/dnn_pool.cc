@@ -123,18 +123,34 @@ int DnnNetPool::max_networks() const { return impl_->max_nets(); }
 
 absl::StatusOr<cv::Mat> DnnNetPool::Run(const std::vector<std::pair<std::string, cv::Mat>>& inputs,
                                         const std::string& output, double* wait_ms) {
+  absl::StatusOr<std::vector<cv::Mat>> outs = RunOutputs(inputs, {output}, wait_ms);
+  if (!outs.ok()) return outs.status();
+  return std::move(outs->front());
+}
+
+absl::StatusOr<std::vector<cv::Mat>> DnnNetPool::RunOutputs(
+    const std::vector<std::pair<std::string, cv::Mat>>& inputs,
+    const std::vector<std::string>& outputs, double* wait_ms) {
   if (wait_ms != nullptr) *wait_ms = 0;
+  if (outputs.empty()) return absl::InvalidArgumentError("no output requested");
   absl::StatusOr<cv::dnn::Net> net = impl_->Acquire(wait_ms);
   if (!net.ok()) return absl::InternalError(net.status().message());
-  cv::Mat out;
+  std::vector<cv::Mat> out;
   try {
     for (const auto& [name, blob] : inputs) net->setInput(blob, name);
-    out = net->forward(output).clone();
+    std::vector<cv::Mat> blobs;
+    net->forward(blobs, outputs);
+    out.reserve(blobs.size());
+    for (const cv::Mat& b : blobs) out.push_back(b.clone());
   } catch (const cv::Exception& e) {
     impl_->Discard();  // an exception mid-forward: do not reuse that network
     return absl::InternalError(absl::StrCat("forward pass failed: ", e.what()));
   }
   impl_->Release(*net);
+  if (out.size() != outputs.size()) {
+    return absl::InternalError(absl::StrCat("forward pass returned ", out.size(), " outputs for ",
+                                            outputs.size(), " requested"));
+  }
   return out;
 }
 

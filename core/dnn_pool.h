@@ -42,6 +42,11 @@ class DnnNetPool {
   absl::StatusOr<cv::Mat> Run(const std::vector<std::pair<std::string, cv::Mat>>& inputs,
                               const std::string& output, double* wait_ms = nullptr);
 
+  // As Run, for several outputs of one forward pass, in the order named.
+  absl::StatusOr<std::vector<cv::Mat>> RunOutputs(
+      const std::vector<std::pair<std::string, cv::Mat>>& inputs,
+      const std::vector<std::string>& outputs, double* wait_ms = nullptr);
+
   // Networks alive now (free or in use), <= max_networks.
   int size() const;
   int max_networks() const;

@@ -157,6 +157,14 @@ absl::Status ParseMultiView(const Json& j, ModelManifest::MultiView* mv) {
   FLOC_ASSIGN_OR_RETURN_FIELD(mv->frame_onnx, GetString(j, p, "frame_onnx"));
   FLOC_ASSIGN_OR_RETURN_FIELD(mv->frame_onnx_sha256, GetString(j, p, "frame_onnx_sha256"));
   FLOC_ASSIGN_OR_RETURN_FIELD(mv->features_output, GetString(j, p, "features_output"));
+  if (j.contains("frame_mono_output")) {
+    FLOC_ASSIGN_OR_RETURN_FIELD(mv->frame_mono_output, GetString(j, p, "frame_mono_output"));
+    if (mv->frame_mono_output.empty()) {
+      return FieldError("multiview.frame_mono_output",
+                        "must not be empty (leave it out for a frame graph without the mono "
+                        "output)");
+    }
+  }
   FLOC_ASSIGN_OR_RETURN_FIELD(mv->feature_channels, GetInt(j, p, "feature_channels"));
   FLOC_ASSIGN_OR_RETURN_FIELD(mv->cost_onnx, GetString(j, p, "cost_onnx"));
   FLOC_ASSIGN_OR_RETURN_FIELD(mv->cost_onnx_sha256, GetString(j, p, "cost_onnx_sha256"));
@@ -284,6 +292,10 @@ absl::Status ValidateMultiView(const ModelManifest::MultiView& mv) {
                                     std::pair{"multiview.cost_input", &mv.cost_input},
                                     std::pair{"multiview.cost_output", &mv.cost_output}}) {
     if (name->empty()) return FieldError(field, "must not be empty");
+  }
+  if (!mv.frame_mono_output.empty() && mv.frame_mono_output == mv.features_output) {
+    return FieldError("multiview.frame_mono_output",
+                      "must differ from multiview.features_output (two outputs of frame_onnx)");
   }
   if (mv.feature_channels < 1 || mv.feature_channels > MV::kMaxChannels) {
     return FieldError(

@@ -83,6 +83,10 @@ struct ModelManifest {
     static constexpr int kMaxSources = 8;
     std::string frame_onnx, frame_onnx_sha256;  // "image", "mask" -> features_output
     std::string features_output;                // 1 x feature_channels x 1 x columns
+    // Optional ("" = absent): a shared-trunk model's frame_onnx also outputs
+    // the mono network's distribution (1 x D x 1 x output.columns, equal to
+    // the mono graph's) under this name, so a fused frame runs the trunk once.
+    std::string frame_mono_output;
     int feature_channels = 0;
     std::string cost_onnx, cost_onnx_sha256;  // cost_input -> cost_output
     std::string cost_input;                   // 1 x (feature_channels + 1) x D x columns

@@ -131,16 +131,18 @@ absl::StatusOr<std::unique_ptr<MultiFrameRayEncoder>> MultiFrameRayEncoder::Load
   const int H = m.input.height, W = m.input.width;
   EncoderInputs blank{cv::Mat(std::vector<int>{1, 5, H, W}, CV_32F, cv::Scalar(0)),
                       cv::Mat(std::vector<int>{1, 1, H, W}, CV_32F, cv::Scalar(1))};
-  absl::StatusOr<std::vector<float>> f = enc->Features(blank);
+  absl::StatusOr<FrameOutputs> f = enc->Features(blank);
   if (!f.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat(model_dir, "/", mv.frame_onnx, ": ", f.status().message()));
   }
   WindowSession probe(enc.get(), nullptr);
-  for (int i = 0; i < mv.sources; ++i) probe.window().push_back({*f, Pose2{-0.2 * (i + 1), 0, 0}});
+  for (int i = 0; i < mv.sources; ++i) {
+    probe.window().push_back({f->features, Pose2{-0.2 * (i + 1), 0, 0}});
+  }
   EncoderFrame frame;
   frame.intrinsics = PinholeIntrinsics{100, 100, 80, 64, W, H};
-  absl::StatusOr<std::vector<float>> p = enc->MultiViewProbabilities(*f, frame, &probe);
+  absl::StatusOr<std::vector<float>> p = enc->MultiViewProbabilities(f->features, frame, &probe);
   if (!p.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat(model_dir, "/", mv.cost_onnx, ": ", p.status().message()));
@@ -168,19 +170,38 @@ std::unique_ptr<EncoderSession> MultiFrameRayEncoder::NewSession() const {
   return std::make_unique<WindowSession>(this, &live_sessions_);
 }
 
-absl::StatusOr<std::vector<float>> MultiFrameRayEncoder::Features(const EncoderInputs& in) {
-  const ModelManifest::MultiView& mv = *manifest().multiview;
-  absl::StatusOr<cv::Mat> f =
-      frame_pool_->Run({{"image", in.image}, {"mask", in.mask}}, mv.features_output);
-  if (!f.ok()) return f.status();
-  if (f->type() != CV_32F || f->dims != 4 || f->size[0] != 1 || f->size[1] != mv.feature_channels ||
-      f->size[2] != 1 || f->size[3] != mv.columns) {
+absl::StatusOr<MultiFrameRayEncoder::FrameOutputs> MultiFrameRayEncoder::Features(
+    const EncoderInputs& in) {
+  const ModelManifest& m = manifest();
+  const ModelManifest::MultiView& mv = *m.multiview;
+  const bool shared = !mv.frame_mono_output.empty();
+  std::vector<std::string> names = {mv.features_output};
+  if (shared) names.push_back(mv.frame_mono_output);
+  absl::StatusOr<std::vector<cv::Mat>> outs =
+      frame_pool_->RunOutputs({{"image", in.image}, {"mask", in.mask}}, names);
+  if (!outs.ok()) return outs.status();
+  const cv::Mat& f = (*outs)[0];
+  if (f.type() != CV_32F || f.dims != 4 || f.size[0] != 1 || f.size[1] != mv.feature_channels ||
+      f.size[2] != 1 || f.size[3] != mv.columns) {
     return absl::InvalidArgumentError(absl::StrCat(
-        "output '", mv.features_output, "' is ", MatShapeString(*f), " but the manifest says 1x",
+        "output '", mv.features_output, "' is ", MatShapeString(f), " but the manifest says 1x",
         mv.feature_channels, "x1x", mv.columns, " float32 (multiview.feature_channels, columns)"));
   }
-  const float* p = f->ptr<float>();
-  return std::vector<float>(p, p + f->total());
+  FrameOutputs out;
+  out.features.assign(f.ptr<float>(), f.ptr<float>() + f.total());
+  if (shared) {
+    const cv::Mat& p = (*outs)[1];
+    const int D = static_cast<int>(m.output.depths_m.size());
+    if (p.type() != CV_32F || p.dims != 4 || p.size[0] != 1 || p.size[1] != D || p.size[2] != 1 ||
+        p.size[3] != m.output.columns) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("output '", mv.frame_mono_output, "' is ", MatShapeString(p),
+                       " but the manifest says 1x", D, "x1x", m.output.columns,
+                       " float32 (the mono output: output.depths_m, output.columns)"));
+    }
+    out.mono_probabilities.assign(p.ptr<float>(), p.ptr<float>() + p.total());
+  }
+  return out;
 }
 
 absl::StatusOr<std::vector<float>> MultiFrameRayEncoder::MultiViewProbabilities(
@@ -293,9 +314,16 @@ absl::StatusOr<MultiFramePrediction> MultiFrameRayEncoder::RunStages(const Encod
   if (requested == ObservationModel::kMono) return mono_result("");
 
   t = Clock::now();
-  absl::StatusOr<std::vector<float>> feat = Features(*in);
+  absl::StatusOr<FrameOutputs> frame_out = Features(*in);
   out.timings.frame_ms = MsSince(t);
-  if (!feat.ok()) return absl::InternalError(feat.status().message());
+  if (!frame_out.ok()) return absl::InternalError(frame_out.status().message());
+  if (!frame_out->mono_probabilities.empty()) {  // shared trunk: mono came with the features
+    mono_p = std::move(frame_out->mono_probabilities);
+    std::vector<double> spread;
+    ColumnExpectation(mono_p.data(), m.output.depths_m, m.output.columns, &out.mono_depths,
+                      &spread);
+  }
+  const std::vector<float>* feat = &frame_out->features;
   const std::string reset = ws->Advance(frame, options_);
   const int have = ws->window_frames();
   // Keeps the newest 'sources' frames (this one included) for the next call.
@@ -331,7 +359,9 @@ absl::StatusOr<MultiFramePrediction> MultiFrameRayEncoder::RunStages(const Encod
   ColumnExpectation(mv_p.data(), m.output.depths_m, mv.columns, &out.multi_depths, &mv_spread);
 
   if (requested == ObservationModel::kFused) {
-    if (absl::Status s = run_mono(); !s.ok()) return s;
+    if (mono_p.empty()) {
+      if (absl::Status s = run_mono(); !s.ok()) return s;
+    }
     const std::vector<float> mono160 = ResizeColumns(mono_p, D, m.output.columns, mv.columns);
     std::vector<double> mono160_depths, unused;
     ColumnExpectation(mono160.data(), m.output.depths_m, mv.columns, &mono160_depths, &unused);

@@ -6,7 +6,10 @@
 //
 // Per frame (kind "fused" manifest, model_manifest.h):
 //  1. the shared inputs (encoder_input.h) from the RGB frame;
-//  2. the frame graph -> C x W column features (W = multiview.columns);
+//  2. the frame graph -> C x W column features (W = multiview.columns); a
+//     shared-trunk model's frame graph (multiview.frame_mono_output) also
+//     gives the mono distribution, so the mono graph does not run again for
+//     this frame;
 //  3. the session window is moved by the frame's relative motion (poses of
 //     the kept frames in the new frame's body frame) and reset when the
 //     motion is a gap (MultiFrameOptions) or the camera changed;
@@ -73,7 +76,9 @@ struct MultiFramePrediction {
 
   // Where the time went, milliseconds of this call (0 for a stage that did not
   // run): shared inputs (alignment, resize, tensors), the mono graph, the frame
-  // graph, the C++ plane sweep, the cost graph, and the whole Predict call.
+  // graph, the C++ plane sweep, the cost graph, and the whole Predict call. A
+  // shared-trunk model's frame graph computes the mono distribution too: its
+  // time is in frame_ms and mono_ms stays 0 unless only mono was asked for.
   struct Timings {
     double prepare_ms = 0, mono_ms = 0, frame_ms = 0, sweep_ms = 0, cost_ms = 0, total_ms = 0;
   } timings;
@@ -115,7 +120,13 @@ class MultiFrameRayEncoder : public RayEncoderInterface {
   absl::StatusOr<MultiFramePrediction> RunStages(const EncoderFrame& frame,
                                                  ObservationModel requested,
                                                  EncoderSession* session);
-  absl::StatusOr<std::vector<float>> Features(const EncoderInputs& in);
+  // The frame graph's outputs: column features, and for a shared-trunk model
+  // the mono probabilities (D x 40, depth-major; empty otherwise).
+  struct FrameOutputs {
+    std::vector<float> features;
+    std::vector<float> mono_probabilities;
+  };
+  absl::StatusOr<FrameOutputs> Features(const EncoderInputs& in);
   // Plane sweep and cost graph; adds their times to '*timings' (may be null).
   absl::StatusOr<std::vector<float>> MultiViewProbabilities(
       const std::vector<float>& features, const EncoderFrame& frame, EncoderSession* session,

@@ -79,6 +79,12 @@ TEST(FusedManifestTest, ReadsTheMultiViewSection) {
   EXPECT_EQ(m->multiview->selection[0].cols, 11);
   EXPECT_EQ(m->multiview->selection[0].weight.size(), 44u);
   EXPECT_EQ(m->multiview->hard_rule_position_variance_m2, 0.005);
+  EXPECT_EQ(m->multiview->frame_mono_output, "");  // optional: a frame graph of its own
+  Json shared = FusedManifestJson();
+  shared["multiview"]["frame_mono_output"] = "prob";
+  m = ReadJson(shared);
+  ASSERT_THAT(m, IsOk());
+  EXPECT_EQ(m->multiview->frame_mono_output, "prob");
 }
 
 TEST(FusedManifestTest, NamesTheOffendingField) {
@@ -95,6 +101,9 @@ TEST(FusedManifestTest, NamesTheOffendingField) {
       {"multiview.columns", [](Json& j) { j["multiview"]["columns"] = 1; }},
       {"multiview.sources", [](Json& j) { j["multiview"]["sources"] = 0; }},
       {"multiview.cost_input", [](Json& j) { j["multiview"]["cost_input"] = ""; }},
+      {"multiview.frame_mono_output", [](Json& j) { j["multiview"]["frame_mono_output"] = ""; }},
+      {"multiview.frame_mono_output",
+       [](Json& j) { j["multiview"]["frame_mono_output"] = "features"; }},
       {"multiview.hard_rule_position_variance_m2",
        [](Json& j) { j["multiview"]["hard_rule_position_variance_m2"] = -1.0; }},
       {"multiview.selection", [](Json& j) { j["multiview"]["selection"] = Json::array(); }},
@@ -290,13 +299,24 @@ TEST_F(MultiFrameEncoderTest, TimingsNameTheStagesThatRan) {
   const Sequence& s = seqs_.at(0);
   ASSERT_GE(s.frames.size(), 4u);
   std::unique_ptr<EncoderSession> session = enc_->NewSession();
+  // A shared-trunk model's frame graph gives the mono distribution: the mono
+  // graph does not run for fused frames, and the mono depths are still there.
+  const bool shared = !enc_->manifest().multiview->frame_mono_output.empty();
+  auto expect_mono_ran = [&](const MultiFramePrediction& p) {
+    if (shared) {
+      EXPECT_EQ(p.timings.mono_ms, 0);
+    } else {
+      EXPECT_GT(p.timings.mono_ms, 0);
+    }
+    EXPECT_EQ(p.mono_depths.size(), static_cast<size_t>(enc_->manifest().output.columns));
+  };
   for (int i = 0; i < 3; ++i) {
     absl::StatusOr<MultiFramePrediction> p =
         enc_->Predict(FrameOf(s, s.frames[i]), ObservationModel::kFused, session.get());
     ASSERT_THAT(p, IsOk());
     // Window filling: mono ran, the frame graph too (its features fill the
     // window), the sweep and cost graph did not.
-    EXPECT_GT(p->timings.mono_ms, 0);
+    expect_mono_ran(*p);
     EXPECT_GT(p->timings.frame_ms, 0);
     EXPECT_EQ(p->timings.sweep_ms, 0);
     EXPECT_EQ(p->timings.cost_ms, 0);
@@ -306,7 +326,8 @@ TEST_F(MultiFrameEncoderTest, TimingsNameTheStagesThatRan) {
   ASSERT_THAT(p, IsOk());
   ASSERT_EQ(p->model, ObservationModel::kFused);
   const MultiFramePrediction::Timings& t = p->timings;
-  for (double v : {t.prepare_ms, t.mono_ms, t.frame_ms, t.sweep_ms, t.cost_ms}) EXPECT_GT(v, 0);
+  expect_mono_ran(*p);
+  for (double v : {t.prepare_ms, t.frame_ms, t.sweep_ms, t.cost_ms}) EXPECT_GT(v, 0);
   EXPECT_GE(t.total_ms, t.prepare_ms + t.mono_ms + t.frame_ms + t.sweep_ms + t.cost_ms);
   // Mono through the fused model runs the mono graph alone.
   p = enc_->Predict(FrameOf(s, s.frames[0]), ObservationModel::kMono, session.get());

@@ -9,6 +9,9 @@ The selection run's checkpoint names the mono and multi-view runs it was trained
 fused model whose graphs it was trained on (train_multiview.py --from-model): then the three
 graphs are copied from that model, and its input, trunk and matching are carried over; when
 the selection ran on another mono model's graph (--mono-model), that graph replaces mono.onnx.
+A multi-view run trained on the mono run's trunk, frozen (config model.shared_trunk), exports
+a shared-trunk model: frame.onnx also outputs the mono distribution (multiview
+frame_mono_output), so flocd runs the trunk once per fused frame.
 Writes, atomically (a temp dir renamed over the target):
   mono.onnx, frame.onnx, cost.onnx   the three graphs (floc_train.export, mv_export)
   manifest.json   kind "fused": the mono model's input / output / matching, plus a
@@ -158,8 +161,9 @@ def main():
             columns = fused["multiview"]["columns"]
         else:
             mono_bytes = export_onnx(mono, os.path.join(tmp, "mono.onnx"))
-            frame_bytes, cost_bytes = export_graphs(mv, os.path.join(tmp, "frame.onnx"),
-                                                    os.path.join(tmp, "cost.onnx"))
+            frame_bytes, cost_bytes = export_graphs(
+                mv, os.path.join(tmp, "frame.onnx"), os.path.join(tmp, "cost.onnx"),
+                shared_mono=mono if source.get("shared_trunk") else None)
             feature_channels, columns = mv.frame.channels, mv.frame.columns
         sha = {k: hashlib.sha256(b).hexdigest() for k, b in
                (("mono", mono_bytes), ("frame", frame_bytes), ("cost", cost_bytes))}
@@ -188,6 +192,9 @@ def main():
                 "selection": sel.folded()},
             "training": dict({"selection": sel_cfg, "selection_val": sel_ck.get("val")}, **source),
         }
+        if source.get("shared_trunk"):
+            # frame.onnx is SharedFrameGraph: its "prob" is mono.onnx's, one trunk pass.
+            manifest["multiview"]["frame_mono_output"] = "prob"
         if "matching" in base:
             manifest["matching"] = base["matching"]
         if base.get("input") and (base["input"]["height"], base["input"]["width"]) != (mv.input_h, mv.input_w):

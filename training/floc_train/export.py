@@ -47,11 +47,13 @@ def strip_identity(model):
 
 def export_module(module, args, input_names, output_name, path=None, opset=11):
     """Exports 'module' (eval mode) called on 'args' with fixed shapes; strips Identity
-    nodes, checks the graph, writes it to 'path' (if given) and returns the bytes."""
+    nodes, checks the graph, writes it to 'path' (if given) and returns the bytes.
+    output_name: one name, or a list naming each of the module's outputs in order."""
+    names = [output_name] if isinstance(output_name, str) else list(output_name)
     buf = io.BytesIO()
     with torch.no_grad():
         torch.onnx.export(module.eval(), args, buf, input_names=input_names,
-                          output_names=[output_name], opset_version=opset, do_constant_folding=True)
+                          output_names=names, opset_version=opset, do_constant_folding=True)
     model = strip_identity(onnx.load_from_string(buf.getvalue()))
     onnx.checker.check_model(model)
     data = model.SerializeToString()

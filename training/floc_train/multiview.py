@@ -146,8 +146,27 @@ class FrameFeatureNet(nn.Module):
         self.out = nn.Conv2d(channels, channels, 1)
         self.input_h, self.input_w, self.channels, self.columns = input_h, input_w, channels, columns
 
+    def freeze_trunk(self):
+        """Keeps the trunk as loaded: no gradients, BatchNorm statistics fixed (eval mode
+        whatever train() says). What a trunk shared with the mono network needs."""
+        for p in self.trunk.parameters():
+            p.requires_grad_(False)
+        self.trunk_frozen = True
+        self.trunk.eval()
+        return self
+
+    def train(self, mode=True):
+        super().train(mode)
+        if getattr(self, "trunk_frozen", False):
+            self.trunk.eval()
+        return self
+
     def forward(self, image, mask):
         s0, s1, s2 = self.trunk.stages(image)
+        return self.columns_from_stages(s0, s1, s2, mask)
+
+    def columns_from_stages(self, s0, s1, s2, mask):
+        """The head above the trunk: the trunk's stride-2, -4 and -8 features -> columns."""
         x = self.up2(self.lat2(s2)) + self.lat1(s1)
         x = self.up1(x) + self.lat0(s0)
         f = self.fuse(x)                                          # (B, C, H/2, W/2)
@@ -158,6 +177,39 @@ class FrameFeatureNet(nn.Module):
         if self.col_up is not None:
             col = self.col_up(col)
         return self.out(col)                                      # (B, C, 1, 160)
+
+
+def trunk_prefix_mismatch(deep_trunk, trunk):
+    """Names of 'trunk''s parameters and buffers that differ from the same-named ones of
+    'deep_trunk' (a mono trunk that may have layer3 on top); [] when 'trunk' is exactly
+    'deep_trunk''s stem, layer1 and layer2, i.e. the two compute the same stages."""
+    deep = deep_trunk.state_dict()
+    return [k for k, v in trunk.state_dict().items()
+            if k not in deep or deep[k].shape != v.shape or not torch.equal(deep[k], v)]
+
+
+class SharedFrameGraph(nn.Module):
+    """One pass of the mono network's trunk serving both networks: (image, mask) ->
+    (the mono network's (1, 128, 1, 40) probabilities, the multi-view (1, C, 1, 160)
+    column features). Valid only when the multi-view network's trunk is the mono trunk's
+    prefix (trained with it frozen: config model.shared_trunk); raises ValueError
+    otherwise. Exported as frame.onnx of a shared-trunk fused model, whose manifest then
+    names the mono output (multiview.frame_mono_output)."""
+
+    def __init__(self, mono, frame):
+        super().__init__()
+        bad = trunk_prefix_mismatch(mono.trunk, frame.trunk)
+        if bad:
+            raise ValueError(f"the multi-view trunk is not the mono trunk: {len(bad)} tensors "
+                             f"differ (first {bad[:3]})")
+        if mono.trunk.layer3 is None:
+            raise ValueError("the mono trunk must be deeper than layer2 to share it")
+        self.mono, self.frame = mono, frame
+
+    def forward(self, image, mask):
+        s0, s1, s2, s3 = self.mono.trunk.stages(image)
+        prob = self.mono.head(s3, self.mono.mask_pool(mask))
+        return prob, self.frame.columns_from_stages(s0, s1, s2, mask)
 
 
 def _block(cin, cout, stride=1):

@@ -19,7 +19,7 @@ import torch
 from .atomic import save_torch, write_json
 from .model import D_MAX, D_MIN
 from .multiview import (MultiViewNet, SelectionNet, fuse, mv_loss, resize_columns,
-                        selection_features)
+                        selection_features, trunk_prefix_mismatch)
 from .mv_data import ChunkSet, relative_poses
 from .train import (Batcher, build_model, colour_jitter, init_run_dir, lr_at, normalise,
                     resume_checkpoint, save_checkpoint, set_threads)
@@ -188,8 +188,14 @@ def train_multiview(cfg, cache_dir, run_dir, progress=True, max_iterations=None,
     _, val_idx = split_indices(cfg, val_set, seed)
     tb, vb = ChunkBatcher(train_set, cfg, True), ChunkBatcher(val_set, cfg, False)
     net = build_multiview(cfg)
+    shared = bool(cfg["model"].get("shared_trunk", False))
+    if shared and init_trunk is None:
+        raise ValueError("model.shared_trunk: the multi-view network shares the mono model's "
+                         "trunk, so it needs init_trunk (that mono run's best.pt)")
     if init_trunk is not None:
         load_trunk_prefix(net.frame.trunk, trunk_state_from(init_trunk))
+    if shared:
+        net.frame.freeze_trunk()
     net.train()
 
     def step(rng):
@@ -204,10 +210,25 @@ def train_multiview(cfg, cache_dir, run_dir, progress=True, max_iterations=None,
         net.train()
         return r
 
-    result = _loop(cfg, run_dir, net, list(net.parameters()), step, ev, progress, max_iterations)
+    params = [p for p in net.parameters() if p.requires_grad]
+    result = _loop(cfg, run_dir, net, params, step, ev, progress, max_iterations)
     result.update({"stage": "multiview", "train_chunks": int(len(train_idx)),
-                   "init_trunk": init_trunk})
+                   "init_trunk": init_trunk, "shared_trunk": shared})
     return _finish(run_dir, cfg, result)
+
+
+def checked_shared_trunk(mono, mv, mv_cfg):
+    """The mono network whose trunk a shared-trunk multi-view network (mv_cfg's
+    model.shared_trunk) uses, or None for a network with its own trunk. Raises
+    ValueError when the multi-view trunk is not that mono network's: a fused model then
+    cannot run one trunk for both."""
+    if not mv_cfg["model"].get("shared_trunk", False):
+        return None
+    bad = trunk_prefix_mismatch(mono.trunk, mv.frame.trunk)
+    if bad:
+        raise ValueError(f"the multi-view network was trained on another mono trunk "
+                         f"({len(bad)} tensors differ, first {bad[:3]})")
+    return mono
 
 
 def load_frozen(cfg_path_or_run, builder):
@@ -250,7 +271,12 @@ def frozen_networks(mono_run=None, mv_run=None, from_model=None, mono_model=None
     if from_model:
         from .onnx_frozen import check_mono_fits, load_fused_model, load_mono_model
         mono, mv, man = load_fused_model(from_model)
-        source = {"from_model": from_model, "from_model_version": man.get("version")}
+        shared = bool(man["multiview"].get("frame_mono_output"))
+        source = {"from_model": from_model, "from_model_version": man.get("version"),
+                  "shared_trunk": shared}
+        if mono_model and shared:
+            raise ValueError(f"{from_model} runs one trunk for both networks: its mono half "
+                             "cannot be replaced by another mono model's")
         if mono_model:
             mono, mono_man = load_mono_model(mono_model)
             check_mono_fits(mono_man, man)
@@ -260,8 +286,10 @@ def frozen_networks(mono_run=None, mv_run=None, from_model=None, mono_model=None
         raise ValueError("mono_model replaces a fused model's mono half: it needs from_model")
     if not (mono_run and mv_run):
         raise ValueError("frozen networks need mono_run and mv_run, or from_model")
-    return (load_frozen(mono_run, build_model), load_frozen(mv_run, build_multiview),
-            {"mono_run": mono_run, "mv_run": mv_run})
+    mono, mv = load_frozen(mono_run, build_model), load_frozen(mv_run, build_multiview)
+    with open(os.path.join(mv_run, "config.json")) as f:
+        shared = checked_shared_trunk(mono, mv, json.load(f)) is not None
+    return mono, mv, {"mono_run": mono_run, "mv_run": mv_run, "shared_trunk": shared}
 
 
 def train_selection(cfg, cache_dir, run_dir, mono_run=None, mv_run=None, progress=True,

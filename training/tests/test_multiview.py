@@ -206,6 +206,83 @@ class TinyMultiViewTest(TinyRunTest):
             losses.append(loss.item())
         self.assertLess(losses[-1], losses[0])
 
+    def test_shared_trunk_model_runs_one_trunk(self):
+        """model.shared_trunk: the multi-view network trains on the mono run's trunk,
+        frozen, and exports a fused model whose frame graph also gives the mono
+        distribution (one trunk pass per fused frame); the C++ encoder matches torch on
+        its fixtures when the core test binary is at hand (FLOC_CORE_TEST)."""
+        import subprocess
+        from floc_train.mv_train import frozen_networks, train_multiview, train_selection
+        from floc_train.train import build_model
+        td = os.path.join(self.tmp.name, "shared")
+        os.makedirs(td)
+        torch.manual_seed(4)
+        h, w = self.cfg["model"]["input"]
+        mono_cfg = {"name": "tiny-mono", "seed": 1,
+                    "model": {"input": [h, w], "trunk": "layer3", "head_channels": 32}}
+        mono = build_model(mono_cfg).train()
+        b = ChunkBatcher(self.chunks, self.cfg, False).make([0, 1], None)
+        with torch.no_grad():  # BatchNorm statistics off their defaults
+            mono(b["image"][:, -1], b["mask"][:, -1])
+        mono_run = os.path.join(td, "mono")
+        os.makedirs(mono_run)
+        with open(os.path.join(mono_run, "config.json"), "w") as f:
+            json.dump(mono_cfg, f)
+        torch.save({"model": mono.state_dict()}, os.path.join(mono_run, "best.pt"))
+        cfg = dict(self.cfg, name="tiny-mv-shared",
+                   model=dict(self.cfg["model"], shared_trunk=True),
+                   train=dict(self.cfg["train"], iterations=4, eval_every=4, ckpt_every=4))
+        with self.assertRaises(ValueError):  # sharing needs the mono run's trunk
+            train_multiview(cfg, self.cache, os.path.join(td, "no-trunk"), progress=False)
+        mv_run = os.path.join(td, "mv")
+        r = train_multiview(cfg, self.cache, mv_run, progress=False,
+                            init_trunk=os.path.join(mono_run, "best.pt"))
+        self.assertTrue(r["shared_trunk"])
+        trained = torch.load(os.path.join(mv_run, "last.pt"), map_location="cpu")["model"]
+        start = build_multiview(cfg).state_dict()
+        for k, v in mono.trunk.state_dict().items():
+            if not k.startswith("layer3."):  # frozen: still the mono trunk, statistics too
+                self.assertTrue(torch.equal(trained["frame.trunk." + k], v), k)
+        self.assertFalse(torch.equal(trained["frame.lat2.weight"], start["frame.lat2.weight"]))
+        sel_cfg = dict(cfg, name="tiny-mv-shared-selection",
+                       train=dict(cfg["train"], iterations=4, eval_every=4, ckpt_every=4,
+                                  batch=2, bank_windows=4))
+        sel_run = os.path.join(td, "sel")
+        r = train_selection(sel_cfg, self.cache, sel_run, mono_run=mono_run, mv_run=mv_run,
+                            progress=False)
+        self.assertTrue(r["shared_trunk"])
+        out = os.path.join(td, "model")
+        subprocess.run([sys.executable, os.path.join(os.path.dirname(HERE), "export_multiview.py"),
+                        "--selection-run", sel_run, "--out", out], check=True,
+                       stdout=subprocess.DEVNULL)
+        with open(os.path.join(out, "manifest.json")) as f:
+            man = json.load(f)
+        self.assertEqual(man["multiview"]["frame_mono_output"], "prob")
+        # The frame graph's mono output is the mono graph's.
+        img, msk = b["image"][0, 3:4].numpy(), b["mask"][0, 3:4].numpy()
+        nets = {}
+        for name in ("mono.onnx", "frame.onnx"):
+            nets[name] = cv2.dnn.readNetFromONNX(os.path.join(out, name))
+            nets[name].setInput(img, "image")
+            nets[name].setInput(msk, "mask")
+        want = nets["mono.onnx"].forward("prob")
+        got = nets["frame.onnx"].forward(["prob", "features"])
+        np.testing.assert_allclose(got[0], want, atol=1e-6)
+        self.assertEqual(got[1].shape, (1, 32, 1, 160))
+        # A mono run whose trunk changed since is refused: one trunk could not serve both.
+        mono.trunk.conv1.weight.data += 0.01
+        torch.save({"model": mono.state_dict()}, os.path.join(mono_run, "best.pt"))
+        with self.assertRaises(ValueError):
+            frozen_networks(mono_run=mono_run, mv_run=mv_run)
+        core_test = os.environ.get("FLOC_CORE_TEST")
+        if core_test:
+            run = subprocess.run([core_test, "--gtest_filter=MultiFrameEncoderTest.*"],
+                                 env=dict(os.environ, FLOC_FUSED_MODEL_DIR=out),
+                                 capture_output=True, text=True)
+            self.assertEqual(run.returncode, 0, run.stdout[-3000:])
+            self.assertNotIn("SKIPPED", run.stdout)
+            self.assertIn("PASSED", run.stdout)
+
     def test_mono_trunk_weights_load_strictly(self):
         from floc_train.model import MonoNet
         mono = MonoNet(128, 160, "layer3")
