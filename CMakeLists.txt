@@ -20,7 +20,7 @@ option(FLOC_FUZZ "Also build the libFuzzer targets in tests/fuzz (clang; scripts
 # The shipped models (models/<name>/): the mono model flocd, the demo, the tests
 # and the benchmarks load by default, and the fused (mono + multi-view) model.
 # One place, so that switching the default model is one line.
-set(FLOC_DEFAULT_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models/floc-mono-3d-32k")
+set(FLOC_DEFAULT_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models/floc-mono-3d-u24k")
 set(FLOC_DEFAULT_FUSED_MODEL_DIR "${CMAKE_CURRENT_SOURCE_DIR}/models/floc-fused-v3")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)

@@ -59,7 +59,7 @@ RUN if ldd /usr/local/bin/flocd /usr/local/bin/floc /usr/local/bin/floc-synth | 
 # The learned RGB encoders (ONNX + manifest + fixtures): the mono model flocd
 # runs by default, and the multi-frame one for `--model_dir
 # /usr/share/floc/models/floc-fused-v3`.
-COPY models/floc-mono-3d-32k /usr/share/floc/models/floc-mono-3d-32k
+COPY models/floc-mono-3d-u24k /usr/share/floc/models/floc-mono-3d-u24k
 COPY models/floc-fused-v3 /usr/share/floc/models/floc-fused-v3
 COPY deploy/config/flocd.textproto /etc/floc/flocd.textproto
 # Numeric: no passwd entry needed, and Kubernetes' runAsNonRoot can verify it.
@@ -75,4 +75,4 @@ ENTRYPOINT ["/usr/local/bin/flocd", "--config", "/etc/floc/flocd.textproto"]
 # TLS-terminating proxy in front); for TLS on the port itself mount PEM files
 # and pass --tls_cert/--tls_key (and --tls_client_ca for mTLS) instead.
 CMD ["--listen", "0.0.0.0:50051", "--allow_plaintext", "--metrics", "0.0.0.0:9464", \
-     "--data_dir", "/var/lib/floc", "--model_dir", "/usr/share/floc/models/floc-mono-3d-32k"]
+     "--data_dir", "/var/lib/floc", "--model_dir", "/usr/share/floc/models/floc-mono-3d-u24k"]

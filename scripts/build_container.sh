@@ -91,7 +91,7 @@ PORT=$(/usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1
 CTR=$("${B[@]}" from --pull=never "$TAG")
 "${B[@]}" run --isolation chroot --user 10001:10001 "$CTR" -- /usr/local/bin/flocd \
   --config /etc/floc/flocd.textproto --listen "127.0.0.1:$PORT" --metrics off \
-  --data_dir /tmp/floc-data --model_dir /usr/share/floc/models/floc-mono-3d-32k > "$WORK/flocd.log" 2>&1 &
+  --data_dir /tmp/floc-data --model_dir /usr/share/floc/models/floc-mono-3d-u24k > "$WORK/flocd.log" 2>&1 &
 FLOCD_PID=$!
 for _ in $(seq 1 100); do
   "$FLOC" --server "127.0.0.1:$PORT" --timeout 1 health >/dev/null 2>&1 && break

@@ -3,7 +3,7 @@
 # building with floc-synth, upload its floorplan, stream its hand-held RGB
 # sequence (with gravity and VIO relative poses, as a phone sends them)
 # through the `floc` CLI into flocd's shipped learned encoder
-# (models/floc-mono-3d-32k), and print the converged trajectory error and the
+# (models/floc-mono-3d-u24k), and print the converged trajectory error and the
 # path of the trajectory PNG. Everything runs on this machine (no network).
 #
 #   scripts/demo.sh                 # defaults below

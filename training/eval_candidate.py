@@ -65,11 +65,15 @@ def main():
     src.add_argument("--run-dir")
     src.add_argument("--model-dir")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--checkpoint", default="best", choices=["best", "last", "last-average"],
+                    help="with --run-dir: which of the run's checkpoints (export_mono.py --checkpoint)")
     ap.add_argument("--fused", action="store_true", help="a fused model dir: chunk and fused experiments")
     a = ap.parse_args()
     if a.fused and not a.model_dir:
         ap.error("--fused needs --model-dir (export the selection run with export_multiview.py)")
     name = os.path.basename(os.path.normpath(a.run_dir or a.model_dir))
+    if a.run_dir and a.checkpoint != "best":
+        name += "-" + a.checkpoint
     work = os.path.join(REPO, "out", "candidates", name)
     os.makedirs(work, exist_ok=True)
     t0 = time.time()
@@ -78,7 +82,7 @@ def main():
     if a.run_dir:
         model = os.path.join(work, "model")
         subprocess.run([PY, os.path.join(HERE, "export_mono.py"), "--run-dir", a.run_dir,
-                        "--out", model, "--no-fixtures"], check=True)
+                        "--out", model, "--no-fixtures", "--checkpoint", a.checkpoint], check=True)
         with open(os.path.join(a.run_dir, "result.json")) as f:
             train = json.load(f)
     suite = os.path.join(work, "suite.json")
@@ -93,6 +97,7 @@ def main():
                "matching": man.get("matching"), "experiments": summarise_fused(results)}
     else:
         res = {"model": name, "source": a.run_dir or a.model_dir, "train": train,
+               "checkpoint": a.checkpoint if a.run_dir else None,
                "matching": ablation_matching(), "suite": summarise(results)}
     res["wall_s"] = round(time.time() - t0, 1)
     os.makedirs(os.path.dirname(os.path.abspath(a.out)), exist_ok=True)

@@ -1,7 +1,7 @@
 """Exports a trained mono run to a floc model directory (what flocd loads).
 
 Usage: /usr/bin/python3 training/export_mono.py --run-dir out/train/floc-mono-v1 \
-           --out models/floc-mono-v1 [--checkpoint best|last]
+           --out models/floc-mono-v1 [--checkpoint best|last|last-average]
 
 Writes, atomically (a temp dir renamed over the target):
   mono.onnx        the network (inputs "image" 1x5xHxW, "mask" 1x1xHxW; output "prob" 1x128x1x40)
@@ -31,6 +31,7 @@ import torch
 from floc_train import gravity
 from floc_train.data import synth_binary, _read_table
 from floc_train.export import export_onnx, replace_dir
+from floc_train.selection import CHECKPOINTS, checkpoint_state
 from floc_train.train import RGB_MEAN, RGB_STD, build_model, normalise
 
 FORMAT = "floc-ray-encoder-v1"
@@ -96,17 +97,21 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run-dir", required=True)
     ap.add_argument("--out", required=True)
-    ap.add_argument("--checkpoint", default="best", choices=["best", "last"])
+    ap.add_argument("--checkpoint", default="best", choices=CHECKPOINTS,
+                    help="best.pt, last.pt's weights, or last.pt's weight average (runs with ema_decay)")
     ap.add_argument("--model-card", help="MODEL_CARD.md to copy into the model dir")
     ap.add_argument("--no-fixtures", action="store_true",
                     help="skip the parity fixtures (evaluation-only models, e.g. the ablation's)")
     a = ap.parse_args()
     torch.set_num_threads(2)
-    ck = torch.load(os.path.join(a.run_dir, a.checkpoint + ".pt"), map_location="cpu")
+    try:
+        state, ck = checkpoint_state(a.run_dir, a.checkpoint)
+    except (OSError, ValueError) as e:
+        sys.exit(f"export_mono: {e}")
     with open(os.path.join(a.run_dir, "config.json")) as f:
         cfg = json.load(f)
     net = build_model(cfg)
-    net.load_state_dict(ck["model"])
+    net.load_state_dict(state)
     net.eval()
     parent = os.path.dirname(os.path.abspath(a.out))
     os.makedirs(parent, exist_ok=True)

@@ -310,10 +310,13 @@ def main():
                     f" (data seed {e['seed']}, the `{e['cache_name']}` cache)" for e in extra)
           + ", training seed "
           f"{cfg.get('train_seed', cfg['seed'])}.\n")
-    if t.get("ema_decay"):
+    ckpt = man["training"].get("checkpoint", "best")
+    if t.get("ema_decay") and ckpt == "best":
         w(f"* Weight average: an exponential moving average of the weights (decay {t['ema_decay']:g}) is\n"
           "  scored at every evaluation next to the weights themselves; the selected checkpoint is\n"
           f"  whichever scored lower (here: the {man['training']['validation'].get('weights', 'weights')}).\n")
+    elif t.get("ema_decay"):
+        w(f"* Weight average: an exponential moving average of the weights (decay {t['ema_decay']:g}).\n")
     if result:
         rate = median_rate(f"training/results/{name}-metrics.jsonl")
         w(f"* Wall time: {result['elapsed_s'] / 3600:.2f} h of "
@@ -325,7 +328,18 @@ def main():
           + (f", after `{parent}`'s.\n" if parent else
              ", after the trunk's pretraining (see \"Encoder\").\n" if trunk else ".\n"))
     v = man["training"]["validation"]
-    if v:
+    sel = load(f"training/results/{name}-selection.json")
+    if ckpt != "best":
+        what = {"last": "the final weights", "last-average": "the final weight average"}.get(ckpt, ckpt)
+        w(f"* Shipped checkpoint: {what} (iteration {man['training']['iteration']}), chosen by "
+          "`training/select_checkpoint.py` over `best.pt`, the final weights and their average on the\n"
+          "  wide held-out validation set (`training/configs/val-wide.json`: 384 buildings, 24 camera "
+          "draws; docs/training.md)"
+          + (f": mean of the shards' median |column error| {M(sel['candidates'][0]['shard_median_mean'])}, "
+             f"median {M(sel['candidates'][0]['median_abs_m'])}, mean {M(sel['candidates'][0]['mean_abs_m'])} "
+             f"over {sel['val_frames']:,} frames" if sel and sel.get("candidates") else "")
+          + ".\n")
+    elif v:
         w(f"* Selected checkpoint: iteration {man['training']['iteration']}, validation median "
           f"|column error| {M(v['val_median_abs_m'])}, median relative {P(v['val_median_rel'])}, "
           f"mean {M(v['val_l1'])} ({v['val_frames']} held-out frames).\n")

@@ -31,6 +31,7 @@ import torch
 from floc_train.cache import default_cache_dir
 from floc_train.data import REPO, FrameSet, iter_suite_frames
 from floc_train.model import D_MAX, D_MIN
+from floc_train.selection import CHECKPOINTS, checkpoint_state
 from floc_train.train import Batcher, build_model
 from export_mono import preprocess
 
@@ -42,7 +43,9 @@ def summarise(err, rel, far):
 
 
 @torch.no_grad()
-def val_errors(net, cfg, cache):
+def val_columns(net, cfg, cache):
+    """Per-column absolute error (m), relative error and label-beyond-range flags of the
+    cache's whole validation split, (frames, columns) each, and its FrameSet."""
     fs = FrameSet(os.path.join(cache, "val"))
     b = Batcher(fs, cfg, augment=False)
     errs, rels, fars = [], [], []
@@ -53,7 +56,13 @@ def val_errors(net, cfg, cache):
         errs.append((d - target).abs().numpy())
         rels.append(((d - target).abs() / target).numpy())
         fars.append((raw > D_MAX).numpy())
-    err, rel, far = np.concatenate(errs), np.concatenate(rels), np.concatenate(fars)
+    return np.concatenate(errs), np.concatenate(rels), np.concatenate(fars), fs
+
+
+def val_errors(net, cfg, cache, columns=None):
+    """summarise() of the validation split, overall, by FoV and by clutter; 'columns' is
+    val_columns' result when the caller already has it."""
+    err, rel, far, fs = columns if columns is not None else val_columns(net, cfg, cache)
     hfov = np.array([f["hfov"] for f in fs.meta["frames"]])
     clutter = np.array([f["clutter"] for f in fs.meta["frames"]])
     out = {"all": summarise(err, rel, far), "by_hfov_deg": {}, "by_clutter": {}}
@@ -132,7 +141,7 @@ def suite_errors(net, root):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run-dir", required=True)
-    ap.add_argument("--checkpoint", default="best")
+    ap.add_argument("--checkpoint", default="best", choices=CHECKPOINTS)
     ap.add_argument("--cache")
     ap.add_argument("--suite-data", default=os.path.join(REPO, "data", "eval-suite"))
     ap.add_argument("--out", required=True)
@@ -142,8 +151,8 @@ def main():
     torch.set_num_threads(2)
     cfg = json.load(open(os.path.join(a.run_dir, "config.json")))
     net = build_model(cfg)
-    ck = torch.load(os.path.join(a.run_dir, a.checkpoint + ".pt"), map_location="cpu")
-    net.load_state_dict(ck["model"])
+    state, ck = checkpoint_state(a.run_dir, a.checkpoint)
+    net.load_state_dict(state)
     net.eval()
     cache = a.cache or default_cache_dir(REPO, cfg)
     res = {"model": cfg["name"], "checkpoint": a.checkpoint, "iteration": ck.get("iteration")}

@@ -4,18 +4,23 @@
 # that writes it (training/configs/<run>.json: floc-synth ScanNet-layout data,
 # GCVI + VSAG), and when it names an "init_model" (out/train/<run>/best.pt),
 # first that run, the same way; then floc-synth fine-tuning data (cached by its arguments),
-# fine-tuning (resumable: rerun after an interruption), export to models/<name>
-# with parity fixtures, the matching calibration and the run's results.
+# fine-tuning (resumable: rerun after an interruption), the choice of the checkpoint
+# that ships (best.pt, the final weights or their average: the lowest column error on
+# the wide held-out validation set, training/configs/val-wide.json), export to
+# models/<name> with parity fixtures, the matching calibration and the run's results.
 # Usage: bash training/reproduce_mono.sh [CONFIG]
-#   (default training/configs/mono-3d-32k.json, the shipped floc-mono-3d-32k, which trains floc-mono-3d-24k and floc-mono-3d-16k first;
-#    training/configs/mono.json reproduces the scratch baseline floc-mono-v1)
-# Budget on 2 idle cores: ~10 min pretraining data + ~25-40 min pretraining
-# (pretrained configs only), ~10-20 min fine-tuning data, ~40 min-1.2 h
-# fine-tuning, ~30 min calibration.
+#   (default training/configs/mono-3d-u24k.json, the shipped floc-mono-3d-u24k: one
+#    24,000-iteration schedule from the pretrained trunk; training/configs/mono-3d-32k.json
+#    reproduces the previous default, which trains floc-mono-3d-24k and floc-mono-3d-16k
+#    first; training/configs/mono.json the scratch baseline floc-mono-v1)
+# Budget on 2 idle cores (floc-mono-3d-u24k): ~10 min pretraining data + ~25-40 min
+# pretraining, ~35 min fine-tuning data (two caches), ~2.2 h fine-tuning at 3
+# iterations/s (2.8 h measured on a machine shared with other jobs), ~5 min
+# validation data + ~10 min checkpoint selection, ~20 min calibration.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
-CONFIG="${1:-training/configs/mono-3d-32k.json}"
+CONFIG="${1:-training/configs/mono-3d-u24k.json}"
 PY=/usr/bin/python3
 export OMP_WAIT_POLICY=PASSIVE
 NAME="$($PY -c 'import json,sys; print(json.load(open(sys.argv[1]))["name"])' "$CONFIG")"
@@ -52,7 +57,11 @@ train_config() {
   $PY training/train_mono.py --config "$config"
 }
 train_config "$CONFIG"
-$PY training/export_mono.py --run-dir "out/train/$NAME" --out "models/$NAME"
+$PY training/make_data.py --config training/configs/val-wide.json
+mkdir -p training/results
+CKPT="$($PY training/select_checkpoint.py --run-dir "out/train/$NAME" --print-export \
+        --out "training/results/$NAME-selection.json")"
+$PY training/export_mono.py --run-dir "out/train/$NAME" --checkpoint "$CKPT" --out "models/$NAME"
 # How flocd matches this model's rays (likelihood scale, ray fan), chosen on the
 # calibration buildings and written into the manifest.
 cmake --build build -j2 --target floc-eval
@@ -61,7 +70,7 @@ mkdir -p training/results
 cp "out/train/$NAME/result.json" "training/results/$NAME-result.json"
 cp "out/train/$NAME/metrics.jsonl" "training/results/$NAME-metrics.jsonl"
 $PY training/plot_curves.py --out docs/results/training-curves.png "out/train/$NAME"
-$PY training/ray_errors.py --run-dir "out/train/$NAME" --out "training/results/$NAME-ray-errors.json"
+$PY training/ray_errors.py --run-dir "out/train/$NAME" --checkpoint "$CKPT" --out "training/results/$NAME-ray-errors.json"
 # The suite figures in the model card come from scripts/eval_suite.sh (out/eval/results.json).
 $PY training/model_card.py --model "models/$NAME" --eval out/eval/results.json
 echo "reproduce_mono: models/$NAME ready"

@@ -18,6 +18,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from floc_train.cache import default_cache_dir
 from floc_train.data import REPO, make_cache
 from floc_train.train import train
+from floc_train.selection import selection_data_config
 from floc_train.union import extra_data_configs
 
 def main():
@@ -42,12 +43,16 @@ def main():
         sys.exit(f"train_mono: init model {init_model} missing (train the run it names first)")
     try:
         extra_cfgs = extra_data_configs(cfg)
+        sel_cfg = selection_data_config(cfg, REPO)
     except ValueError as e:
         sys.exit(f"train_mono: {a.config}: {e}")
     make_cache(cfg, cache, progress=not a.quiet)
     extra = [make_cache(c, default_cache_dir(REPO, c), progress=not a.quiet) for c in extra_cfgs]
+    val_dir = (make_cache(sel_cfg, default_cache_dir(REPO, sel_cfg), progress=not a.quiet)
+               if sel_cfg is not None else None)
     r = train(cfg, cache, run, progress=not a.quiet, max_iterations=a.max_iterations,
-              init_trunk=init_trunk, init_model=init_model, extra_train_dirs=extra)
+              init_trunk=init_trunk, init_model=init_model, extra_train_dirs=extra,
+              val_dir=val_dir)
     print(json.dumps(r))
 
 if __name__ == "__main__":

@@ -41,10 +41,11 @@ constexpr double kConvergedErrorM = 0.5;
 // (depth) and 0.0112 m (rays), in every test that streams it, so 0.1 m is a
 // regression, not noise.
 constexpr double kFinalErrorM = 0.1;
-// The RGB session test's bounds. The shipped floc-mono-3d-32k measured (its
+// The RGB session test's bounds. The shipped floc-mono-3d-u24k measured (its
 // manifest's calibrated matching, what RGB sessions run): converged at frame
-// 15 of 90, then mean error 0.13 m, worst 0.38 m, no tracking frame > 1 m off
-// (floc-mono-3d-24k before it: frame 16, 0.14 m, 0.35 m; floc-mono-3d-16k:
+// 14 of 90, then mean error 0.14 m, worst 0.35 m, no tracking frame > 1 m off
+// (floc-mono-3d-32k before it: frame 15, 0.13 m, 0.38 m; floc-mono-3d-24k:
+// frame 16, 0.14 m, 0.35 m; floc-mono-3d-16k:
 // frame 14, 0.14 m, 0.38 m; floc-mono-3d-8k: frame 16, 0.17 m, 0.46 m;
 // floc-mono-v1: frame 14, 0.22 m, 0.58 m).
 // The bounds leave room for noise only, so a worse model or a broken

@@ -216,13 +216,15 @@ class WeightAverage:
 
 
 def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trunk=None,
-          init_model=None, extra_train_dirs=()):
+          init_model=None, extra_train_dirs=(), val_dir=None):
     """Trains (or resumes) one run. Returns the result dict (also written to result.json).
     init_trunk starts the trunk from a pretraining run's weights; init_model the whole
     network from an earlier run's checkpoint (a second, shorter schedule on top of it).
     Config train.ema_decay > 0 keeps a WeightAverage; each evaluation then scores both
     the weights and their average, and best.pt keeps whichever scored lower.
-    extra_train_dirs: more caches (floc_train.union) whose training splits join this one's."""
+    extra_train_dirs: more caches (floc_train.union) whose training splits join this one's.
+    val_dir: a cache whose validation split selects the checkpoints instead of this one's
+    (a config's "selection_data", e.g. the wide held-out set of training/configs/val-wide.json)."""
     from tqdm import tqdm
     t = cfg["train"]
     set_threads(t.get("threads", 2))
@@ -236,7 +238,11 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
     if extra_train_dirs:
         train_set = FrameUnion([train_set] + [FrameSet(os.path.join(d, "train"))
                                               for d in extra_train_dirs])
-    val_set = FrameSet(os.path.join(cache_dir, "val"))
+    val_set = FrameSet(os.path.join(val_dir or cache_dir, "val"))
+    frame_shape = tuple(np.shape(train_set.images[0]))
+    if tuple(val_set.images.shape[1:]) != frame_shape:
+        raise ValueError(f"validation frames {tuple(val_set.images.shape[1:])} differ from the "
+                         f"training frames {frame_shape} (another model input?)")
     if t.get("train_fraction", 1.0) < 1.0:
         # Low-label regime: a fixed subset of the training BUILDINGS.
         scenes = sorted({fr["scene"] for fr in train_set.meta["frames"]})
@@ -324,6 +330,8 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
               "iterations_planned": t["iterations"], "best": best,
               "train_frames": int(len(train_idx)), "val_frames_total": int(len(val_set)),
               "elapsed_s": round(elapsed_before + time.time() - t0, 1)}
+    if val_dir is not None:
+        result["val_cache"] = os.path.basename(os.path.normpath(val_dir))
     if extra_train_dirs:
         result["train_caches"] = [os.path.basename(os.path.normpath(d))
                                   for d in (cache_dir, *extra_train_dirs)]

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from floc_train.data import REPO, FrameSet, make_cache
+from floc_train.selection import checkpoint_state
 from floc_train.train import train
 from tiny import TinyRunTest, shrunk_config
 
@@ -99,6 +100,12 @@ class TinyTrainTest(TinyRunTest):
         k = next(k for k, v in last["model"].items() if v.is_floating_point() and v.numel() > 100)
         self.assertFalse(torch.equal(last["ema"][k], last["model"][k]))
         self.assertFalse(torch.equal(last["ema"][k], start[k]))
+        # The three exportable checkpoints by name; the first run kept no average.
+        self.assertTrue(torch.equal(checkpoint_state(run, "last-average")[0][k], last["ema"][k]))
+        self.assertTrue(torch.equal(checkpoint_state(run, "last")[0][k], last["model"][k]))
+        self.assertTrue(torch.equal(checkpoint_state(run, "best")[0][k], best["model"][k]))
+        with self.assertRaisesRegex(ValueError, "no weight average"):
+            checkpoint_state(first, "last-average")
 
     def test_extra_training_caches_join_the_training_split(self):
         # The same cache twice stands in for a second cache of fresh buildings
@@ -110,6 +117,29 @@ class TinyTrainTest(TinyRunTest):
         self.assertEqual(r["train_frames"], 2 * n)
         self.assertEqual(r["val_frames_total"], len(FrameSet(os.path.join(self.cache, "val"))))
         self.assertEqual(r["train_caches"], ["cache", "cache"])
+
+    def test_selection_data_replaces_the_validation_split(self):
+        # Another cache (other buildings: data seed 7, 2 validation shards) selects the
+        # checkpoints; the run's own training split is unchanged.
+        sel = json.loads(json.dumps(self.cfg))
+        sel.update({"name": "sel", "seed": 7})
+        sel["data"]["val_shards"] = 2
+        sel_dir = make_cache(sel, os.path.join(self.tmp.name, "sel"), progress=False)
+        n_val = len(FrameSet(os.path.join(sel_dir, "val")))
+        self.assertEqual(n_val, 16)
+        run = os.path.join(self.tmp.name, "selected")
+        r = train(self.cfg, self.cache, run, progress=False, max_iterations=3, val_dir=sel_dir)
+        self.assertEqual(r["val_frames_total"], n_val)
+        self.assertEqual(r["val_cache"], "sel")
+        self.assertEqual(r["train_frames"], len(FrameSet(os.path.join(self.cache, "train"))))
+        # A selection cache of another input size is refused before any training.
+        other = json.loads(json.dumps(sel))
+        other.update({"name": "other"})
+        other["model"]["input"] = [48, 64]
+        other_dir = make_cache(other, os.path.join(self.tmp.name, "other"), progress=False)
+        with self.assertRaisesRegex(ValueError, "another model input"):
+            train(self.cfg, self.cache, os.path.join(self.tmp.name, "refused"), progress=False,
+                  max_iterations=1, val_dir=other_dir)
 
 
 if __name__ == "__main__":
