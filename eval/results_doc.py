@@ -116,7 +116,7 @@ def learned_section(w, E, sf, sq, a):
                                                          P(r["sr_1m_30deg"]), M(r["median_position_m"])))
     best = "mono-l1" if "mono-l1" in E else "mono"
     ratio = sf(best)["sr_1m"] / max(1e-9, sf("oracle")["sr_1m"])
-    w("\nSingle-frame SR@1m of the learned rays (`%s`, what flocd runs) is %.2f x the oracle's on the\n"
+    w("\nSingle-frame SR@1m of the learned rays (`%s`, what flocd runs) is %.3f x the oracle's on the\n"
       "same frames (goal: at least 0.75 x; %s). For scale: the FLoc paper's Ours_s reaches\n"
       "43.1 %% on real Gibson(g).\n"
       % (best, ratio, "reached" if ratio >= 0.75 else "not reached"))
