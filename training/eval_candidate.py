@@ -28,6 +28,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 from floc_train.atomic import write_json
+from floc_train.selection import CHECKPOINTS
 from ablation import PY, REPO, benchmark_suite, recalls, ablation_matching, suite_for, summarise, tracking
 
 # The benchmark suite's experiments a fused model is judged on (eval/suites/benchmark.json).
@@ -65,7 +66,7 @@ def main():
     src.add_argument("--run-dir")
     src.add_argument("--model-dir")
     ap.add_argument("--out", required=True)
-    ap.add_argument("--checkpoint", default="best", choices=["best", "last", "last-average"],
+    ap.add_argument("--checkpoint", default="best", choices=CHECKPOINTS,
                     help="with --run-dir: which of the run's checkpoints (export_mono.py --checkpoint)")
     ap.add_argument("--fused", action="store_true", help="a fused model dir: chunk and fused experiments")
     a = ap.parse_args()

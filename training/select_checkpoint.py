@@ -27,6 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import numpy as np
 import torch
 
+from floc_train.atomic import write_json
 from floc_train.data import REPO, FrameSet
 from floc_train.model import D_MAX
 from floc_train.selection import checkpoint_state
@@ -41,17 +42,18 @@ RANKS = ("shard_median_mean", "median_abs_m", "mean_abs_m", "p90_abs_m")
 EXPORT_NAME = {"best": "best", "last-weights": "last", "last-average": "last-average"}
 
 
-def candidates(run_dir):
-    """(name, state_dict, iteration) of the run's checkpoints that exist."""
+def candidates(run_dir, only=None):
+    """(name, state_dict, iteration) of the run's checkpoints that exist (those in 'only',
+    when given)."""
     out = []
     for name, ck_name in EXPORT_NAME.items():
+        if only and name not in only:
+            continue
         try:
             state, ck = checkpoint_state(run_dir, ck_name)
         except (OSError, ValueError):
             continue
         out.append((name, state, ck.get("iteration")))
-    if not out:
-        raise FileNotFoundError(f"{run_dir}: neither best.pt nor last.pt")
     return out
 
 
@@ -94,9 +96,7 @@ def main():
     for run in a.run_dir:
         with open(os.path.join(run, "config.json")) as f:
             cfg = json.load(f)
-        for name, state, it in candidates(run):
-            if only and name not in only:
-                continue
+        for name, state, it in candidates(run, only):
             r = score(cfg, state, a.cache)
             row = {"run": cfg["name"], "candidate": name, "iteration": it,
                    "shard_median_mean": r["shard_median_mean"], **r["all"], "scores": r}
@@ -105,15 +105,15 @@ def main():
                   f"{r['shard_median_mean']:.4f}  median {r['all']['median_abs_m']:.4f}  "
                   f"mean {r['all']['mean_abs_m']:.4f}  p90 {r['all']['p90_abs_m']:.4f} m  frames < 0.2 m "
                   f"{r['frames_median_below']['0.2m']:.3f}", file=log, flush=True)
+    if not rows:
+        sys.exit("select_checkpoint: no candidate to score (no best.pt / last.pt, or --only "
+                 "names none of best, last-weights, last-average)")
     rows.sort(key=lambda r: r[a.rank])
     res = {"cache": os.path.relpath(a.cache, REPO), "rank": a.rank,
            "val_frames": len(FrameSet(os.path.join(a.cache, "val"))), "d_max_m": D_MAX,
            "candidates": rows}
     if a.out:
-        tmp = a.out + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(res, f, indent=1)
-        os.replace(tmp, a.out)
+        write_json(a.out, res)
     print("ranked by", a.rank + ":", ", ".join(f"{r['run']}/{r['candidate']}" for r in rows),
           file=log)
     if a.print_export:
