@@ -75,3 +75,11 @@ add_executable(floc-plan-bench plan_bench_main.cc)
 target_link_libraries(floc-plan-bench PRIVATE floc_eval floc_sim floc_core CLI11::CLI11
                                               nlohmann_json::nlohmann_json absl::str_format)
 floc_target_options(floc-plan-bench)
+
+# The results document's plan-versus-reality section (Python, no torch).
+find_program(FLOC_EVAL_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(FLOC_EVAL_PYTHON)
+  add_test(NAME eval_results_doc_test
+    COMMAND ${FLOC_EVAL_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/results_doc_test.py)
+  set_tests_properties(eval_results_doc_test PROPERTIES LABELS "python" TIMEOUT 60)
+endif()

@@ -179,6 +179,12 @@ int main(int argc, char** argv) {
                  "write every tracking segment, frame by frame, as JSON lines here (for failure "
                  "analysis: truth, error, status, and whether the plan has the truth's cell free)");
   CLI11_PARSE(app, argc, argv);
+  if (!segments_out.empty()) {
+    // WriteFileAtomic needs the directory; --out's is created only at the end.
+    std::error_code ec;
+    const std::filesystem::path parent = std::filesystem::path(segments_out).parent_path();
+    if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  }
 
   std::vector<sim::BuildingStyle> styles;
   for (const std::string& s : std::vector<std::string>(absl::StrSplit(styles_arg, ','))) {

@@ -8,6 +8,7 @@ tables are results.md as floc-eval wrote it; the plots are copied next to
 the document (docs/results/).
 """
 import argparse
+import glob
 import json
 import os
 import shutil
@@ -350,6 +351,100 @@ def latency_row(md, sessions):
     return None
 
 
+PLAN_TRACKING_GOAL = 0.90    # issue 13: tracking SR@1m with 20 % of walls perturbed
+PLAN_FALSE_TRACKING_GOAL = 0.01  # ... and false tracking (of all frames) on every plan
+PLAN_SCALE_GOAL = 0.03       # ... and the calibrated scale within 3 % after 50 m
+
+
+def pool_plan_rows(runs):
+    """Per plan, floc-plan-bench rows of several building sets pooled segment-weighted:
+    every figure is a mean over frames or segments (RMSE(All) is the mean of the
+    segments' tail RMSE), so the weighted mean is the figure of all segments together.
+    Returns [(plan, pooled row, [per-set rows])] in the first run's plan order."""
+    order, by_plan = [], {}
+    for run in runs:
+        for r in run["rows"]:
+            if r["plan"] not in by_plan:
+                order.append(r["plan"])
+                by_plan[r["plan"]] = []
+            by_plan[r["plan"]].append(r)
+    keys = ("single_sr_1m", "tracking_sr_1m", "rmse_all_m", "right_tracking_of_all",
+            "false_tracking_of_all")
+    pooled = []
+    for plan in order:
+        rows = by_plan[plan]
+        n = sum(r["segments"] for r in rows)
+        row = {k: sum(r[k] * r["segments"] for r in rows) / n for k in keys}
+        row["segments"] = n
+        pooled.append((plan, row, rows))
+    return pooled
+
+
+def plan_section(w, tolerant_paths, scale_path):
+    """docs/plans.md's plan-versus-reality figures, from floc-plan-bench's JSON files:
+    the plan-tolerant settings pooled over the building sets given, and the scale
+    calibration. Nothing is written when no file is given."""
+    runs = [json.load(open(p)) for p in tolerant_paths]
+    if not runs:
+        return
+    w("## Plan versus reality (`floc-plan-bench`)\n")
+    w("Localization when the uploaded plan differs from the building (docs/plans.md has the design,\n"
+      "the settings' choice and the failure analysis): floc-synth buildings (seeds 9,100,001+, 12-30 m,\n"
+      "2 per style per set, 300-frame tours = three 100-frame segments each) rendered from the true\n"
+      "building, oracle rays (11, 10 deg apart) cast in the REAL building, matched against a perturbed\n"
+      "plan with the plan-tolerant settings (truncated L1 at 1/m, rays capped at 1 m, plan walls up to\n"
+      "0.3 m crossable with probability 0.3). False tracking: frames reported `tracking` while more\n"
+      "than 1 m off, of all frames; right tracking: `tracking` within 1 m. `scripts/plan_bench.sh`\n"
+      "runs the sets and the scale calibration. Sets (`--first-building`):\n")
+    for p, run in zip(tolerant_paths, runs):
+        w("* %d (`%s`, %.0f s): `%s`" % (run["first_building"], p, run["wall_s"], run["command"]))
+    pooled = pool_plan_rows(runs)
+    sets = " / ".join(str(r["first_building"]) for r in runs)
+    w("\nPooled over the %d sets (%d segments per plan):\n" % (len(runs), pooled[0][1]["segments"]))
+    w("| plan | single-frame SR@1m | tracking SR@1m | RMSE(All) | right tracking | false tracking | "
+      "tracking SR@1m per set (%s) | false tracking per set |" % sets)
+    w("|---|---|---|---|---|---|---|---|")
+    for plan, row, rows in pooled:
+        w("| %s | %s | %s | %s | %s | **%s** | %s | %s |" % (
+            plan, P(row["single_sr_1m"]), P(row["tracking_sr_1m"]), M(row["rmse_all_m"]),
+            P(row["right_tracking_of_all"]), "%.2f %%" % (100 * row["false_tracking_of_all"]),
+            " / ".join("%.1f" % (100 * r["tracking_sr_1m"]) for r in rows),
+            " / ".join("%.2f" % (100 * r["false_tracking_of_all"]) for r in rows)))
+    rows = {plan: (row, per) for plan, row, per in pooled}
+    if "walls-20" in rows:
+        t = rows["walls-20"][0]["tracking_sr_1m"]
+        w("\nGoal: with 20 %% of walls perturbed (`walls-20`), tracking SR@1m >= %.0f %%: %s, %s." % (
+            100 * PLAN_TRACKING_GOAL, P(t), "reached" if t >= PLAN_TRACKING_GOAL else "not reached"))
+    worst_pooled = max(pooled, key=lambda x: x[1]["false_tracking_of_all"])
+    worst_set = max(((plan, r) for plan, _, per in pooled for r in per),
+                    key=lambda x: x[1]["false_tracking_of_all"])
+    w("Goal: false tracking <= %.0f %% everywhere: at most %.2f %% pooled (%s), %s; in a single set at\n"
+      "most %.2f %% (%s, set %d), %s." % (
+          100 * PLAN_FALSE_TRACKING_GOAL, 100 * worst_pooled[1]["false_tracking_of_all"],
+          worst_pooled[0],
+          "reached" if worst_pooled[1]["false_tracking_of_all"] <= PLAN_FALSE_TRACKING_GOAL
+          else "not reached",
+          100 * worst_set[1]["false_tracking_of_all"], worst_set[0],
+          next(run["first_building"] for run in runs if worst_set[1] in run["rows"]),
+          "reached" if worst_set[1]["false_tracking_of_all"] <= PLAN_FALSE_TRACKING_GOAL
+          else "not reached"))
+    if scale_path and os.path.exists(scale_path):
+        sc = json.load(open(scale_path))
+        walks = sc["scale"]
+        within = [x for x in walks if abs(x["relative_error"]) <= PLAN_SCALE_GOAL]
+        resolved = [x for x in walks if x["resolved"]]
+        wrong_resolved = [x for x in resolved if abs(x["relative_error"]) > PLAN_SCALE_GOAL]
+        w("\nScale calibration (`%s`, %.0f s: `%s`): the exact plan stated 0.8x or 1.25x its true\n"
+          "resolution, calibrated over the first 50 m of each tour. %d of %d walks are within %.0f %%\n"
+          "(goal: within %.0f %% after 50 m for a plan 20 %% off, %s); %d say `resolved`, %d of them\n"
+          "wrongly (more than %.0f %% off); the other %d say `unresolved`. Per walk: docs/plans.md.\n" % (
+              scale_path, sc["wall_s"], sc["command"], len(within), len(walks),
+              100 * PLAN_SCALE_GOAL, 100 * PLAN_SCALE_GOAL,
+              "reached" if len(within) == len(walks) else "not reached on every walk",
+              len(resolved), len(wrong_resolved), 100 * PLAN_SCALE_GOAL,
+              len(walks) - len(resolved)))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ray-errors", default="",
@@ -358,6 +453,11 @@ def main():
     ap.add_argument("--extra", action="append", default=[],
                     help="another floc-eval results.json (e.g. an --only rerun) whose experiments "
                          "replace the main run's of the same name; named in the document")
+    ap.add_argument("--plan-bench", action="append", default=None,
+                    help="floc-plan-bench --out JSON with the plan-tolerant settings, one per "
+                         "building set (default: docs/results/plan-bench-tolerant-b*.json)")
+    ap.add_argument("--plan-scale", default="docs/results/plan-bench-scale.json",
+                    help="floc-plan-bench scale-calibration JSON ('' for none)")
     ap.add_argument("--out-dir", default="out/eval")
     ap.add_argument("--suite", default="eval/suites/benchmark.json")
     ap.add_argument("--doc", default="docs/results.md")
@@ -369,6 +469,9 @@ def main():
     # The learned model the document describes: the one the suite's mono-l1 (what flocd
     # runs) experiment evaluates.
     a.model_dir = suite_model_dir(a.suite, "mono-l1")
+    if a.plan_bench is None:
+        a.plan_bench = sorted(glob.glob("docs/results/plan-bench-tolerant-b*.json"),
+                              key=lambda p: int(p.rsplit("-b", 1)[1].split(".")[0]))
     if not a.ray_errors:
         a.ray_errors = "training/results/%s-ray-errors.json" % os.path.basename(
             os.path.normpath(a.model_dir))
@@ -502,6 +605,7 @@ def main():
       % (100.0 / segs))
     learned_section(w, E, sf, sq, a)
     multiframe_section(w, E, sf, sq, a.suite)
+    plan_section(w, a.plan_bench, a.plan_scale)
 
     plot_dir = os.path.join(os.path.dirname(a.doc), "results")
     os.makedirs(plot_dir, exist_ok=True)

@@ -1,0 +1,60 @@
+#!/usr/bin/env python3
+"""Tests of eval/results_doc.py's plan-versus-reality section (pooling of building sets)."""
+import json
+import os
+import sys
+import tempfile
+import unittest
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import results_doc  # noqa: E402
+
+
+def row(plan, segments, tracking, false_tracking, rmse=1.0):
+    return {"plan": plan, "segments": segments, "single_sr_1m": 0.5, "tracking_sr_1m": tracking,
+            "rmse_all_m": rmse, "right_tracking_of_all": 0.4,
+            "false_tracking_of_all": false_tracking}
+
+
+def run(first, rows):
+    return {"first_building": first, "wall_s": 1.0, "command": "floc-plan-bench", "rows": rows}
+
+
+class PlanSectionTest(unittest.TestCase):
+    def test_pools_segment_weighted_in_first_run_order(self):
+        runs = [run(0, [row("exact", 24, 1.0, 0.0), row("walls-20", 24, 0.75, 0.02, rmse=2.0)]),
+                run(2, [row("walls-20", 72, 0.95, 0.0, rmse=0.0), row("exact", 72, 0.5, 0.0)])]
+        pooled = results_doc.pool_plan_rows(runs)
+        self.assertEqual([p for p, _, _ in pooled], ["exact", "walls-20"])
+        plan, walls, per_set = pooled[1]
+        self.assertEqual(walls["segments"], 96)
+        self.assertAlmostEqual(walls["tracking_sr_1m"], (24 * 0.75 + 72 * 0.95) / 96)
+        self.assertAlmostEqual(walls["rmse_all_m"], 0.5)  # mean of segment tail RMSEs
+        self.assertAlmostEqual(walls["false_tracking_of_all"], 0.005)
+        self.assertEqual(len(per_set), 2)
+
+    def test_section_states_each_goal_against_the_figures(self):
+        runs = [run(0, [row("walls-20", 24, 0.875, 0.0)]), run(2, [row("walls-20", 24, 1.0, 0.03)])]
+        with tempfile.TemporaryDirectory() as d:
+            paths = []
+            for k, r in enumerate(runs):
+                paths.append(os.path.join(d, "b%d.json" % k))
+                with open(paths[-1], "w") as f:
+                    json.dump(r, f)
+            out = []
+            results_doc.plan_section(out.append, paths, "")
+        text = "\n".join(out)
+        self.assertIn("tracking SR@1m >= 90 %: 93.8 %, reached", text)
+        # 1.5 % pooled and 3 % in set 2: both over the 1 % goal.
+        self.assertIn("at most 1.50 % pooled (walls-20), not reached", text)
+        self.assertIn("most 3.00 % (walls-20, set 2), not reached", text)
+        self.assertNotIn("Scale calibration", text)
+
+    def test_no_files_no_section(self):
+        out = []
+        results_doc.plan_section(out.append, [], "")
+        self.assertEqual(out, [])
+
+
+if __name__ == "__main__":
+    unittest.main()

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Runs the plan-versus-reality benchmark (docs/plans.md) as docs/results.md reports it:
+#  1. builds floc-plan-bench (build dir: $BUILD_DIR, default build-eval),
+#  2. runs every perturbed plan with the plan-tolerant settings on each building set
+#     (--first-building 0, 2, 4, 6 by default; each set ~5 min on 2 cores) into
+#     $OUT/tolerant-b<N>/plan-bench.json, with every segment in tolerant-b<N>.jsonl,
+#  3. unless --no-scale, the scale calibration (~25 min) into $OUT/scale/plan-bench.json.
+# Afterwards copy the JSON files to docs/results/plan-bench-tolerant-b<N>.json and
+# plan-bench-scale.json and run eval/results_doc.py, which pools the sets.
+# Usage: scripts/plan_bench.sh [--sets 0,2,4,6] [--out DIR] [--no-scale]
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+OUT="out/plan-bench"
+SETS="0,2,4,6"
+SCALE=1
+BUILD_DIR="${BUILD_DIR:-build-eval}"
+JOBS="${JOBS:-2}"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --sets) SETS="$2"; shift 2 ;;
+    --out) OUT="$2"; shift 2 ;;
+    --no-scale) SCALE=0; shift ;;
+    *) echo "plan_bench: unknown argument $1" >&2; exit 2 ;;
+  esac
+done
+if ! [[ "$SETS" =~ ^[0-9]+(,[0-9]+)*$ ]]; then
+  echo "plan_bench: --sets wants a comma list of building indices, got '$SETS'" >&2
+  exit 2
+fi
+
+if [ ! -f "$BUILD_DIR/build.ninja" ]; then
+  cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFLOC_BUILD_SERVER=OFF >/dev/null
+fi
+cmake --build "$BUILD_DIR" -j"$JOBS" --target floc-plan-bench
+BENCH="$BUILD_DIR/eval/floc-plan-bench"
+
+# The plan-tolerant settings (docs/plans.md, "Plan versus reality").
+TOLERANT=(--costs truncated_l1 --likelihood-scale 1 --truncation 1 --wall-crossing 0.3)
+IFS=',' read -r -a sets <<< "$SETS"
+for b in "${sets[@]}"; do
+  start=$(date +%s)
+  "$BENCH" --buildings 2 --first-building "$b" --frames 300 "${TOLERANT[@]}" --no-scale \
+    --segments-out "$OUT/tolerant-b$b.jsonl" --out "$OUT/tolerant-b$b"
+  echo "plan_bench: set $b in $(( $(date +%s) - start )) s: $OUT/tolerant-b$b/plan-bench.json" >&2
+done
+if [ "$SCALE" = 1 ]; then
+  "$BENCH" --buildings 2 --frames 300 --variants none --out "$OUT/scale"
+fi
