@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
   bool depth = false, no_scale = false;
   std::string variants_arg, costs_arg = "l1,truncated_l1,asymmetric";
   double likelihood_scale = 0, truncation_m = 0, wall_crossing = 0, ray_spacing_deg = 10;
-  std::string encoder_dir, segments_out;
+  std::string encoder_dir, segments_out, encoder_cost_arg;
   app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
   app.add_option("--first-building", first_building,
                  "index of each style's first building (a held-out set: e.g. 2 after choosing "
@@ -162,8 +162,12 @@ int main(int argc, char** argv) {
   app.add_option("--encoder", encoder_dir,
                  "also run this learned model on the RGB frames, matched as flocd matches it (its "
                  "manifest's calibrated cost and scale)");
+  app.add_option("--encoder-cost", encoder_cost_arg,
+                 "--encoder's robust cost instead of its manifest's (e.g. truncated_l1, capped "
+                 "at --truncation)");
   app.add_option("--likelihood-scale", likelihood_scale,
-                 "likelihood sharpness, log-likelihood per metre (0 = the engine's default)");
+                 "likelihood sharpness, log-likelihood per metre (0 = the engine's default; "
+                 "for --encoder, its manifest's)");
   app.add_option("--truncation", truncation_m,
                  "robust costs' truncation, metres (0 = the engine's default)")
       ->check(CLI::Range(0.0, 10.0));
@@ -254,7 +258,19 @@ int main(int argc, char** argv) {
     std::vector<Setup> setups;
     for (core::RobustCost cost : costs) setups.push_back({eval::SourceKind::kOracle, cost});
     if (depth) setups.push_back({eval::SourceKind::kDepthImage, core::RobustCost::kAsymmetric});
-    if (!encoder_dir.empty()) setups.push_back({eval::SourceKind::kEncoder, core::RobustCost::kL1});
+    if (!encoder_dir.empty()) {
+      core::RobustCost cost = core::RobustCost::kL1;  // the manifest's unless --encoder-cost
+      if (!encoder_cost_arg.empty()) {
+        absl::StatusOr<core::RobustCost> parsed = eval::ParseRobustCost(encoder_cost_arg);
+        if (!parsed.ok()) {
+          std::fprintf(stderr, "floc-plan-bench: --encoder-cost: %s\n",
+                       std::string(parsed.status().message()).c_str());
+          return 2;
+        }
+        cost = *parsed;
+      }
+      setups.push_back({eval::SourceKind::kEncoder, cost});
+    }
     for (const Setup& s : setups) {
       eval::ExperimentConfig c;
       c.name = absl::StrCat(v.name, "-", eval::SourceKindName(s.source));
@@ -267,6 +283,8 @@ int main(int argc, char** argv) {
       if (s.source == eval::SourceKind::kEncoder) {
         c.encoder_dir = encoder_dir;
         c.model_matching = true;
+        c.explicit_cost = !encoder_cost_arg.empty();
+        c.explicit_scale = likelihood_scale > 0;
         absl::StatusOr<eval::ExperimentConfig> matched = eval::WithModelMatching(c);
         if (!matched.ok()) {
           std::fprintf(stderr, "floc-plan-bench: %s\n",

@@ -380,10 +380,30 @@ def pool_plan_rows(runs):
     return pooled
 
 
-def plan_section(w, tolerant_paths, scale_path):
+def encoder_matching_label(run):
+    """How a floc-plan-bench --encoder run matched: the manifest's, or the overrides its
+    command line names."""
+    args = run["command"].split()
+
+    def arg(name):
+        return args[args.index(name) + 1] if name in args else None
+    if arg("--encoder-cost") is None and arg("--likelihood-scale") is None:
+        return "the model's manifest"
+    parts = [arg("--encoder-cost") or "manifest cost"]
+    if arg("--truncation"):
+        parts.append("cap %s m" % arg("--truncation"))
+    parts.append("%s/m" % arg("--likelihood-scale") if arg("--likelihood-scale")
+                 else "the manifest's scale")
+    if arg("--wall-crossing"):
+        parts.append("crossing %s" % arg("--wall-crossing"))
+    return ", ".join(parts)
+
+
+def plan_section(w, tolerant_paths, scale_path, encoder_paths=()):
     """docs/plans.md's plan-versus-reality figures, from floc-plan-bench's JSON files:
-    the plan-tolerant settings pooled over the building sets given, and the scale
-    calibration. Nothing is written when no file is given."""
+    the plan-tolerant settings pooled over the building sets given, the learned model's
+    runs (encoder_paths) and the scale calibration. Nothing is written when no
+    tolerant file is given."""
     runs = [json.load(open(p)) for p in tolerant_paths]
     if not runs:
         return
@@ -428,6 +448,19 @@ def plan_section(w, tolerant_paths, scale_path):
           next(run["first_building"] for run in runs if worst_set[1] in run["rows"]),
           "reached" if worst_set[1]["false_tracking_of_all"] <= PLAN_FALSE_TRACKING_GOAL
           else "not reached"))
+    if encoder_paths:
+        encoder_runs = [json.load(open(p)) for p in encoder_paths]
+        plans = [r["plan"] for r in encoder_runs[0]["rows"]]
+        w("\nThe learned model on RGB frames of the real building (docs/plans.md, \"The learned model on\n"
+          "plans that differ\"), tracking SR@1m / **false tracking** per plan, 24 segments each:\n")
+        w("| set | matching | file | %s |" % " | ".join(plans))
+        w("|---|---|---|%s" % ("---|" * len(plans)))
+        for p, run in zip(encoder_paths, encoder_runs):
+            w("| %d | %s | `%s` | %s |" % (
+                run["first_building"], encoder_matching_label(run), os.path.basename(p),
+                " | ".join("%s / **%.2f %%**" % (P(r["tracking_sr_1m"]),
+                                                 100 * r["false_tracking_of_all"])
+                           for r in run["rows"])))
     if scale_path and os.path.exists(scale_path):
         sc = json.load(open(scale_path))
         walks = sc["scale"]
@@ -456,6 +489,9 @@ def main():
     ap.add_argument("--plan-bench", action="append", default=None,
                     help="floc-plan-bench --out JSON with the plan-tolerant settings, one per "
                          "building set (default: docs/results/plan-bench-tolerant-b*.json)")
+    ap.add_argument("--plan-encoder", action="append", default=None,
+                    help="floc-plan-bench --encoder JSON (default: "
+                         "docs/results/plan-bench-u24k-b*.json)")
     ap.add_argument("--plan-scale", default="docs/results/plan-bench-scale.json",
                     help="floc-plan-bench scale-calibration JSON ('' for none)")
     ap.add_argument("--out-dir", default="out/eval")
@@ -472,6 +508,8 @@ def main():
     if a.plan_bench is None:
         a.plan_bench = sorted(glob.glob("docs/results/plan-bench-tolerant-b*.json"),
                               key=lambda p: int(p.rsplit("-b", 1)[1].split(".")[0]))
+    if a.plan_encoder is None:
+        a.plan_encoder = sorted(glob.glob("docs/results/plan-bench-u24k-b*.json"))
     if not a.ray_errors:
         a.ray_errors = "training/results/%s-ray-errors.json" % os.path.basename(
             os.path.normpath(a.model_dir))
@@ -605,7 +643,7 @@ def main():
       % (100.0 / segs))
     learned_section(w, E, sf, sq, a)
     multiframe_section(w, E, sf, sq, a.suite)
-    plan_section(w, a.plan_bench, a.plan_scale)
+    plan_section(w, a.plan_bench, a.plan_scale, a.plan_encoder)
 
     plot_dir = os.path.join(os.path.dirname(a.doc), "results")
     os.makedirs(plot_dir, exist_ok=True)

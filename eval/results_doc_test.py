@@ -50,6 +50,17 @@ class PlanSectionTest(unittest.TestCase):
         self.assertIn("most 3.00 % (walls-20, set 2), not reached", text)
         self.assertNotIn("Scale calibration", text)
 
+    def test_encoder_matching_label_names_the_overrides(self):
+        label = results_doc.encoder_matching_label
+        self.assertEqual(label({"command": "floc-plan-bench --encoder m --costs none"}),
+                         "the model's manifest")
+        self.assertEqual(
+            label({"command": "b --encoder m --encoder-cost truncated_l1 --truncation 1 "
+                              "--wall-crossing 0.3"}),
+            "truncated_l1, cap 1 m, the manifest's scale, crossing 0.3")
+        self.assertEqual(label({"command": "b --encoder m --likelihood-scale 2"}),
+                         "manifest cost, 2/m")
+
     def test_no_files_no_section(self):
         out = []
         results_doc.plan_section(out.append, [], "")
