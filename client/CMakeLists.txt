@@ -15,3 +15,7 @@ floc_target_options(floc_cli_lib)
 add_executable(floc main.cc)
 target_link_libraries(floc PRIVATE floc_cli_lib floc_sdk floc_eval_cli CLI11::CLI11)
 floc_target_options(floc)
+
+floc_cc_test(NAME floc_client_test
+  SRCS session_commands_test.cc
+  DEPS floc_cli_lib floc_core_testing)

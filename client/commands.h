@@ -55,6 +55,11 @@ struct SessionFlags {
   std::string cost;             // "" = the server's default
   double truncation_m = 0;      // robust cost cap, metres; 0 = the server's default
   double wall_crossing = 0;     // [0, 1]; 0 = the server's default (plan walls impassable)
+  // The plan-tolerant preset (docs/plans.md): scale 1/m, truncated L1 capped
+  // at 1 m, wall crossing 0.3, for a plan that may differ from the building.
+  // A value given explicitly (non-zero scale, truncation or crossing; a cost)
+  // wins over the preset's.
+  bool plan_tolerant = false;
   void AddTo(CLI::App* cmd);
 };
 // The request for 'flags' and the camera 'k'; InvalidArgument naming the

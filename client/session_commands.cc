@@ -55,6 +55,15 @@ absl::StatusOr<core::PinholeIntrinsics> ParseIntrinsics(const std::string& text)
   return k;
 }
 
+// SessionFlags with the plan-tolerant preset filled in where not given.
+SessionFlags WithPreset(SessionFlags f) {
+  if (!f.plan_tolerant) return f;
+  if (f.likelihood_scale == 0) f.likelihood_scale = 1.0;
+  if (f.cost.empty()) f.cost = "truncated_l1";
+  if (f.truncation_m == 0) f.truncation_m = 1.0;
+  if (f.wall_crossing == 0) f.wall_crossing = 0.3;
+  return f;
+}
 }  // namespace
 
 absl::StatusOr<sim::F3LocScene> LoadScene(const std::string& dataset, std::string* scene) {
@@ -87,10 +96,16 @@ void SessionFlags::AddTo(CLI::App* cmd) {
   cmd->add_option("--wall-crossing", wall_crossing,
                   "probability that the belief walks through a plan wall at most 0.3 m thick (a "
                   "door the plan draws closed), in [0, 1]");
+  cmd->add_flag("--plan-tolerant", plan_tolerant,
+                "the plan may differ from the building (walls missing or added, doors drawn "
+                "closed): --likelihood-scale 1 --cost truncated_l1 --truncation 1 "
+                "--wall-crossing 0.3, each unless given; says `tracking` less often but hardly "
+                "ever wrongly (docs/plans.md)");
 }
 
-absl::StatusOr<v1::CreateSessionRequest> MakeSessionRequest(const SessionFlags& f,
+absl::StatusOr<v1::CreateSessionRequest> MakeSessionRequest(const SessionFlags& flags,
                                                             const core::PinholeIntrinsics& k) {
+  const SessionFlags f = WithPreset(flags);
   v1::CreateSessionRequest req;
   req.set_floorplan_id(f.floorplan);
   req.set_observation_kind(ParseObservationKind(f.kind));
