@@ -229,6 +229,16 @@ int main(int argc, char** argv) {
     }
     costs.push_back(*cost);
   }
+  core::RobustCost encoder_cost = core::RobustCost::kL1;  // the manifest's unless --encoder-cost
+  if (!encoder_cost_arg.empty()) {
+    absl::StatusOr<core::RobustCost> parsed = eval::ParseRobustCost(encoder_cost_arg);
+    if (!parsed.ok()) {
+      std::fprintf(stderr, "floc-plan-bench: --encoder-cost: %s\n",
+                   std::string(parsed.status().message()).c_str());
+      return 2;
+    }
+    encoder_cost = *parsed;
+  }
   for (const Variant& v : Variants()) {
     if (!wanted.empty() && std::find(wanted.begin(), wanted.end(), v.name) == wanted.end())
       continue;
@@ -258,19 +268,7 @@ int main(int argc, char** argv) {
     std::vector<Setup> setups;
     for (core::RobustCost cost : costs) setups.push_back({eval::SourceKind::kOracle, cost});
     if (depth) setups.push_back({eval::SourceKind::kDepthImage, core::RobustCost::kAsymmetric});
-    if (!encoder_dir.empty()) {
-      core::RobustCost cost = core::RobustCost::kL1;  // the manifest's unless --encoder-cost
-      if (!encoder_cost_arg.empty()) {
-        absl::StatusOr<core::RobustCost> parsed = eval::ParseRobustCost(encoder_cost_arg);
-        if (!parsed.ok()) {
-          std::fprintf(stderr, "floc-plan-bench: --encoder-cost: %s\n",
-                       std::string(parsed.status().message()).c_str());
-          return 2;
-        }
-        cost = *parsed;
-      }
-      setups.push_back({eval::SourceKind::kEncoder, cost});
-    }
+    if (!encoder_dir.empty()) setups.push_back({eval::SourceKind::kEncoder, encoder_cost});
     for (const Setup& s : setups) {
       eval::ExperimentConfig c;
       c.name = absl::StrCat(v.name, "-", eval::SourceKindName(s.source));
