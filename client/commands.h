@@ -36,6 +36,7 @@ struct UploadArgs {
   double resolution_m = 0;
   std::string origin = "0,0,0";
   bool row0_bottom = false;
+  bool approximate = false;  // UploadMetadata.approximate
   DrawingFlags drawing_flags;
 };
 void AddUploadOptions(CLI::App* cmd, UploadArgs* args);

@@ -13,12 +13,13 @@ namespace {
 void PrintFloorplan(const v1::FloorplanInfo& f) {
   std::printf(
       "%s  version=%s  %.1f x %.1f m  res=%.3f m  cells=%lld free=%lld table=%.1f MiB  "
-      "stored=%.1f MiB  build=%.0f ms%s  sessions=%d  owner=%s  name=\"%s\"\n",
+      "stored=%.1f MiB  build=%.0f ms%s%s  sessions=%d  owner=%s  name=\"%s\"\n",
       f.id().c_str(), f.version().substr(0, 16).c_str(), f.width_m(), f.height_m(),
       f.resolution_m(), static_cast<long long>(f.precompute().grid_cells()),
       static_cast<long long>(f.precompute().free_cells()), f.precompute().table_bytes() / 1048576.0,
       f.stored_bytes() / 1048576.0, f.precompute().build_ms(),
-      f.precompute().loaded_from_cache() ? " (cached)" : "", f.active_sessions(),
+      f.precompute().loaded_from_cache() ? " (cached)" : "",
+      f.approximate() ? "  approximate (plan-tolerant sessions)" : "", f.active_sessions(),
       f.owner().empty() ? "-" : f.owner().c_str(), f.display_name().c_str());
 }
 
@@ -75,6 +76,9 @@ void AddUploadOptions(CLI::App* up, UploadArgs* a) {
   up->add_option("--origin", a->origin,
                  "raw image, drawing: x,y,yaw of the lower-left corner (m, m, rad)");
   up->add_flag("--row0-bottom", a->row0_bottom, "raw image: row 0 is the bottom of the map");
+  up->add_flag("--approximate", a->approximate,
+               "the building may differ from this plan (an architect's drawing, an old "
+               "revision): its sessions default to the plan-tolerant matching (docs/plans.md)");
   a->drawing_flags.AddTo(up);
 }
 
@@ -82,6 +86,7 @@ int RunUpload(sdk::FlocClient& client, const UploadArgs& a) {
   v1::UploadMetadata meta;
   meta.set_id(a.id);
   meta.set_display_name(a.name.empty() ? a.id : a.name);
+  meta.set_approximate(a.approximate);
   std::string image, yaml;
   if (!a.ros_yaml.empty()) {
     meta.set_format(v1::FLOORPLAN_FORMAT_ROS_YAML);

@@ -194,6 +194,7 @@ int RunLocalize(sdk::FlocClient& client, LocalizeArgs a, double timeout_s) {
   if (!scene.ok()) return Fail(scene.status());
   std::string session = a.session;
   std::string model;  // the encoder's weights, for RGB sessions ("" otherwise or when resuming)
+  bool plan_tolerant = false;  // the server applied the preset (an approximate floorplan)
   // Also what a resumed session is created with (Reattach).
   absl::StatusOr<v1::CreateSessionRequest> req =
       MakeSessionRequest(a.session_flags, scene->intrinsics);
@@ -204,13 +205,15 @@ int RunLocalize(sdk::FlocClient& client, LocalizeArgs a, double timeout_s) {
     if (!info.ok()) return Fail(info.status());
     session = info->session_id();
     model = info->model_version();
+    plan_tolerant = info->plan_tolerant();
   }
   Walk walk;
   walk.frames = a.max_frames > 0 ? std::min<size_t>(a.max_frames, scene->frames.size())
                                  : scene->frames.size();
-  std::printf("session %s: scene %s, %zu frames, %s observations%s%s\n", session.c_str(),
+  std::printf("session %s: scene %s, %zu frames, %s observations%s%s%s\n", session.c_str(),
               a.scene.c_str(), walk.frames, a.session_flags.kind.c_str(),
-              model.empty() ? "" : ", model ", model.c_str());
+              model.empty() ? "" : ", model ", model.c_str(),
+              plan_tolerant ? ", plan-tolerant matching (approximate floorplan)" : "");
   if (absl::Status s = StreamScene(client, &session, *req, *scene, a, timeout_s, &walk); !s.ok())
     return Fail(s);
   if (!a.posterior.empty()) {

@@ -11,6 +11,7 @@
 #include "absl/strings/str_split.h"
 #include "client/commands.h"
 #include "core/file_util.h"
+#include "core/localizer.h"
 
 namespace floc::client {
 namespace {
@@ -58,10 +59,12 @@ absl::StatusOr<core::PinholeIntrinsics> ParseIntrinsics(const std::string& text)
 // SessionFlags with the plan-tolerant preset filled in where not given.
 SessionFlags WithPreset(SessionFlags f) {
   if (!f.plan_tolerant) return f;
-  if (f.likelihood_scale == 0) f.likelihood_scale = 1.0;
+  using P = core::PlanTolerantPreset;
+  static_assert(P::kCost == core::RobustCost::kTruncatedL1);
+  if (f.likelihood_scale == 0) f.likelihood_scale = P::kLikelihoodScale;
   if (f.cost.empty()) f.cost = "truncated_l1";
-  if (f.truncation_m == 0) f.truncation_m = 1.0;
-  if (f.wall_crossing == 0) f.wall_crossing = 0.3;
+  if (f.truncation_m == 0) f.truncation_m = P::kTruncationM;
+  if (f.wall_crossing == 0) f.wall_crossing = P::kWallCrossingProbability;
   return f;
 }
 }  // namespace

@@ -40,6 +40,7 @@ struct PreparedRay {
   double raw_range_mm;  // observed range
   float range_mm;       // observed range, clipped to the table's max range
   float weight;         // normalised so that the weights sum to 1 (kGeneral)
+  bool no_return;       // Rays::no_return: range_mm is a lower bound
   // The range and weight under each of LikelihoodOptions::RangeScales():
   // min(s r, max range) and weight / sqrt(s).
   std::vector<float> scaled_range_mm, scaled_weight;
@@ -55,7 +56,7 @@ absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Ra
   std::vector<PreparedRay> out;
   double weight_sum = 0;
   for (size_t k = 0; k < rays.size(); ++k) {
-    if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+    if (!internal::ScoresRay(rays, k, options)) continue;
     const double offset = rays.bearings[k] / step;
     PreparedRay r;
     r.offset = offset;
@@ -74,6 +75,7 @@ absl::StatusOr<std::vector<PreparedRay>> Prepare(const RayTable& table, const Ra
     r.raw_range_mm = rays.ranges[k] * 1000.0;
     r.range_mm = static_cast<float>(std::min(r.raw_range_mm, max_mm));
     r.weight = options.mode == MatchMode::kF3Loc ? 1.0f : rays.weight(k);
+    r.no_return = rays.is_no_return(k);
     weight_sum += r.weight;
     if (options.mode == MatchMode::kGeneral && options.cost == RobustCost::kBeamMixture) {
       const int n = static_cast<int>(max_mm / kLutStepMm) + 2;
@@ -274,6 +276,7 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
   const CostParams params{f3loc ? RobustCost::kL1 : options.cost,
                           static_cast<float>(options.truncation_m * 1000.0),
                           static_cast<float>(options.short_ray_factor)};
+  const CostParams no_return_params = internal::NoReturnParams(params);
   const bool use_lut = !f3loc && options.cost == RobustCost::kBeamMixture;
   const uint8_t* free = table.free_mask().data();
   const int64_t num_tiles = static_cast<int64_t>(spans.size());
@@ -327,8 +330,8 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
             if (use_lut) {
               AccumulateRayLut(a, b, len, frac, r.weight, r.lut.data(), target);
             } else {
-              AccumulateRay(a, b, len, frac, r.scaled_range_mm[ks], r.scaled_weight[ks], params,
-                            target);
+              AccumulateRay(a, b, len, frac, r.scaled_range_mm[ks], r.scaled_weight[ks],
+                            r.no_return ? no_return_params : params, target);
             }
           }
           if (sub > 0) MinInto(acc.data(), len, best_acc.data());

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "core/parallel.h"
@@ -226,6 +227,75 @@ TEST_F(LikelihoodTest, AsymmetricCostForgivesShortRays) {
                            PoseLogLikelihood(*table_, occluded, asym, truth);
   EXPECT_GT(drop_l1, 0);
   EXPECT_LT(drop_asym, 0.5 * drop_l1);
+}
+
+// A short-range sensor's rays with nothing within reach (Rays::no_return):
+// a pose is charged only for a plan wall closer than the sensor's range, and
+// the full-map kernel, the table scorer and the ray-cast scorer agree.
+TEST_F(LikelihoodTest, NoReturnRaysChargeOnlyWallsCloserThanTheSensorsRange) {
+  const Pose2 truth{3.3, 2.6, 0.7};
+  Rays rays = OracleRays(truth, EquiangularBearings(17, 0.1));
+  // A sensor that reaches the median wall: about half the rays see nothing.
+  std::vector<double> sorted = rays.ranges;
+  std::sort(sorted.begin(), sorted.end());
+  const double sensor = sorted[8];
+  int far = 0;
+  for (double& r : rays.ranges) {
+    rays.no_return.push_back(r >= sensor ? 1 : 0);
+    far += r >= sensor;
+    r = std::min(r, sensor);
+  }
+  ASSERT_GT(far, 3);
+  ASSERT_LT(far, 17);
+  for (RobustCost cost : {RobustCost::kL1, RobustCost::kTruncatedL1, RobustCost::kAsymmetric}) {
+    LikelihoodOptions opt;
+    opt.cost = cost;
+    opt.heading_samples = 1;
+    LikelihoodVolume vol;
+    ASSERT_THAT(ComputeLikelihood(*table_, rays, opt, &vol, &pool_), IsOk());
+    const int64_t n = table_->num_cells();
+    int compared = 0;
+    for (int cy = 5; cy < table_->height(); cy += 17) {
+      for (int cx = 5; cx < table_->width(); cx += 13) {
+        if (!table_->IsFreeCell(cx, cy)) continue;
+        for (int o = 0; o < table_->num_headings(); o += 5) {
+          const Eigen::Vector2d c = table_->CellCentre(cx, cy);
+          const Pose2 pose{c.x(), c.y(), o * table_->heading_step()};
+          // By hand: the rays that returned pay rho(e); the others pay only
+          // for a predicted wall closer than the bound.
+          double expected = 0;
+          for (size_t k = 0; k < rays.size(); ++k) {
+            const double e = rays.ranges[k] -
+                             table_->Interpolate(pose.translation(), pose.yaw + rays.bearings[k]);
+            double rho = cost == RobustCost::kL1 ? std::abs(e)
+                         : cost == RobustCost::kTruncatedL1
+                             ? std::min(std::abs(e), opt.truncation_m)
+                             : std::min(std::max(e, -opt.short_ray_factor * e), opt.truncation_m);
+            if (rays.is_no_return(k)) {
+              rho = cost == RobustCost::kL1 ? std::max(e, 0.0)
+                                            : std::min(std::max(e, 0.0), opt.truncation_m);
+            }
+            expected -= opt.scale * rho / rays.size();
+          }
+          EXPECT_NEAR(PoseLogLikelihood(*table_, rays, opt, pose), expected, 1e-3);
+          EXPECT_NEAR(vol.log_likelihood[o * n + cy * table_->width() + cx], expected, 1e-3)
+              << static_cast<int>(cost);
+          ++compared;
+        }
+      }
+    }
+    EXPECT_GT(compared, 20);
+  }
+  // At the truth (exact casts) they cost nothing, as the walls there are
+  // beyond the sensor's range; read as returns at its range they would cost.
+  absl::StatusOr<RayCaster> caster = RayCaster::Create(*map_);
+  ASSERT_TRUE(caster.ok());
+  LikelihoodOptions l1;
+  l1.cost = RobustCost::kL1;
+  EXPECT_NEAR(PoseLogLikelihood(*caster, 10.0, rays, l1, truth), 0.0, 1e-6);
+  Rays as_returns = rays;
+  as_returns.no_return.clear();
+  EXPECT_LT(PoseLogLikelihood(*caster, 10.0, as_returns, l1, truth), -0.1);
 }
 
 TEST_F(LikelihoodTest, RefinementRecoversSubCellPose) {

@@ -9,6 +9,16 @@
 
 namespace floc::core {
 
+void ApplyPlanTolerant(const ExplicitTolerance& keep, LocalizerOptions* options) {
+  if (!keep.cost) options->likelihood.cost = PlanTolerantPreset::kCost;
+  if (!keep.scale) options->likelihood.scale = PlanTolerantPreset::kLikelihoodScale;
+  if (!keep.truncation) options->likelihood.truncation_m = PlanTolerantPreset::kTruncationM;
+  if (!keep.wall_crossing) {
+    options->filter.wall_crossing.crossing_probability =
+        PlanTolerantPreset::kWallCrossingProbability;
+  }
+}
+
 absl::Status LocalizerOptions::Validate() const {
   if (auto s = likelihood.Validate(); !s.ok()) return s;
   if (auto s = filter.Validate(); !s.ok()) return s;
@@ -173,8 +183,9 @@ double Localizer::FitResidual(const Rays& rays, const Pose2& map_pose) const {
     if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
     const double predicted =
         caster_->Cast(map_pose.translation(), map_pose.yaw + rays.bearings[k], max_range);
-    sum +=
-        rays.weight(k) * std::min(std::abs(std::min(rays.ranges[k], max_range) - predicted), 1.5);
+    // A no-return ray misfits only where the plan has a wall closer.
+    const double e = std::min(rays.ranges[k], max_range) - predicted;
+    sum += rays.weight(k) * std::min(rays.is_no_return(k) ? std::max(e, 0.0) : std::abs(e), 1.5);
     weight += rays.weight(k);
   }
   return weight > 0 ? sum / weight : 0.0;

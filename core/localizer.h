@@ -42,6 +42,24 @@ struct LocalizerOptions {
   absl::Status Validate() const;
 };
 
+// The plan-tolerant preset (docs/plans.md, "Plan versus reality"): matching
+// for a floorplan the building may differ from (walls missing or added,
+// doors closed). Each ray's cost is capped, the likelihood is soft, and the
+// belief may walk through thin plan walls, so rays that disagree with the
+// plan do not pull the belief onto a wrong place that explains them, and the
+// status stays honest; on a correct plan fewer frames say TRACKING.
+struct PlanTolerantPreset {
+  static constexpr RobustCost kCost = RobustCost::kTruncatedL1;
+  static constexpr double kLikelihoodScale = 1.0;  // 1/m
+  static constexpr double kTruncationM = 1.0;
+  static constexpr double kWallCrossingProbability = 0.3;  // walls <= 0.3 m thick
+};
+// What a caller set explicitly: ApplyPlanTolerant keeps those.
+struct ExplicitTolerance {
+  bool cost = false, scale = false, truncation = false, wall_crossing = false;
+};
+void ApplyPlanTolerant(const ExplicitTolerance& keep, LocalizerOptions* options);
+
 // Milliseconds per stage. With bounded costs matching and the measurement
 // update run as one fused pass, reported as likelihood_ms (update_ms = 0).
 struct StageTimings {

@@ -63,6 +63,7 @@ Rays SubsampleRays(const Rays& rays, size_t max_rays) {
     out.bearings.push_back(rays.bearings[k]);
     out.ranges.push_back(rays.ranges[k]);
     if (!rays.weights.empty()) out.weights.push_back(rays.weights[k]);
+    if (!rays.no_return.empty()) out.no_return.push_back(rays.no_return[k]);
   }
   return out;
 }
@@ -79,6 +80,9 @@ absl::Status Rays::Validate() const {
   }
   if (!valid.empty() && valid.size() != n) {
     return absl::InvalidArgumentError("rays: valid must be empty or one per ray");
+  }
+  if (!no_return.empty() && no_return.size() != n) {
+    return absl::InvalidArgumentError("rays: no_return must be empty or one per ray");
   }
   size_t num_valid = 0;
   for (size_t k = 0; k < n; ++k) {

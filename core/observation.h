@@ -34,9 +34,17 @@ struct Rays {
   std::vector<double> ranges;    // metres, horizontal
   std::vector<float> weights;    // optional; empty = all 1; each >= 0
   std::vector<uint8_t> valid;    // optional; empty = all valid
+  // Optional; empty = none. 1: the sensor saw nothing closer than ranges[k]
+  // (its range): a lower bound, not a return. Matching charges a pose only
+  // for predicting a wall closer than that (a one-sided cost; the
+  // 'max-range' reading of a beam model), so open space beyond a short-range
+  // sensor still tells places apart instead of being dropped. F3Loc matching
+  // and the beam mixture ignore such rays.
+  std::vector<uint8_t> no_return;
 
   size_t size() const { return bearings.size(); }
   bool is_valid(size_t k) const { return valid.empty() || valid[k] != 0; }
+  bool is_no_return(size_t k) const { return !no_return.empty() && no_return[k] != 0; }
   float weight(size_t k) const { return weights.empty() ? 1.0f : weights[k]; }
   // Sizes agree, bearings finite and within (-pi, pi), valid ranges finite
   // and >= 0, weights finite and >= 0, at least one valid ray.

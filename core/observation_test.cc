@@ -50,9 +50,11 @@ TEST(ObservationTest, SubsampleRaysBoundsTheCountAndSpreadsOverBearings) {
   small.bearings = {0.3, -0.2, 0.1};
   small.ranges = {1, 2, 3};
   small.weights = {1.0f, 0.0f, 2.0f};
+  small.no_return = {0, 1, 1};
   const Rays kept = SubsampleRays(small, 64);
   EXPECT_EQ(kept.bearings, (std::vector<double>{0.3, 0.1}));
   EXPECT_EQ(kept.weights, (std::vector<float>{1.0f, 2.0f}));
+  EXPECT_EQ(kept.no_return, (std::vector<uint8_t>{0, 1}));  // travels with its ray
 }
 
 TEST(ObservationTest, ColumnBearingsMatchF3LocFormula) {
@@ -129,6 +131,11 @@ TEST(ObservationTest, ValidateRejectsMalformedRays) {
   EXPECT_THAT(r.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
   r.weights = {0.0f, 1.0f};  // only the invalid ray has weight
   EXPECT_THAT(r.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+  r.weights.clear();
+  r.no_return = {1};  // one flag for two rays
+  EXPECT_THAT(r.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+  r.no_return = {1, 0};
+  EXPECT_THAT(r.Validate(), IsOk());
   PinholeIntrinsics k = Gibson();
   k.fx = -1;
   EXPECT_THAT(k.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));

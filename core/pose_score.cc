@@ -37,6 +37,7 @@ class PoseScorer {
         beam_(!f3loc_ && options.cost == RobustCost::kBeamMixture),
         params_{f3loc_ ? RobustCost::kL1 : options.cost, static_cast<float>(options.truncation_m),
                 static_cast<float>(options.short_ray_factor)},
+        no_return_params_(internal::NoReturnParams(params_)),
         n_(f3loc_ ? 1 : std::clamp(options.range_scale_samples, 1, kMaxScales)) {
     double scale[kMaxScales] = {1.0};
     for (int j = 0; j < n_ && n_ > 1; ++j) {
@@ -44,15 +45,16 @@ class PoseScorer {
       inv_sqrt_[j] = 1.0 / std::sqrt(scale[j]);
     }
     for (size_t k = 0; k < rays.size(); ++k) {
-      if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+      if (!internal::ScoresRay(rays, k, options)) continue;
       const double w = f3loc_ ? 1.0 : rays.weight(k);
       weight_.push_back(w);
+      no_return_.push_back(rays.is_no_return(k));
       for (int j = 0; j < n_; ++j)
         observed_.push_back(std::min(rays.ranges[k] * scale[j], max_range));
       weight_total_ += w;
     }
   }
-  // The scored rays (valid, weight > 0); Add's 'i' counts them in ray order.
+  // The scored rays (internal::ScoresRay); Add's 'i' counts them in ray order.
   size_t size() const { return weight_.size(); }
 
   static constexpr int kMaxScales = 9;  // Validate bounds range_scale_samples
@@ -63,9 +65,10 @@ class PoseScorer {
   void Add(Sums* sums, size_t i, double predicted) const {
     const double w = weight_[i];
     const double* observed = &observed_[i * n_];
+    const CostParams& params = no_return_[i] ? no_return_params_ : params_;
     for (int j = 0; j < n_; ++j) {
       const double rho = beam_ ? BeamRhoMetres(options_, observed[j], predicted, max_range_)
-                               : Rho(params_, static_cast<float>(observed[j] - predicted));
+                               : Rho(params, static_cast<float>(observed[j] - predicted));
       sums->acc[j] += w * rho * inv_sqrt_[j];
     }
   }
@@ -82,10 +85,11 @@ class PoseScorer {
   const LikelihoodOptions& options_;
   double max_range_;
   bool f3loc_, beam_;
-  CostParams params_;
+  CostParams params_, no_return_params_;
   int n_;
   double inv_sqrt_[kMaxScales] = {1.0};
   absl::InlinedVector<double, 64> weight_, observed_;
+  absl::InlinedVector<bool, 64> no_return_;
   double weight_total_ = 0;
 };
 
@@ -97,7 +101,7 @@ double PoseLogLikelihoodImpl(const Rays& rays, const LikelihoodOptions& options,
   const PoseScorer scorer(rays, options, max_range);
   PoseScorer::Sums sums;
   for (size_t k = 0, i = 0; k < rays.size(); ++k) {
-    if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+    if (!internal::ScoresRay(rays, k, options)) continue;
     scorer.Add(&sums, i++, predict(k));
   }
   return scorer.Score(sums);
@@ -114,16 +118,16 @@ double PoseLogLikelihood(const RayTable& table, const Rays& rays, const Likeliho
 
 namespace {
 
-// The unit directions of a pose's scored rays (valid, weight > 0), in ray
+// The unit directions of a pose's scored rays (internal::ScoresRay), in ray
 // order, for a pose of yaw 'yaw': what CastMany would compute from them.
 struct RayDirections {
   absl::InlinedVector<double, 64> dx, dy;
 };
 
-RayDirections DirectionsOf(const Rays& rays, double yaw) {
+RayDirections DirectionsOf(const Rays& rays, const LikelihoodOptions& options, double yaw) {
   RayDirections d;
   for (size_t k = 0; k < rays.size(); ++k) {
-    if (!rays.is_valid(k) || rays.weight(k) <= 0) continue;
+    if (!internal::ScoresRay(rays, k, options)) continue;
     const Eigen::Vector2d u = RayCaster::UnitDirection(yaw + rays.bearings[k]);
     d.dx.push_back(u.x());
     d.dy.push_back(u.y());
@@ -157,7 +161,7 @@ double CastLogLikelihood(const RayCaster& caster, double max_range_m, const Pose
 double PoseLogLikelihood(const RayCaster& caster, double max_range_m, const Rays& rays,
                          const LikelihoodOptions& options, const Pose2& map_pose) {
   return CastLogLikelihood(caster, max_range_m, PoseScorer(rays, options, max_range_m),
-                           map_pose.translation(), DirectionsOf(rays, map_pose.yaw),
+                           map_pose.translation(), DirectionsOf(rays, options, map_pose.yaw),
                            [](double) { return false; });
 }
 
@@ -238,7 +242,8 @@ Pose2 RefinePose(const RayCaster& caster, double max_range_m,
       it->second.c = std::cos(yaw);
       it->second.s = std::sin(yaw);
       for (const RefineFrame& f : frames) {
-        it->second.dirs.push_back(DirectionsOf(*f.rays, WrapAngle(yaw + f.body_from_frame.yaw)));
+        it->second.dirs.push_back(
+            DirectionsOf(*f.rays, options, WrapAngle(yaw + f.body_from_frame.yaw)));
       }
     }
     return it->second;

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/likelihood.h"
 
@@ -32,6 +33,23 @@ inline float Rho(const CostParams& p, float e) {
     default:
       return std::min(std::max(e, -p.short_factor * e), p.trunc);
   }
+}
+
+// A no-return ray's cost (Rays::no_return): e = bound - predicted is
+// charged only when positive (the pose predicts a wall closer than the
+// sensor saw free), capped as 'p' caps (L1: not at all).
+inline CostParams NoReturnParams(const CostParams& p) {
+  return {RobustCost::kAsymmetric,
+          p.cost == RobustCost::kL1 ? std::numeric_limits<float>::infinity() : p.trunc, 0.0f};
+}
+
+// Whether matching with 'options' scores ray k of 'rays': valid with a
+// positive weight, and not a no-return ray where the cost cannot take one
+// (F3Loc matching, the beam mixture).
+inline bool ScoresRay(const Rays& rays, size_t k, const LikelihoodOptions& options) {
+  if (!rays.is_valid(k) || rays.weight(k) <= 0) return false;
+  return !rays.is_no_return(k) ||
+         (options.mode == MatchMode::kGeneral && options.cost != RobustCost::kBeamMixture);
 }
 
 // The beam mixture's rho (metres): -log p(observed | predicted) shifted by its

@@ -15,13 +15,62 @@ absl::Status ScaleCalibrationOptions::Validate() const {
     return absl::InvalidArgumentError("ScaleCalibrationOptions.hypotheses must be in [3, 64]");
   if (!(min_margin_nats >= 0))
     return absl::InvalidArgumentError("ScaleCalibrationOptions.min_margin_nats must be >= 0");
+  if (!(max_ray_range_m >= 1 && max_ray_range_m <= 40))
+    return absl::InvalidArgumentError(
+        "ScaleCalibrationOptions.max_ray_range_m must be in [1, 40] m");
   if (absl::Status s = filter.Validate(); !s.ok()) return s;
   return likelihood.Validate();
+}
+
+namespace {
+
+// Metric ranges below this are below the table's clip at every scale.
+double ClipFor(double table_range_m, const ScaleCalibrationOptions& options) {
+  return 0.95 * table_range_m * options.min_scale;
+}
+
+bool Reaches(const RayTable& table, const ScaleCalibrationOptions& options) {
+  return ClipFor(table.options().max_range_m, options) >= options.max_ray_range_m - 1e-9;
+}
+
+}  // namespace
+
+RayTableOptions CalibrationTableOptions(const RayTableOptions& base,
+                                        const ScaleCalibrationOptions& options) {
+  RayTableOptions out = base;
+  const double needed = options.max_ray_range_m / (0.95 * options.min_scale);
+  out.max_range_m = std::min(65.0, std::max(base.max_range_m, needed));
+  return out;
+}
+
+int64_t ScaleCalibrator::TableBytesFor(const Floorplan& plan, const RayTable& table,
+                                       const ScaleCalibrationOptions& options) {
+  if (Reaches(table, options)) return 0;
+  return RayTable::MemoryBytesFor(plan, CalibrationTableOptions(table.options(), options));
+}
+
+absl::StatusOr<std::unique_ptr<ScaleCalibrator>> ScaleCalibrator::Create(
+    const Floorplan& plan, const RayTable& table, const ScaleCalibrationOptions& options,
+    ThreadPool* pool) {
+  if (absl::Status s = options.Validate(); !s.ok()) return s;
+  if (Reaches(table, options)) return Create(table, options, pool);
+  absl::StatusOr<RayTable> own =
+      RayTable::Build(plan, CalibrationTableOptions(table.options(), options), pool);
+  if (!own.ok()) return own.status();
+  auto owned = std::make_unique<const RayTable>(std::move(*own));
+  const RayTable& ref = *owned;
+  return Make(ref, options, pool, std::move(owned));
 }
 
 absl::StatusOr<std::unique_ptr<ScaleCalibrator>> ScaleCalibrator::Create(
     const RayTable& table, const ScaleCalibrationOptions& options, ThreadPool* pool) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
+  return Make(table, options, pool, nullptr);
+}
+
+absl::StatusOr<std::unique_ptr<ScaleCalibrator>> ScaleCalibrator::Make(
+    const RayTable& table, const ScaleCalibrationOptions& options, ThreadPool* pool,
+    std::unique_ptr<const RayTable> owned_table) {
   std::vector<double> scales(options.hypotheses);
   const double l0 = std::log(options.min_scale), l1 = std::log(options.max_scale);
   for (int k = 0; k < options.hypotheses; ++k)
@@ -33,20 +82,34 @@ absl::StatusOr<std::unique_ptr<ScaleCalibrator>> ScaleCalibrator::Create(
     if (!f.ok()) return f.status();
     filters.push_back(std::move(*f));
   }
-  // Metric ranges below this are below the table's clip at every scale.
-  const double clip_m = 0.95 * table.options().max_range_m * options.min_scale;
-  return std::unique_ptr<ScaleCalibrator>(
-      new ScaleCalibrator(options, std::move(scales), std::move(filters), clip_m));
+  const double clip_m =
+      std::min(options.max_ray_range_m, ClipFor(table.options().max_range_m, options));
+  return std::unique_ptr<ScaleCalibrator>(new ScaleCalibrator(
+      options, std::move(scales), std::move(filters), clip_m, std::move(owned_table)));
 }
 
 ScaleCalibrator::ScaleCalibrator(const ScaleCalibrationOptions& options, std::vector<double> scales,
                                  std::vector<std::unique_ptr<HistogramFilter>> filters,
-                                 double clip_m)
+                                 double clip_m, std::unique_ptr<const RayTable> owned_table)
     : options_(options),
+      owned_table_(std::move(owned_table)),
       clip_m_(clip_m),
       scales_(std::move(scales)),
       filters_(std::move(filters)),
-      log_evidence_(scales_.size(), 0.0) {}
+      log_evidence_(scales_.size(), 0.0) {
+  // A hypothesis compares plan-metre residuals e / s_k; charging them per
+  // METRIC metre (sharpness x s_k, caps / s_k) keeps every hypothesis's
+  // likelihood a density over the same metric rays. Charged per plan metre,
+  // the larger scales would see every residual shrunk and win on noise alone.
+  // (Exact for the L1-family costs; the beam mixture keeps its plan-metre
+  // shape terms.)
+  for (double s : scales_) {
+    LikelihoodOptions l = options_.likelihood;
+    l.scale *= s;
+    l.truncation_m /= s;
+    likelihoods_.push_back(l);
+  }
+}
 
 absl::Status ScaleCalibrator::Step(const Rays& rays, const Pose2& relative_motion) {
   if (absl::Status s = rays.Validate(); !s.ok()) return s;
@@ -73,8 +136,7 @@ absl::Status ScaleCalibrator::Step(const Rays& rays, const Pose2& relative_motio
     if (kept == 0) continue;  // nothing to weigh the scales by this frame
     Rays scaled = usable;
     for (double& r : scaled.ranges) r *= inv;
-    if (absl::Status s = filters_[k]->UpdateWithRays(scaled, options_.likelihood); !s.ok())
-      return s;
+    if (absl::Status s = filters_[k]->UpdateWithRays(scaled, likelihoods_[k]); !s.ok()) return s;
     log_evidence_[k] += filters_[k]->last_log_marginal();
   }
   if (frames_ > 0) travelled_m_ += std::hypot(relative_motion.x, relative_motion.y);

@@ -22,7 +22,15 @@
 // Rays near the clip are ignored: a range clipped at the table's max range
 // says only "at least this far", and at another scale the table clips its
 // predictions elsewhere, which would bias the estimate towards 1 in open
-// halls. A frame with no other ray only moves the filters.
+// halls. A frame with no other ray only moves the filters. So that open
+// halls keep their rays, a calibration matches against its own table, which
+// reaches max_ray_range_m at the smallest scale (CalibrationTableOptions):
+// a session's 10 m table would drop every ray beyond 7.1 m.
+//
+// Units. Each hypothesis charges its residuals per METRIC metre (the
+// likelihood's sharpness x s, its caps / s), so every hypothesis scores the
+// same metric rays by the same density; charged per plan metre, the larger
+// scales would see every residual shrunk and win on noise alone.
 //
 // Cost: hypotheses x one filter (memory and time); a calibration is a
 // one-off walk, not a session's steady state.
@@ -38,6 +46,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/filter.h"
+#include "core/floorplan.h"
 #include "core/likelihood.h"
 #include "core/observation.h"
 #include "core/raymap.h"
@@ -53,8 +62,16 @@ struct ScaleCalibrationOptions {
   // not by a few rays that hit furniture.
   LikelihoodOptions likelihood{.cost = RobustCost::kTruncatedL1};
   double min_margin_nats = 10.0;
+  // Metric rays at or beyond this are ignored (15 m: the learned model's
+  // deepest depth hypothesis).
+  double max_ray_range_m = 15.0;
   absl::Status Validate() const;
 };
+
+// 'base' with max_range_m raised (at most to 65 m) so that a metric ray of
+// options.max_ray_range_m is unclipped at options.min_scale.
+RayTableOptions CalibrationTableOptions(const RayTableOptions& base,
+                                        const ScaleCalibrationOptions& options);
 
 struct ScaleEstimate {
   double scale = 1.0;  // true metres per plan metre: multiply the resolution by it
@@ -68,9 +85,20 @@ struct ScaleEstimate {
 
 class ScaleCalibrator {
  public:
-  // 'table' must outlive the calibrator.
+  // Matches against 'table' as it is ('table' must outlive the
+  // calibrator): rays beyond its reach at min_scale are ignored.
   static absl::StatusOr<std::unique_ptr<ScaleCalibrator>> Create(
       const RayTable& table, const ScaleCalibrationOptions& options, ThreadPool* pool = nullptr);
+  // Matches against 'table' ('plan''s; must outlive the calibrator) when it
+  // reaches as far as CalibrationTableOptions asks, else against its own
+  // table built from 'plan' (on 'pool'; ~the session table's build time and
+  // memory, see TableBytesFor).
+  static absl::StatusOr<std::unique_ptr<ScaleCalibrator>> Create(
+      const Floorplan& plan, const RayTable& table, const ScaleCalibrationOptions& options,
+      ThreadPool* pool = nullptr);
+  // The bytes of the table the second Create would build (0: it uses 'table').
+  static int64_t TableBytesFor(const Floorplan& plan, const RayTable& table,
+                               const ScaleCalibrationOptions& options);
 
   // One frame: metric rays, and the metric motion since the previous frame
   // (ignored on the first frame). InvalidArgument (state unchanged) for bad
@@ -79,14 +107,23 @@ class ScaleCalibrator {
   ScaleEstimate Estimate() const;
 
  private:
+  // 'table' is 'owned_table' when that is set. 'options' are valid.
+  static absl::StatusOr<std::unique_ptr<ScaleCalibrator>> Make(
+      const RayTable& table, const ScaleCalibrationOptions& options, ThreadPool* pool,
+      std::unique_ptr<const RayTable> owned_table);
   ScaleCalibrator(const ScaleCalibrationOptions& options, std::vector<double> scales,
-                  std::vector<std::unique_ptr<HistogramFilter>> filters, double clip_m);
+                  std::vector<std::unique_ptr<HistogramFilter>> filters, double clip_m,
+                  std::unique_ptr<const RayTable> owned_table);
 
   const ScaleCalibrationOptions options_;
+  // The table the filters match against when the calibrator built it
+  // (declared before them: destroyed after them).
+  const std::unique_ptr<const RayTable> owned_table_;
   // Metric rays at or beyond this are ignored (see Step).
   const double clip_m_;
   const std::vector<double> scales_;
   std::vector<std::unique_ptr<HistogramFilter>> filters_;
+  std::vector<LikelihoodOptions> likelihoods_;  // per hypothesis, in metric units
   std::vector<double> log_evidence_;
   int frames_ = 0;
   double travelled_m_ = 0;

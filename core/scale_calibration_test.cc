@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <random>
 
@@ -20,9 +21,13 @@ struct Walk {
   std::vector<Pose2> motion;  // motion[i]: frame i-1 -> i (motion[0] unused)
 };
 
-Walk MakeWalk(const Floorplan& truth, double length_m, uint32_t seed) {
+// Rays with nothing within 'sensor_range_m' are invalid (no return), as a
+// depth sensor reports them; 'noise_m' is Gaussian range noise.
+Walk MakeWalk(const Floorplan& truth, double length_m, uint32_t seed, double sensor_range_m = 10.0,
+              double noise_m = 0.0) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<double> u(0, 1);
+  std::normal_distribution<double> noise(0.0, noise_m > 0 ? noise_m : 1.0);
   auto clearance = [&](double x, double y) {
     double best = 1e9;
     for (int k = 0; k < 16; ++k)
@@ -39,8 +44,11 @@ Walk MakeWalk(const Floorplan& truth, double length_m, uint32_t seed) {
     for (int k = 0; k < 40; ++k) {
       const double b = (k - 19.5) / 39.0 * (kPi / 2);
       r.bearings.push_back(b);
-      r.ranges.push_back(CastRay(truth, pose.translation(), pose.yaw + b, 10.0));
+      const double range = CastRay(truth, pose.translation(), pose.yaw + b, sensor_range_m);
+      r.valid.push_back(range < sensor_range_m - 1e-6 ? 1 : 0);
+      r.ranges.push_back(noise_m > 0 ? std::max(0.05, range + noise_m * noise(rng)) : range);
     }
+    if (std::find(r.valid.begin(), r.valid.end(), 1) == r.valid.end()) r.valid.clear();
     walk.rays.push_back(std::move(r));
     walk.motion.push_back(RelativePose(prev, pose));
     prev = pose;
@@ -58,10 +66,12 @@ Walk MakeWalk(const Floorplan& truth, double length_m, uint32_t seed) {
   return walk;
 }
 
+// As a session does: the calibrator builds its own longer-range table from
+// the plan, the session's 10 m table being too short.
 ScaleEstimate Calibrate(const Floorplan& plan, const Walk& walk) {
   auto table = RayTable::Build(plan, {});
   EXPECT_TRUE(table.ok());
-  auto cal = ScaleCalibrator::Create(*table, {});
+  auto cal = ScaleCalibrator::Create(plan, *table, {});
   EXPECT_TRUE(cal.ok()) << cal.status();
   for (size_t i = 0; i < walk.rays.size(); ++i)
     EXPECT_TRUE((*cal)->Step(walk.rays[i], walk.motion[i]).ok());
@@ -92,6 +102,39 @@ TEST(ScaleCalibrationTest, AnExactPlanCalibratesToOne) {
   EXPECT_TRUE(e.resolved);
 }
 
+// An open hall: most walls are beyond the 7.1 m a 10 m table keeps
+// unclipped at the smallest scale, so the calibration needs its own table.
+TEST(ScaleCalibrationTest, AnOpenHallCalibratesWithItsOwnLongerTable) {
+  const Floorplan truth = testing::MakeRandomBoxes(17, 0.1, 4, 3);
+  const Walk walk = MakeWalk(truth, 40.0, 5, 15.0);
+  auto plan = Floorplan::FromImage(truth.ToImage(), 0.1 / 1.2, {}, true);
+  ASSERT_TRUE(plan.ok());
+  auto short_table = RayTable::Build(*plan, {});
+  ASSERT_TRUE(short_table.ok());
+  EXPECT_GT(ScaleCalibrator::TableBytesFor(*plan, *short_table, {}), 0);
+  const RayTableOptions long_options = CalibrationTableOptions({}, {});
+  EXPECT_NEAR(long_options.max_range_m, 15.0 / (0.95 * 0.75), 1e-9);
+  auto long_table = RayTable::Build(*plan, long_options);
+  ASSERT_TRUE(long_table.ok());
+  EXPECT_EQ(ScaleCalibrator::TableBytesFor(*plan, *long_table, {}), 0);
+
+  const ScaleEstimate e = Calibrate(*plan, walk);
+  std::printf("open hall: scale %.4f [%.3f, %.3f]%s\n", e.scale, e.interval_low, e.interval_high,
+              e.resolved ? " resolved" : "");
+  EXPECT_NEAR(e.scale, 1.2, 1.2 * 0.03);
+  EXPECT_TRUE(e.resolved);
+}
+
+// Noisy metric rays (0.5 m; learned ones err 0.3 m at the median): every hypothesis charges the
+// residuals per metric metre, so noise does not favour the larger scales.
+TEST(ScaleCalibrationTest, NoisyRaysDoNotPullTheScaleUp) {
+  const Floorplan truth = testing::MakeMultiRoom(0.05);
+  const ScaleEstimate e = Calibrate(truth, MakeWalk(truth, 50.0, 11, 10.0, 0.5));
+  std::printf("noisy rays, exact plan: scale %.4f [%.3f, %.3f]%s\n", e.scale, e.interval_low,
+              e.interval_high, e.resolved ? " resolved" : "");
+  EXPECT_NEAR(e.scale, 1.0, 0.03);
+}
+
 TEST(ScaleCalibrationTest, RejectsBadInputWithoutChangingState) {
   const Floorplan truth = testing::MakeSingleRoom(6, 4, 0.05);
   auto table = RayTable::Build(truth, {});
@@ -99,6 +142,9 @@ TEST(ScaleCalibrationTest, RejectsBadInputWithoutChangingState) {
   ScaleCalibrationOptions bad;
   bad.min_scale = 2, bad.max_scale = 1;
   EXPECT_FALSE(ScaleCalibrator::Create(*table, bad).ok());
+  ScaleCalibrationOptions short_rays;
+  short_rays.max_ray_range_m = 0.5;
+  EXPECT_FALSE(ScaleCalibrator::Create(truth, *table, short_rays).ok());
   auto cal = ScaleCalibrator::Create(*table, {});
   ASSERT_TRUE(cal.ok());
   Rays empty;

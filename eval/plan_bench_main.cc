@@ -144,6 +144,7 @@ int main(int argc, char** argv) {
   bool depth = false, no_scale = false;
   std::string variants_arg, costs_arg = "l1,truncated_l1,asymmetric";
   double likelihood_scale = 0, truncation_m = 0, wall_crossing = 0, ray_spacing_deg = 10;
+  double sensor_range_m = 10;
   std::string encoder_dir, segments_out, encoder_cost_arg;
   app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
   app.add_option("--first-building", first_building,
@@ -179,6 +180,10 @@ int main(int argc, char** argv) {
                  "probability that the belief walks through a plan wall at most 0.3 m thick "
                  "(FilterOptions.wall_crossing; 0 = walls impassable)")
       ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--sensor-range", sensor_range_m,
+                 "scale calibration: the depth sensor's range, metres (rays with nothing "
+                 "closer are no-return rays, core::Rays::no_return)")
+      ->check(CLI::Range(1.0, 40.0));
   app.add_option("--segments-out", segments_out,
                  "write every tracking segment, frame by frame, as JSON lines here (for failure "
                  "analysis: truth, error, status, and whether the plan has the truth's cell free)");
@@ -347,10 +352,12 @@ int main(int argc, char** argv) {
           absl::StatusOr<core::Floorplan> plan =
               core::Floorplan::FromImage(truth.ToImage(), truth.resolution() * stated, {}, true);
           if (!plan.ok()) return 1;
+          // The session's table; the calibrator builds its own longer one
+          // from the plan, as flocd's calibration sessions do.
           absl::StatusOr<core::RayTable> table = core::RayTable::Build(*plan, {}, &pool);
           if (!table.ok()) return 1;
           absl::StatusOr<std::unique_ptr<core::ScaleCalibrator>> cal =
-              core::ScaleCalibrator::Create(*table, {}, &pool);
+              core::ScaleCalibrator::Create(*plan, *table, {}, &pool);
           if (!cal.ok()) return 1;
           core::Pose2 prev = (*sc)->Pose(0);
           double travelled = 0;
@@ -365,7 +372,11 @@ int main(int argc, char** argv) {
             for (int k = 0; k < 40; ++k) {
               const double bearing = (k - 19.5) / 39.0 * (std::atan(4.0 / 3.0) * 2);
               rays.bearings.push_back(bearing);
-              rays.ranges.push_back(core::CastRay(truth, m.translation(), m.yaw + bearing, 10.0));
+              const double r =
+                  core::CastRay(truth, m.translation(), m.yaw + bearing, sensor_range_m);
+              rays.ranges.push_back(r);
+              // Nothing within the sensor's range: a no-return ray (a bound).
+              rays.no_return.push_back(r < sensor_range_m - 1e-6 ? 0 : 1);
             }
             if (!(*cal)->Step(rays, motion).ok()) return 1;
             ++used;
@@ -388,7 +399,8 @@ int main(int argc, char** argv) {
                {"interval", {e.interval_low, e.interval_high}},
                {"resolved", e.resolved},
                {"travelled_m", e.travelled_m},
-               {"frames", used}});
+               {"frames", used},
+               {"sensor_range_m", sensor_range_m}});
         }
       }
     }

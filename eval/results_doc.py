@@ -399,10 +399,10 @@ def encoder_matching_label(run):
     return ", ".join(parts)
 
 
-def plan_section(w, tolerant_paths, scale_path, encoder_paths=()):
+def plan_section(w, tolerant_paths, scale_paths, encoder_paths=()):
     """docs/plans.md's plan-versus-reality figures, from floc-plan-bench's JSON files:
     the plan-tolerant settings pooled over the building sets given, the learned model's
-    runs (encoder_paths) and the scale calibration. Nothing is written when no
+    runs (encoder_paths) and the scale calibrations (scale_paths). Nothing is written when no
     tolerant file is given."""
     runs = [json.load(open(p)) for p in tolerant_paths]
     if not runs:
@@ -461,21 +461,31 @@ def plan_section(w, tolerant_paths, scale_path, encoder_paths=()):
                 " | ".join("%s / **%.2f %%**" % (P(r["tracking_sr_1m"]),
                                                  100 * r["false_tracking_of_all"])
                            for r in run["rows"])))
-    if scale_path and os.path.exists(scale_path):
-        sc = json.load(open(scale_path))
-        walks = sc["scale"]
-        within = [x for x in walks if abs(x["relative_error"]) <= PLAN_SCALE_GOAL]
-        resolved = [x for x in walks if x["resolved"]]
-        wrong_resolved = [x for x in resolved if abs(x["relative_error"]) > PLAN_SCALE_GOAL]
-        w("\nScale calibration (`%s`, %.0f s: `%s`): the exact plan stated 0.8x or 1.25x its true\n"
-          "resolution, calibrated over the first 50 m of each tour. %d of %d walks are within %.0f %%\n"
-          "(goal: within %.0f %% after 50 m for a plan 20 %% off, %s); %d say `resolved`, %d of them\n"
-          "wrongly (more than %.0f %% off); the other %d say `unresolved`. Per walk: docs/plans.md.\n" % (
-              scale_path, sc["wall_s"], sc["command"], len(within), len(walks),
-              100 * PLAN_SCALE_GOAL, 100 * PLAN_SCALE_GOAL,
-              "reached" if len(within) == len(walks) else "not reached on every walk",
-              len(resolved), len(wrong_resolved), 100 * PLAN_SCALE_GOAL,
-              len(walks) - len(resolved)))
+    scale_runs = [(p, json.load(open(p))) for p in scale_paths if os.path.exists(p)]
+    if scale_runs:
+        w("\nScale calibration: the exact plan stated 0.8x or 1.25x its true resolution, calibrated\n"
+          "over the first 50 m of each tour with 40 oracle rays and the true relative motion (goal:\n"
+          "within %.0f %% after 50 m for a plan 20 %% off). The sensor's range: rays with nothing closer\n"
+          "are invalid (no return). Per walk: docs/plans.md.\n" % (100 * PLAN_SCALE_GOAL))
+        w("| set | sensor range | file | within %.0f %% | worst error | resolved | resolved but > %.0f %% off |"
+          % (100 * PLAN_SCALE_GOAL, 100 * PLAN_SCALE_GOAL))
+        w("|---|---|---|---|---|---|---|")
+        for p, sc in scale_runs:
+            walks = sc["scale"]
+            within = [x for x in walks if abs(x["relative_error"]) <= PLAN_SCALE_GOAL]
+            resolved = [x for x in walks if x["resolved"]]
+            wrong = [x for x in resolved if abs(x["relative_error"]) > PLAN_SCALE_GOAL]
+            worst = max(walks, key=lambda x: abs(x["relative_error"]))
+            sensor = walks[0].get("sensor_range_m")
+            w("| %d | %s | `%s` | %d / %d | %+.1f %% (%s x%.2f) | %d / %d | %d |" % (
+                sc.get("first_building", 0),
+                "%.0f m" % sensor if sensor else "10 m, every ray valid",
+                os.path.basename(p), len(within), len(walks), 100 * worst["relative_error"],
+                worst["building"], worst["stated_factor"], len(resolved), len(walks), len(wrong)))
+        met = all(abs(x["relative_error"]) <= PLAN_SCALE_GOAL
+                  for _, sc in scale_runs for x in sc["scale"])
+        w("\nGoal: the calibrated scale within %.0f %% after 50 m: %s.\n" % (
+            100 * PLAN_SCALE_GOAL, "reached on every walk" if met else "not reached on every walk"))
 
 
 def main():
@@ -492,8 +502,9 @@ def main():
     ap.add_argument("--plan-encoder", action="append", default=None,
                     help="floc-plan-bench --encoder JSON (default: "
                          "docs/results/plan-bench-u24k-b*.json)")
-    ap.add_argument("--plan-scale", default="docs/results/plan-bench-scale.json",
-                    help="floc-plan-bench scale-calibration JSON ('' for none)")
+    ap.add_argument("--plan-scale", action="append", default=None,
+                    help="floc-plan-bench scale-calibration JSON, one per set and sensor range "
+                         "(default: docs/results/plan-bench-scale-*.json; '' for none)")
     ap.add_argument("--out-dir", default="out/eval")
     ap.add_argument("--suite", default="eval/suites/benchmark.json")
     ap.add_argument("--doc", default="docs/results.md")
@@ -508,6 +519,9 @@ def main():
     if a.plan_bench is None:
         a.plan_bench = sorted(glob.glob("docs/results/plan-bench-tolerant-b*.json"),
                               key=lambda p: int(p.rsplit("-b", 1)[1].split(".")[0]))
+    if a.plan_scale is None:
+        a.plan_scale = sorted(glob.glob("docs/results/plan-bench-scale-*.json"))
+    a.plan_scale = [p for p in a.plan_scale if p]
     if a.plan_encoder is None:
         a.plan_encoder = sorted(glob.glob("docs/results/plan-bench-u24k-b*.json"))
     if not a.ray_errors:

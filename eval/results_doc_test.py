@@ -42,13 +42,39 @@ class PlanSectionTest(unittest.TestCase):
                 with open(paths[-1], "w") as f:
                     json.dump(r, f)
             out = []
-            results_doc.plan_section(out.append, paths, "")
+            results_doc.plan_section(out.append, paths, [])
         text = "\n".join(out)
         self.assertIn("tracking SR@1m >= 90 %: 93.8 %, reached", text)
         # 1.5 % pooled and 3 % in set 2: both over the 1 % goal.
         self.assertIn("at most 1.50 % pooled (walls-20), not reached", text)
         self.assertIn("most 3.00 % (walls-20, set 2), not reached", text)
         self.assertNotIn("Scale calibration", text)
+
+    def test_scale_rows_count_each_file_and_the_goal_holds_only_if_every_walk_does(self):
+        def walk(building, factor, err, resolved, sensor=10.0):
+            return {"building": building, "stated_factor": factor, "relative_error": err,
+                    "resolved": resolved, "sensor_range_m": sensor}
+        good = {"first_building": 0, "scale": [walk("hall-0", 0.8, 0.01, True),
+                                               walk("mall-0", 1.25, -0.02, True)]}
+        bad = {"first_building": 2, "scale": [walk("hall-2", 0.8, 0.001, True, 15.0),
+                                              walk("mall-2", 1.25, -0.04, True, 15.0)]}
+        runs = [run(0, [row("walls-20", 24, 0.875, 0.0)])]
+        with tempfile.TemporaryDirectory() as d:
+            paths, scales = [], []
+            for name, obj, dest in (("b0.json", runs[0], paths), ("s-good.json", good, scales),
+                                    ("s-bad.json", bad, scales)):
+                dest.append(os.path.join(d, name))
+                with open(dest[-1], "w") as f:
+                    json.dump(obj, f)
+            out = []
+            results_doc.plan_section(out.append, paths, scales[:1])
+            self.assertIn("reached on every walk", "\n".join(out))
+            out = []
+            results_doc.plan_section(out.append, paths, scales)
+        text = "\n".join(out)
+        self.assertIn("| 0 | 10 m | `s-good.json` | 2 / 2 | -2.0 % (mall-0 x1.25) | 2 / 2 | 0 |", text)
+        self.assertIn("| 2 | 15 m | `s-bad.json` | 1 / 2 | -4.0 % (mall-2 x1.25) | 2 / 2 | 1 |", text)
+        self.assertIn("not reached on every walk", text)
 
     def test_encoder_matching_label_names_the_overrides(self):
         label = results_doc.encoder_matching_label
@@ -63,7 +89,7 @@ class PlanSectionTest(unittest.TestCase):
 
     def test_no_files_no_section(self):
         out = []
-        results_doc.plan_section(out.append, [], "")
+        results_doc.plan_section(out.append, [], [])
         self.assertEqual(out, [])
 
 

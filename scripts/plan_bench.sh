@@ -4,9 +4,11 @@
 #  2. runs every perturbed plan with the plan-tolerant settings on each building set
 #     (--first-building 0, 2, 4, 6 by default; each set ~5 min on 2 cores) into
 #     $OUT/tolerant-b<N>/plan-bench.json, with every segment in tolerant-b<N>.jsonl,
-#  3. unless --no-scale, the scale calibration (~25 min) into $OUT/scale/plan-bench.json.
+#  3. unless --no-scale, the scale calibration on building sets 0 and 2, with a 10 m
+#     (depth camera) and a 15 m (the learned model's reach) sensor (~7 min each) into
+#     $OUT/scale-s<R>-b<N>/plan-bench.json.
 # Afterwards copy the JSON files to docs/results/plan-bench-tolerant-b<N>.json and
-# plan-bench-scale.json and run eval/results_doc.py, which pools the sets.
+# plan-bench-scale-s<R>-b<N>.json and run eval/results_doc.py, which pools the sets.
 # Usage: scripts/plan_bench.sh [--sets 0,2,4,6] [--out DIR] [--no-scale]
 set -euo pipefail
 
@@ -46,5 +48,10 @@ for b in "${sets[@]}"; do
   echo "plan_bench: set $b in $(( $(date +%s) - start )) s: $OUT/tolerant-b$b/plan-bench.json" >&2
 done
 if [ "$SCALE" = 1 ]; then
-  "$BENCH" --buildings 2 --frames 300 --variants none --out "$OUT/scale"
+  for b in 0 2; do
+    for r in 10 15; do
+      "$BENCH" --buildings 2 --first-building "$b" --frames 300 --variants none --costs none \
+        --sensor-range "$r" --out "$OUT/scale-s$r-b$b"
+    done
+  done
 fi

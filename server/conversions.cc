@@ -152,12 +152,17 @@ absl::StatusOr<core::Rays> RaysFromProto(const v1::RayObservation& in, int max_r
   if (in.valid_size() != 0 && in.valid_size() != n) {
     return absl::InvalidArgumentError("rays.valid must be empty or as long as bearings_rad");
   }
+  if (in.no_return_size() != 0 && in.no_return_size() != n) {
+    return absl::InvalidArgumentError("rays.no_return must be empty or as long as bearings_rad");
+  }
   core::Rays rays;
   rays.bearings.assign(in.bearings_rad().begin(), in.bearings_rad().end());
   rays.ranges.assign(in.ranges_m().begin(), in.ranges_m().end());
   rays.weights.assign(in.weights().begin(), in.weights().end());
   rays.valid.reserve(in.valid_size());
   for (bool v : in.valid()) rays.valid.push_back(v ? 1 : 0);
+  rays.no_return.reserve(in.no_return_size());
+  for (bool v : in.no_return()) rays.no_return.push_back(v ? 1 : 0);
   if (absl::Status s = rays.Validate(); !s.ok()) {
     return absl::InvalidArgumentError(absl::StrCat("rays: ", s.message()));
   }
@@ -171,6 +176,7 @@ void ToProto(const core::Rays& rays, v1::RayObservation* out) {
     out->add_ranges_m(rays.ranges[k]);
     if (!rays.weights.empty()) out->add_weights(rays.weights[k]);
     if (!rays.valid.empty()) out->add_valid(rays.valid[k] != 0);
+    if (!rays.no_return.empty()) out->add_no_return(rays.no_return[k] != 0);
   }
 }
 

@@ -48,6 +48,17 @@ TEST(ConversionsTest, RaysValidation) {
   EXPECT_EQ(RaysFromProto(r, 10).status().code(), absl::StatusCode::kInvalidArgument);
   r.add_ranges_m(2.0);
   EXPECT_EQ(RaysFromProto(r, 1).status().code(), absl::StatusCode::kResourceExhausted);
+  r.add_no_return(true);  // one flag for two rays
+  EXPECT_EQ(RaysFromProto(r, 10).status().code(), absl::StatusCode::kInvalidArgument);
+  r.add_no_return(false);
+  absl::StatusOr<core::Rays> rays = RaysFromProto(r, 10);
+  ASSERT_TRUE(rays.ok()) << rays.status();
+  EXPECT_TRUE(rays->is_no_return(0));
+  EXPECT_FALSE(rays->is_no_return(1));
+  v1::RayObservation back;
+  ToProto(*rays, &back);
+  ASSERT_EQ(back.no_return_size(), 2);
+  EXPECT_TRUE(back.no_return(0));
 }
 
 }  // namespace

@@ -181,6 +181,7 @@ absl::Status ValidateFloorplanId(const std::string& id) {
 void ToProto(const FloorplanEntry& e, v1::FloorplanInfo* out) {
   out->set_id(e.id);
   out->set_display_name(e.display_name);
+  out->set_approximate(e.approximate);
   out->set_version(e.version);
   out->set_format(e.format);
   out->set_width_m(e.floorplan->width_m());
@@ -501,6 +502,7 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   auto entry = std::make_shared<FloorplanEntry>();
   entry->id = meta.id();
   entry->display_name = meta.display_name();
+  entry->approximate = meta.approximate();
   entry->format = meta.format();
   entry->version = fp->content_hash();
   entry->drawing_import = std::move(drawing_report);

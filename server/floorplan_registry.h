@@ -55,6 +55,7 @@ struct FloorplanEntry {
   v1::PrecomputeInfo precompute;
   v1::FloorplanCheck check;                // plausibility warnings (every format)
   v1::DrawingImportReport drawing_import;  // DRAWING uploads only
+  bool approximate = false;                // UploadMetadata.approximate
   int64_t created_unix_ms = 0;
   // The principal whose upload made this version current ("" with auth off
   // or for versions stored before ownership was recorded).

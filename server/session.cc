@@ -44,6 +44,17 @@ SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatc
   return out;
 }
 
+SessionSpec WithPlanTolerance(const SessionSpec& spec) {
+  SessionSpec out = spec;
+  core::ApplyPlanTolerant({.cost = spec.likelihood_cost_set,
+                           .scale = spec.likelihood_scale_set,
+                           .truncation = spec.truncation_set,
+                           .wall_crossing = spec.wall_crossing_set},
+                          &out.localizer);
+  out.plan_tolerant = true;
+  return out;
+}
+
 absl::StatusOr<std::unique_ptr<Session>> Session::Create(
     std::string id, const SessionSpec& spec, std::shared_ptr<const FloorplanEntry> floorplan,
     core::RayEncoderInterface* encoder, core::ThreadPool* compute, FrameLimits limits) {
@@ -70,7 +81,8 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(
           core::ObservationModelName(model), " (it runs: ", names, ")"));
     }
   }
-  const SessionSpec effective = rgb ? WithEncoderMatching(spec, encoder->matching()) : spec;
+  SessionSpec effective = rgb ? WithEncoderMatching(spec, encoder->matching()) : spec;
+  if (floorplan->approximate) effective = WithPlanTolerance(effective);
   auto session = std::unique_ptr<Session>(
       new Session(std::move(id), effective, floorplan, encoder, limits, model));
   absl::StatusOr<std::unique_ptr<core::Localizer>> localizer = core::Localizer::Create(
@@ -83,17 +95,22 @@ absl::StatusOr<std::unique_ptr<Session>> Session::Create(
   std::unique_ptr<core::ScaleCalibrator> calibrator;
   if (effective.scale_calibration.has_value()) {
     core::ScaleCalibrationOptions co = *effective.scale_calibration;
+    // The beliefs, plus the calibration's own longer-range table when the
+    // floorplan's does not reach max_ray_range_m (core/scale_calibration.h).
     const double bytes = static_cast<double>(co.hypotheses) * floorplan->table->num_cells() *
-                         floorplan->table->num_headings() * sizeof(float);
+                             floorplan->table->num_headings() * sizeof(float) +
+                         static_cast<double>(core::ScaleCalibrator::TableBytesFor(
+                             *floorplan->floorplan, *floorplan->table, co));
     if (bytes > static_cast<double>(int64_t{1} << 30)) {
-      return absl::ResourceExhaustedError(absl::StrCat(
-          "scale_calibration: ", co.hypotheses, " hypotheses on this floorplan need ",
-          static_cast<int64_t>(bytes / (1 << 20)), " MiB of beliefs (limit 1024 MiB); use fewer"));
+      return absl::ResourceExhaustedError(
+          absl::StrCat("scale_calibration: ", co.hypotheses, " hypotheses on this floorplan need ",
+                       static_cast<int64_t>(bytes / (1 << 20)),
+                       " MiB of beliefs and ray table (limit 1024 MiB); use fewer"));
     }
     co.filter = effective.localizer.filter;
     co.likelihood.scale = effective.localizer.likelihood.scale;
     absl::StatusOr<std::unique_ptr<core::ScaleCalibrator>> c =
-        core::ScaleCalibrator::Create(*floorplan->table, co, compute);
+        core::ScaleCalibrator::Create(*floorplan->floorplan, *floorplan->table, co, compute);
     if (!c.ok()) return c.status();
     calibrator = std::move(*c);
   }
@@ -279,6 +296,7 @@ SessionSnapshot Session::Snapshot() const {
   if (calibrator_ != nullptr) s.scale = calibrator_->Estimate();
   s.belief_bytes = localizer_->filter().memory_bytes();
   s.belief_windowed = localizer_->filter().windowed();
+  s.plan_tolerant = spec_.plan_tolerant;
   s.plan_resolution_m = floorplan_->floorplan->resolution();
   s.frames = frames_;
   s.last_sequence = last_sequence_;

@@ -51,6 +51,13 @@ struct SessionSpec {
   // calibrated scale does not replace it).
   bool likelihood_scale_set = false;
   bool likelihood_cost_set = false;  // likewise for the robust cost
+  // Likewise for the cost cap and wall crossing (an approximate floorplan's
+  // plan-tolerant preset keeps what was set).
+  bool truncation_set = false;
+  bool wall_crossing_set = false;
+  // Resolved in Session::Create: the floorplan is approximate, so the
+  // plan-tolerant preset applies (SessionInfo.plan_tolerant).
+  bool plan_tolerant = false;
   // Matching-fan spacing, radians; unset = core::DefaultMatchingBearings' 10 deg.
   std::optional<double> ray_spacing_rad;
   // RGB sessions: the observation model asked for; unset = the encoder's default.
@@ -78,6 +85,10 @@ struct SessionSpec {
 // An RGB session's spec with the encoder's calibrated matching applied: its
 // cost, its scale unless likelihood_scale_set, its fan spacing.
 SessionSpec WithEncoderMatching(const SessionSpec& spec, const core::EncoderMatching& matching);
+// 'spec' with the plan-tolerant preset applied where nothing was set
+// explicitly, and plan_tolerant set (an approximate floorplan's sessions;
+// after WithEncoderMatching, whose cost and scale it replaces).
+SessionSpec WithPlanTolerance(const SessionSpec& spec);
 
 struct FrameResult {
   std::string floorplan_id;
@@ -111,6 +122,7 @@ struct SessionSnapshot {
   size_t encoder_state_bytes = 0;
   size_t belief_bytes = 0;  // the histogram filter's state now
   bool belief_windowed = false;
+  bool plan_tolerant = false;                // SessionSpec::plan_tolerant
   std::optional<core::ScaleEstimate> scale;  // calibration sessions
   double plan_resolution_m = 0;
 };

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/geometry.h"
+#include "core/localizer.h"
 #include "server/handlers/create_session_handler.h"
 #include "server/options.h"
 #include "server/session.h"
@@ -75,6 +76,37 @@ TEST(SessionSpecTest, AnExplicitCostWinsOverTheModelsAndBadOnesAreRefused) {
   spec = SessionSpecFromProto(r, DefaultServerOptions());
   ASSERT_FALSE(spec.ok());
   EXPECT_NE(spec.status().message().find("cost"), std::string::npos);
+}
+
+// An approximate floorplan's sessions: the plan-tolerant preset replaces the
+// defaults and the model's calibration, but nothing set explicitly.
+TEST(SessionSpecTest, PlanToleranceReplacesTheModelsMatchingButNotExplicitValues) {
+  absl::StatusOr<SessionSpec> spec = SessionSpecFromProto(RgbRequest(), DefaultServerOptions());
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  EXPECT_FALSE(spec->plan_tolerant);
+  SessionSpec s = WithPlanTolerance(WithEncoderMatching(*spec, Calibrated()));
+  EXPECT_TRUE(s.plan_tolerant);
+  EXPECT_EQ(s.localizer.likelihood.cost, core::RobustCost::kTruncatedL1);
+  EXPECT_EQ(s.localizer.likelihood.scale, core::PlanTolerantPreset::kLikelihoodScale);
+  EXPECT_EQ(s.localizer.likelihood.truncation_m, core::PlanTolerantPreset::kTruncationM);
+  EXPECT_EQ(s.localizer.filter.wall_crossing.crossing_probability,
+            core::PlanTolerantPreset::kWallCrossingProbability);
+  ASSERT_TRUE(s.ray_spacing_rad.has_value());  // the model's fan is not the preset's business
+  EXPECT_DOUBLE_EQ(*s.ray_spacing_rad, 5.0 * core::kPi / 180.0);
+
+  v1::CreateSessionRequest r = RgbRequest();
+  r.mutable_filter()->set_likelihood_scale(9.0);
+  r.mutable_filter()->set_truncation_m(2.0);
+  v1::ServerOptions operator_defaults = DefaultServerOptions();
+  operator_defaults.mutable_default_filter()->set_cost(v1::ROBUST_COST_ASYMMETRIC);
+  operator_defaults.mutable_default_filter()->set_wall_crossing_probability(0.1);
+  spec = SessionSpecFromProto(r, operator_defaults);
+  ASSERT_TRUE(spec.ok()) << spec.status();
+  s = WithPlanTolerance(WithEncoderMatching(*spec, Calibrated()));
+  EXPECT_EQ(s.localizer.likelihood.scale, 9.0);
+  EXPECT_EQ(s.localizer.likelihood.truncation_m, 2.0);
+  EXPECT_EQ(s.localizer.likelihood.cost, core::RobustCost::kAsymmetric);
+  EXPECT_EQ(s.localizer.filter.wall_crossing.crossing_probability, 0.1);
 }
 
 TEST(SessionSpecTest, AModelWithoutCalibrationChangesNothing) {

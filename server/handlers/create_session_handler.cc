@@ -57,6 +57,10 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
       request.filter().likelihood_scale() > 0 || options.default_filter().likelihood_scale() > 0;
   spec.likelihood_cost_set = request.filter().cost() != v1::ROBUST_COST_UNSPECIFIED ||
                              options.default_filter().cost() != v1::ROBUST_COST_UNSPECIFIED;
+  spec.truncation_set =
+      request.filter().truncation_m() > 0 || options.default_filter().truncation_m() > 0;
+  spec.wall_crossing_set = request.filter().wall_crossing_probability() > 0 ||
+                           options.default_filter().wall_crossing_probability() > 0;
   if (request.has_scale_calibration() && request.scale_calibration().enabled()) {
     const v1::ScaleCalibrationRequest& c = request.scale_calibration();
     core::ScaleCalibrationOptions co;
@@ -64,6 +68,7 @@ absl::StatusOr<SessionSpec> SessionSpecFromProto(const v1::CreateSessionRequest&
     if (c.max_scale() != 0) co.max_scale = c.max_scale();
     if (c.hypotheses() != 0)
       co.hypotheses = static_cast<int>(std::min<uint32_t>(c.hypotheses(), 1000));
+    if (c.max_ray_range_m() != 0) co.max_ray_range_m = c.max_ray_range_m();
     if (co.hypotheses > 32) {
       return absl::InvalidArgumentError("scale_calibration.hypotheses must be at most 32");
     }

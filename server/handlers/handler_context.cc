@@ -78,6 +78,7 @@ void ToProto(const SessionSnapshot& s, double idle_timeout_s, v1::SessionInfo* o
   out->set_encoder_state_bytes(s.encoder_state_bytes);
   out->set_belief_bytes(s.belief_bytes);
   out->set_belief_windowed(s.belief_windowed);
+  out->set_plan_tolerant(s.plan_tolerant);
   if (s.scale.has_value()) {
     v1::ScaleCalibrationStatus* c = out->mutable_scale_calibration();
     c->set_scale(s.scale->scale);

@@ -386,6 +386,49 @@ TEST_F(ServiceTest, RayObservationsConverge) {
   EXPECT_EQ(r.estimates.back().model_version(), "rays-v1");
 }
 
+// A floorplan uploaded as approximate (the building may differ from it):
+// its sessions run the plan-tolerant preset, say so, stay honest, and the
+// flag survives a restart; re-uploading the same content without it turns it
+// off for new sessions.
+TEST_F(ServiceTest, AnApproximateFloorplansSessionsArePlanTolerant) {
+  absl::StatusOr<std::string> yaml = core::ReadFile(scene_.path + "/map_ros.yaml");
+  absl::StatusOr<std::string> png = core::ReadFile(scene_.path + "/map_ros.png");
+  ASSERT_TRUE(yaml.ok() && png.ok());
+  v1::UploadMetadata meta;
+  meta.set_id("approx");
+  meta.set_format(v1::FLOORPLAN_FORMAT_ROS_YAML);
+  meta.set_approximate(true);
+  auto up = client_->UploadFloorplan(meta, *png, *yaml, 64 << 10);
+  ASSERT_TRUE(up.ok()) << up.status();
+  EXPECT_TRUE(up->floorplan().approximate());
+  const v1::CreateSessionRequest req =
+      SessionRequest("approx", scene_.intrinsics, v1::OBSERVATION_KIND_RAYS);
+  auto session = client_->CreateSession(req);
+  ASSERT_TRUE(session.ok()) << session.status();
+  EXPECT_TRUE(session->plan_tolerant());
+  StreamOutcome r = StreamScene(*client_, session->session_id(), scene_, v1::OBSERVATION_KIND_RAYS);
+  ASSERT_TRUE(r.status.ok()) << r.status;
+  for (size_t i = 0; i < r.estimates.size(); ++i) {
+    if (r.estimates[i].status() == v1::TRACK_STATUS_TRACKING) {
+      EXPECT_LT(r.errors[i], 1.0) << "frame " << i << " says tracking";
+    }
+  }
+  EXPECT_LT(r.errors.back(), 1.0);
+
+  Restart();
+  auto got = client_->GetFloorplan("approx");
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_TRUE(got->approximate());
+  meta.set_approximate(false);
+  auto again = client_->UploadFloorplan(meta, *png, *yaml, 64 << 10);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_TRUE(again->unchanged());
+  EXPECT_FALSE(again->floorplan().approximate());
+  auto exact = client_->CreateSession(req);
+  ASSERT_TRUE(exact.ok()) << exact.status();
+  EXPECT_FALSE(exact->plan_tolerant());
+}
+
 // sessions.max_belief_bytes reaches every session's filter: under a 64 KiB
 // budget a session without a hint searches on blocks (far less than the
 // dense belief), then tracks in a window and converges as usual.
@@ -509,6 +552,9 @@ TEST_F(ServiceTest, ScaleCalibrationSessionRecoversAWrongResolution) {
   EXPECT_FALSE(second.ok());
   // Bad calibration ranges are refused up front.
   req.mutable_scale_calibration()->set_min_scale(2.0);
+  EXPECT_EQ(client_->CreateSession(req).status().code(), absl::StatusCode::kInvalidArgument);
+  req.mutable_scale_calibration()->set_min_scale(0);
+  req.mutable_scale_calibration()->set_max_ray_range_m(100);
   EXPECT_EQ(client_->CreateSession(req).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
