@@ -25,7 +25,11 @@
 // halls. A frame with no other ray only moves the filters. So that open
 // halls keep their rays, a calibration matches against its own table, which
 // reaches max_ray_range_m at the smallest scale (CalibrationTableOptions):
-// a session's 10 m table would drop every ray beyond 7.1 m.
+// a session's 10 m table would drop every ray beyond 7.1 m. No-return rays
+// (Rays::no_return: a short-range sensor saw nothing within its range) are
+// kept like returns below the clip: a hypothesis that predicts a wall closer
+// than the bound pays for it. Dropped, they would favour the smaller scales,
+// whose plans put more walls within the sensor's range.
 //
 // Units. Each hypothesis charges its residuals per METRIC metre (the
 // likelihood's sharpness x s, its caps / s), so every hypothesis scores the

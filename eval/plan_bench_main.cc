@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -144,7 +145,7 @@ int main(int argc, char** argv) {
   bool depth = false, no_scale = false;
   std::string variants_arg, costs_arg = "l1,truncated_l1,asymmetric";
   double likelihood_scale = 0, truncation_m = 0, wall_crossing = 0, ray_spacing_deg = 10;
-  double sensor_range_m = 10;
+  double sensor_range_m = 10, vio_noise = 0;
   std::string encoder_dir, segments_out, encoder_cost_arg;
   app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
   app.add_option("--first-building", first_building,
@@ -184,6 +185,11 @@ int main(int argc, char** argv) {
                  "scale calibration: the depth sensor's range, metres (rays with nothing "
                  "closer are no-return rays, core::Rays::no_return)")
       ->check(CLI::Range(1.0, 40.0));
+  app.add_option("--vio-noise", vio_noise,
+                 "scale calibration: odometry noise as a phone's VIO has it, per step: translation "
+                 "x (1 + N(0, this)), yaw + N(0, this / 10) rad (0 = the true motion; 0.02: "
+                 "floc-synth's VIO drift)")
+      ->check(CLI::Range(0.0, 0.2));
   app.add_option("--segments-out", segments_out,
                  "write every tracking segment, frame by frame, as JSON lines here (for failure "
                  "analysis: truth, error, status, and whether the plan has the truth's cell free)");
@@ -362,10 +368,17 @@ int main(int argc, char** argv) {
           core::Pose2 prev = (*sc)->Pose(0);
           double travelled = 0;
           int used = 0;
+          // Fixed seed per walk: the same noise for every run of the bench.
+          std::mt19937 rng(static_cast<uint32_t>(so.seed * 2 + (stated > 1 ? 1 : 0)));
+          std::normal_distribution<double> unit(0.0, 1.0);
           for (int i = 0; i < (*sc)->num_frames() && travelled < 50.0; ++i) {
             const core::Pose2 pose = (*sc)->Pose(i);
-            const core::Pose2 motion = core::RelativePose(prev, pose);
-            travelled += i > 0 ? std::hypot(motion.x, motion.y) : 0.0;
+            core::Pose2 motion = core::RelativePose(prev, pose);
+            travelled += i > 0 ? std::hypot(motion.x, motion.y) : 0.0;  // the true path
+            if (vio_noise > 0) {
+              const double f = 1.0 + vio_noise * unit(rng);
+              motion = {motion.x * f, motion.y * f, motion.yaw + 0.1 * vio_noise * unit(rng)};
+            }
             prev = pose;
             core::Rays rays;
             const core::Pose2 m = truth.WorldToMap(pose);
@@ -387,9 +400,9 @@ int main(int argc, char** argv) {
           std::fprintf(stderr,
                        "scale %s-%d stated x%.2f: true %.3f, estimate %.3f (%+.1f %%) "
                        "[%.3f, %.3f] %s after %.0f m, %d frames\n",
-                       sim::BuildingStyleName(style), b, stated, true_scale, e.scale, 100 * err,
-                       e.interval_low, e.interval_high, e.resolved ? "resolved" : "unresolved",
-                       e.travelled_m, used);
+                       sim::BuildingStyleName(style), first_building + b, stated, true_scale,
+                       e.scale, 100 * err, e.interval_low, e.interval_high,
+                       e.resolved ? "resolved" : "unresolved", e.travelled_m, used);
           scale_runs.push_back(
               {{"building", absl::StrCat(sim::BuildingStyleName(style), "-", first_building + b)},
                {"stated_factor", stated},
@@ -400,7 +413,8 @@ int main(int argc, char** argv) {
                {"resolved", e.resolved},
                {"travelled_m", e.travelled_m},
                {"frames", used},
-               {"sensor_range_m", sensor_range_m}});
+               {"sensor_range_m", sensor_range_m},
+               {"vio_noise", vio_noise}});
         }
       }
     }

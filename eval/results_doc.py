@@ -464,12 +464,13 @@ def plan_section(w, tolerant_paths, scale_paths, encoder_paths=()):
     scale_runs = [(p, json.load(open(p))) for p in scale_paths if os.path.exists(p)]
     if scale_runs:
         w("\nScale calibration: the exact plan stated 0.8x or 1.25x its true resolution, calibrated\n"
-          "over the first 50 m of each tour with 40 oracle rays and the true relative motion (goal:\n"
-          "within %.0f %% after 50 m for a plan 20 %% off). The sensor's range: rays with nothing closer\n"
-          "are invalid (no return). Per walk: docs/plans.md.\n" % (100 * PLAN_SCALE_GOAL))
-        w("| set | sensor range | file | within %.0f %% | worst error | resolved | resolved but > %.0f %% off |"
-          % (100 * PLAN_SCALE_GOAL, 100 * PLAN_SCALE_GOAL))
-        w("|---|---|---|---|---|---|---|")
+          "over the first 50 m of each tour with 40 oracle rays and the relative motion, true or with\n"
+          "VIO-like noise per step (goal: within %.0f %% after 50 m for a plan 20 %% off). Rays with\n"
+          "nothing within the sensor's range are no-return rays. Per walk: docs/plans.md.\n"
+          % (100 * PLAN_SCALE_GOAL))
+        w("| set | sensor range | odometry | file | within %.0f %% | worst error | resolved | "
+          "resolved but > %.0f %% off |" % (100 * PLAN_SCALE_GOAL, 100 * PLAN_SCALE_GOAL))
+        w("|---|---|---|---|---|---|---|---|")
         for p, sc in scale_runs:
             walks = sc["scale"]
             within = [x for x in walks if abs(x["relative_error"]) <= PLAN_SCALE_GOAL]
@@ -477,9 +478,11 @@ def plan_section(w, tolerant_paths, scale_paths, encoder_paths=()):
             wrong = [x for x in resolved if abs(x["relative_error"]) > PLAN_SCALE_GOAL]
             worst = max(walks, key=lambda x: abs(x["relative_error"]))
             sensor = walks[0].get("sensor_range_m")
-            w("| %d | %s | `%s` | %d / %d | %+.1f %% (%s x%.2f) | %d / %d | %d |" % (
+            vio = walks[0].get("vio_noise", 0)
+            w("| %d | %s | %s | `%s` | %d / %d | %+.1f %% (%s x%.2f) | %d / %d | %d |" % (
                 sc.get("first_building", 0),
                 "%.0f m" % sensor if sensor else "10 m, every ray valid",
+                "VIO noise %.0f %% per step" % (100 * vio) if vio else "true",
                 os.path.basename(p), len(within), len(walks), 100 * worst["relative_error"],
                 worst["building"], worst["stated_factor"], len(resolved), len(walks), len(wrong)))
         met = all(abs(x["relative_error"]) <= PLAN_SCALE_GOAL

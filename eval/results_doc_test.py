@@ -72,8 +72,10 @@ class PlanSectionTest(unittest.TestCase):
             out = []
             results_doc.plan_section(out.append, paths, scales)
         text = "\n".join(out)
-        self.assertIn("| 0 | 10 m | `s-good.json` | 2 / 2 | -2.0 % (mall-0 x1.25) | 2 / 2 | 0 |", text)
-        self.assertIn("| 2 | 15 m | `s-bad.json` | 1 / 2 | -4.0 % (mall-2 x1.25) | 2 / 2 | 1 |", text)
+        self.assertIn("| 0 | 10 m | true | `s-good.json` | 2 / 2 | -2.0 % (mall-0 x1.25) | 2 / 2 | 0 |",
+                      text)
+        self.assertIn("| 2 | 15 m | true | `s-bad.json` | 1 / 2 | -4.0 % (mall-2 x1.25) | 2 / 2 | 1 |",
+                      text)
         self.assertIn("not reached on every walk", text)
 
     def test_encoder_matching_label_names_the_overrides(self):

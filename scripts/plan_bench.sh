@@ -5,10 +5,11 @@
 #     (--first-building 0, 2, 4, 6 by default; each set ~5 min on 2 cores) into
 #     $OUT/tolerant-b<N>/plan-bench.json, with every segment in tolerant-b<N>.jsonl,
 #  3. unless --no-scale, the scale calibration on building sets 0 and 2, with a 10 m
-#     (depth camera) and a 15 m (the learned model's reach) sensor (~7 min each) into
-#     $OUT/scale-s<R>-b<N>/plan-bench.json.
-# Afterwards copy the JSON files to docs/results/plan-bench-tolerant-b<N>.json and
-# plan-bench-scale-s<R>-b<N>.json and run eval/results_doc.py, which pools the sets.
+#     (depth camera) and a 15 m (the learned model's reach) sensor, and at 10 m with VIO-like
+#     odometry noise (~7-9 min each) into $OUT/scale-s<R>-b<N>/ and $OUT/scale-vio-s10-b<N>/.
+# Afterwards copy the JSON files to docs/results/plan-bench-tolerant-b<N>.json,
+# plan-bench-scale-s<R>-b<N>.json and plan-bench-scale-vio-s10-b<N>.json and run
+# eval/results_doc.py, which pools the sets.
 # Usage: scripts/plan_bench.sh [--sets 0,2,4,6] [--out DIR] [--no-scale]
 set -euo pipefail
 
@@ -53,5 +54,7 @@ if [ "$SCALE" = 1 ]; then
       "$BENCH" --buildings 2 --first-building "$b" --frames 300 --variants none --costs none \
         --sensor-range "$r" --out "$OUT/scale-s$r-b$b"
     done
+    "$BENCH" --buildings 2 --first-building "$b" --frames 300 --variants none --costs none \
+      --sensor-range 10 --vio-noise 0.02 --out "$OUT/scale-vio-s10-b$b"
   done
 fi
