@@ -24,9 +24,12 @@ absl::Status ScaleCalibrationOptions::Validate() const {
 
 namespace {
 
+// Rays are kept this far inside the table's clip (at the smallest scale).
+constexpr double kClipMargin = 0.95;
+
 // Metric ranges below this are below the table's clip at every scale.
 double ClipFor(double table_range_m, const ScaleCalibrationOptions& options) {
-  return 0.95 * table_range_m * options.min_scale;
+  return kClipMargin * table_range_m * options.min_scale;
 }
 
 bool Reaches(const RayTable& table, const ScaleCalibrationOptions& options) {
@@ -38,7 +41,7 @@ bool Reaches(const RayTable& table, const ScaleCalibrationOptions& options) {
 RayTableOptions CalibrationTableOptions(const RayTableOptions& base,
                                         const ScaleCalibrationOptions& options) {
   RayTableOptions out = base;
-  const double needed = options.max_ray_range_m / (0.95 * options.min_scale);
+  const double needed = options.max_ray_range_m / (kClipMargin * options.min_scale);
   out.max_range_m = std::min(65.0, std::max(base.max_range_m, needed));
   return out;
 }
@@ -53,7 +56,7 @@ absl::StatusOr<std::unique_ptr<ScaleCalibrator>> ScaleCalibrator::Create(
     const Floorplan& plan, const RayTable& table, const ScaleCalibrationOptions& options,
     ThreadPool* pool) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
-  if (Reaches(table, options)) return Create(table, options, pool);
+  if (Reaches(table, options)) return Make(table, options, pool, nullptr);
   absl::StatusOr<RayTable> own =
       RayTable::Build(plan, CalibrationTableOptions(table.options(), options), pool);
   if (!own.ok()) return own.status();

@@ -136,6 +136,13 @@ void AppendSegmentLines(const std::string& variant, const eval::ExperimentResult
   }
 }
 
+// Prints 'floc-plan-bench: [context: ]message' and returns 'code' (main's exit code).
+int Report(const absl::Status& status, const std::string& context, int code) {
+  std::fprintf(stderr, "floc-plan-bench: %s%s%s\n", context.c_str(), context.empty() ? "" : ": ",
+               std::string(status.message()).c_str());
+  return code;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -205,8 +212,7 @@ int main(int argc, char** argv) {
   for (const std::string& s : std::vector<std::string>(absl::StrSplit(styles_arg, ','))) {
     absl::StatusOr<sim::BuildingStyle> st = sim::ParseBuildingStyle(s);
     if (!st.ok()) {
-      std::fprintf(stderr, "floc-plan-bench: %s\n", std::string(st.status().message()).c_str());
-      return 2;
+      return Report(st.status(), "", 2);
     }
     styles.push_back(*st);
   }
@@ -235,8 +241,7 @@ int main(int argc, char** argv) {
     if (c == "none") continue;  // no oracle rows (e.g. --encoder only)
     absl::StatusOr<core::RobustCost> cost = eval::ParseRobustCost(c);
     if (!cost.ok()) {
-      std::fprintf(stderr, "floc-plan-bench: %s\n", std::string(cost.status().message()).c_str());
-      return 2;
+      return Report(cost.status(), "", 2);
     }
     costs.push_back(*cost);
   }
@@ -244,9 +249,7 @@ int main(int argc, char** argv) {
   if (!encoder_cost_arg.empty()) {
     absl::StatusOr<core::RobustCost> parsed = eval::ParseRobustCost(encoder_cost_arg);
     if (!parsed.ok()) {
-      std::fprintf(stderr, "floc-plan-bench: --encoder-cost: %s\n",
-                   std::string(parsed.status().message()).c_str());
-      return 2;
+      return Report(parsed.status(), "--encoder-cost", 2);
     }
     encoder_cost = *parsed;
   }
@@ -264,9 +267,7 @@ int main(int argc, char** argv) {
         absl::StatusOr<std::unique_ptr<eval::SceneInterface>> sc = eval::GenerateSynthScene(
             absl::StrCat(sim::BuildingStyleName(style), "-", first_building + b), so);
         if (!sc.ok()) {
-          std::fprintf(stderr, "floc-plan-bench: %s: %s\n", v.name.c_str(),
-                       std::string(sc.status().message()).c_str());
-          return 1;
+          return Report(sc.status(), v.name, 1);
         }
         scenes.push_back(sc->get());
         owned.push_back(std::move(*sc));
@@ -296,9 +297,7 @@ int main(int argc, char** argv) {
         c.explicit_scale = likelihood_scale > 0;
         absl::StatusOr<eval::ExperimentConfig> matched = eval::WithModelMatching(c);
         if (!matched.ok()) {
-          std::fprintf(stderr, "floc-plan-bench: %s\n",
-                       std::string(matched.status().message()).c_str());
-          return 1;
+          return Report(matched.status(), "", 1);
         }
         c = *matched;
       }
@@ -306,16 +305,13 @@ int main(int argc, char** argv) {
       absl::StatusOr<eval::ExperimentResult> r =
           eval::RunExperiment(c, scenes, nullptr, &pool, false);
       if (!r.ok()) {
-        std::fprintf(stderr, "floc-plan-bench: %s: %s\n", c.name.c_str(),
-                     std::string(r.status().message()).c_str());
-        return 1;
+        return Report(r.status(), c.name, 1);
       }
       if (!segments_out.empty()) {
         // Rewritten after every experiment, so a long run's analysis can start early.
         AppendSegmentLines(v.name, *r, &segment_lines);
         if (absl::Status w = core::WriteFileAtomic(segments_out, segment_lines); !w.ok()) {
-          std::fprintf(stderr, "floc-plan-bench: %s\n", std::string(w.message()).c_str());
-          return 1;
+          return Report(w, "", 1);
         }
       }
       const eval::ExperimentSummary sum = eval::Summarize(*r);
