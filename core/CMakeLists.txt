@@ -16,6 +16,7 @@ add_library(floc_core
   pose_score.cc
   filter.cc
   filter_estimate.cc
+  wall_crossing.cc
   track_status.cc
   gravity.cc
   ray_encoder.cc
@@ -76,6 +77,7 @@ floc_cc_test(NAME floc_core_test
     ray_caster_test.cc
     filter_test.cc
     filter_window_test.cc
+    wall_crossing_test.cc
     track_status_test.cc
     gravity_test.cc
     plan_canvas_test.cc

@@ -16,6 +16,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/parallel.h"
 #include "core/simd.h"
+#include "core/wall_crossing.h"
 
 namespace floc::core {
 namespace {
@@ -88,48 +89,6 @@ FLOC_HOT_CLONES void Scale(float* __restrict v, int64_t n, float s) {
 FLOC_HOT_CLONES void ScaleAddMasked(float* __restrict v, const uint8_t* __restrict free, int64_t n,
                                     float keep, float add) {
   for (int64_t i = 0; i < n; ++i) v[i] = v[i] * keep + (free[i] ? add : 0.0f);
-}
-
-// Wall crossing (WallCrossingOptions): for every cell of the bh x bw slice
-// that is not free and holds mass, adds 'share' of that mass to the first
-// free cell along the step direction (sx, sy) (cells), when the wall there is
-// at most 'max_cells' thick along that direction (from the last free cell
-// behind to the first ahead: at most max_cells + 1 apart); the source cells
-// are left for MaskAndSum to clear. Walks in half-cell steps so that a
-// diagonal wall one cell thick is not skipped.
-void CarryThroughWalls(float* slice, const uint8_t* free, int bw, int bh, double sx, double sy,
-                       float share, double max_cells) {
-  const double len = std::hypot(sx, sy);
-  if (!(len > 1e-6)) return;  // no direction: mass that blurred into a wall crossed nothing
-  const double ux = 0.5 * sx / len, uy = 0.5 * sy / len;
-  const int max_span = static_cast<int>(std::floor(2 * (max_cells + 1)));  // half cells
-  // Half-steps from (x, y) to the first free cell in direction 'sign', or 0
-  // when there is none within max_span (or it lies outside the slice).
-  auto first_free = [&](int x, int y, int sign, int* at) {
-    for (int k = 1; k <= max_span; ++k) {
-      const int tx = static_cast<int>(std::floor(x + 0.5 + sign * k * ux));
-      const int ty = static_cast<int>(std::floor(y + 0.5 + sign * k * uy));
-      if (tx < 0 || ty < 0 || tx >= bw || ty >= bh) return 0;
-      const int64_t t = static_cast<int64_t>(ty) * bw + tx;
-      if (free[t]) {
-        *at = static_cast<int>(t);
-        return k;
-      }
-    }
-    return 0;
-  };
-  for (int y = 0; y < bh; ++y) {
-    for (int x = 0; x < bw; ++x) {
-      const int64_t c = static_cast<int64_t>(y) * bw + x;
-      if (free[c] || !(slice[c] > 0)) continue;
-      int ahead = 0, behind = 0;
-      const int k_ahead = first_free(x, y, +1, &ahead);
-      if (k_ahead == 0) continue;
-      const int k_behind = first_free(x, y, -1, &behind);
-      if (k_behind == 0 || k_ahead + k_behind > max_span) continue;
-      slice[ahead] += share * slice[c];
-    }
-  }
 }
 
 // v[i] = free[i] ? v[i] : 0; returns the sum.
@@ -772,6 +731,10 @@ double HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
   const double sigma_cells = sigma_m / cell;
   const uint8_t* free = box_free_.data();
   const WallCrossingOptions& crossing = options_.wall_crossing;
+  const double max_wall_cells = crossing.max_wall_m / cell;
+  const std::vector<int32_t> crossing_sources =
+      crossing.crossing_probability > 0 ? WallCrossingSources(free, bw, bh, max_wall_cells)
+                                        : std::vector<int32_t>{};
   ParallelFor(pool_, num_headings_, 1, [&](int64_t b, int64_t e) {
     std::vector<float> tmp(static_cast<size_t>(n));
     for (int64_t o = b; o < e; ++o) {
@@ -803,9 +766,8 @@ double HistogramFilter::TranslateSlices(const Pose2& motion, double sigma_m) {
         }
       }
       if (crossing.crossing_probability > 0) {
-        CarryThroughWalls(slice, free, bw, bh, sx, sy,
-                          static_cast<float>(crossing.crossing_probability),
-                          crossing.max_wall_m / cell);
+        CarryThroughWalls(slice, free, bw, bh, crossing_sources, sx, sy,
+                          static_cast<float>(crossing.crossing_probability), max_wall_cells);
       }
       // Mass that moved into walls or unknown space is impossible.
       slice_mass[o] = MaskAndSum(slice, free, n);
