@@ -143,6 +143,43 @@ FLOC_HOT_CLONES void AccumulateRayLut(const float* __restrict a, const float* __
   }
 }
 
+// AccumulateRay for a ray that may have passed the first plan wall: a, b are
+// the first wall's distances, pa, pb the pass-through layer's (RhoPass, one
+// loop per cost so that each vectorises).
+template <RobustCost kCost>
+FLOC_HOT_CLONES void AccumulateRayPassCost(const float* __restrict a, const float* __restrict b,
+                                           const float* __restrict pa, const float* __restrict pb,
+                                           int n, float frac, float range_mm, float weight,
+                                           CostParams params, float penalty_mm,
+                                           float* __restrict acc) {
+  const float wa = 1.0f - frac;
+  const CostParams p{kCost, params.trunc, params.short_factor};
+  for (int c = 0; c < n; ++c) {
+    const float e = range_mm - (wa * a[c] + frac * b[c]);
+    const float e_pass = range_mm - (wa * pa[c] + frac * pb[c]);
+    acc[c] += weight * internal::RhoPass(p, e, e_pass, penalty_mm);
+  }
+}
+
+void AccumulateRayPass(const float* a, const float* b, const float* pa, const float* pb, int n,
+                       float frac, float range_mm, float weight, CostParams params,
+                       float penalty_mm, float* acc) {
+  switch (params.cost) {
+    case RobustCost::kL1:
+      AccumulateRayPassCost<RobustCost::kL1>(a, b, pa, pb, n, frac, range_mm, weight, params,
+                                             penalty_mm, acc);
+      break;
+    case RobustCost::kTruncatedL1:
+      AccumulateRayPassCost<RobustCost::kTruncatedL1>(a, b, pa, pb, n, frac, range_mm, weight,
+                                                      params, penalty_mm, acc);
+      break;
+    default:
+      AccumulateRayPassCost<RobustCost::kAsymmetric>(a, b, pa, pb, n, frac, range_mm, weight,
+                                                     params, penalty_mm, acc);
+      break;
+  }
+}
+
 // best[c] = min(best[c], acc[c]).
 FLOC_HOT_CLONES void MinInto(const float* __restrict acc, int n, float* __restrict best) {
   for (int c = 0; c < n; ++c) best[c] = acc[c] < best[c] ? acc[c] : best[c];
@@ -207,6 +244,16 @@ absl::Status LikelihoodOptions::Validate() const {
         "LikelihoodOptions.range_scale_samples > 1 needs general matching with an arithmetic "
         "cost (not f3loc mode, not the beam mixture)");
   }
+  if (!(pass_through_penalty_m >= 0 && pass_through_penalty_m <= 10)) {
+    return absl::InvalidArgumentError(
+        "LikelihoodOptions.pass_through_penalty_m must be in [0, 10]");
+  }
+  if (pass_through_penalty_m > 0 &&
+      (mode == MatchMode::kF3Loc || cost == RobustCost::kBeamMixture)) {
+    return absl::InvalidArgumentError(
+        "LikelihoodOptions.pass_through_penalty_m > 0 needs general matching with an arithmetic "
+        "cost (not f3loc mode, not the beam mixture)");
+  }
   if (!(z_hit >= 0 && z_short >= 0 && z_rand > 0)) {
     return absl::InvalidArgumentError(
         "LikelihoodOptions.z_hit, z_short must be >= 0 and z_rand > 0");
@@ -268,6 +315,13 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
                                                   Sink sink) {
   auto prepared = Prepare(table, rays, options);
   if (!prepared.ok()) return prepared.status();
+  const RayTable* pass = options.pass_through_penalty_m > 0 ? table.pass_through() : nullptr;
+  if (options.pass_through_penalty_m > 0 && pass == nullptr) {
+    return absl::InvalidArgumentError(
+        "LikelihoodOptions.pass_through_penalty_m > 0 needs a ray table with a pass-through "
+        "layer (RayTable::AttachPassThrough)");
+  }
+  const float penalty_mm = static_cast<float>(options.pass_through_penalty_m * 1000.0);
   const int num_o = table.num_headings();
   const bool f3loc = options.mode == MatchMode::kF3Loc;
   // F3Loc: -sum |e| (m) / T; general: -scale * sum w rho (m), weights sum to 1.
@@ -289,12 +343,13 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
     // Scratch per thread, kept across calls: the rows are 295 KB at 36
     // headings, which malloc would map and the kernel zero-fill on every
     // call (every frame). Each is written before it is read.
-    thread_local std::vector<float> acc, best_acc, rows;
+    thread_local std::vector<float> acc, best_acc, rows, pass_rows;
     acc.resize(kTile);
     best_acc.resize(kTile);
     // The span's cells of every heading, decoded once (they are read once
-    // per ray and sample) and kept in L2.
+    // per ray and sample) and kept in L2; the pass-through layer's alike.
     rows.resize(static_cast<size_t>(num_o) * kTile);
+    if (pass != nullptr) pass_rows.resize(static_cast<size_t>(num_o) * kTile);
     State state;
     for (int64_t t = t_begin; t < t_end; ++t) {
       const int64_t c0 = spans[t].c0;
@@ -303,6 +358,9 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
       if (any_free) {
         for (int o = 0; o < num_o; ++o) {
           table.ReadRun(o, c0, len, rows.data() + static_cast<size_t>(o) * kTile);
+          if (pass != nullptr) {
+            pass->ReadRun(o, c0, len, pass_rows.data() + static_cast<size_t>(o) * kTile);
+          }
         }
       }
       for (int o = 0; o < num_o; ++o) {
@@ -329,6 +387,12 @@ absl::StatusOr<std::vector<State>> ForEachTileRow(const RayTable& table, const R
             const float* b = rows.data() + static_cast<size_t>(ob) * kTile;
             if (use_lut) {
               AccumulateRayLut(a, b, len, frac, r.weight, r.lut.data(), target);
+            } else if (pass != nullptr && !r.no_return) {
+              // (A no-return ray is a bound on the first wall; nothing to pass.)
+              AccumulateRayPass(a, b, pass_rows.data() + static_cast<size_t>(oa) * kTile,
+                                pass_rows.data() + static_cast<size_t>(ob) * kTile, len, frac,
+                                r.scaled_range_mm[ks], r.scaled_weight[ks], params, penalty_mm,
+                                target);
             } else {
               AccumulateRay(a, b, len, frac, r.scaled_range_mm[ks], r.scaled_weight[ks],
                             r.no_return ? no_return_params : params, target);

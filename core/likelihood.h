@@ -67,6 +67,17 @@ struct LikelihoodOptions {
   // matching work.
   int range_scale_samples = 1;
   double range_scale_max = 1.15;
+  // kGeneral, arithmetic costs, [0, 10] metres; 0 = off. > 0: each ray may
+  // also have passed through the first plan wall it meets (a door drawn
+  // closed, a partition the building lacks) and hit the wall behind it, at
+  // this extra cost: rho = min(rho(r - d), rho(r - d_pass) + penalty), d_pass
+  // from the table's pass-through layer (RayTable::pass_through(), which the
+  // matching kernels then require: InvalidArgument without one). The penalty
+  // is the price of assuming a plan wall absent, so a pose whose plan
+  // explains the ray as drawn still wins. Used by the map-wide matching (the
+  // dense, windowed, re-examination and block passes); the single-pose
+  // scorer, the refinement and the fit residual score the first wall only.
+  double pass_through_penalty_m = 0;
   // The scalings the search tries (one entry, 1.0, when it is off), and the
   // k-th of them.
   std::vector<double> RangeScales() const;

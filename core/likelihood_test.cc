@@ -416,5 +416,99 @@ TEST_F(LikelihoodTest, SameResultWithAndWithoutThreads) {
   EXPECT_EQ(a.argmax, b.argmax);
 }
 
+// Two 4 x 3 m rooms side by side in 0.1 m outer walls. The plan also draws a
+// thin partition (0.2 m, x in [4, 4.2)) between them that the building lacks.
+Floorplan TwoRooms(bool partition) {
+  return testing::MakeFloorplan(8.4, 3.2, 0.05, [partition](double x, double y) {
+    return x < 0.1 || y < 0.1 || x > 8.3 || y > 3.1 || (partition && x >= 4.0 && x < 4.2) ||
+           (x > 6.5 && x < 7.0 && y > 1.0 && y < 1.4);  // a pillar: no symmetry
+  });
+}
+
+TEST(PassThroughLikelihoodTest, RaysMayPassOnePlanWallAtItsPenalty) {
+  ThreadPool pool(2);
+  const Floorplan building = TwoRooms(false), plan = TwoRooms(true);
+  auto table = RayTable::Build(plan, {}, &pool);
+  ASSERT_THAT(table, IsOk());
+  // Rays cast in the building, from the left room across where the plan
+  // draws the partition.
+  const Pose2 truth{2.0, 1.6, 0.1};
+  Rays rays;
+  rays.bearings = EquiangularBearings(11, 0.15);
+  for (double b : rays.bearings) {
+    rays.ranges.push_back(CastRay(building, truth.translation(), truth.yaw + b, 10.0));
+  }
+  LikelihoodOptions opt;
+  opt.cost = RobustCost::kTruncatedL1;
+  opt.heading_samples = 1;
+  opt.pass_through_penalty_m = 0.3;
+  LikelihoodVolume vol;
+  // The option needs the layer.
+  EXPECT_THAT(ComputeLikelihood(*table, rays, opt, &vol, &pool),
+              StatusIs(absl::StatusCode::kInvalidArgument));
+  ASSERT_THAT(table->BuildPassThrough(plan, 0.3, "", &pool), IsOk());
+  for (RobustCost cost : {RobustCost::kL1, RobustCost::kTruncatedL1, RobustCost::kAsymmetric}) {
+    opt.cost = cost;
+    ASSERT_THAT(ComputeLikelihood(*table, rays, opt, &vol, &pool), IsOk());
+    auto rho = [&](double e) {
+      return cost == RobustCost::kL1 ? std::abs(e)
+             : cost == RobustCost::kTruncatedL1
+                 ? std::min(std::abs(e), opt.truncation_m)
+                 : std::min(std::max(e, -opt.short_ray_factor * e), opt.truncation_m);
+    };
+    const int64_t n = table->num_cells();
+    int compared = 0;
+    for (int cy = 3; cy < table->height(); cy += 7) {
+      for (int cx = 3; cx < table->width(); cx += 9) {
+        if (!table->IsFreeCell(cx, cy)) continue;
+        for (int o = 0; o < table->num_headings(); o += 5) {
+          const Eigen::Vector2d c = table->CellCentre(cx, cy);
+          const double yaw = o * table->heading_step();
+          // By hand: each ray pays the cheaper of the first plan wall and the
+          // wall behind it plus the penalty.
+          double expected = 0;
+          for (size_t k = 0; k < rays.size(); ++k) {
+            const double heading = yaw + rays.bearings[k];
+            const double e = rays.ranges[k] - table->Interpolate(c, heading);
+            const double e_pass = rays.ranges[k] - table->pass_through()->Interpolate(c, heading);
+            expected -= opt.scale * std::min(rho(e), rho(e_pass) + 0.3) / rays.size();
+          }
+          EXPECT_NEAR(vol.log_likelihood[o * n + cy * table->width() + cx], expected, 1e-3)
+              << static_cast<int>(cost);
+          ++compared;
+        }
+      }
+    }
+    EXPECT_GT(compared, 20);
+  }
+  // At the truth the rays that crossed the missing partition cost the
+  // penalty, not their full error: the pose explains the frame far better.
+  opt.cost = RobustCost::kTruncatedL1;
+  LikelihoodOptions first_wall = opt;
+  first_wall.pass_through_penalty_m = 0;
+  LikelihoodVolume with, without;
+  ASSERT_THAT(ComputeLikelihood(*table, rays, opt, &with, &pool), IsOk());
+  ASSERT_THAT(ComputeLikelihood(*table, rays, first_wall, &without, &pool), IsOk());
+  const int64_t at =
+      static_cast<int64_t>(std::lround(truth.yaw / table->heading_step())) * table->num_cells() +
+      static_cast<int64_t>(truth.y / 0.1) * table->width() + static_cast<int64_t>(truth.x / 0.1);
+  EXPECT_GT(with.log_likelihood[at], without.log_likelihood[at] + 2.0);
+}
+
+TEST(PassThroughLikelihoodTest, OptionIsValidated) {
+  LikelihoodOptions o;
+  o.pass_through_penalty_m = -0.1;
+  EXPECT_THAT(o.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+  o.pass_through_penalty_m = 11;
+  EXPECT_THAT(o.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+  o.pass_through_penalty_m = 0.3;
+  EXPECT_THAT(o.Validate(), IsOk());
+  o.cost = RobustCost::kBeamMixture;
+  EXPECT_THAT(o.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+  o.cost = RobustCost::kL1;
+  o.mode = MatchMode::kF3Loc;
+  EXPECT_THAT(o.Validate(), StatusIs(absl::StatusCode::kInvalidArgument));
+}
+
 }  // namespace
 }  // namespace floc::core

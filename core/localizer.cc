@@ -17,6 +17,7 @@ void ApplyPlanTolerant(const ExplicitTolerance& keep, LocalizerOptions* options)
     options->filter.wall_crossing.crossing_probability =
         PlanTolerantPreset::kWallCrossingProbability;
   }
+  options->likelihood.pass_through_penalty_m = PlanTolerantPreset::kPassThroughPenaltyM;
 }
 
 absl::Status LocalizerOptions::Validate() const {
@@ -46,6 +47,11 @@ absl::StatusOr<std::unique_ptr<Localizer>> Localizer::Create(
     return absl::InvalidArgumentError("ray table was built for another floorplan");
   }
   if (auto s = options.Validate(); !s.ok()) return s;
+  if (options.likelihood.pass_through_penalty_m > 0 && table->pass_through() == nullptr) {
+    return absl::InvalidArgumentError(
+        "LocalizerOptions.likelihood.pass_through_penalty_m > 0 needs a ray table with a "
+        "pass-through layer (RayTable::BuildPassThrough)");
+  }
   if (caster == nullptr) {
     auto built = RayCaster::Create(*floorplan);
     if (!built.ok()) return built.status();

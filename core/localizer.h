@@ -44,8 +44,9 @@ struct LocalizerOptions {
 
 // The plan-tolerant preset (docs/plans.md, "Plan versus reality"): matching
 // for a floorplan the building may differ from (walls missing or added,
-// doors closed). Each ray's cost is capped, the likelihood is soft, and the
-// belief may walk through thin plan walls, so rays that disagree with the
+// doors closed). Each ray's cost is capped, the likelihood is soft, the
+// belief may walk through thin plan walls and rays may see through one (at a
+// penalty, from the table's pass-through layer), so rays that disagree with the
 // plan do not pull the belief onto a wrong place that explains them, and the
 // status stays honest; on a correct plan fewer frames say TRACKING.
 struct PlanTolerantPreset {
@@ -53,6 +54,11 @@ struct PlanTolerantPreset {
   static constexpr double kLikelihoodScale = 1.0;  // 1/m
   static constexpr double kTruncationM = 1.0;
   static constexpr double kWallCrossingProbability = 0.3;  // walls <= 0.3 m thick
+  // Rays may pass one plan wall up to kPassWallM thick at kPassThroughPenaltyM
+  // (LikelihoodOptions::pass_through_penalty_m; the table needs its
+  // pass-through layer, RayTable::BuildPassThrough with kPassWallM).
+  static constexpr double kPassThroughPenaltyM = 0.3;
+  static constexpr double kPassWallM = 0.3;
 };
 // What a caller set explicitly: ApplyPlanTolerant keeps those.
 struct ExplicitTolerance {

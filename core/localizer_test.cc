@@ -262,5 +262,28 @@ TEST(LocalizerTest, RejectsMismatchedTableAndBadInput) {
   EXPECT_THAT((*loc)->Step(std::nullopt, rays), StatusIs(absl::StatusCode::kInvalidArgument));
 }
 
+TEST(LocalizerTest, PlanTolerantMatchingPassesPlanWallsWithTheTablesLayer) {
+  ThreadPool pool(2);
+  auto floorplan = std::make_shared<const Floorplan>(testing::MakeSingleRoom());
+  auto table = std::make_shared<RayTable>(*RayTable::Build(*floorplan, {}, &pool));
+  LocalizerOptions options;
+  ApplyPlanTolerant({}, &options);
+  EXPECT_EQ(options.likelihood.pass_through_penalty_m, PlanTolerantPreset::kPassThroughPenaltyM);
+  // The preset's matching reads the pass-through layer: refused without it.
+  const absl::StatusOr<std::unique_ptr<Localizer>> refused =
+      Localizer::Create(floorplan, table, options, &pool);
+  EXPECT_THAT(refused, StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(std::string(refused.status().message()), ::testing::HasSubstr("pass-through"));
+  ASSERT_THAT(table->BuildPassThrough(*floorplan, PlanTolerantPreset::kPassWallM, "", &pool),
+              IsOk());
+  auto loc = Localizer::Create(floorplan, table, options, &pool);
+  ASSERT_THAT(loc, IsOk());
+  const Pose2 truth{2.0, 1.5, 0.4};
+  auto r =
+      (*loc)->Step(std::nullopt, ExactRays(*floorplan, truth, EquiangularBearings(36, 10 * kDeg)));
+  ASSERT_THAT(r, IsOk());
+  EXPECT_THAT(r->estimate.pose, PoseNear(truth, 0.1, 5 * kDeg));
+}
+
 }  // namespace
 }  // namespace floc::core

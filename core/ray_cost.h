@@ -35,6 +35,13 @@ inline float Rho(const CostParams& p, float e) {
   }
 }
 
+// A ray's cost when it may also have passed the first plan wall
+// (LikelihoodOptions::pass_through_penalty_m): e on the first wall, e_pass on
+// the one behind it, 'penalty' in e's unit. Never above Rho(p, e).
+inline float RhoPass(const CostParams& p, float e, float e_pass, float penalty) {
+  return std::min(Rho(p, e), Rho(p, e_pass) + penalty);
+}
+
 // A no-return ray's cost (Rays::no_return): e = bound - predicted is
 // charged only when positive (the pose predicts a wall closer than the
 // sensor saw free), capped as 'p' caps (L1: not at all).

@@ -57,6 +57,11 @@ constexpr char kMagic[8] = {'F', 'L', 'O', 'C', 'R', 'A', 'Y', 'T'};
 // 2: 12-bit codes in 16 x 8-cell tiles (1: dense uint16 millimetres).
 constexpr uint32_t kFormatVersion = 2;
 
+// RayTableOptions::pass_wall_m as the file header stores it (micrometres).
+int32_t PassWallMicrons(const RayTableOptions& options) {
+  return static_cast<int32_t>(std::lround(options.pass_wall_m * 1e6));
+}
+
 // Which cells are castable (centre pixel not occupied) and which are
 // candidate poses (centre pixel free), row-major over a w x h grid.
 struct CellClasses {
@@ -238,6 +243,41 @@ absl::Status RayTableOptions::Validate() const {
   if (!(max_range_m > 0 && max_range_m <= 65.0)) {
     return absl::InvalidArgumentError("RayTableOptions.max_range_m must be in (0, 65]");
   }
+  if (!(pass_wall_m >= 0 && pass_wall_m <= 2.0)) {
+    return absl::InvalidArgumentError("RayTableOptions.pass_wall_m must be in [0, 2]");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status RayTable::BuildPassThrough(const Floorplan& floorplan, double pass_wall_m,
+                                        const std::string& cache_dir, ThreadPool* pool) {
+  if (floorplan.content_hash() != floorplan_hash_) {
+    return absl::InvalidArgumentError("pass-through layer: floorplan is not this table's");
+  }
+  RayTableOptions layer_options = options_;
+  layer_options.pass_wall_m = pass_wall_m;
+  if (!(pass_wall_m > 0)) {
+    return absl::InvalidArgumentError("pass-through layer: pass_wall_m must be > 0");
+  }
+  absl::StatusOr<RayTable> layer = cache_dir.empty()
+                                       ? Build(floorplan, layer_options, pool)
+                                       : LoadOrBuild(floorplan, layer_options, cache_dir, pool);
+  if (!layer.ok()) return layer.status();
+  return AttachPassThrough(std::make_shared<const RayTable>(std::move(*layer)));
+}
+
+absl::Status RayTable::AttachPassThrough(std::shared_ptr<const RayTable> layer) {
+  if (layer == nullptr || !(layer->options_.pass_wall_m > 0)) {
+    return absl::InvalidArgumentError("a pass-through layer needs a table with pass_wall_m > 0");
+  }
+  if (layer->floorplan_hash_ != floorplan_hash_ || layer->width_ != width_ ||
+      layer->height_ != height_ || layer->num_headings() != num_headings() ||
+      layer->options_.cell_size_m != options_.cell_size_m ||
+      layer->options_.max_range_m != options_.max_range_m) {
+    return absl::InvalidArgumentError(
+        "a pass-through layer must be built over the same floorplan, grid and headings");
+  }
+  pass_through_ = std::move(layer);
   return absl::OkStatus();
 }
 
@@ -277,6 +317,41 @@ void RayTable::ReadRun(int o, int64_t c0, int len, float* dst) const {
     len -= n;
   }
 }
+
+namespace {
+
+// The pass-through distance (RayTableOptions::pass_wall_m) of a ray from 'p'
+// (map frame, metres) along the unit direction (dx, dy) whose first hit is at
+// 'first_m': the distance to the next wall behind the first when that wall is
+// at most 'max_wall_m' thick along the ray and free space lies behind it, else
+// 'first_m'. Clipped at 'max_range_m'.
+double PassThroughDistance(const Floorplan& floorplan, const RayCaster& caster,
+                           const Eigen::Vector2d& p, double dx, double dy, double first_m,
+                           double max_wall_m, double max_range_m) {
+  if (first_m >= max_range_m) return max_range_m;
+  const double res = floorplan.resolution();
+  // Walk the wall's pixels from just inside it to the first pixel that is
+  // not occupied (the map border stops the walk).
+  constexpr double kInside = 1e-6;  // pixels: past the boundary the hit lies on
+  const double start = first_m / res + kInside;
+  const double px = p.x() / res + start * dx, py = p.y() / res + start * dy;
+  const double t_limit = max_wall_m / res;
+  const double t = TraversePixels(
+      px, py, dx, dy, t_limit, std::numeric_limits<int>::max(), [&floorplan](int ix, int iy) {
+        return !floorplan.InBounds(ix, iy) || !floorplan.IsOccupied(ix, iy);
+      });
+  if (!(t > 0) || t >= t_limit) return first_m;  // not inside a wall, or too thick
+  const double exit_px = start + t + kInside;
+  const int ix = static_cast<int>(std::floor(p.x() / res + exit_px * dx));
+  const int iy = static_cast<int>(std::floor(p.y() / res + exit_px * dy));
+  if (!floorplan.IsFree(ix, iy)) return first_m;  // unknown behind, or the border
+  const double exit_m = exit_px * res;
+  if (exit_m >= max_range_m) return max_range_m;
+  const Eigen::Vector2d q = p + exit_m * Eigen::Vector2d(dx, dy);
+  return std::min(max_range_m, exit_m + caster.CastDirection(q, dx, dy, max_range_m - exit_m));
+}
+
+}  // namespace
 
 absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTableOptions& options,
                                          ThreadPool* pool) {
@@ -332,8 +407,15 @@ absl::StatusOr<RayTable> RayTable::Build(const Floorplan& floorplan, const RayTa
         for (int i = 0; i < kTileWidth && tx * kTileWidth + i < table.width_; ++i) {
           const int cx = tx * kTileWidth + i;
           if (!cells.castable[static_cast<size_t>(cy) * table.width_ + cx]) continue;
-          caster->CastManyDirections(table.CellCentre(cx, cy), dx.data(), dy.data(), num_o,
-                                     options.max_range_m, ranges.data());
+          const Eigen::Vector2d centre = table.CellCentre(cx, cy);
+          caster->CastManyDirections(centre, dx.data(), dy.data(), num_o, options.max_range_m,
+                                     ranges.data());
+          if (options.pass_wall_m > 0) {
+            for (int o = 0; o < num_o; ++o) {
+              ranges[o] = PassThroughDistance(floorplan, *caster, centre, dx[o], dy[o], ranges[o],
+                                              options.pass_wall_m, options.max_range_m);
+            }
+          }
           for (int o = 0; o < num_o; ++o) {
             codes[(static_cast<size_t>(o) * kTileHeight + j) * kTileWidth + i] =
                 static_cast<uint16_t>(std::min<double>(kMaxCode, ranges[o] / unit + 0.5));
@@ -399,7 +481,8 @@ absl::Status RayTable::Save(const std::string& path) const {
   Append(&out, int32_t{kTileWidth});
   Append(&out, int32_t{kTileHeight});
   Append(&out, static_cast<int32_t>(num_stored_tiles_));
-  Append(&out, int32_t{0});  // reserved: keeps the tile index 4-byte aligned
+  // Also keeps the tile index 4-byte aligned; 0 in tables without pass-through.
+  Append(&out, PassWallMicrons(options_));
   out.append(reinterpret_cast<const char*>(slots_data()), num_tiles() * sizeof(int32_t));
   out.append(reinterpret_cast<const char*>(codes_data()),
              num_stored_tiles_ * TileBytes(num_headings()));
@@ -449,9 +532,14 @@ absl::StatusOr<RayTable> RayTable::Load(const std::string& path,
     return absl::FailedPreconditionError(
         absl::StrCat("ray table '", path, "' was built with other options"));
   }
-  int32_t tile_w = 0, tile_h = 0, stored = 0, reserved = 0;
-  if (!Take(&in, &tile_w) || !Take(&in, &tile_h) || !Take(&in, &stored) || !Take(&in, &reserved)) {
+  int32_t tile_w = 0, tile_h = 0, stored = 0, pass_wall_um = 0;
+  if (!Take(&in, &tile_w) || !Take(&in, &tile_h) || !Take(&in, &stored) ||
+      !Take(&in, &pass_wall_um)) {
     return absl::DataLossError(absl::StrCat("ray table '", path, "' has a truncated header"));
+  }
+  if (pass_wall_um != PassWallMicrons(expected_options)) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("ray table '", path, "' was built with other options"));
   }
   auto bad = [&path](const char* what) {
     return absl::DataLossError(absl::StrCat("ray table '", path, "' ", what));
@@ -499,9 +587,10 @@ absl::StatusOr<RayTable> RayTable::Load(const std::string& path,
 
 std::string RayTable::CacheFileName(const std::string& floorplan_hash,
                                     const RayTableOptions& options) {
-  const std::string key =
-      absl::StrFormat("%s|%.9g|%d|%.9g|v%d", floorplan_hash, options.cell_size_m,
-                      options.num_headings, options.max_range_m, kFormatVersion);
+  std::string key = absl::StrFormat("%s|%.9g|%d|%.9g|v%d", floorplan_hash, options.cell_size_m,
+                                    options.num_headings, options.max_range_m, kFormatVersion);
+  // (Tables without pass-through keep the names they always had.)
+  if (options.pass_wall_m > 0) absl::StrAppendFormat(&key, "|pass%.9g", options.pass_wall_m);
   return absl::StrCat("raytable-", Sha256Hex(key).substr(0, 32), ".bin");
 }
 

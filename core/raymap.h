@@ -51,6 +51,14 @@ struct RayTableOptions {
   double cell_size_m = 0.1;   // > 0, and >= the floorplan resolution
   int num_headings = 36;      // >= 4
   double max_range_m = 10.0;  // (0, 65]
+  // [0, 2] metres. 0: each distance is to the first occupied pixel. > 0: a
+  // pass-through table (a plan-tolerant session's second layer, see
+  // RayTable::pass_through()): where the first wall a ray meets is at most
+  // this thick along the ray and free space lies behind it, the distance is
+  // to the next wall behind it instead (one wall skipped, the wall the
+  // building may lack: a door drawn closed, a partition since removed).
+  // Unknown space behind a wall, and the map border, are never passed.
+  double pass_wall_m = 0;
   // A cell is a candidate pose when the map pixel under its centre is free.
   absl::Status Validate() const;
 };
@@ -81,6 +89,15 @@ class RayTable {
   // the ray from the cell centre enters its first occupied pixel.
   static absl::StatusOr<RayTable> Build(const Floorplan& floorplan, const RayTableOptions& options,
                                         ThreadPool* pool = nullptr);
+
+  // The pass-through layer matched alongside this table when a likelihood's
+  // pass_through_penalty_m > 0 (LikelihoodOptions): a table over the same
+  // floorplan and grid built with options().pass_wall_m > 0; nullptr when
+  // none is attached. Attach before the table is shared (not thread-safe
+  // against concurrent readers); copies share the layer. InvalidArgument when
+  // 'layer' is not such a table of the same floorplan, grid and headings.
+  const RayTable* pass_through() const { return pass_through_.get(); }
+  absl::Status AttachPassThrough(std::shared_ptr<const RayTable> layer);
 
   const RayTableOptions& options() const { return options_; }
   int width() const { return width_; }    // cells along x
@@ -121,6 +138,7 @@ class RayTable {
   // Bytes of the tiles, their index and the free mask. A table loaded from a
   // cache file maps it (see Load): those bytes are then shared pages of the
   // page cache, not this process's heap, and private_bytes() is 0.
+  // The attached pass-through layer is not counted (its own memory_bytes()).
   size_t memory_bytes() const {
     return num_tiles() * sizeof(int32_t) + num_stored_tiles_ * TileBytes(num_headings()) +
            num_cells();
@@ -156,6 +174,11 @@ class RayTable {
                                               const RayTableOptions& options,
                                               const std::string& cache_dir,
                                               ThreadPool* pool = nullptr, bool* rebuilt = nullptr);
+  // Builds (or, with a non-empty 'cache_dir', loads or builds as
+  // LoadOrBuild) this table's pass-through layer over 'floorplan' (the one it
+  // was built from) with walls up to 'pass_wall_m' passable, and attaches it.
+  absl::Status BuildPassThrough(const Floorplan& floorplan, double pass_wall_m,
+                                const std::string& cache_dir = "", ThreadPool* pool = nullptr);
   // The cache file name for a floorplan and options (content-addressed).
   static std::string CacheFileName(const std::string& floorplan_hash,
                                    const RayTableOptions& options);
@@ -198,6 +221,7 @@ class RayTable {
   std::vector<int32_t> slots_;  // tile (row-major) -> its index in codes_, -1 when absent
   std::vector<uint8_t> free_;
   std::shared_ptr<const MappedFile> mapping_;  // ... loaded ones map it
+  std::shared_ptr<const RayTable> pass_through_;
   const uint8_t* mapped_codes_ = nullptr;
   const int32_t* mapped_slots_ = nullptr;
   const uint8_t* mapped_free_ = nullptr;

@@ -127,6 +127,78 @@ TEST(RayTableTest, KnownDistancesInARoom) {
   EXPECT_TRUE(table->IsFreeCell(10, 20));
 }
 
+// A 12 x 1 m corridor along x (walls 0.1 m at y < 0.1 and y > 0.9): thin
+// cross walls at x in [3, 3.2) and [6, 6.2), a thick one at [8, 8.6), and a
+// thin one at [10, 10.2) with unknown space behind it (x >= 10.2).
+Floorplan CrossWalledCorridor() {
+  const double res = 0.05;
+  const int w = static_cast<int>(std::lround(12.0 / res)), h = static_cast<int>(1.0 / res);
+  std::vector<Occupancy> cells(static_cast<size_t>(w) * h, Occupancy::kFree);
+  for (int iy = 0; iy < h; ++iy) {
+    for (int ix = 0; ix < w; ++ix) {
+      const double x = (ix + 0.5) * res, y = (iy + 0.5) * res;
+      Occupancy& c = cells[static_cast<size_t>(iy) * w + ix];
+      if (y < 0.1 || y > 0.9 || x < 0.1 || (x >= 3.0 && x < 3.2) || (x >= 6.0 && x < 6.2) ||
+          (x >= 8.0 && x < 8.6) || (x >= 10.0 && x < 10.2)) {
+        c = Occupancy::kOccupied;
+      } else if (x >= 10.2) {
+        c = Occupancy::kUnknown;
+      }
+    }
+  }
+  return *Floorplan::FromOccupancy(w, h, res, {}, std::move(cells));
+}
+
+TEST(RayTableTest, PassThroughLayerSkipsOneThinWallAndNeverAThickOne) {
+  const Floorplan corridor = CrossWalledCorridor();
+  RayTableOptions opt;  // 0.1 m cells, 36 headings, 10 m
+  auto table = RayTable::Build(corridor, opt);
+  ASSERT_THAT(table, IsOk());
+  EXPECT_EQ(table->pass_through(), nullptr);
+  ASSERT_THAT(table->BuildPassThrough(corridor, 0.3), IsOk());
+  const RayTable* pass = table->pass_through();
+  ASSERT_NE(pass, nullptr);
+  EXPECT_EQ(pass->options().pass_wall_m, 0.3);
+  // Cell (20, 5): centre (2.05, 0.55). Heading 0 (+x): the first wall at
+  // 3.0, the next behind it at 6.0 (one wall skipped, not two).
+  EXPECT_NEAR(table->distance(20, 5, 0), 0.95, 0.011);
+  EXPECT_NEAR(pass->distance(20, 5, 0), 3.95, 0.011);
+  // Heading 180 (-x): the outer wall at x = 0.1 is followed by the border.
+  EXPECT_NEAR(pass->distance(20, 5, 18), table->distance(20, 5, 18), 1e-9);
+  // Cell (70, 5) at x = 7.05: the thick wall (0.6 m) is not passed.
+  EXPECT_NEAR(pass->distance(70, 5, 0), table->distance(70, 5, 0), 1e-9);
+  // Cell (95, 5) at x = 9.55: the thin wall has unknown space behind it.
+  EXPECT_NEAR(pass->distance(95, 5, 0), table->distance(95, 5, 0), 1e-9);
+  // Along y the corridor's outer walls (0.1 m) end at the map's border.
+  EXPECT_NEAR(pass->distance(20, 5, 9), table->distance(20, 5, 9), 1e-9);
+  // With a wall limit under the cross walls' 0.2 m nothing is passed.
+  auto strict = RayTable::Build(corridor, opt);
+  ASSERT_THAT(strict->BuildPassThrough(corridor, 0.15), IsOk());
+  EXPECT_NEAR(strict->pass_through()->distance(20, 5, 0), 0.95, 0.011);
+}
+
+TEST(RayTableTest, PassThroughLayerMustMatchItsTable) {
+  const Floorplan corridor = CrossWalledCorridor();
+  const Floorplan room = testing::MakeSingleRoom(4.0, 3.0, 0.05);
+  auto table = RayTable::Build(corridor, {});
+  ASSERT_THAT(table, IsOk());
+  // Another floorplan, a layer without pass-through, bad wall limits.
+  EXPECT_THAT(table->BuildPassThrough(room, 0.3), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(table->BuildPassThrough(corridor, 0), StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_THAT(table->BuildPassThrough(corridor, 2.5), StatusIs(absl::StatusCode::kInvalidArgument));
+  auto plain = RayTable::Build(corridor, {});
+  EXPECT_THAT(table->AttachPassThrough(std::make_shared<const RayTable>(*plain)),
+              StatusIs(absl::StatusCode::kInvalidArgument));
+  RayTableOptions other;
+  other.num_headings = 72;
+  other.pass_wall_m = 0.3;
+  auto other_grid = RayTable::Build(corridor, other);
+  ASSERT_THAT(other_grid, IsOk());
+  EXPECT_THAT(table->AttachPassThrough(std::make_shared<const RayTable>(*other_grid)),
+              StatusIs(absl::StatusCode::kInvalidArgument));
+  EXPECT_EQ(table->pass_through(), nullptr);
+}
+
 TEST(RayTableTest, ClipsAtMaxRange) {
   const Floorplan room = testing::MakeSingleRoom(20.0, 3.0, 0.05);
   RayTableOptions opt;
@@ -369,6 +441,31 @@ TEST_F(RayTableCacheTest, MismatchedFloorplanOrOptionsAreRejected) {
   // Different options give different cache names: both can coexist.
   EXPECT_NE(RayTable::CacheFileName(room.content_hash(), {}),
             RayTable::CacheFileName(room.content_hash(), other));
+  // A pass-through table is not a plain one, nor one with another wall limit.
+  RayTableOptions pass;
+  pass.pass_wall_m = 0.3;
+  EXPECT_THAT(RayTable::Load(path, room.content_hash(), pass),
+              StatusIs(absl::StatusCode::kFailedPrecondition));
+  EXPECT_NE(RayTable::CacheFileName(room.content_hash(), {}),
+            RayTable::CacheFileName(room.content_hash(), pass));
+}
+
+TEST_F(RayTableCacheTest, PassThroughLayersAreCachedUnderTheirOwnName) {
+  const Floorplan room = testing::MakeSingleRoom(4.0, 3.0, 0.05);
+  auto table = RayTable::LoadOrBuild(room, {}, dir_.string());
+  ASSERT_THAT(table, IsOk());
+  ASSERT_THAT(table->BuildPassThrough(room, 0.3, dir_.string()), IsOk());
+  RayTableOptions pass;
+  pass.pass_wall_m = 0.3;
+  const std::string path = (dir_ / RayTable::CacheFileName(room.content_hash(), pass)).string();
+  auto loaded = RayTable::Load(path, room.content_hash(), pass);
+  ASSERT_THAT(loaded, IsOk());
+  EXPECT_EQ(loaded->options().pass_wall_m, 0.3);
+  EXPECT_TRUE(SameCodes(*loaded, *table->pass_through()));
+  RayTableOptions thinner = pass;
+  thinner.pass_wall_m = 0.2;
+  EXPECT_THAT(RayTable::Load(path, room.content_hash(), thinner),
+              StatusIs(absl::StatusCode::kFailedPrecondition));
 }
 
 }  // namespace

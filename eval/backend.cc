@@ -64,6 +64,14 @@ absl::StatusOr<FloorplanAssets> InProcessBackend::Assets(const core::Floorplan& 
           ? core::RayTable::Build(floorplan, table_options_, pool_)
           : core::RayTable::LoadOrBuild(floorplan, table_options_, cache_dir_, pool_);
   if (!table.ok()) return table.status();
+  if (localizer_.likelihood.pass_through_penalty_m > 0) {
+    // Matching that lets rays pass a plan wall reads the table's layer.
+    if (absl::Status s = table->BuildPassThrough(floorplan, core::PlanTolerantPreset::kPassWallM,
+                                                 cache_dir_, pool_);
+        !s.ok()) {
+      return s;
+    }
+  }
   absl::StatusOr<core::RayCaster> caster = core::RayCaster::Create(floorplan);
   if (!caster.ok()) return caster.status();
   table_build_ms_ +=

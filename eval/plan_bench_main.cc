@@ -152,6 +152,7 @@ int main(int argc, char** argv) {
   bool depth = false, no_scale = false;
   std::string variants_arg, costs_arg = "l1,truncated_l1,asymmetric";
   double likelihood_scale = 0, truncation_m = 0, wall_crossing = 0, ray_spacing_deg = 10;
+  double pass_through_m = 0;
   double sensor_range_m = 10, vio_noise = 0;
   std::string encoder_dir, segments_out, encoder_cost_arg;
   app.add_option("--buildings", buildings, "buildings per style")->check(CLI::Range(1, 20));
@@ -188,6 +189,11 @@ int main(int argc, char** argv) {
                  "probability that the belief walks through a plan wall at most 0.3 m thick "
                  "(FilterOptions.wall_crossing; 0 = walls impassable)")
       ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--pass-through", pass_through_m,
+                 "penalty, metres, for a ray that passed the first plan wall (at most 0.3 m "
+                 "thick) and hit the one behind it (LikelihoodOptions::pass_through_penalty_m; "
+                 "0 = rays stop at the first plan wall)")
+      ->check(CLI::Range(0.0, 10.0));
   app.add_option("--sensor-range", sensor_range_m,
                  "scale calibration: the depth sensor's range, metres (rays with nothing "
                  "closer are no-return rays, core::Rays::no_return)")
@@ -289,6 +295,7 @@ int main(int argc, char** argv) {
       if (likelihood_scale > 0) c.localizer.likelihood.scale = likelihood_scale;
       if (truncation_m > 0) c.localizer.likelihood.truncation_m = truncation_m;
       c.localizer.filter.wall_crossing.crossing_probability = wall_crossing;
+      c.localizer.likelihood.pass_through_penalty_m = pass_through_m;
       c.oracle.bearings.spacing_rad = ray_spacing_deg * eval::kDeg;
       if (s.source == eval::SourceKind::kEncoder) {
         c.encoder_dir = encoder_dir;

@@ -396,6 +396,8 @@ def encoder_matching_label(run):
                  else "the manifest's scale")
     if arg("--wall-crossing"):
         parts.append("crossing %s" % arg("--wall-crossing"))
+    if arg("--pass-through"):
+        parts.append("pass-through %s m" % arg("--pass-through"))
     return ", ".join(parts)
 
 
@@ -413,7 +415,8 @@ def plan_section(w, tolerant_paths, scale_paths, encoder_paths=()):
       "2 per style per set, 300-frame tours = three 100-frame segments each) rendered from the true\n"
       "building, oracle rays (11, 10 deg apart) cast in the REAL building, matched against a perturbed\n"
       "plan with the plan-tolerant settings (truncated L1 at 1/m, rays capped at 1 m, plan walls up to\n"
-      "0.3 m crossable with probability 0.3). False tracking: frames reported `tracking` while more\n"
+      "0.3 m crossable with probability 0.3, rays that may pass one such wall at a 0.3 m penalty).\n"
+      "False tracking: frames reported `tracking` while more\n"
       "than 1 m off, of all frames; right tracking: `tracking` within 1 m. `scripts/plan_bench.sh`\n"
       "runs the sets and the scale calibration. Sets (`--first-building`):\n")
     for p, run in zip(tolerant_paths, runs):

@@ -88,6 +88,10 @@ class PlanSectionTest(unittest.TestCase):
             "truncated_l1, cap 1 m, the manifest's scale, crossing 0.3")
         self.assertEqual(label({"command": "b --encoder m --likelihood-scale 2"}),
                          "manifest cost, 2/m")
+        self.assertEqual(
+            label({"command": "b --encoder m --encoder-cost truncated_l1 --likelihood-scale 1 "
+                              "--wall-crossing 0.3 --pass-through 0.3"}),
+            "truncated_l1, 1/m, crossing 0.3, pass-through 0.3 m")
 
     def test_no_files_no_section(self):
         out = []

@@ -2,7 +2,7 @@
 # Runs the plan-versus-reality benchmark (docs/plans.md) as docs/results.md reports it:
 #  1. builds floc-plan-bench (build dir: $BUILD_DIR, default build-eval),
 #  2. runs every perturbed plan with the plan-tolerant settings on each building set
-#     (--first-building 0, 2, 4, 6 by default; each set ~5 min on 2 cores) into
+#     (--first-building 0, 2, 4, 6, 8 by default; each set ~5 min on 2 cores) into
 #     $OUT/tolerant-b<N>/plan-bench.json, with every segment in tolerant-b<N>.jsonl,
 #  3. unless --no-scale, the scale calibration on building sets 0 and 2, with a 10 m
 #     (depth camera) and a 15 m (the learned model's reach) sensor, and at 10 m with VIO-like
@@ -10,13 +10,13 @@
 # Afterwards copy the JSON files to docs/results/plan-bench-tolerant-b<N>.json,
 # plan-bench-scale-s<R>-b<N>.json and plan-bench-scale-vio-s10-b<N>.json and run
 # eval/results_doc.py, which pools the sets.
-# Usage: scripts/plan_bench.sh [--sets 0,2,4,6] [--out DIR] [--no-scale]
+# Usage: scripts/plan_bench.sh [--sets 0,2,4,6,8] [--out DIR] [--no-scale]
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 OUT="out/plan-bench"
-SETS="0,2,4,6"
+SETS="0,2,4,6,8"
 SCALE=1
 BUILD_DIR="${BUILD_DIR:-build-eval}"
 JOBS="${JOBS:-2}"
@@ -40,7 +40,7 @@ cmake --build "$BUILD_DIR" -j"$JOBS" --target floc-plan-bench
 BENCH="$BUILD_DIR/eval/floc-plan-bench"
 
 # The plan-tolerant settings (docs/plans.md, "Plan versus reality").
-TOLERANT=(--costs truncated_l1 --likelihood-scale 1 --truncation 1 --wall-crossing 0.3)
+TOLERANT=(--costs truncated_l1 --likelihood-scale 1 --truncation 1 --wall-crossing 0.3 --pass-through 0.3)
 IFS=',' read -r -a sets <<< "$SETS"
 for b in "${sets[@]}"; do
   start=$(date +%s)

@@ -19,6 +19,7 @@
 #include "core/file_util.h"
 #include "core/floorplan_checks.h"
 #include "core/image_io.h"
+#include "core/localizer.h"
 #include "server/conversions.h"
 #include "server/options.h"
 
@@ -493,8 +494,12 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
     // limits (ResourceExhausted/InvalidArgument) and name the stage.
     return WithContext(fp.status(), "floorplan does not parse");
   }
+  // An approximate floorplan's sessions are plan-tolerant and match with the
+  // table's pass-through layer too (core::PlanTolerantPreset): a second table
+  // of the same size.
+  const int64_t table_bytes = core::RayTable::MemoryBytesFor(*fp, options_.ray_table);
   const int64_t stored_bytes = static_cast<int64_t>(src.image.size() + src.yaml.size()) +
-                               core::RayTable::MemoryBytesFor(*fp, options_.ray_table);
+                               (meta.approximate() ? 2 : 1) * table_bytes;
   if (owner != nullptr) {
     // Before the table is built: its size is known from the parsed plan.
     if (absl::Status s = CheckQuota(*owner, meta.id(), stored_bytes); !s.ok()) return s;
@@ -514,6 +519,14 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
       *floorplan, options_.ray_table, (fs::path(options_.data_dir) / "raytables").string(),
       compute_, &rebuilt);
   if (!table.ok()) return WithContext(table.status(), "ray table");
+  if (meta.approximate()) {
+    if (absl::Status s =
+            table->BuildPassThrough(*floorplan, core::PlanTolerantPreset::kPassWallM,
+                                    (fs::path(options_.data_dir) / "raytables").string(), compute_);
+        !s.ok()) {
+      return WithContext(s, "ray table's pass-through layer");
+    }
+  }
   const double build_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   absl::StatusOr<core::RayCaster> caster = core::RayCaster::Create(*floorplan);
@@ -524,7 +537,9 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   ToProto(options_.ray_table, entry->precompute.mutable_ray_table());
   entry->precompute.set_grid_cells(entry->table->num_cells());
   entry->precompute.set_free_cells(entry->table->num_free_cells());
-  entry->precompute.set_table_bytes(static_cast<int64_t>(entry->table->memory_bytes()));
+  const core::RayTable* layer = entry->table->pass_through();
+  entry->precompute.set_table_bytes(
+      static_cast<int64_t>(entry->table->memory_bytes() + (layer ? layer->memory_bytes() : 0)));
   entry->precompute.set_build_ms(build_ms);
   entry->precompute.set_loaded_from_cache(!rebuilt);
   entry->stored_bytes = stored_bytes;

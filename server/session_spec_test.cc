@@ -91,6 +91,9 @@ TEST(SessionSpecTest, PlanToleranceReplacesTheModelsMatchingButNotExplicitValues
   EXPECT_EQ(s.localizer.likelihood.truncation_m, core::PlanTolerantPreset::kTruncationM);
   EXPECT_EQ(s.localizer.filter.wall_crossing.crossing_probability,
             core::PlanTolerantPreset::kWallCrossingProbability);
+  EXPECT_EQ(s.localizer.likelihood.pass_through_penalty_m,
+            core::PlanTolerantPreset::kPassThroughPenaltyM);
+  EXPECT_EQ(spec->localizer.likelihood.pass_through_penalty_m, 0);  // only the preset's
   ASSERT_TRUE(s.ray_spacing_rad.has_value());  // the model's fan is not the preset's business
   EXPECT_DOUBLE_EQ(*s.ray_spacing_rad, 5.0 * core::kPi / 180.0);
 

@@ -424,6 +424,9 @@ TEST_F(ServiceTest, AnApproximateFloorplansSessionsArePlanTolerant) {
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_TRUE(again->unchanged());
   EXPECT_FALSE(again->floorplan().approximate());
+  // The approximate plan's table carries its pass-through layer, as large.
+  EXPECT_EQ(up->floorplan().precompute().table_bytes(),
+            2 * again->floorplan().precompute().table_bytes());
   auto exact = client_->CreateSession(req);
   ASSERT_TRUE(exact.ok()) << exact.status();
   EXPECT_FALSE(exact->plan_tolerant());
