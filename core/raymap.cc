@@ -254,11 +254,11 @@ absl::Status RayTable::BuildPassThrough(const Floorplan& floorplan, double pass_
   if (floorplan.content_hash() != floorplan_hash_) {
     return absl::InvalidArgumentError("pass-through layer: floorplan is not this table's");
   }
-  RayTableOptions layer_options = options_;
-  layer_options.pass_wall_m = pass_wall_m;
   if (!(pass_wall_m > 0)) {
     return absl::InvalidArgumentError("pass-through layer: pass_wall_m must be > 0");
   }
+  RayTableOptions layer_options = options_;
+  layer_options.pass_wall_m = pass_wall_m;
   absl::StatusOr<RayTable> layer = cache_dir.empty()
                                        ? Build(floorplan, layer_options, pool)
                                        : LoadOrBuild(floorplan, layer_options, cache_dir, pool);

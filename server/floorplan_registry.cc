@@ -515,14 +515,13 @@ absl::StatusOr<std::shared_ptr<FloorplanEntry>> FloorplanRegistry::Materialize(
   auto floorplan = std::make_shared<const core::Floorplan>(std::move(*fp));
   const auto t0 = std::chrono::steady_clock::now();
   bool rebuilt = false;
-  absl::StatusOr<core::RayTable> table = core::RayTable::LoadOrBuild(
-      *floorplan, options_.ray_table, (fs::path(options_.data_dir) / "raytables").string(),
-      compute_, &rebuilt);
+  const std::string table_dir = (fs::path(options_.data_dir) / "raytables").string();
+  absl::StatusOr<core::RayTable> table =
+      core::RayTable::LoadOrBuild(*floorplan, options_.ray_table, table_dir, compute_, &rebuilt);
   if (!table.ok()) return WithContext(table.status(), "ray table");
   if (meta.approximate()) {
-    if (absl::Status s =
-            table->BuildPassThrough(*floorplan, core::PlanTolerantPreset::kPassWallM,
-                                    (fs::path(options_.data_dir) / "raytables").string(), compute_);
+    if (absl::Status s = table->BuildPassThrough(*floorplan, core::PlanTolerantPreset::kPassWallM,
+                                                 table_dir, compute_);
         !s.ok()) {
       return WithContext(s, "ray table's pass-through layer");
     }
