@@ -3,6 +3,12 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
 namespace floc::eval {
 namespace {
 
@@ -101,6 +107,38 @@ TEST(ConfigTest, ExperimentJsonAppliesOntoConfig) {
   EXPECT_EQ(c.localizer.likelihood.truncation_m, 1.0);
   EXPECT_EQ(c.localizer.filter.wall_crossing.crossing_probability, 0.3);
   EXPECT_FALSE(ApplyExperimentJson(R"({"scenes":["a"]})", &c).ok());
+}
+
+// The suites the repository ships (eval/suites, read from the source tree: ctest runs in it).
+// Each loads; every scene names its --seed; a seed names one scene recipe in every suite
+// that uses it (probe suites share the benchmark's data directory, so their scenes must be
+// the benchmark's own); benchmark suites use held-out seeds (>= 9,000,001, never trained on).
+TEST(ConfigTest, ShippedSuitesLoadAndEachSeedNamesOneScene) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator("eval/suites")) {
+    if (e.path().extension() == ".json") files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  ASSERT_GE(files.size(), 2u) << "run from the source tree";
+  std::map<std::string, std::pair<std::string, std::vector<std::string>>> recipe_of_seed;
+  for (const auto& f : files) {
+    absl::StatusOr<Suite> suite = LoadSuite(f.string());
+    ASSERT_TRUE(suite.ok()) << f << ": " << suite.status();
+    for (const SuiteScene& sc : suite->scenes) {
+      const auto it = std::find(sc.synth_args.begin(), sc.synth_args.end(), "--seed");
+      ASSERT_TRUE(it != sc.synth_args.end() && it + 1 != sc.synth_args.end())
+          << f << " scene " << sc.name << " has no --seed";
+      const std::string& seed = *(it + 1);
+      if (suite->name.rfind("floc-benchmark", 0) == 0) {
+        EXPECT_GE(std::stoull(seed), 9'000'001u) << f << " scene " << sc.name;
+      }
+      const auto [known, inserted] = recipe_of_seed.try_emplace(seed, sc.name, sc.synth_args);
+      if (!inserted) {
+        EXPECT_EQ(known->second.first, sc.name) << f << ": seed " << seed;
+        EXPECT_EQ(known->second.second, sc.synth_args) << f << ": seed " << seed;
+      }
+    }
+  }
 }
 
 }  // namespace

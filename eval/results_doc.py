@@ -330,6 +330,99 @@ def multiframe_section(w, E, sf, sq, suite):
                  "" if max(svc) <= 50 else " (over 50 ms)"))
 
 
+def pool_rates(parts):
+    """(frames, rate) pairs -> (frames, frame-weighted rate) of all of them together."""
+    n = sum(k for k, _ in parts)
+    return n, (sum(k * r for k, r in parts) / n if n else 0.0)
+
+
+def binomial_se(n, p):
+    """Standard error of a rate over n independent trials. Frames of one building are not
+    independent, so the real uncertainty is larger: a lower bound."""
+    return (p * (1 - p) / n) ** 0.5 if n else 0.0
+
+
+def wide_section(w, E, W, wide_suite, wide_dir):
+    """The second held-out sample (a wider suite run) beside the fixed suite, pooled, for the
+    goals the fixed suite's few buildings cannot resolve (issue 8's single-frame ratio, issue
+    10's per-group fusion goal). W: the wide run's experiments by name."""
+    def rate(X, n, group=None, k="sr_1m"):
+        if n not in X or not X[n].get("single_frame"):
+            return None
+        r = (X[n]["single_frame"]["refined_by_group"].get(group) if group
+             else X[n]["single_frame"]["refined"])
+        return (r["frames"], r[k]) if r else None
+
+    w("## A wider held-out sample (`%s`)\n" % wide_suite)
+    w("Single-frame goals that the fixed suite decides by a few frames (above) are below what its\n"
+      "few buildings per group resolve. This second sample uses the same scene recipes with other\n"
+      "seeds and more buildings.\n"
+      "Its data: " + suite_data_prose(wide_suite) + "\n"
+      "Run with `scripts/eval_suite.sh --suite %s --data data/eval-wide --out %s`, the same tree\n"
+      "and models as the fixed suite. The rule, fixed before its first run: the goals are judged on the\n"
+      "pooled figure (every frame of both samples, frame-weighted); nothing was chosen on it. `+-` is\n"
+      "the binomial standard error, a lower bound (frames of one building are correlated).\n"
+      % (wide_suite, wide_dir))
+    w("| rays | fixed suite | wide sample | pooled |\n|---|---|---|---|")
+    cells = {}
+    for n, label in (("oracle", "oracle, single-frame SR@1m"),
+                     ("mono-l1", "learned mono (what flocd runs), single-frame SR@1m")):
+        a, b = rate(E, n), rate(W, n)
+        if not a or not b:
+            continue
+        pooled = pool_rates([a, b])
+        cells[n] = (a, b, pooled)
+        w("| %s | %s (%d frames) | %s (%d) | %s +- %.1f (%d) |" % (
+            label, P(a[1]), a[0], P(b[1]), b[0], P(pooled[1]), 100 * binomial_se(*pooled),
+            pooled[0]))
+    if "oracle" in cells and "mono-l1" in cells:
+        ratios = [cells["mono-l1"][i][1] / max(1e-9, cells["oracle"][i][1]) for i in range(3)]
+        w("\nSingle-frame SR@1m of the learned rays against the oracle's on the same frames: %.3f x\n"
+          "(fixed), %.3f x (wide), **%.3f x pooled** (goal: at least 0.75 x; %s on the pooled sample).\n"
+          % (ratios[0], ratios[1], ratios[2], "reached" if ratios[2] >= 0.75 else "not reached"))
+    if "mono-l1" in W and W["mono-l1"].get("sequences") and "mono-l1" in E:
+        qa, qb = E["mono-l1"]["sequences"]["refined"], W["mono-l1"]["sequences"]["refined"]
+        n = qa["segments"] + qb["segments"]
+        sr = (qa["segments"] * qa["success"]["1.0m"] + qb["segments"] * qb["success"]["1.0m"]) / n
+        rm = (qa["segments"] * qa["rmse_all_m"] + qb["segments"] * qb["rmse_all_m"]) / n
+        w("Tracking (100-frame segments from a uniform prior, `mono-l1`): fixed %s / %s (%d segments),\n"
+          "wide %s / %s (%d), pooled **%s / %s** (%d; SR@1m / RMSE(All), the mean of the segments'\n"
+          "RMSE; goal SR@1m >= 95 %%, RMSE(All) <= 0.35 m: %s).\n"
+          % (P(qa["success"]["1.0m"]), M(qa["rmse_all_m"]), qa["segments"],
+             P(qb["success"]["1.0m"]), M(qb["rmse_all_m"]), qb["segments"], P(sr), M(rm), n,
+             "reached" if sr >= 0.95 and rm <= 0.35 else "not reached"))
+    chunk = [n for n in ("oracle-chunks", "mono-chunks", "multi-chunks", "fused-chunks",
+                         "hard-rule-chunks") if rate(E, n) and rate(W, n)]
+    if not chunk:
+        return
+    labels = {"oracle-chunks": "oracle", "mono-chunks": "mono", "multi-chunks": "multi-view",
+              "fused-chunks": "fused (learned selection)", "hard-rule-chunks": "hard rule (F3Loc)"}
+    groups = sorted(set(E[chunk[0]]["single_frame"]["refined_by_group"])
+                    & set(W[chunk[0]]["single_frame"]["refined_by_group"]))
+    w("\nMulti-frame models on the chunks' reference frames, single-frame SR@1m:\n")
+    w("| group | rays | fixed suite | wide sample | pooled |\n|---|---|---|---|---|")
+    pooled = {}
+    for g in groups + [None]:
+        for n in chunk:
+            a, b = rate(E, n, g), rate(W, n, g)
+            if not a or not b:
+                continue
+            pooled[(g, n)] = pool_rates([a, b])
+            w("| %s | %s | %s (%d) | %s (%d) | %s +- %.1f (%d) |" % (
+                g or "all", labels[n], P(a[1]), a[0], P(b[1]), b[0], P(pooled[(g, n)][1]),
+                100 * binomial_se(*pooled[(g, n)]), pooled[(g, n)][0]))
+    w("\nGoal: fused >= max(mono, multi-view) on every scene group, pooled:")
+    for g in groups + [None]:
+        v = {n: pooled.get((g, n)) for n in ("mono-chunks", "multi-chunks", "fused-chunks")}
+        if None in v.values():
+            continue
+        best = max(v["mono-chunks"][1], v["multi-chunks"][1])
+        w("* %s: fused %s vs %s, %s." % (g or "all chunks", P(v["fused-chunks"][1]), P(best),
+                                         "reached" if v["fused-chunks"][1] >= best
+                                         else "not reached"))
+    w("")
+
+
 def latency_row(md, sessions):
     """The row of floc_service_bench's (first) table for 'sessions', as {column: float}."""
     lines = []
@@ -401,7 +494,7 @@ def encoder_matching_label(run):
     return ", ".join(parts)
 
 
-def plan_section(w, tolerant_paths, scale_paths, encoder_paths=()):
+def plan_section(w, tolerant_paths, scale_paths, encoder_paths=(), wide_paths=()):
     """docs/plans.md's plan-versus-reality figures, from floc-plan-bench's JSON files:
     the plan-tolerant settings pooled over the building sets given, the learned model's
     runs (encoder_paths) and the scale calibrations (scale_paths). Nothing is written when no
@@ -451,6 +544,7 @@ def plan_section(w, tolerant_paths, scale_paths, encoder_paths=()):
           next(run["first_building"] for run in runs if worst_set[1] in run["rows"]),
           "reached" if worst_set[1]["false_tracking_of_all"] <= PLAN_FALSE_TRACKING_GOAL
           else "not reached"))
+    plan_wide_section(w, runs, wide_paths)
     if encoder_paths:
         encoder_runs = [json.load(open(p)) for p in encoder_paths]
         plans = [r["plan"] for r in encoder_runs[0]["rows"]]
@@ -494,6 +588,57 @@ def plan_section(w, tolerant_paths, scale_paths, encoder_paths=()):
             100 * PLAN_SCALE_GOAL, "reached on every walk" if met else "not reached on every walk"))
 
 
+def plan_wide_section(w, runs, wide_paths):
+    """More building sets for the plan-versus-reality goals (issue 13): the wider sets alone and
+    pooled with the five sets above, for the plans the wider runs have. runs: the five sets'
+    floc-plan-bench JSON; wide_paths: the wider sets' files."""
+    wide = [json.load(open(p)) for p in wide_paths]
+    if not wide:
+        return
+    plans = [r["plan"] for r in wide[0]["rows"]]
+    first = [r["first_building"] for r in wide]
+    w("\n### A wider held-out sample of building sets\n")
+    w("The five sets decide the tracking goal by a few segments of 120. %d more sets\n"
+      "(`--first-building` %d to %d, every second index: buildings never used to choose a setting),\n"
+      "the same settings, the plans %s (`%s` and its neighbours; %.0f-%.0f s per set), pooled with\n"
+      "the five. The rule, fixed before the first wider set ran: the goals are judged on all sets\n"
+      "together.\n" % (len(wide), min(first), max(first), ", ".join("`%s`" % x for x in plans),
+                       os.path.basename(wide_paths[0]), min(r["wall_s"] for r in wide),
+                       max(r["wall_s"] for r in wide)))
+    five = {plan: row for plan, row, _ in pool_plan_rows(runs)}
+    alone = {plan: (row, per) for plan, row, per in pool_plan_rows(wide)}
+    both = {plan: (row, per) for plan, row, per in pool_plan_rows(
+        [dict(r, rows=[x for x in r["rows"] if x["plan"] in plans]) for r in runs] + wide)}
+    w("| plan | tracking SR@1m: five sets / wider / all | segments (all) | false tracking: five / "
+      "wider / all | worst set |")
+    w("|---|---|---|---|---|")
+    for plan in plans:
+        a, (b, _), (c, per) = five.get(plan), alone[plan], both[plan]
+        worst = max(per, key=lambda r: r["false_tracking_of_all"])
+        w("| %s | %s / %s / **%s** | %d | %s / %s / **%s** | %.2f %% |" % (
+            plan, P(a["tracking_sr_1m"]) if a else "-", P(b["tracking_sr_1m"]),
+            P(c["tracking_sr_1m"]), c["segments"],
+            "%.2f %%" % (100 * a["false_tracking_of_all"]) if a else "-",
+            "%.2f %%" % (100 * b["false_tracking_of_all"]),
+            "%.2f %%" % (100 * c["false_tracking_of_all"]), 100 * worst["false_tracking_of_all"]))
+    if "walls-20" in both:
+        t = both["walls-20"][0]
+        w("\nGoal on all sets: with 20 %% of walls perturbed, tracking SR@1m >= %.0f %%: %s +- %.1f "
+          "(%d segments), %s." % (100 * PLAN_TRACKING_GOAL, P(t["tracking_sr_1m"]),
+                                  100 * binomial_se(t["segments"], t["tracking_sr_1m"]),
+                                  t["segments"],
+                                  "reached" if t["tracking_sr_1m"] >= PLAN_TRACKING_GOAL
+                                  else "not reached"))
+    worst_plan = max(plans, key=lambda x: both[x][0]["false_tracking_of_all"])
+    cells = [(plan, r) for plan in plans for r in both[plan][1]]
+    over = [(plan, r) for plan, r in cells if r["false_tracking_of_all"] > PLAN_FALSE_TRACKING_GOAL]
+    w("Goal on all sets: false tracking <= %.0f %%: at most %.2f %% pooled (%s), %s; %d of %d\n"
+      "plan-and-set cells over it.\n" % (
+          100 * PLAN_FALSE_TRACKING_GOAL, 100 * both[worst_plan][0]["false_tracking_of_all"],
+          worst_plan, "reached" if both[worst_plan][0]["false_tracking_of_all"]
+          <= PLAN_FALSE_TRACKING_GOAL else "not reached", len(over), len(cells)))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--ray-errors", default="",
@@ -505,12 +650,19 @@ def main():
     ap.add_argument("--plan-bench", action="append", default=None,
                     help="floc-plan-bench --out JSON with the plan-tolerant settings, one per "
                          "building set (default: docs/results/plan-bench-tolerant-b*.json)")
+    ap.add_argument("--plan-wide", action="append", default=None,
+                    help="floc-plan-bench JSON of more building sets, pooled with --plan-bench "
+                         "(default: docs/results/plan-bench-wide-b*.json)")
     ap.add_argument("--plan-encoder", action="append", default=None,
                     help="floc-plan-bench --encoder JSON (default: "
                          "docs/results/plan-bench-u24k-b*.json)")
     ap.add_argument("--plan-scale", action="append", default=None,
                     help="floc-plan-bench scale-calibration JSON, one per set and sensor range "
                          "(default: docs/results/plan-bench-scale-*.json; '' for none)")
+    ap.add_argument("--wide", default="",
+                    help="a second suite's floc-eval output dir (results.json), the wider held-out "
+                         "sample (default: docs/results/eval-wide-*.json when present)")
+    ap.add_argument("--wide-suite", default="eval/suites/benchmark-wide.json")
     ap.add_argument("--out-dir", default="out/eval")
     ap.add_argument("--suite", default="eval/suites/benchmark.json")
     ap.add_argument("--doc", default="docs/results.md")
@@ -525,6 +677,9 @@ def main():
     if a.plan_bench is None:
         a.plan_bench = sorted(glob.glob("docs/results/plan-bench-tolerant-b*.json"),
                               key=lambda p: int(p.rsplit("-b", 1)[1].split(".")[0]))
+    if a.plan_wide is None:
+        a.plan_wide = sorted(glob.glob("docs/results/plan-bench-wide-b*.json"),
+                             key=lambda p: int(p.rsplit("-b", 1)[1].split(".")[0]))
     if a.plan_scale is None:
         a.plan_scale = sorted(glob.glob("docs/results/plan-bench-scale-*.json"))
     a.plan_scale = [p for p in a.plan_scale if p]
@@ -663,7 +818,14 @@ def main():
       % (100.0 / segs))
     learned_section(w, E, sf, sq, a)
     multiframe_section(w, E, sf, sq, a.suite)
-    plan_section(w, a.plan_bench, a.plan_scale, a.plan_encoder)
+    wide = a.wide and os.path.join(a.wide, "results.json")
+    if not wide:
+        found = sorted(glob.glob("docs/results/eval-wide-*.json"))
+        wide = found[-1] if found else ""
+    if wide:
+        W = {e["name"]: e for e in json.load(open(wide))["experiments"]}
+        wide_section(w, E, W, a.wide_suite, a.wide or "out/eval-wide")
+    plan_section(w, a.plan_bench, a.plan_scale, a.plan_encoder, a.plan_wide)
 
     plot_dir = os.path.join(os.path.dirname(a.doc), "results")
     os.makedirs(plot_dir, exist_ok=True)

@@ -93,6 +93,69 @@ class PlanSectionTest(unittest.TestCase):
                               "--wall-crossing 0.3 --pass-through 0.3"}),
             "truncated_l1, 1/m, crossing 0.3, pass-through 0.3 m")
 
+    def test_wider_sets_pool_with_the_five_and_decide_the_goals(self):
+        five = [run(0, [row("exact", 24, 1.0, 0.0), row("walls-20", 24, 0.75, 0.0),
+                        row("walls-shifted", 24, 1.0, 0.0)])]
+        wider = [dict(run(10, [row("exact", 24, 1.0, 0.0), row("walls-20", 24, 1.0, 0.02)]),
+                      wall_s=70.0),
+                 dict(run(12, [row("exact", 24, 1.0, 0.0), row("walls-20", 24, 1.0, 0.0)]),
+                      wall_s=80.0)]
+        with tempfile.TemporaryDirectory() as d:
+            paths = []
+            for k, r in enumerate(wider):
+                paths.append(os.path.join(d, "plan-bench-wide-b%d.json" % r["first_building"]))
+                with open(paths[-1], "w") as f:
+                    json.dump(r, f)
+            out = []
+            results_doc.plan_wide_section(out.append, five, paths)
+        text = "\n".join(out)
+        self.assertIn("2 more sets", text)
+        self.assertIn("`--first-building` 10 to 12", text)
+        # walls-20: 18 + 24 + 24 of 72 segments; the plan absent from the wider sets is left out.
+        self.assertIn("| walls-20 | 75.0 % / 100.0 % / **91.7 %** | 72 |", text)
+        self.assertNotIn("walls-shifted", text)
+        self.assertIn("tracking SR@1m >= 90 %: 91.7 % +- 3.3 (72 segments), reached", text)
+        # False tracking 2 % in set 10 alone: pooled 0.67 %, one cell over the goal.
+        self.assertIn("at most 0.67 % pooled (walls-20), reached; 1 of 6", text)
+
+    def test_wide_section_pools_frames_and_judges_the_pooled_ratio(self):
+        def exp(name, frames, sr, groups=None, segments=None):
+            e = {"name": name, "single_frame": {
+                "refined": {"frames": frames, "sr_1m": sr},
+                "refined_by_group": {g: {"frames": f, "sr_1m": r}
+                                     for g, (f, r) in (groups or {}).items()}}}
+            if segments:
+                e["sequences"] = {"refined": {"segments": segments[0],
+                                              "success": {"1.0m": segments[1]},
+                                              "rmse_all_m": segments[2]}}
+            return e
+        E = {e["name"]: e for e in (
+            exp("oracle", 900, 0.64), exp("mono-l1", 900, 0.47, segments=(36, 1.0, 0.2)),
+            exp("mono-chunks", 240, 0.2, {"chunks-f": (120, 0.3), "chunks-g": (120, 0.1)}),
+            exp("multi-chunks", 240, 0.1, {"chunks-f": (120, 0.1), "chunks-g": (120, 0.1)}),
+            exp("fused-chunks", 240, 0.2, {"chunks-f": (120, 0.25), "chunks-g": (120, 0.15)}))}
+        W = {e["name"]: e for e in (
+            exp("oracle", 2700, 0.60), exp("mono-l1", 2700, 0.46, segments=(108, 0.9, 0.4)),
+            exp("mono-chunks", 960, 0.2, {"chunks-f": (480, 0.3), "chunks-g": (480, 0.1)}),
+            exp("multi-chunks", 960, 0.1, {"chunks-f": (480, 0.1), "chunks-g": (480, 0.1)}),
+            exp("fused-chunks", 960, 0.2, {"chunks-f": (480, 0.31), "chunks-g": (480, 0.1)}))}
+        with tempfile.TemporaryDirectory() as d:
+            suite = os.path.join(d, "wide.json")
+            with open(suite, "w") as f:
+                json.dump({"scenes": [{"name": "hall", "synth_args": ["--seed", "9200003"]}]}, f)
+            out = []
+            results_doc.wide_section(out.append, E, W, suite, "out/w")
+        text = "\n".join(out)
+        # Pooled: mono (900 * 0.47 + 2700 * 0.46) / 3600 = 46.25 %, oracle 61 %: 0.758 x.
+        self.assertIn("| 46.2 % +- 0.8 (3600) |", text)
+        self.assertIn("**0.758 x pooled** (goal: at least 0.75 x; reached", text)
+        # Tracking pooled over 144 segments: 92.5 %, RMSE 0.35 m: below 95 %.
+        self.assertIn("pooled **92.5 % / 0.350 m** (144", text)
+        self.assertIn("0.35 m: not reached", text)
+        # chunks-f: fused (120 * 0.25 + 480 * 0.31) / 600 = 29.8 % < mono's 30 %.
+        self.assertIn("* chunks-f: fused 29.8 % vs 30.0 %, not reached.", text)
+        self.assertIn("* chunks-g: fused 11.0 % vs 10.0 %, reached.", text)
+
     def test_no_files_no_section(self):
         out = []
         results_doc.plan_section(out.append, [], [])

@@ -7,10 +7,13 @@
 #  3. unless --no-scale, the scale calibration on building sets 0 and 2, with a 10 m
 #     (depth camera) and a 15 m (the learned model's reach) sensor, and at 10 m with VIO-like
 #     odometry noise (~7-9 min each) into $OUT/scale-s<R>-b<N>/ and $OUT/scale-vio-s10-b<N>/.
-# Afterwards copy the JSON files to docs/results/plan-bench-tolerant-b<N>.json,
-# plan-bench-scale-s<R>-b<N>.json and plan-bench-scale-vio-s10-b<N>.json and run
-# eval/results_doc.py, which pools the sets.
-# Usage: scripts/plan_bench.sh [--sets 0,2,4,6,8] [--out DIR] [--no-scale]
+# With --wide it instead runs the wider held-out sample (sets 10, 12, ..., 38; the plans
+# exact, walls-20, doors-closed-30 and mixed; ~2.2 min per set, ~35 min in all) into
+# $OUT/wide-b<N>/plan-bench.json, with every segment in wide-b<N>.jsonl.
+# Afterwards copy the JSON files to docs/results/plan-bench-tolerant-b<N>.json (--wide:
+# plan-bench-wide-b<N>.json), plan-bench-scale-s<R>-b<N>.json and
+# plan-bench-scale-vio-s10-b<N>.json and run eval/results_doc.py, which pools the sets.
+# Usage: scripts/plan_bench.sh [--sets 0,2,4,6,8] [--out DIR] [--no-scale] [--wide]
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -18,6 +21,7 @@ cd "$ROOT"
 OUT="out/plan-bench"
 SETS="0,2,4,6,8"
 SCALE=1
+WIDE=0
 BUILD_DIR="${BUILD_DIR:-build-eval}"
 JOBS="${JOBS:-2}"
 while [ $# -gt 0 ]; do
@@ -25,6 +29,7 @@ while [ $# -gt 0 ]; do
     --sets) SETS="$2"; shift 2 ;;
     --out) OUT="$2"; shift 2 ;;
     --no-scale) SCALE=0; shift ;;
+    --wide) WIDE=1; shift ;;
     *) echo "plan_bench: unknown argument $1" >&2; exit 2 ;;
   esac
 done
@@ -41,6 +46,17 @@ BENCH="$BUILD_DIR/eval/floc-plan-bench"
 
 # The plan-tolerant settings (docs/plans.md, "Plan versus reality").
 TOLERANT=(--costs truncated_l1 --likelihood-scale 1 --truncation 1 --wall-crossing 0.3 --pass-through 0.3)
+if [ "$WIDE" = 1 ]; then
+  # The wider sample: more building sets, none used to choose a setting (docs/plans.md).
+  for b in $(seq 10 2 38); do
+    start=$(date +%s)
+    "$BENCH" --buildings 2 --first-building "$b" --frames 300 "${TOLERANT[@]}" --no-scale \
+      --variants exact,walls-20,doors-closed-30,mixed \
+      --segments-out "$OUT/wide-b$b.jsonl" --out "$OUT/wide-b$b"
+    echo "plan_bench: wide set $b in $(( $(date +%s) - start )) s: $OUT/wide-b$b/plan-bench.json" >&2
+  done
+  exit 0
+fi
 IFS=',' read -r -a sets <<< "$SETS"
 for b in "${sets[@]}"; do
   start=$(date +%s)
