@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/match.h"
+
 namespace floc::eval {
 namespace {
 
@@ -129,7 +131,7 @@ TEST(ConfigTest, ShippedSuitesLoadAndEachSeedNamesOneScene) {
       ASSERT_TRUE(it != sc.synth_args.end() && it + 1 != sc.synth_args.end())
           << f << " scene " << sc.name << " has no --seed";
       const std::string& seed = *(it + 1);
-      if (suite->name.rfind("floc-benchmark", 0) == 0) {
+      if (absl::StartsWith(suite->name, "floc-benchmark")) {
         EXPECT_GE(std::stoull(seed), 9'000'001u) << f << " scene " << sc.name;
       }
       const auto [known, inserted] = recipe_of_seed.try_emplace(seed, sc.name, sc.synth_args);
