@@ -598,19 +598,20 @@ def plan_wide_section(w, runs, wide_paths):
     plans = [r["plan"] for r in wide[0]["rows"]]
     first = [r["first_building"] for r in wide]
     w("\n### A wider held-out sample of building sets\n")
-    w("The five sets decide the tracking goal by a few segments of 120. %d more sets\n"
-      "(`--first-building` %d to %d, every second index: buildings never used to choose a setting),\n"
-      "the same settings, the plans %s (`%s` and its neighbours; %.0f-%.0f s per set), pooled with\n"
-      "the five. The rule, fixed before the first wider set ran: the goals are judged on all sets\n"
-      "together.\n" % (len(wide), min(first), max(first), ", ".join("`%s`" % x for x in plans),
-                       os.path.basename(wide_paths[0]), min(r["wall_s"] for r in wide),
-                       max(r["wall_s"] for r in wide)))
+    w("The %d sets above decide the tracking goal by a few segments. %d more sets\n"
+      "(`--first-building` %d to %d: buildings never used to choose a setting), the same\n"
+      "settings, the plans %s (`%s` and its neighbours; %.0f-%.0f s per set), pooled with\n"
+      "those above. The rule, fixed before the first wider set ran: the goals are judged on all\n"
+      "sets together.\n" % (len(runs), len(wide), min(first), max(first),
+                            ", ".join("`%s`" % x for x in plans),
+                            os.path.basename(wide_paths[0]), min(r["wall_s"] for r in wide),
+                            max(r["wall_s"] for r in wide)))
     five = {plan: row for plan, row, _ in pool_plan_rows(runs)}
     alone = {plan: (row, per) for plan, row, per in pool_plan_rows(wide)}
     both = {plan: (row, per) for plan, row, per in pool_plan_rows(
         [dict(r, rows=[x for x in r["rows"] if x["plan"] in plans]) for r in runs] + wide)}
-    w("| plan | tracking SR@1m: five sets / wider / all | segments (all) | false tracking: five / "
-      "wider / all | worst set |")
+    w("| plan | tracking SR@1m: the %d sets / wider / all | segments (all) | false tracking: the %d "
+      "/ wider / all | worst set |" % (len(runs), len(runs)))
     w("|---|---|---|---|---|")
     for plan in plans:
         a, (b, _), (c, per) = five.get(plan), alone[plan], both[plan]
