@@ -13,6 +13,7 @@
 #include <limits>
 #include <mutex>
 #include <unordered_map>
+#include <utility>
 
 #include "absl/container/inlined_vector.h"
 #include "absl/status/status.h"
@@ -239,20 +240,22 @@ absl::Status LikelihoodOptions::Validate() const {
   if (!(range_scale_max >= 1.0 && range_scale_max <= 2.0)) {
     return absl::InvalidArgumentError("LikelihoodOptions.range_scale_max must be in [1, 2]");
   }
-  if (range_scale_samples > 1 && (mode == MatchMode::kF3Loc || cost == RobustCost::kBeamMixture)) {
-    return absl::InvalidArgumentError(
-        "LikelihoodOptions.range_scale_samples > 1 needs general matching with an arithmetic "
-        "cost (not f3loc mode, not the beam mixture)");
-  }
   if (!(pass_through_penalty_m >= 0 && pass_through_penalty_m <= 10)) {
     return absl::InvalidArgumentError(
         "LikelihoodOptions.pass_through_penalty_m must be in [0, 10]");
   }
-  if (pass_through_penalty_m > 0 &&
-      (mode == MatchMode::kF3Loc || cost == RobustCost::kBeamMixture)) {
-    return absl::InvalidArgumentError(
-        "LikelihoodOptions.pass_through_penalty_m > 0 needs general matching with an arithmetic "
-        "cost (not f3loc mode, not the beam mixture)");
+  // The range-scale search and the pass-through change each ray's arithmetic
+  // cost, which f3loc mode and the beam mixture's table do not have.
+  const bool arithmetic = mode != MatchMode::kF3Loc && cost != RobustCost::kBeamMixture;
+  for (const auto& [on, field] :
+       {std::pair{range_scale_samples > 1, "range_scale_samples > 1"},
+        std::pair{pass_through_penalty_m > 0, "pass_through_penalty_m > 0"}}) {
+    if (on && !arithmetic) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("LikelihoodOptions.", field,
+                       " needs general matching with an arithmetic cost (not f3loc mode, not "
+                       "the beam mixture)"));
+    }
   }
   if (!(z_hit >= 0 && z_short >= 0 && z_rand > 0)) {
     return absl::InvalidArgumentError(

@@ -331,7 +331,8 @@ def multiframe_section(w, E, sf, sq, suite):
 
 
 def pool_rates(parts):
-    """(frames, rate) pairs -> (frames, frame-weighted rate) of all of them together."""
+    """(count, mean) pairs -> (count, count-weighted mean) of all of them together: the rate
+    or mean over every frame (or segment) of the parts."""
     n = sum(k for k, _ in parts)
     return n, (sum(k * r for k, r in parts) / n if n else 0.0)
 
@@ -382,9 +383,9 @@ def wide_section(w, E, W, wide_suite, wide_dir):
           % (ratios[0], ratios[1], ratios[2], "reached" if ratios[2] >= 0.75 else "not reached"))
     if "mono-l1" in W and W["mono-l1"].get("sequences") and "mono-l1" in E:
         qa, qb = E["mono-l1"]["sequences"]["refined"], W["mono-l1"]["sequences"]["refined"]
-        n = qa["segments"] + qb["segments"]
-        sr = (qa["segments"] * qa["success"]["1.0m"] + qb["segments"] * qb["success"]["1.0m"]) / n
-        rm = (qa["segments"] * qa["rmse_all_m"] + qb["segments"] * qb["rmse_all_m"]) / n
+        # Segment-weighted: RMSE(All) is the mean of the segments' RMSE (eval/metrics.cc).
+        n, sr = pool_rates([(q["segments"], q["success"]["1.0m"]) for q in (qa, qb)])
+        _, rm = pool_rates([(q["segments"], q["rmse_all_m"]) for q in (qa, qb)])
         w("Tracking (100-frame segments from a uniform prior, `mono-l1`): fixed %s / %s (%d segments),\n"
           "wide %s / %s (%d), pooled **%s / %s** (%d; SR@1m / RMSE(All), the mean of the segments'\n"
           "RMSE; goal SR@1m >= 95 %%, RMSE(All) <= 0.35 m: %s).\n"
