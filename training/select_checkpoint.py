@@ -13,7 +13,10 @@ horizontal FoV and by clutter. The wide cache is made once with
     /usr/bin/python3 training/make_data.py --config training/configs/val-wide.json
 
 (24 shards x 16 buildings x 32 frames, each shard its own FoV / clutter / tilt draw over
-the training ranges, where a run's own validation split is 2 shards). Candidates are
+the training ranges, where a run's own validation split is 2 shards). --baseline-model DIR adds a
+shipped model (models/<name>, rebuilt from its ONNX graph by floc_train.onnx_import) as a
+candidate named "shipped", so that a schedule started from it is ranked against where it
+started; --print-export only ever names one of the runs' checkpoints. Candidates are
 listed best first by --rank (default: the mean of the per-shard median errors, so that
 each camera draw counts once whatever its frame count).
 """
@@ -75,9 +78,25 @@ def score(cfg, state, cache):
     return res
 
 
+def shipped_candidate(model_dir):
+    """(config, state_dict) of a shipped mono model: the config its manifest recorded at
+    export, the weights rebuilt from its hash-checked graph."""
+    from floc_train.onnx_frozen import checked_path
+    from floc_train.onnx_import import mono_state_from_onnx
+    with open(os.path.join(model_dir, "manifest.json")) as f:
+        man = json.load(f)
+    if man.get("kind") != "mono":
+        raise ValueError(f"not a mono model (manifest kind {man.get('kind')!r})")
+    cfg = man["training"]["config"]
+    graph = checked_path(model_dir, man["onnx"], man.get("onnx_sha256"))
+    return cfg, mono_state_from_onnx(graph, build_model(cfg))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--run-dir", action="append", required=True)
+    ap.add_argument("--baseline-model", action="append", default=[],
+                    help="a shipped mono model directory scored beside the runs (never exported)")
     ap.add_argument("--cache", default=DEFAULT_CACHE)
     ap.add_argument("--rank", choices=RANKS, default="shard_median_mean")
     ap.add_argument("--only", help="comma-separated candidate names to score (default: all)")
@@ -105,7 +124,20 @@ def main():
                   f"{r['shard_median_mean']:.4f}  median {r['all']['median_abs_m']:.4f}  "
                   f"mean {r['all']['mean_abs_m']:.4f}  p90 {r['all']['p90_abs_m']:.4f} m  frames < 0.2 m "
                   f"{r['frames_median_below']['0.2m']:.3f}", file=log, flush=True)
-    if not rows:
+    run_rows = len(rows)
+    for model_dir in a.baseline_model:
+        try:
+            cfg, state = shipped_candidate(model_dir)
+        except (OSError, ValueError, KeyError) as e:
+            sys.exit(f"select_checkpoint: --baseline-model {model_dir}: {e}")
+        r = score(cfg, state, a.cache)
+        rows.append({"run": cfg["name"], "candidate": "shipped", "iteration": None,
+                     "shard_median_mean": r["shard_median_mean"], **r["all"], "scores": r})
+        print(f"{cfg['name']:24s} {'shipped':13s}: shard-median mean {r['shard_median_mean']:.4f}  "
+              f"median {r['all']['median_abs_m']:.4f}  mean {r['all']['mean_abs_m']:.4f}  "
+              f"p90 {r['all']['p90_abs_m']:.4f} m  frames < 0.2 m "
+              f"{r['frames_median_below']['0.2m']:.3f}", file=log, flush=True)
+    if not run_rows:
         sys.exit("select_checkpoint: no candidate to score (no best.pt / last.pt, or --only "
                  "names none of best, last-weights, last-average)")
     rows.sort(key=lambda r: r[a.rank])
@@ -117,7 +149,7 @@ def main():
     print("ranked by", a.rank + ":", ", ".join(f"{r['run']}/{r['candidate']}" for r in rows),
           file=log)
     if a.print_export:
-        print(EXPORT_NAME[rows[0]["candidate"]])
+        print(EXPORT_NAME[next(r for r in rows if r["candidate"] != "shipped")["candidate"]])
 
 
 if __name__ == "__main__":

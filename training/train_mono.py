@@ -6,7 +6,9 @@ Usage: OMP_WAIT_POLICY=PASSIVE /usr/bin/python3 training/train_mono.py --config 
 A config's "init_trunk" (a path relative to the repository, e.g. a pretraining run's
 trunk.pt) starts the trunk from those weights; --init-trunk overrides it. "init_model"
 (e.g. out/train/<run>/best.pt) starts the whole network from an earlier run, for a
-second schedule on top of it. "cache_name" shares another config's data cache
+second schedule on top of it; "init_onnx_model" (e.g. models/floc-mono-3d-u24k) from a
+shipped model's graph, when the run that trained it is gone (its BatchNorms are folded, so
+such a config sets train.freeze_bn; floc_train.onnx_import). "cache_name" shares another config's data cache
 (data/train-cache/<cache_name>; its data section and seed must be the same).
 "extra_train_data" adds the training splits of caches of fresh buildings (the same
 data section under other seeds; floc_train.union). Builds the data caches first
@@ -20,6 +22,18 @@ from floc_train.data import REPO, make_cache
 from floc_train.train import train
 from floc_train.selection import selection_data_config
 from floc_train.union import extra_data_configs
+from floc_train.onnx_frozen import checked_path
+
+def shipped_mono_graph(model_dir, cfg):
+    """The hash-checked ONNX path of a shipped mono model whose input matches cfg's."""
+    with open(os.path.join(model_dir, "manifest.json")) as f:
+        man = json.load(f)
+    if man.get("kind") != "mono":
+        raise ValueError(f"{model_dir}: not a mono model (manifest kind {man.get('kind')!r})")
+    size = [man["input"]["height"], man["input"]["width"]]
+    if size != list(cfg["model"]["input"]):
+        raise ValueError(f"{model_dir}: input {size}, the config's {cfg['model']['input']}")
+    return checked_path(model_dir, man["onnx"], man.get("onnx_sha256"))
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -41,6 +55,12 @@ def main():
     init_model = os.path.join(REPO, cfg["init_model"]) if cfg.get("init_model") else None
     if init_model is not None and not os.path.exists(init_model):
         sys.exit(f"train_mono: init model {init_model} missing (train the run it names first)")
+    init_onnx = None
+    if cfg.get("init_onnx_model"):
+        try:
+            init_onnx = shipped_mono_graph(os.path.join(REPO, cfg["init_onnx_model"]), cfg)
+        except (OSError, ValueError, KeyError) as e:
+            sys.exit(f"train_mono: init_onnx_model: {e}")
     try:
         extra_cfgs = extra_data_configs(cfg)
         sel_cfg = selection_data_config(cfg, REPO)
@@ -52,7 +72,7 @@ def main():
                if sel_cfg is not None else None)
     r = train(cfg, cache, run, progress=not a.quiet, max_iterations=a.max_iterations,
               init_trunk=init_trunk, init_model=init_model, extra_train_dirs=extra,
-              val_dir=val_dir)
+              val_dir=val_dir, init_onnx=init_onnx)
     print(json.dumps(r))
 
 if __name__ == "__main__":

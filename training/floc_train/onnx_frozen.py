@@ -80,7 +80,7 @@ class FrozenMultiView:
         return MultiViewNet.expectation(self, prob)
 
 
-def _checked(model_dir, name, sha256):
+def checked_path(model_dir, name, sha256):
     path = os.path.join(model_dir, name)
     with open(path, "rb") as f:
         digest = hashlib.sha256(f.read()).hexdigest()
@@ -98,9 +98,9 @@ def load_fused_model(model_dir):
         raise ValueError(f"{model_dir}: not a fused model (manifest kind {man.get('kind')!r})")
     mv = man["multiview"]
     depths = man["output"]["depths_m"]
-    mono = FrozenMono(_checked(model_dir, man["onnx"], man.get("onnx_sha256")), depths)
-    multi = FrozenMultiView(_checked(model_dir, mv["frame_onnx"], mv.get("frame_onnx_sha256")),
-                            _checked(model_dir, mv["cost_onnx"], mv.get("cost_onnx_sha256")),
+    mono = FrozenMono(checked_path(model_dir, man["onnx"], man.get("onnx_sha256")), depths)
+    multi = FrozenMultiView(checked_path(model_dir, mv["frame_onnx"], mv.get("frame_onnx_sha256")),
+                            checked_path(model_dir, mv["cost_onnx"], mv.get("cost_onnx_sha256")),
                             depths, (man["input"]["height"], man["input"]["width"]))
     return mono, multi, man
 
@@ -111,7 +111,7 @@ def load_mono_model(model_dir):
         man = json.load(f)
     if man.get("kind") != "mono":
         raise ValueError(f"{model_dir}: not a mono model (manifest kind {man.get('kind')!r})")
-    return FrozenMono(_checked(model_dir, man["onnx"], man.get("onnx_sha256")),
+    return FrozenMono(checked_path(model_dir, man["onnx"], man.get("onnx_sha256")),
                       man["output"]["depths_m"]), man
 
 

@@ -21,6 +21,7 @@ from .atomic import save_torch, write_json
 from .data import REPO, FrameSet
 from .union import FrameUnion
 from .model import D_MAX, D_MIN, MonoNet, depth_loss
+from .onnx_import import freeze_batchnorm, mono_state_from_onnx
 
 RGB_MEAN = [0.5, 0.5, 0.5]
 RGB_STD = [0.25, 0.25, 0.25]
@@ -128,7 +129,9 @@ def lr_at(it, cfg):
 @torch.no_grad()
 def evaluate(net, batcher, indices, batch=32):
     """Validation: L1 of the expected depth, median abs error and median relative
-    error over all columns (labels clipped to the hypotheses' range)."""
+    error over all columns (labels clipped to the hypotheses' range). Each module's
+    train/eval mode is restored afterwards (a schedule with frozen BatchNorms keeps them)."""
+    modes = [(m, m.training) for m in net.modules()]
     net.eval()
     errs, rels = [], []
     for s in range(0, len(indices), batch):
@@ -138,7 +141,8 @@ def evaluate(net, batcher, indices, batch=32):
         e = (d - target).abs()
         errs.append(e.numpy().ravel())
         rels.append((e / target).numpy().ravel())
-    net.train()
+    for m, mode in modes:
+        m.train(mode)
     e = np.concatenate(errs)
     r = np.concatenate(rels)
     return {"val_l1": float(e.mean()), "val_median_abs_m": float(np.median(e)),
@@ -216,10 +220,14 @@ class WeightAverage:
 
 
 def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trunk=None,
-          init_model=None, extra_train_dirs=(), val_dir=None):
+          init_model=None, extra_train_dirs=(), val_dir=None, init_onnx=None):
     """Trains (or resumes) one run. Returns the result dict (also written to result.json).
     init_trunk starts the trunk from a pretraining run's weights; init_model the whole
-    network from an earlier run's checkpoint (a second, shorter schedule on top of it).
+    network from an earlier run's checkpoint (a second, shorter schedule on top of it);
+    init_onnx the whole network from a shipped model's graph (models/<name>/mono.onnx, via
+    floc_train.onnx_import: its BatchNorms are folded, so the config needs train.freeze_bn).
+    train.freeze_bn keeps every BatchNorm's running statistics fixed (eval mode) while
+    training.
     Config train.ema_decay > 0 keeps a WeightAverage; each evaluation then scores both
     the weights and their average, and best.pt keeps whichever scored lower.
     extra_train_dirs: more caches (floc_train.union) whose training splits join this one's.
@@ -260,6 +268,11 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
         net.trunk.load_state_dict(torch.load(init_trunk, map_location="cpu"), strict=True)
     if init_model is not None:
         net.load_state_dict(torch.load(init_model, map_location="cpu")["model"], strict=True)
+    if init_onnx is not None:
+        if not t.get("freeze_bn", False):
+            raise ValueError("init_onnx: the graph's BatchNorms are folded into its convolutions; "
+                             "set train.freeze_bn (batch statistics would change the function)")
+        net.load_state_dict(mono_state_from_onnx(init_onnx, net), strict=True)
     opt = torch.optim.AdamW(net.parameters(), lr=t["lr"], weight_decay=t.get("weight_decay", 1e-4))
     start_it, best, rng = 0, None, np.random.default_rng(seed)
     last = os.path.join(run_dir, "last.pt")
@@ -275,6 +288,8 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
     log = open(os.path.join(run_dir, "metrics.jsonl"), "a")
     t0 = time.time()
     net.train()
+    if t.get("freeze_bn", False):
+        freeze_batchnorm(net)
     bar = tqdm(range(start_it, total), initial=start_it, total=total, disable=not progress,
                desc=os.path.basename(run_dir.rstrip("/")))
     run_loss = None
@@ -336,7 +351,8 @@ def train(cfg, cache_dir, run_dir, progress=True, max_iterations=None, init_trun
         result["train_caches"] = [os.path.basename(os.path.normpath(d))
                                   for d in (cache_dir, *extra_train_dirs)]
     # Provenance: which pretrained trunk or earlier checkpoint the run started from.
-    for key, path in (("init_model", init_model), ("init_trunk", init_trunk)):
+    for key, path in (("init_model", init_model), ("init_trunk", init_trunk),
+                      ("init_onnx", init_onnx)):
         if path is not None:
             result[key] = file_provenance(path)
     if result["iterations_done"] >= t["iterations"]:

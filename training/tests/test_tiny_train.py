@@ -18,8 +18,10 @@ import numpy as np
 import torch
 
 from floc_train.data import REPO, FrameSet, make_cache
+from floc_train.onnx_frozen import FrozenMono
+from floc_train.onnx_import import mono_state_from_onnx
 from floc_train.selection import checkpoint_state
-from floc_train.train import train
+from floc_train.train import build_model, train
 from tiny import TinyRunTest, shrunk_config
 
 
@@ -140,6 +142,53 @@ class TinyTrainTest(TinyRunTest):
         with self.assertRaisesRegex(ValueError, "another model input"):
             train(self.cfg, self.cache, os.path.join(self.tmp.name, "refused"), progress=False,
                   max_iterations=1, val_dir=other_dir)
+
+    def test_a_schedule_from_an_exported_graph_starts_where_the_graph_is(self):
+        # A run's export is the only thing a later session has; the network rebuilt from
+        # its ONNX graph (BatchNorms folded) must compute what the graph computes, and a
+        # schedule on top of it keeps those BatchNorms' statistics fixed.
+        first = os.path.join(self.tmp.name, "exported-run")
+        train(self.cfg, self.cache, first, progress=False, max_iterations=10)
+        out = os.path.join(self.tmp.name, "exported")
+        subprocess.run([sys.executable, os.path.join(os.path.dirname(HERE), "export_mono.py"),
+                        "--run-dir", first, "--checkpoint", "last", "--out", out,
+                        "--no-fixtures"], check=True, stdout=subprocess.DEVNULL)
+        graph = os.path.join(out, "mono.onnx")
+        net = build_model(self.cfg)
+        net.load_state_dict(mono_state_from_onnx(graph, net))
+        net.eval()
+        frozen = FrozenMono(graph, net.depths)
+        g = torch.Generator().manual_seed(5)
+        image = torch.randn(2, 5, 64, 80, generator=g)
+        mask = (torch.rand(2, 1, 64, 80, generator=g) > 0.2).float()
+        with torch.no_grad():
+            ours = net.expectation(net(image, mask))[0]
+        theirs = frozen.expectation(frozen(image, mask))[0]
+        self.assertLess(float(((ours - theirs).abs() / theirs).max()), 1e-4)
+        # select_checkpoint.py --baseline-model scores the graph as its run's checkpoint.
+        import select_checkpoint
+        cfg_shipped, state = select_checkpoint.shipped_candidate(out)
+        from_graph = select_checkpoint.score(cfg_shipped, state, self.cache)
+        from_run = select_checkpoint.score(self.cfg, checkpoint_state(first, "last")[0], self.cache)
+        self.assertAlmostEqual(from_graph["shard_median_mean"], from_run["shard_median_mean"],
+                               delta=1e-4 * from_run["shard_median_mean"])
+        # The folded BatchNorms are identities that batch statistics would break.
+        cfg = json.loads(json.dumps(self.cfg))
+        cfg["name"] = "tiny-from-graph"
+        cfg["train"].update({"iterations": 4, "eval_every": 4})
+        with self.assertRaisesRegex(ValueError, "freeze_bn"):
+            train(cfg, self.cache, os.path.join(self.tmp.name, "refused-graph"), progress=False,
+                  init_onnx=graph)
+        cfg["train"]["freeze_bn"] = True
+        run = os.path.join(self.tmp.name, "from-graph")
+        r = train(cfg, self.cache, run, progress=False, init_onnx=graph)
+        self.assertEqual(r["init_onnx"]["path"], os.path.relpath(graph, REPO))
+        last = torch.load(os.path.join(run, "last.pt"), map_location="cpu")["model"]
+        start = mono_state_from_onnx(graph, build_model(cfg))
+        self.assertTrue(torch.equal(last["trunk.bn1.running_var"], start["trunk.bn1.running_var"]))
+        self.assertTrue(torch.equal(last["head.norm.running_mean"],
+                                    start["head.norm.running_mean"]))
+        self.assertFalse(torch.equal(last["trunk.conv1.weight"], start["trunk.conv1.weight"]))
 
 
 if __name__ == "__main__":
