@@ -33,8 +33,22 @@ def run_of_checkpoint(path):
 
 
 def parent_run(cfg):
-    """The run whose checkpoint a config's "init_model" (out/train/<run>/best.pt) names, or None."""
-    return run_of_checkpoint(cfg["init_model"]) if cfg.get("init_model") else None
+    """The run whose checkpoint a config's "init_model" (out/train/<run>/best.pt) names, or
+    whose shipped graph its "init_onnx_model" (models/<run>) names, or None."""
+    if cfg.get("init_model"):
+        return run_of_checkpoint(cfg["init_model"])
+    if cfg.get("init_onnx_model"):
+        return os.path.basename(os.path.normpath(cfg["init_onnx_model"]))
+    return None
+
+
+def result_parent(res):
+    """The run a result.json's run started from: its "init_model" checkpoint's run or its
+    "init_onnx" graph's model (models/<run>/mono.onnx), or None."""
+    for key in ("init_model", "init_onnx"):
+        if res.get(key):
+            return run_of_checkpoint(res[key]["path"])
+    return None
 
 
 def pretrained_trunk(cfg):
@@ -101,8 +115,7 @@ def training_budget(model_dir):
     if "iterations_done" not in res or "train_frames" not in res:
         return None
     # A later schedule: count its parent runs' iterations too, as far back as they go.
-    parent = run_of_checkpoint(res["init_model"]["path"]) if res.get("init_model") else None
-    before = iterations_before(parent)
+    before = iterations_before(result_parent(res))
     return None if before is None else (res["iterations_done"] + before, res["train_frames"])
 
 
@@ -118,7 +131,7 @@ def iterations_before(run):
             return None
         seen.add(run)
         its += res["iterations_done"]
-        run = run_of_checkpoint(res["init_model"]["path"]) if res.get("init_model") else None
+        run = result_parent(res)
     return its
 
 
@@ -292,7 +305,7 @@ def main():
       "* Labels: the floorplan-only column depths (depth40), as F3Loc.\n")
     w("## Training\n")
     w(f"* `bash training/reproduce_mono.sh {config_path(cfg['name'])}` (seed {cfg['seed']}"
-      + (f"; it trains `{parent}` first" if parent else "")
+      + (f"; it trains `{parent}` first" if parent and not cfg.get("init_onnx_model") else "")
       + ("; it runs the trunk's pretraining first" if trunk and not parent else "") + ").\n"
       f"* Loss: L1 + {t['shape_weight']:g} (1 - cos) on the expected depth + {t.get('nll_weight', 0):g} "
       "x NLL of the label bin.\n"
@@ -301,11 +314,14 @@ def main():
       f"{t['iterations']} iterations, flip and colour augmentation.\n")
     if parent:
         pres = load(f"training/results/{parent}-result.json") or {}
-        w(f"* A schedule on top of an earlier run: the whole network starts from `{cfg['init_model']}`, the selected\n"
-          f"  checkpoint of the `{parent}` run (`{config_path(parent)}`"
+        start = (f"`{cfg['init_model']}`, the selected\n  checkpoint of the `{parent}` run"
+                 if cfg.get("init_model") else
+                 f"the shipped graph `{cfg['init_onnx_model']}/mono.onnx` (BatchNorms folded\n"
+                 "  and frozen: `train.freeze_bn`), the export of the"
+                 f" `{parent}` run")
+        w(f"* A schedule on top of an earlier run: the whole network starts from {start} (`{config_path(parent)}`"
           + (f", {pres['iterations_done']:,} iterations" if pres else "") + "), "
-          + (f"on the same data (the `{cfg['cache_name']}` cache)" if cfg.get("cache_name") else
-             "on this config's data")
+          + f"on the `{cfg.get('cache_name', cfg['name'])}` cache (data seed {cfg['seed']})"
           + "".join(f" plus {d['train_shards'] * d['buildings_per_shard']} fresh buildings"
                     f" (data seed {e['seed']}, the `{e['cache_name']}` cache)" for e in extra)
           + ", training seed "
