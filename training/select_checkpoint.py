@@ -78,17 +78,23 @@ def score(cfg, state, cache):
     return res
 
 
+def report(row, log):
+    """One progress line for a scored candidate."""
+    r = row["scores"]
+    it = f" it {row['iteration']}" if row["iteration"] is not None else ""
+    print(f"{row['run']:24s} {row['candidate']:13s}{it}: shard-median mean "
+          f"{r['shard_median_mean']:.4f}  median {r['all']['median_abs_m']:.4f}  "
+          f"mean {r['all']['mean_abs_m']:.4f}  p90 {r['all']['p90_abs_m']:.4f} m  frames < 0.2 m "
+          f"{r['frames_median_below']['0.2m']:.3f}", file=log, flush=True)
+
+
 def shipped_candidate(model_dir):
     """(config, state_dict) of a shipped mono model: the config its manifest recorded at
     export, the weights rebuilt from its hash-checked graph."""
-    from floc_train.onnx_frozen import checked_path
+    from floc_train.onnx_frozen import mono_graph
     from floc_train.onnx_import import mono_state_from_onnx
-    with open(os.path.join(model_dir, "manifest.json")) as f:
-        man = json.load(f)
-    if man.get("kind") != "mono":
-        raise ValueError(f"not a mono model (manifest kind {man.get('kind')!r})")
+    man, graph = mono_graph(model_dir)
     cfg = man["training"]["config"]
-    graph = checked_path(model_dir, man["onnx"], man.get("onnx_sha256"))
     return cfg, mono_state_from_onnx(graph, build_model(cfg))
 
 
@@ -111,6 +117,12 @@ def main():
                  "/usr/bin/python3 training/make_data.py --config training/configs/val-wide.json")
     torch.set_num_threads(int(os.environ.get("FLOC_TORCH_THREADS", "2")))
     only = set(a.only.split(",")) if a.only else None
+    baselines = []  # loaded first, so that a bad directory fails before any scoring
+    for model_dir in a.baseline_model:
+        try:
+            baselines.append(shipped_candidate(model_dir))
+        except (OSError, ValueError, KeyError) as e:
+            sys.exit(f"select_checkpoint: --baseline-model: {e}")
     rows = []
     for run in a.run_dir:
         with open(os.path.join(run, "config.json")) as f:
@@ -120,26 +132,15 @@ def main():
             row = {"run": cfg["name"], "candidate": name, "iteration": it,
                    "shard_median_mean": r["shard_median_mean"], **r["all"], "scores": r}
             rows.append(row)
-            print(f"{cfg['name']:24s} {name:13s} it {it}: shard-median mean "
-                  f"{r['shard_median_mean']:.4f}  median {r['all']['median_abs_m']:.4f}  "
-                  f"mean {r['all']['mean_abs_m']:.4f}  p90 {r['all']['p90_abs_m']:.4f} m  frames < 0.2 m "
-                  f"{r['frames_median_below']['0.2m']:.3f}", file=log, flush=True)
-    run_rows = len(rows)
-    for model_dir in a.baseline_model:
-        try:
-            cfg, state = shipped_candidate(model_dir)
-        except (OSError, ValueError, KeyError) as e:
-            sys.exit(f"select_checkpoint: --baseline-model {model_dir}: {e}")
+            report(row, log)
+    if not rows:
+        sys.exit("select_checkpoint: no candidate to score (no best.pt / last.pt, or --only "
+                 "names none of best, last-weights, last-average)")
+    for cfg, state in baselines:
         r = score(cfg, state, a.cache)
         rows.append({"run": cfg["name"], "candidate": "shipped", "iteration": None,
                      "shard_median_mean": r["shard_median_mean"], **r["all"], "scores": r})
-        print(f"{cfg['name']:24s} {'shipped':13s}: shard-median mean {r['shard_median_mean']:.4f}  "
-              f"median {r['all']['median_abs_m']:.4f}  mean {r['all']['mean_abs_m']:.4f}  "
-              f"p90 {r['all']['p90_abs_m']:.4f} m  frames < 0.2 m "
-              f"{r['frames_median_below']['0.2m']:.3f}", file=log, flush=True)
-    if not run_rows:
-        sys.exit("select_checkpoint: no candidate to score (no best.pt / last.pt, or --only "
-                 "names none of best, last-weights, last-average)")
+        report(rows[-1], log)
     rows.sort(key=lambda r: r[a.rank])
     res = {"cache": os.path.relpath(a.cache, REPO), "rank": a.rank,
            "val_frames": len(FrameSet(os.path.join(a.cache, "val"))), "d_max_m": D_MAX,

@@ -22,18 +22,15 @@ from floc_train.data import REPO, make_cache
 from floc_train.train import train
 from floc_train.selection import selection_data_config
 from floc_train.union import extra_data_configs
-from floc_train.onnx_frozen import checked_path
+from floc_train.onnx_frozen import mono_graph
 
 def shipped_mono_graph(model_dir, cfg):
     """The hash-checked ONNX path of a shipped mono model whose input matches cfg's."""
-    with open(os.path.join(model_dir, "manifest.json")) as f:
-        man = json.load(f)
-    if man.get("kind") != "mono":
-        raise ValueError(f"{model_dir}: not a mono model (manifest kind {man.get('kind')!r})")
+    man, graph = mono_graph(model_dir)
     size = [man["input"]["height"], man["input"]["width"]]
     if size != list(cfg["model"]["input"]):
         raise ValueError(f"{model_dir}: input {size}, the config's {cfg['model']['input']}")
-    return checked_path(model_dir, man["onnx"], man.get("onnx_sha256"))
+    return graph
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -105,14 +105,20 @@ def load_fused_model(model_dir):
     return mono, multi, man
 
 
-def load_mono_model(model_dir):
-    """(FrozenMono, manifest) of a mono model directory, its graph hash-checked."""
+def mono_graph(model_dir):
+    """(manifest, graph path) of a mono model directory, the graph hash-checked against
+    the manifest. Raises ValueError for another kind of model, OSError for missing files."""
     with open(os.path.join(model_dir, "manifest.json")) as f:
         man = json.load(f)
     if man.get("kind") != "mono":
         raise ValueError(f"{model_dir}: not a mono model (manifest kind {man.get('kind')!r})")
-    return FrozenMono(checked_path(model_dir, man["onnx"], man.get("onnx_sha256")),
-                      man["output"]["depths_m"]), man
+    return man, checked_path(model_dir, man["onnx"], man.get("onnx_sha256"))
+
+
+def load_mono_model(model_dir):
+    """(FrozenMono, manifest) of a mono model directory, its graph hash-checked."""
+    man, graph = mono_graph(model_dir)
+    return FrozenMono(graph, man["output"]["depths_m"]), man
 
 
 def check_mono_fits(mono_man, fused_man):
